@@ -1,0 +1,5 @@
+//! Controllers built on the successive-loops chain.
+
+pub mod paper;
+
+pub use paper::{PaperController, PaperReference};

@@ -1,0 +1,161 @@
+//! The paper's fully actuated quadrotor model, eq. (19), as a two-block chain.
+//!
+//! State `x = [x, y, z, φ, θ, ψ, ẋ, ẏ, ż, φ̇, θ̇, ψ̇]` (eq. 20), input
+//! `u = [v1, v2, v3, τφ, τθ, τψ]` (eq. 21), with `v` the thrust acceleration
+//! of eq. (13) and `τ_η` the generalized torque:
+//!
+//! ```text
+//! block 1:  ẋ₁,₆  = x₇,₁₂                                 (f₁ = 0, g₁ = I, eq. 22)
+//! block 2:  ẋ₇,₁₂ = [A/m; −M⁻¹ C η̇] + diag(I, M⁻¹)·u      (eq. 23)
+//! ```
+//!
+//! with `A = −K·ξ` (drag on position, as printed) or `A = −K·ξ̇` (on velocity).
+//! The paper writes the translational drift as `K_E x_E`, i.e. `A/m`.
+
+use super::attitude::EulerTrig;
+use super::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
+use crate::chain::StrictFeedback;
+use crate::params::{DragModel, Vehicle};
+use nalgebra::{Matrix6, SVector, Vector3, Vector6};
+
+/// The 12-dimensional state of eq. (20).
+pub type State = SVector<f64, 12>;
+/// The six inputs of eq. (21).
+pub type Input = Vector6<f64>;
+
+/// Splits a state into `(x₁,₆, x₇,₁₂)`.
+#[inline]
+pub fn split(x: &State) -> (Vector6<f64>, Vector6<f64>) {
+    (
+        x.fixed_rows::<6>(0).into_owned(),
+        x.fixed_rows::<6>(6).into_owned(),
+    )
+}
+
+/// Joins `(x₁,₆, x₇,₁₂)` into a state.
+#[inline]
+pub fn join(x1: &Vector6<f64>, x2: &Vector6<f64>) -> State {
+    let mut x = State::zeros();
+    x.fixed_rows_mut::<6>(0).copy_from(x1);
+    x.fixed_rows_mut::<6>(6).copy_from(x2);
+    x
+}
+
+/// The model is singular where cos θ = 0 (M(η) and W⁻¹ are not invertible).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("Euler-angle model is singular at theta = {theta} rad (cos theta = 0)")]
+pub struct Singular {
+    /// The pitch angle at which the model could not be evaluated.
+    pub theta: f64,
+}
+
+/// The paper's model (eq. 19) for one vehicle and drag model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperModel {
+    /// Vehicle parameters.
+    pub vehicle: Vehicle,
+    /// How the aerodynamic force depends on the state.
+    pub drag: DragModel,
+}
+
+impl PaperModel {
+    /// A model of `vehicle` with the given drag model.
+    pub const fn new(vehicle: Vehicle, drag: DragModel) -> Self {
+        Self { vehicle, drag }
+    }
+
+    /// Aerodynamic acceleration `A/m`.
+    #[inline]
+    pub fn drag_acceleration(&self, pos: &Vector3<f64>, vel: &Vector3<f64>) -> Vector3<f64> {
+        let src = match self.drag {
+            DragModel::Position => pos,
+            DragModel::Velocity => vel,
+        };
+        let v = &self.vehicle;
+        Vector3::new(-v.kx * src[0], -v.ky * src[1], -v.kz * src[2]) / v.mass
+    }
+
+    /// The state derivative `ẋ = F(x, u)` of eq. (19), with η̈ = M⁻¹(τ − Cη̇)
+    /// (eq. 12 as corrected).
+    #[inline]
+    pub fn derivative(&self, x: &State, u: &Input) -> Result<State, Singular> {
+        let pos = x.fixed_rows::<3>(0).into_owned();
+        let eta = x.fixed_rows::<3>(3).into_owned();
+        let vel = x.fixed_rows::<3>(6).into_owned();
+        let eta_dot = x.fixed_rows::<3>(9).into_owned();
+        let t = EulerTrig::new(&eta);
+        let acc = self.drag_acceleration(&pos, &vel) + u.fixed_rows::<3>(0);
+        let tau = u.fixed_rows::<3>(3) - coriolis_torque(&self.vehicle, &t, &eta_dot);
+        let eta_ddot = solve_inertia(&self.vehicle, &t, &tau).ok_or(Singular { theta: eta[1] })?;
+        let mut d = State::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&vel);
+        d.fixed_rows_mut::<3>(3).copy_from(&eta_dot);
+        d.fixed_rows_mut::<3>(6).copy_from(&acc);
+        d.fixed_rows_mut::<3>(9).copy_from(&eta_ddot);
+        Ok(d)
+    }
+}
+
+impl StrictFeedback<6> for PaperModel {
+    #[inline]
+    fn f1(&self, _x1: &Vector6<f64>) -> Vector6<f64> {
+        Vector6::zeros()
+    }
+    #[inline]
+    fn g1(&self, _x1: &Vector6<f64>) -> Matrix6<f64> {
+        Matrix6::identity()
+    }
+    #[inline]
+    fn block1_rate(&self, _: &Vector6<f64>, _: &Vector6<f64>, _: &Vector6<f64>) -> Vector6<f64> {
+        Vector6::zeros()
+    }
+    #[inline]
+    fn f2(&self, x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
+        let pos = x1.fixed_rows::<3>(0).into_owned();
+        let eta = x1.fixed_rows::<3>(3).into_owned();
+        let vel = x2.fixed_rows::<3>(0).into_owned();
+        let eta_dot = x2.fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::new(&eta);
+        let c = coriolis_torque(&self.vehicle, &t, &eta_dot);
+        // A NaN here makes the controller's output non-finite, which the
+        // simulator reports as a singularity; the exact solve needs cos θ ≠ 0.
+        let rot = solve_inertia(&self.vehicle, &t, &c).map_or(Vector3::repeat(f64::NAN), |v| -v);
+        let tr = self.drag_acceleration(&pos, &vel);
+        Vector6::new(tr[0], tr[1], tr[2], rot[0], rot[1], rot[2])
+    }
+    #[inline]
+    fn g2(&self, x1: &Vector6<f64>, _x2: &Vector6<f64>) -> Matrix6<f64> {
+        let eta = x1.fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::new(&eta);
+        let mut g = Matrix6::identity();
+        let m_inv = inertia_matrix(&self.vehicle, &t)
+            .try_inverse()
+            .unwrap_or_else(|| nalgebra::Matrix3::repeat(f64::NAN));
+        g.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_inv);
+        g
+    }
+    #[inline]
+    fn g1_solve(&self, _x1: &Vector6<f64>, rhs: &Vector6<f64>) -> Option<Vector6<f64>> {
+        Some(*rhs)
+    }
+    #[inline]
+    fn g2_solve(
+        &self,
+        x1: &Vector6<f64>,
+        _x2: &Vector6<f64>,
+        rhs: &Vector6<f64>,
+    ) -> Option<Vector6<f64>> {
+        // g₂⁻¹ = diag(I, M(η)): no inverse needed.
+        let eta = x1.fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::new(&eta);
+        if t.cth == 0.0 {
+            return None;
+        }
+        let tau = inertia_matrix(&self.vehicle, &t) * rhs.fixed_rows::<3>(3);
+        Some(Vector6::new(rhs[0], rhs[1], rhs[2], tau[0], tau[1], tau[2]))
+    }
+    #[inline]
+    fn block1_velocity(&self, _x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
+        *x2
+    }
+}
