@@ -1,0 +1,6 @@
+//! # flatloops-sim
+//!
+//! Simulation around the `flatloops` core: integrators, plants, flights,
+//! metrics, scenario files and outputs.
+
+pub mod integrate;
