@@ -1,5 +1,8 @@
-//! Controllers built on the successive-loops chain.
+//! Controllers built on the successive-loops chain, and the interface that
+//! every four-input flight controller implements.
 
+pub mod flight;
 pub mod paper;
 
+pub use flight::{Command, FlatReference, FlightController, Limited, RigidState, Wrench};
 pub use paper::{PaperController, PaperReference};
