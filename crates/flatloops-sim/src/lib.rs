@@ -3,4 +3,6 @@
 //! Simulation around the `flatloops` core: integrators, plants, flights,
 //! metrics, scenario files and outputs.
 
+pub mod flight;
 pub mod integrate;
+pub mod metrics;
