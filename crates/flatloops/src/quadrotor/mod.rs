@@ -2,6 +2,7 @@
 //! dynamics and the paper's fully actuated model (section 2 of the paper).
 
 pub mod attitude;
+pub mod mixer;
 pub mod paper_form;
 pub mod rotational;
 
