@@ -6,3 +6,6 @@
 pub mod flight;
 pub mod integrate;
 pub mod metrics;
+pub mod output;
+pub mod reproduce;
+pub mod scenario;

@@ -1,0 +1,165 @@
+//! The paper's experiment: Table II (eight helical flights with an exact
+//! model) and Table III (one flight while the plant's Ky differs from the
+//! controller's by 0, 10, …, 60 %).
+//!
+//! The experiment is described by `scenarios/paper/reproduce.toml`, which names
+//! the scenario files of each table. The same files are built into the
+//! library, so `reproduce` works from any directory.
+
+use crate::output::{fly, FlightResult, RmseTable};
+use crate::scenario::{Scenario, ScenarioError};
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::path::Path;
+
+/// The `reproduce.toml` file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReproduceSpec {
+    /// Scenario files of Table II, one per row.
+    pub table2: Vec<String>,
+    /// Table III.
+    pub table3: Table3Spec,
+}
+
+/// Table III: one base flight, one plant parameter varied.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table3Spec {
+    /// Scenario file of the base flight.
+    pub base: String,
+    /// Which plant parameter differs (a `[mismatch]` key, e.g. "ky").
+    pub parameter: String,
+    /// The differences, in percent.
+    pub percent: Vec<f64>,
+}
+
+/// The built-in copies of `scenarios/paper/*.toml`.
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("reproduce.toml", include_str!("../../../scenarios/paper/reproduce.toml")),
+    ("test1.toml", include_str!("../../../scenarios/paper/test1.toml")),
+    ("test2.toml", include_str!("../../../scenarios/paper/test2.toml")),
+    ("test3.toml", include_str!("../../../scenarios/paper/test3.toml")),
+    ("test4.toml", include_str!("../../../scenarios/paper/test4.toml")),
+    ("test5.toml", include_str!("../../../scenarios/paper/test5.toml")),
+    ("test6.toml", include_str!("../../../scenarios/paper/test6.toml")),
+    ("test7.toml", include_str!("../../../scenarios/paper/test7.toml")),
+    ("test8.toml", include_str!("../../../scenarios/paper/test8.toml")),
+];
+
+/// Every flight of the experiment, loaded and validated, before anything runs.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    /// Table II rows.
+    pub table2: Vec<Scenario>,
+    /// Table III rows, with their mismatch percentages.
+    pub table3: Vec<(f64, Scenario)>,
+    /// The varied parameter.
+    pub parameter: String,
+}
+
+/// Reads a file from `dir`, or from the built-in copies when `dir` is `None`.
+fn read(dir: Option<&Path>, name: &str) -> Result<(String, String), ScenarioError> {
+    match dir {
+        Some(d) => {
+            let p = d.join(name);
+            let text = std::fs::read_to_string(&p)
+                .map_err(|source| ScenarioError::Io { path: p.display().to_string(), source })?;
+            Ok((p.display().to_string(), text))
+        }
+        None => BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, t)| (format!("<built-in scenarios/paper/{n}>"), t.to_string()))
+            .ok_or_else(|| ScenarioError::Io {
+                path: name.into(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "not a built-in scenario"),
+            }),
+    }
+}
+
+impl Experiment {
+    /// Loads `reproduce.toml` and every scenario it names from `dir`
+    /// (or the built-in copies), validating all of them.
+    pub fn load(dir: Option<&Path>) -> Result<Self, ScenarioError> {
+        let (path, text) = read(dir, "reproduce.toml")?;
+        let spec: ReproduceSpec = toml::from_str(&text)
+            .map_err(|e| ScenarioError::Parse { path: path.clone(), message: e.to_string() })?;
+        let load = |name: &str| {
+            let (p, t) = read(dir, name)?;
+            Scenario::from_toml(&t, &p)
+        };
+        let table2 = spec.table2.iter().map(|n| load(n)).collect::<Result<Vec<_>, _>>()?;
+        let base = load(&spec.table3.base)?;
+        let mut table3 = Vec::new();
+        for &p in &spec.table3.percent {
+            let mut s = base.clone();
+            if !s.mismatch.set(&spec.table3.parameter, p) {
+                return Err(ScenarioError::Invalid {
+                    path,
+                    field: "table3.parameter".into(),
+                    value: spec.table3.parameter.clone(),
+                    allowed: "one of mass, kx, ky, kz, ixx, iyy, izz".into(),
+                });
+            }
+            s.name = format!("table3_{}_{}", spec.table3.parameter, format_percent(p));
+            s.description = format!("{} with the plant's {} {:+}% off the controller's", base.name, spec.table3.parameter, p);
+            s.validate(&path)?;
+            table3.push((p, s));
+        }
+        Ok(Self { table2, table3, parameter: spec.table3.parameter })
+    }
+
+    /// Flies every flight (in parallel) and returns the results in order:
+    /// Table II rows, then Table III rows.
+    pub fn run(&self) -> Result<Reproduction, ScenarioError> {
+        let all: Vec<&Scenario> = self.table2.iter().chain(self.table3.iter().map(|(_, s)| s)).collect();
+        let flights = all.par_iter().map(|s| fly(s)).collect::<Result<Vec<_>, _>>()?;
+        let rows = |fs: &[FlightResult], label: &dyn Fn(usize) -> String| {
+            fs.iter().enumerate().map(|(i, f)| (label(i), f.metrics.rmse)).collect::<Vec<_>>()
+        };
+        let n2 = self.table2.len();
+        let first = &self.table2[0].simulation;
+        let control = match first.control {
+            crate::scenario::ControlKind::Continuous => "continuous-time control".to_string(),
+            crate::scenario::ControlKind::Held => format!("control held at {} Hz", first.control_rate.unwrap_or(0.0)),
+        };
+        let note = format!(
+            "Exact model unless stated; RK4 step {} s, {control}; RMSE over samples every {} s, both ends included; \
+             x1–x6 against x*₁,₆, x7–x12 against ẋ*₁,₆. Conditions of each row: `flights/<name>.json`.",
+            first.step, first.sample_interval
+        );
+        let table2 = RmseTable {
+            title: "Table II — tracking RMSE × 10⁻³, disturbance-free".into(),
+            label: "test".into(),
+            rows: rows(&flights[..n2], &|i| self.table2[i].name.clone()),
+            notes: vec![note.clone()],
+        };
+        let table3 = RmseTable {
+            title: format!("Table III — tracking RMSE × 10⁻³, plant {} off the controller's", self.parameter),
+            label: format!("Δ{} %", self.parameter),
+            rows: rows(&flights[n2..], &|i| format_percent(self.table3[i].0)),
+            notes: vec![note],
+        };
+        Ok(Reproduction { table2, table3, flights })
+    }
+}
+
+fn format_percent(p: f64) -> String {
+    if p.fract() == 0.0 {
+        format!("{p:.0}")
+    } else {
+        format!("{p}")
+    }
+}
+
+/// The outcome of [`Experiment::run`].
+#[derive(Debug, Clone)]
+pub struct Reproduction {
+    /// Table II.
+    pub table2: RmseTable,
+    /// Table III.
+    pub table3: RmseTable,
+    /// Every flight, Table II rows first.
+    pub flights: Vec<FlightResult>,
+}

@@ -1,0 +1,436 @@
+//! Scenario files: one TOML file describes one flight of the paper form.
+//!
+//! ```toml
+//! name = "test1"
+//! description = "circle, r = 5 m, 20 s per lap, climbing 0.1 m/s"
+//!
+//! [vehicle]
+//! preset = "paper"          # or "crazyflie"; any field below overrides it
+//! # mass = 40.0
+//! drag_model = "position"   # "position" (as the paper prints it) or "velocity"
+//!
+//! [trajectory]
+//! kind = "helix"            # "helix", "hover" or "step"
+//! center = [0.0, 0.0]
+//! semi_axes = [5.0, 5.0]
+//! period = 20.0
+//! phase = 0.0
+//! climb_rate = 0.1
+//! start_height = 1.0
+//!
+//! [attitude]                # optional; each axis defaults to a constant 0
+//! yaw = { kind = "ramp", offset = 0.0, rate = 0.05 }
+//!
+//! [initial_error]           # optional; x(0) − x*(0)
+//! position = [0.05, -0.05, 0.0]
+//!
+//! [gains]                   # diagonals of K1 and K2, each entry > 0
+//! k1 = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+//! k2 = [4.0, 4.0, 4.0, 4.0, 4.0, 4.0]
+//!
+//! [simulation]
+//! duration = 40.0           # s
+//! step = 0.001              # RK4 step, s
+//! control = "held"          # "held" (digital, at control_rate) or "continuous"
+//! control_rate = 1000.0     # Hz; the period must be a whole number of steps
+//! sample_interval = 0.01    # s between metric samples; a whole number of steps
+//!
+//! [mismatch]                # optional; the plant's parameters differ from the
+//! ky = 10.0                 # controller's by these percentages
+//! ```
+
+use crate::flight::{ControlMode, PaperFlight, Timing};
+use flatloops::control::{PaperController, PaperReference};
+use flatloops::quadrotor::{PaperModel, State};
+use flatloops::trajectory::{Attitude, Path};
+use flatloops::{DragModel, Vehicle};
+use nalgebra::Vector6;
+use serde::{Deserialize, Serialize};
+
+/// A scenario could not be read or is invalid.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The TOML did not parse or did not match the schema (missing field,
+    /// wrong type, unknown field).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message, naming the field and line.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("{path}: field `{field}` = {value} is invalid: must be {allowed}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// Dotted field name, e.g. `simulation.step`.
+        field: String,
+        /// The value found.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+}
+
+/// Which named vehicle to start from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// [`Vehicle::paper`].
+    Paper,
+    /// [`Vehicle::crazyflie`].
+    Crazyflie,
+}
+
+/// The `[vehicle]` table: a preset and/or explicit parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Named starting point; without it every parameter must be given.
+    pub preset: Option<Preset>,
+    /// Drag model (required: it is never a silent default).
+    pub drag_model: DragModel,
+    /// Mass \[kg\].
+    pub mass: Option<f64>,
+    /// Gravity \[m/s²\].
+    pub gravity: Option<f64>,
+    /// Kx.
+    pub kx: Option<f64>,
+    /// Ky.
+    pub ky: Option<f64>,
+    /// Kz.
+    pub kz: Option<f64>,
+    /// Ixx \[kg·m²\].
+    pub ixx: Option<f64>,
+    /// Iyy \[kg·m²\].
+    pub iyy: Option<f64>,
+    /// Izz \[kg·m²\].
+    pub izz: Option<f64>,
+}
+
+/// The `[initial_error]` table, `x(0) − x*(0)`, each part defaulting to zero.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialError {
+    /// Position error \[m\].
+    pub position: [f64; 3],
+    /// Euler-angle error \[rad\].
+    pub attitude: [f64; 3],
+    /// Velocity error \[m/s\].
+    pub velocity: [f64; 3],
+    /// Euler-rate error \[rad/s\].
+    pub rates: [f64; 3],
+}
+
+/// The `[gains]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// Diagonal of K1.
+    pub k1: [f64; 6],
+    /// Diagonal of K2.
+    pub k2: [f64; 6],
+}
+
+/// `control` in `[simulation]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlKind {
+    /// Control evaluated at every RK4 stage.
+    Continuous,
+    /// Zero-order hold at `control_rate`.
+    Held,
+}
+
+/// The `[simulation]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    /// Duration \[s\].
+    pub duration: f64,
+    /// RK4 step \[s\].
+    pub step: f64,
+    /// How the control is applied.
+    pub control: ControlKind,
+    /// Control rate \[Hz\] for `held` (ignored for `continuous`).
+    pub control_rate: Option<f64>,
+    /// Metric sample interval \[s\].
+    pub sample_interval: f64,
+}
+
+/// The `[mismatch]` table: plant parameter = controller parameter × (1 + p/100).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Mismatch {
+    /// Mass change \[%\].
+    pub mass: f64,
+    /// Kx change \[%\].
+    pub kx: f64,
+    /// Ky change \[%\].
+    pub ky: f64,
+    /// Kz change \[%\].
+    pub kz: f64,
+    /// Ixx change \[%\].
+    pub ixx: f64,
+    /// Iyy change \[%\].
+    pub iyy: f64,
+    /// Izz change \[%\].
+    pub izz: f64,
+}
+
+impl Mismatch {
+    /// The entries as `(name, percent)`.
+    pub fn entries(&self) -> [(&'static str, f64); 7] {
+        [
+            ("mass", self.mass),
+            ("kx", self.kx),
+            ("ky", self.ky),
+            ("kz", self.kz),
+            ("ixx", self.ixx),
+            ("iyy", self.iyy),
+            ("izz", self.izz),
+        ]
+    }
+
+    /// Sets one entry by name; `false` if the name is unknown.
+    pub fn set(&mut self, name: &str, percent: f64) -> bool {
+        let slot = match name {
+            "mass" => &mut self.mass,
+            "kx" => &mut self.kx,
+            "ky" => &mut self.ky,
+            "kz" => &mut self.kz,
+            "ixx" => &mut self.ixx,
+            "iyy" => &mut self.iyy,
+            "izz" => &mut self.izz,
+            _ => return false,
+        };
+        *slot = percent;
+        true
+    }
+
+    /// Applies the changes to `v`.
+    pub fn apply(&self, v: &Vehicle) -> Vehicle {
+        let f = |p: f64| 1.0 + p / 100.0;
+        Vehicle {
+            mass: v.mass * f(self.mass),
+            kx: v.kx * f(self.kx),
+            ky: v.ky * f(self.ky),
+            kz: v.kz * f(self.kz),
+            ixx: v.ixx * f(self.ixx),
+            iyy: v.iyy * f(self.iyy),
+            izz: v.izz * f(self.izz),
+            ..*v
+        }
+    }
+}
+
+/// One scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, used for output file names (letters, digits, `-`, `_`).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The vehicle.
+    pub vehicle: VehicleSpec,
+    /// The position reference.
+    pub trajectory: Path,
+    /// Attitude setpoints.
+    #[serde(default)]
+    pub attitude: Attitude,
+    /// Initial error.
+    #[serde(default)]
+    pub initial_error: InitialError,
+    /// Gains.
+    pub gains: Gains,
+    /// Timing.
+    pub simulation: Simulation,
+    /// Plant-vs-controller parameter differences.
+    #[serde(default)]
+    pub mismatch: Mismatch,
+}
+
+/// How close a ratio must be to a whole number.
+const WHOLE: f64 = 1e-6;
+
+fn whole_multiple(ratio: f64) -> Option<usize> {
+    let r = ratio.round();
+    ((ratio - r).abs() <= WHOLE * ratio.max(1.0) && r >= 1.0).then_some(r as usize)
+}
+
+impl Scenario {
+    /// Parses TOML text; `path` names the source in messages.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text)
+            .map_err(|e| ScenarioError::Parse { path: path.into(), message: e.to_string() })?;
+        s.validate(path)?;
+        Ok(s)
+    }
+
+    /// Reads and validates a scenario file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ScenarioError::Io { path: p.clone(), source })?;
+        Self::from_toml(&text, &p)
+    }
+
+    /// The controller's vehicle (preset with overrides).
+    pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
+        let v = &self.vehicle;
+        let base = match v.preset {
+            Some(Preset::Paper) => Some(Vehicle::paper()),
+            Some(Preset::Crazyflie) => Some(Vehicle::crazyflie()),
+            None => None,
+        };
+        let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
+            o.or(b).ok_or_else(|| {
+                (format!("vehicle.{name}"), "missing (give it, or a `preset`)".to_string())
+            })
+        };
+        Ok(Vehicle {
+            mass: pick("mass", v.mass, base.map(|b| b.mass))?,
+            gravity: pick("gravity", v.gravity, base.map(|b| b.gravity))?,
+            kx: pick("kx", v.kx, base.map(|b| b.kx))?,
+            ky: pick("ky", v.ky, base.map(|b| b.ky))?,
+            kz: pick("kz", v.kz, base.map(|b| b.kz))?,
+            ixx: pick("ixx", v.ixx, base.map(|b| b.ixx))?,
+            iyy: pick("iyy", v.iyy, base.map(|b| b.iyy))?,
+            izz: pick("izz", v.izz, base.map(|b| b.izz))?,
+        })
+    }
+
+    /// Checks every value; the error names the field, the value and what is allowed.
+    pub fn validate(&self, path: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
+            path: path.into(),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if self.name.is_empty()
+            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(bad("name", format!("{:?}", self.name), "non-empty, of letters, digits, '-' and '_'"));
+        }
+        let vehicle = self.vehicle().map_err(|(f, a)| bad(&f, "none".into(), &a))?;
+        vehicle.check().map_err(|(f, v)| {
+            let allowed = if f.starts_with('k') { "finite and >= 0" } else { "finite and > 0" };
+            bad(&format!("vehicle.{f}"), v.to_string(), allowed)
+        })?;
+        self.trajectory
+            .check()
+            .map_err(|(f, v)| bad(&format!("trajectory.{f}"), v.to_string(), "finite (periods, durations > 0; semi-axes >= 0)"))?;
+        for (axis, sig) in [("roll", &self.attitude.roll), ("pitch", &self.attitude.pitch), ("yaw", &self.attitude.yaw)] {
+            sig.check()
+                .map_err(|(f, v)| bad(&format!("attitude.{axis}.{f}"), v.to_string(), "finite (period > 0)"))?;
+        }
+        let ie = &self.initial_error;
+        for (name, arr) in [("position", ie.position), ("attitude", ie.attitude), ("velocity", ie.velocity), ("rates", ie.rates)] {
+            for (i, v) in arr.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(bad(&format!("initial_error.{name}[{i}]"), v.to_string(), "finite"));
+                }
+            }
+        }
+        for (name, k) in [("k1", self.gains.k1), ("k2", self.gains.k2)] {
+            for (i, v) in k.iter().enumerate() {
+                if !(v.is_finite() && *v > 0.0) {
+                    return Err(bad(&format!("gains.{name}[{i}]"), v.to_string(), "finite and > 0"));
+                }
+            }
+        }
+        let s = &self.simulation;
+        if !(s.step.is_finite() && s.step > 0.0) {
+            return Err(bad("simulation.step", s.step.to_string(), "finite and > 0"));
+        }
+        if !(s.duration.is_finite() && s.duration > 0.0) {
+            return Err(bad("simulation.duration", s.duration.to_string(), "finite and > 0"));
+        }
+        if whole_multiple(s.duration / s.step).is_none() {
+            return Err(bad("simulation.duration", s.duration.to_string(), "a whole number (>= 1) of steps"));
+        }
+        if s.duration / s.step > 1e9 {
+            return Err(bad("simulation.duration", s.duration.to_string(), "at most 1e9 steps"));
+        }
+        if !(s.sample_interval.is_finite() && s.sample_interval > 0.0)
+            || whole_multiple(s.sample_interval / s.step).is_none()
+        {
+            return Err(bad("simulation.sample_interval", s.sample_interval.to_string(), "> 0 and a whole number of steps"));
+        }
+        if s.control == ControlKind::Held {
+            let rate = s.control_rate.ok_or_else(|| bad("simulation.control_rate", "none".into(), "given (Hz) when control = \"held\""))?;
+            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * s.step)).is_none() {
+                return Err(bad("simulation.control_rate", rate.to_string(), "> 0 Hz with a period that is a whole number of steps"));
+            }
+        }
+        for (name, p) in self.mismatch.entries() {
+            let drag = name.starts_with('k');
+            let ok = p.is_finite() && if drag { p >= -100.0 } else { p > -100.0 };
+            if !ok {
+                return Err(bad(&format!("mismatch.{name}"), p.to_string(), if drag { "finite and >= -100 (percent)" } else { "finite and > -100 (percent)" }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds the flight (call after [`Scenario::validate`]).
+    pub fn flight(&self) -> Result<PaperFlight, ScenarioError> {
+        let path = self.name.clone();
+        let invalid = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
+            path: path.clone(),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        let vehicle = self.vehicle().map_err(|(f, a)| invalid(&f, "none".into(), &a))?;
+        let drag: DragModel = self.vehicle.drag_model;
+        let model = PaperModel::new(vehicle, drag);
+        let plant = PaperModel::new(self.mismatch.apply(&vehicle), drag);
+        let controller = PaperController::new(
+            model,
+            Vector6::from(self.gains.k1),
+            Vector6::from(self.gains.k2),
+        )
+        .map_err(|e| invalid("gains", format!("{e}"), "finite and > 0"))?;
+        let ie = &self.initial_error;
+        let mut err = State::zeros();
+        for i in 0..3 {
+            err[i] = ie.position[i];
+            err[3 + i] = ie.attitude[i];
+            err[6 + i] = ie.velocity[i];
+            err[9 + i] = ie.rates[i];
+        }
+        let s = &self.simulation;
+        let step_count = |x: f64| whole_multiple(x / s.step).unwrap_or(1);
+        let control = match s.control {
+            ControlKind::Continuous => ControlMode::Continuous,
+            ControlKind::Held => ControlMode::Held {
+                steps_per_update: step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
+            },
+        };
+        Ok(PaperFlight {
+            plant,
+            controller,
+            reference: PaperReference { path: self.trajectory, attitude: self.attitude },
+            initial_error: err,
+            timing: Timing {
+                steps: step_count(s.duration),
+                step: s.step,
+                control,
+                steps_per_sample: step_count(s.sample_interval),
+            },
+        })
+    }
+}

@@ -1,0 +1,132 @@
+//! Closed-loop flights of the paper form against the closed-form error dynamics.
+//!
+//! With an exact model and continuous-time control the errors obey, per
+//! channel, ė₁ = −k₁e₁ + e₂, ė₂ = −k₂e₂ (ERRATA, eq. 30), so
+//! e₂(t) = e₂(0)e^{−k₂t} and
+//! e₁(t) = e₁(0)e^{−k₁t} + e₂(0)(e^{−k₂t} − e^{−k₁t})/(k₁ − k₂).
+//! The initial e₂(0) = x₂(0) − x₂*(0) = δv + K₁δp for a state offset (δp, δv).
+
+use flatloops::control::{PaperController, PaperReference};
+use flatloops::quadrotor::{PaperModel, State};
+use flatloops::trajectory::{Attitude, EllipseHelix, Path, Signal};
+use flatloops::{DragModel, Vehicle};
+use flatloops_sim::flight::{ControlMode, PaperFlight, Sample, Timing};
+use nalgebra::Vector6;
+
+fn unequal() -> Vehicle {
+    Vehicle { ixx: 8.0, iyy: 10.6, izz: 14.0, ..Vehicle::paper() }
+}
+
+fn reference() -> PaperReference {
+    PaperReference {
+        path: Path::Helix(EllipseHelix {
+            center: [1.0, -2.0],
+            semi_axes: [6.0, 3.0],
+            period: 15.0,
+            phase: 0.3,
+            climb_rate: 0.2,
+            start_height: 2.0,
+        }),
+        attitude: Attitude {
+            roll: Signal::Sine { offset: 0.0, amplitude: 0.2, period: 7.0, phase: 0.0 },
+            pitch: Signal::Sine { offset: 0.1, amplitude: 0.15, period: 5.0, phase: 1.0 },
+            yaw: Signal::Ramp { offset: 0.0, rate: 0.1 },
+        },
+    }
+}
+
+fn flight(k1: f64, k2: f64, err: State, control: ControlMode, h: f64, secs: f64) -> PaperFlight {
+    let model = PaperModel::new(unequal(), DragModel::Position);
+    let k1v = Vector6::from_fn(|i, _| k1 + 0.1 * i as f64);
+    let k2v = Vector6::from_fn(|i, _| k2 + 0.2 * i as f64);
+    PaperFlight {
+        plant: model,
+        controller: PaperController::new(model, k1v, k2v).unwrap(),
+        reference: reference(),
+        initial_error: err,
+        timing: Timing {
+            steps: (secs / h).round() as usize,
+            step: h,
+            control,
+            steps_per_sample: 1,
+        },
+    }
+}
+
+fn run(f: &PaperFlight) -> Vec<Sample> {
+    let mut v = Vec::new();
+    f.run(|s| v.push(*s)).unwrap();
+    v
+}
+
+#[test]
+fn zero_initial_error_stays_on_reference() {
+    let f = flight(2.0, 4.0, State::zeros(), ControlMode::Continuous, 1e-3, 20.0);
+    let max = run(&f)
+        .iter()
+        .map(|s| (s.x - s.x_ref).amax())
+        .fold(0.0, f64::max);
+    assert!(max <= 1e-9, "max deviation {max:e}");
+}
+
+#[test]
+fn initial_error_follows_closed_form() {
+    let mut err = State::zeros();
+    err.fixed_rows_mut::<6>(0).copy_from(&Vector6::new(0.5, -0.3, 0.2, 0.05, -0.04, 0.03));
+    err.fixed_rows_mut::<6>(6).copy_from(&Vector6::new(0.1, 0.0, -0.2, 0.02, 0.01, -0.03));
+    let f = flight(1.5, 3.0, err, ControlMode::Continuous, 1e-3, 10.0);
+    let k1 = f.controller.loops().k1();
+    let k2 = f.controller.loops().k2();
+    let e1_0 = err.fixed_rows::<6>(0).into_owned();
+    let e2_0 = err.fixed_rows::<6>(6).into_owned() + k1.component_mul(&e1_0);
+    let mut worst: f64 = 0.0;
+    for s in run(&f) {
+        for i in 0..6 {
+            let (a, b) = (k1[i], k2[i]);
+            let e1 = e1_0[i] * (-a * s.t).exp()
+                + e2_0[i] * ((-b * s.t).exp() - (-a * s.t).exp()) / (a - b);
+            worst = worst.max((s.x[i] - s.x_ref[i] - e1).abs());
+        }
+    }
+    assert!(worst <= 1e-8, "worst deviation from closed form {worst:e}");
+}
+
+#[test]
+fn held_control_deviation_shrinks_with_the_period() {
+    let mut err = State::zeros();
+    err[0] = 0.3;
+    err[1] = -0.2;
+    let h = 1e-4;
+    let base = run(&flight(2.0, 4.0, err, ControlMode::Continuous, h, 5.0));
+    let dev = |m: usize| {
+        let held = run(&flight(2.0, 4.0, err, ControlMode::Held { steps_per_update: m }, h, 5.0));
+        base.iter()
+            .zip(&held)
+            .map(|(a, b)| (a.x - b.x).amax())
+            .fold(0.0, f64::max)
+    };
+    let (d1, d2) = (dev(10), dev(20)); // control periods 1 ms and 2 ms
+    let ratio = d2 / d1;
+    assert!(d1 > 0.0 && (1.8..2.2).contains(&ratio), "d(1ms) = {d1:e}, d(2ms) = {d2:e}, ratio {ratio}");
+}
+
+#[test]
+fn ky_mismatch_moves_only_y_and_y_rate() {
+    let model = PaperModel::new(unequal(), DragModel::Position);
+    let mut plant = model;
+    plant.vehicle.ky *= 1.4;
+    let mut f = flight(2.0, 4.0, State::zeros(), ControlMode::Continuous, 1e-3, 20.0);
+    f.plant = plant;
+    f.controller = PaperController::new(model, *f.controller.loops().k1(), *f.controller.loops().k2()).unwrap();
+    let samples = run(&f);
+    let mut max = [0.0f64; 12];
+    for s in &samples {
+        for i in 0..12 {
+            max[i] = max[i].max((s.x[i] - s.x_ref[i]).abs());
+        }
+    }
+    assert!(max[1] > 1e-3 && max[7] > 1e-4, "y and y-rate must move: {max:?}");
+    for i in [0, 2, 3, 4, 5, 6, 8, 9, 10, 11] {
+        assert!(max[i] <= 1e-9, "x{} moved by {:e}", i + 1, max[i]);
+    }
+}
