@@ -9,3 +9,5 @@ pub mod metrics;
 pub mod output;
 pub mod reproduce;
 pub mod scenario;
+pub mod rng;
+pub mod wind;
