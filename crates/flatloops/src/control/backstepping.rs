@@ -1,0 +1,240 @@
+//! Backstepping for the four-input quadrotor: the classic recursive design
+//! (Krstić, Kanellakopoulos, Kokotović 1995; for quadrotors e.g. Bouabdallah
+//! and Siegwart 2005), position → velocity → thrust vector, then attitude →
+//! body rate → torque, each virtual control derived from a Lyapunov function
+//! that includes the cross terms (the paper's Remark 4 says successive loops
+//! replaces this design; this is the design, so the two can be measured).
+//!
+//! ## Translational part
+//!
+//! Frames: inertial z up (e3). With the nominal model
+//! `v̇ = a_T − g e3 + A(x)/m`, where `a_T = U1 R e3/m` is the thrust
+//! acceleration:
+//!
+//! ```text
+//! e1 = p − p_r                       V1 = ½|e1|²
+//! α1 = ṗ_r − K1 e1                   (virtual velocity)   ⇒ ė1 = −K1 e1 + e2
+//! e2 = v − α1,  α̇1 = p̈_r − K1 (v − ṗ_r)                  V2 = V1 + ½|e2|²
+//! a_T = g e3 − A(x)/m + α̇1 − e1 − K2 e2                  ⇒ ė2 = −e1 − K2 e2
+//! V̇2 = −e1ᵀK1e1 − e2ᵀK2e2
+//! ```
+//!
+//! The `− e1` term cancels the cross term `e1ᵀe2` of `V̇1`: this is what
+//! distinguishes backstepping from successive loops, whose second loop
+//! omits it. `a_T` is limited by the baseline rule (tilt, thrust bounds),
+//! `U1 = m a_T·R e3` and the attitude setpoint is `R_d` from `a_T/|a_T|`
+//! and ψ_r.
+//!
+//! ## Rotational part
+//!
+//! Body frame. `q_e = q_d⁻¹ ⊗ q` = (η, ε) with the sign chosen so η ≥ 0
+//! (shortest rotation), `ω_e = ω − w_d`, `w_d = RᵀR_d Ω_d`; then
+//! `ε̇ = ½(η ω_e + ε × ω_e)`, `V3 = 2(1 − η)`, `V̇3 = εᵀω_e`:
+//!
+//! ```text
+//! α3 = w_d − K3 ε                    (virtual body rate)   ⇒ V̇3 = −εᵀK3ε + εᵀe4
+//! e4 = ω − α3                                             V4 = V3 + ½|e4|²
+//! α̇3 = −ω_e × w_d + RᵀR_d Ω̇_d − K3 ε̇          (exact, along the measured state)
+//! τ  = ω × Jω + J (α̇3 − ε − K4 e4)                        ⇒ V̇4 = −εᵀK3ε − e4ᵀK4e4
+//! ```
+//!
+//! The setpoint's rate Ω_d and acceleration Ω̇_d are those of the
+//! reference's own attitude (from its jerk and snap,
+//! [`attitude_feed_forward`]), the usual hierarchical treatment: exact on
+//! the reference, a feed-forward off it. Full backstepping through the
+//! thrust direction would need `U̇1` (a dynamic extension); it is not done.
+//!
+//! ## Default gains (diagonals)
+//!
+//! | vehicle | K1 | K2 | K3 | K4 |
+//! |---|---|---|---|---|
+//! | paper 40 kg ([`BacksteppingSettings::paper`]) | 1.5, 1.5, 2 | 2.5, 2.5, 3 | 16 | 10 |
+//! | Crazyflie ([`BacksteppingSettings::crazyflie`]) | 2, 2, 3 | 2.5, 2.5, 4 | 40 | 25 |
+//!
+//! Units 1/s. Linearised, the translational error obeys
+//! `s² + (k1 + k2)s + k1k2 + 1` and the attitude error
+//! `s² + (k3/2 + k4)s + (k3k4 + 1)/2`, so these match the natural
+//! frequencies of the SE(3) defaults (≈ 2 and ≈ 9 rad/s on the paper
+//! vehicle, ≈ 2.5 and ≈ 22 rad/s on the Crazyflie).
+
+use super::baseline::{
+    attitude_feed_forward, attitude_from_thrust, check3, drag_accel, positive, rotation,
+    vehicle_ok, FlightLimits, SettingsError,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use crate::params::{DragModel, Vehicle};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Gains and limits of [`BacksteppingController`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct BacksteppingSettings {
+    /// Position gain K1 \[1/s\], > 0.
+    pub k1: [f64; 3],
+    /// Velocity gain K2 \[1/s\], > 0.
+    pub k2: [f64; 3],
+    /// Attitude gain K3 \[1/s\], > 0.
+    pub k3: [f64; 3],
+    /// Body-rate gain K4 \[1/s\], > 0.
+    pub k4: [f64; 3],
+    /// Nominal drag compensated in the translational part (`None`: none).
+    pub drag: Option<DragModel>,
+    /// Thrust and tilt limits.
+    pub limits: FlightLimits,
+}
+
+impl Default for BacksteppingSettings {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl BacksteppingSettings {
+    /// Gains for the paper's 40 kg vehicle (table in the module doc).
+    pub fn paper() -> Self {
+        Self {
+            k1: [1.5, 1.5, 2.0],
+            k2: [2.5, 2.5, 3.0],
+            k3: [16.0; 3],
+            k4: [10.0; 3],
+            drag: Some(DragModel::Position),
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// Gains for a Crazyflie-class vehicle (table in the module doc).
+    pub fn crazyflie() -> Self {
+        Self {
+            k1: [2.0, 2.0, 3.0],
+            k2: [2.5, 2.5, 4.0],
+            k3: [40.0; 3],
+            k4: [25.0; 3],
+            drag: Some(DragModel::Velocity),
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// Checks every gain (finite, > 0) and the limits.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        check3(["k1[0]", "k1[1]", "k1[2]"], self.k1, positive)?;
+        check3(["k2[0]", "k2[1]", "k2[2]"], self.k2, positive)?;
+        check3(["k3[0]", "k3[1]", "k3[2]"], self.k3, positive)?;
+        check3(["k4[0]", "k4[1]", "k4[2]"], self.k4, positive)?;
+        self.limits.validate()
+    }
+}
+
+/// Recursive backstepping controller (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BacksteppingController {
+    vehicle: Vehicle,
+    s: BacksteppingSettings,
+    j: Matrix3<f64>,
+}
+
+impl BacksteppingController {
+    /// A controller with the nominal model `vehicle` and `settings`.
+    pub fn new(vehicle: Vehicle, settings: BacksteppingSettings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        vehicle_ok(&vehicle)?;
+        Ok(Self {
+            vehicle,
+            s: settings,
+            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &BacksteppingSettings {
+        &self.s
+    }
+
+    /// The Lyapunov function `V4 = ½|e1|² + ½|e2|² + 2(1 − η) + ½|e4|²` at a
+    /// state, with the setpoint this controller would compute there.
+    pub fn lyapunov(&self, x: &RigidState, r: &FlatReference) -> f64 {
+        let o = self.evaluate(x, r);
+        0.5 * (o.e1.norm_squared() + o.e2.norm_squared() + o.e4.norm_squared())
+            + 2.0 * (1.0 - o.eta)
+    }
+
+    fn evaluate(&self, x: &RigidState, r: &FlatReference) -> Eval {
+        let v = &self.vehicle;
+        let (m, g) = (v.mass, v.gravity);
+        let p = &r.position.d;
+        let k1 = Vector3::from(self.s.k1);
+        let k2 = Vector3::from(self.s.k2);
+        let k3 = Vector3::from(self.s.k3);
+        let k4 = Vector3::from(self.s.k4);
+
+        // Translational backstepping.
+        let e1 = x.position - p[0];
+        let alpha1 = p[1] - k1.component_mul(&e1);
+        let e2 = x.velocity - alpha1;
+        let alpha1_dot = p[2] - k1.component_mul(&(x.velocity - p[1]));
+        let mut a = Vector3::new(0.0, 0.0, g) + alpha1_dot - e1 - k2.component_mul(&e2);
+        if let Some(model) = self.s.drag {
+            a -= drag_accel(v, model, &x.position, &x.velocity);
+        }
+        let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
+        let rot = rotation(x);
+        let thrust =
+            self.s
+                .limits
+                .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
+
+        // Attitude setpoint and its feed-forward motion.
+        let rd = attitude_from_thrust(&(a / a.norm()), r.yaw[0]);
+        let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
+        let ff = attitude_feed_forward(r, v, self.s.drag);
+        let rtrd = rot.transpose() * rd;
+        let w_d = rtrd * ff.omega;
+
+        // Rotational backstepping.
+        let qe = qd.inverse() * x.attitude;
+        let sgn = if qe.w >= 0.0 { 1.0 } else { -1.0 };
+        let eta = sgn * qe.w;
+        let eps = Vector3::new(qe.i, qe.j, qe.k) * sgn;
+        let w_e = x.omega - w_d;
+        let alpha3 = w_d - k3.component_mul(&eps);
+        let e4 = x.omega - alpha3;
+        let eps_dot = (w_e * eta + eps.cross(&w_e)) * 0.5;
+        let alpha3_dot = -w_e.cross(&w_d) + rtrd * ff.omega_dot - k3.component_mul(&eps_dot);
+        let jw = self.j * x.omega;
+        let torque = x.omega.cross(&jw) + self.j * (alpha3_dot - eps - k4.component_mul(&e4));
+        Eval {
+            command: Command {
+                wrench: Wrench { thrust, torque },
+                limited,
+            },
+            e1,
+            e2,
+            eps,
+            eta,
+            e4,
+        }
+    }
+}
+
+/// One evaluation: the command and the backstepping errors.
+struct Eval {
+    command: Command,
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    #[allow(dead_code)]
+    eps: Vector3<f64>,
+    eta: f64,
+    e4: Vector3<f64>,
+}
+
+impl FlightController for BacksteppingController {
+    fn name(&self) -> &'static str {
+        "backstepping"
+    }
+
+    fn reset(&mut self) {}
+
+    fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+        self.evaluate(x, r).command
+    }
+}

@@ -1,0 +1,436 @@
+//! Pieces shared by the baseline flight controllers ([`pid`](super::pid),
+//! [`se3`](super::se3), [`backstepping`](super::backstepping)): thrust and
+//! tilt limits, the desired attitude from a thrust direction and a yaw, the
+//! feed-forward body rate and angular acceleration of a flat reference, and
+//! the typed settings error.
+//!
+//! Frames: inertial z up, gravity along −z; `R` rotates body vectors into
+//! the inertial frame; body rates are in the body frame.
+//!
+//! ## Thrust-vector limiting rule
+//!
+//! A controller asks for a thrust acceleration `a` (the inertial vector
+//! `U1·R e3 / m`). Before it is turned into an attitude it is limited, in
+//! this order (PX4's priority: altitude before horizontal motion):
+//!
+//! 1. the vertical component is clamped to
+//!    `[thrust_min_ratio·g, thrust_max_ratio·g]` (zero or negative thrust is
+//!    never commanded);
+//! 2. the horizontal part is scaled down so that the tilt of `a` from the
+//!    vertical is at most `tilt_max`;
+//! 3. the horizontal part is scaled down so that `|a| ≤ thrust_max_ratio·g`.
+//!
+//! Step 2 sets [`Limited::tilt`], steps 1 and 3 set [`Limited::thrust`]. The
+//! collective thrust finally sent is clamped to
+//! `[thrust_min_ratio, thrust_max_ratio]·m·g` as well. Nothing is ever NaN.
+
+use super::flight::{FlatReference, Limited, RigidState};
+use crate::math::{sin_cos, sqrt};
+use crate::params::{DragModel, Vehicle};
+use nalgebra::{Matrix3, Vector3};
+
+/// A setting outside its allowed range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("setting `{field}` = {value} is out of range: allowed {allowed}")]
+pub struct SettingsError {
+    /// The setting's name, as in the settings struct (`"kp_pos[2]"`).
+    pub field: &'static str,
+    /// The offending value.
+    pub value: f64,
+    /// The allowed range, in words.
+    pub allowed: &'static str,
+}
+
+/// `Ok` if `v` is finite and > 0, else a [`SettingsError`] naming `field`.
+pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), SettingsError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SettingsError {
+            field,
+            value: v,
+            allowed: "finite and > 0",
+        })
+    }
+}
+
+/// `Ok` if `v` is finite and ≥ 0, else a [`SettingsError`] naming `field`.
+pub(crate) fn non_negative(field: &'static str, v: f64) -> Result<(), SettingsError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SettingsError {
+            field,
+            value: v,
+            allowed: "finite and >= 0",
+        })
+    }
+}
+
+/// Rejects a nominal vehicle that fails [`Vehicle::check`].
+pub(crate) fn vehicle_ok(v: &Vehicle) -> Result<(), SettingsError> {
+    v.check().map_err(|(field, value)| SettingsError {
+        field,
+        value,
+        allowed: "finite; mass, gravity, inertia > 0; drag >= 0",
+    })
+}
+
+/// Checks each of three gains with `check`, naming them `names[i]`.
+pub(crate) fn check3(
+    names: [&'static str; 3],
+    v: [f64; 3],
+    check: fn(&'static str, f64) -> Result<(), SettingsError>,
+) -> Result<(), SettingsError> {
+    for i in 0..3 {
+        check(names[i], v[i])?;
+    }
+    Ok(())
+}
+
+/// Thrust and tilt limits of a flight controller, relative to the nominal
+/// weight `m·g` so one setting fits every vehicle size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct FlightLimits {
+    /// Largest tilt of the commanded thrust from the vertical \[rad\],
+    /// in (0, π/2). Default 45° (PX4's `MPC_TILTMAX_AIR`).
+    pub tilt_max: f64,
+    /// Smallest collective thrust as a fraction of m·g, in (0, 1).
+    /// Default 0.1.
+    pub thrust_min_ratio: f64,
+    /// Largest collective thrust as a multiple of m·g, > 1. Default 2
+    /// (thrust-to-weight 2).
+    pub thrust_max_ratio: f64,
+}
+
+impl Default for FlightLimits {
+    fn default() -> Self {
+        Self {
+            tilt_max: core::f64::consts::FRAC_PI_4,
+            thrust_min_ratio: 0.1,
+            thrust_max_ratio: 2.0,
+        }
+    }
+}
+
+impl FlightLimits {
+    /// Checks the ranges stated on each field.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if !(self.tilt_max.is_finite()
+            && self.tilt_max > 0.0
+            && self.tilt_max < core::f64::consts::FRAC_PI_2)
+        {
+            return Err(SettingsError {
+                field: "limits.tilt_max",
+                value: self.tilt_max,
+                allowed: "in (0, pi/2) rad",
+            });
+        }
+        if !(self.thrust_min_ratio.is_finite()
+            && self.thrust_min_ratio > 0.0
+            && self.thrust_min_ratio < 1.0)
+        {
+            return Err(SettingsError {
+                field: "limits.thrust_min_ratio",
+                value: self.thrust_min_ratio,
+                allowed: "in (0, 1)",
+            });
+        }
+        if !(self.thrust_max_ratio.is_finite() && self.thrust_max_ratio > 1.0) {
+            return Err(SettingsError {
+                field: "limits.thrust_max_ratio",
+                value: self.thrust_max_ratio,
+                allowed: "finite and > 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// Applies the limiting rule of the module doc to a thrust acceleration
+    /// `a` \[m/s²\] for gravity `g`; returns the limited vector and which limits
+    /// were active.
+    pub fn limit_thrust_accel(&self, a: Vector3<f64>, g: f64) -> (Vector3<f64>, Limited) {
+        let mut lim = Limited::default();
+        let a_min = self.thrust_min_ratio * g;
+        let a_max = self.thrust_max_ratio * g;
+        let mut out = a;
+        // Non-finite requests (they cannot come from finite states) become hover.
+        if !(out[0].is_finite() && out[1].is_finite() && out[2].is_finite()) {
+            lim.thrust = true;
+            return (Vector3::new(0.0, 0.0, g), lim);
+        }
+        if out[2] < a_min {
+            out[2] = a_min;
+            lim.thrust = true;
+        } else if out[2] > a_max {
+            out[2] = a_max;
+            lim.thrust = true;
+        }
+        let h = sqrt(out[0] * out[0] + out[1] * out[1]);
+        let (s, c) = sin_cos(self.tilt_max);
+        let h_tilt = out[2] * s / c;
+        let mut h_new = h;
+        if h > h_tilt {
+            h_new = h_tilt;
+            lim.tilt = true;
+        }
+        let h_thrust = sqrt((a_max * a_max - out[2] * out[2]).max(0.0));
+        if h_new > h_thrust {
+            h_new = h_thrust;
+            lim.thrust = true;
+        }
+        if h_new < h {
+            let k = h_new / h;
+            out[0] *= k;
+            out[1] *= k;
+        }
+        (out, lim)
+    }
+
+    /// Clamps a collective thrust \[N\] to the limits for mass `m` and
+    /// gravity `g`, setting `lim.thrust` when it clamps.
+    pub fn clamp_thrust(&self, thrust: f64, m: f64, g: f64, lim: &mut Limited) -> f64 {
+        let lo = self.thrust_min_ratio * m * g;
+        let hi = self.thrust_max_ratio * m * g;
+        if !thrust.is_finite() || thrust < lo {
+            lim.thrust = true;
+            lo
+        } else if thrust > hi {
+            lim.thrust = true;
+            hi
+        } else {
+            thrust
+        }
+    }
+}
+
+/// The aerodynamic acceleration `A/m` the controller's model predicts at a
+/// position `p` and velocity `v`: `−K·p/m` or `−K·v/m` by drag model.
+pub fn drag_accel(
+    vehicle: &Vehicle,
+    drag: DragModel,
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> Vector3<f64> {
+    let k = Vector3::from(vehicle.drag()) / vehicle.mass;
+    match drag {
+        DragModel::Position => -k.component_mul(p),
+        DragModel::Velocity => -k.component_mul(v),
+    }
+}
+
+/// `vee` of the skew-symmetric part of `m`: for `m = [w]×` it returns `w`.
+#[inline]
+pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        0.5 * (m[(2, 1)] - m[(1, 2)]),
+        0.5 * (m[(0, 2)] - m[(2, 0)]),
+        0.5 * (m[(1, 0)] - m[(0, 1)]),
+    )
+}
+
+/// The desired attitude for a thrust direction `b3` (unit, inertial) and
+/// yaw `psi` (Lee et al. 2010): `b1c = [cos ψ, sin ψ, 0]`,
+/// `b2 = b3 × b1c / |b3 × b1c|`, `b1 = b2 × b3`, `R = [b1 b2 b3]`.
+/// Well defined for every tilt below 90°, which the tilt limit guarantees.
+pub fn attitude_from_thrust(b3: &Vector3<f64>, psi: f64) -> Matrix3<f64> {
+    let (s, c) = sin_cos(psi);
+    let b1c = Vector3::new(c, s, 0.0);
+    let b2 = b3.cross(&b1c);
+    let n = b2.norm();
+    let b2 = if n > 1e-9 { b2 / n } else { Vector3::y() };
+    let b1 = b2.cross(b3);
+    Matrix3::from_columns(&[b1, b2, *b3])
+}
+
+/// A vector and its first two time derivatives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Vjet {
+    v: Vector3<f64>,
+    d1: Vector3<f64>,
+    d2: Vector3<f64>,
+}
+
+impl Vjet {
+    fn cross(&self, o: &Vjet) -> Vjet {
+        Vjet {
+            v: self.v.cross(&o.v),
+            d1: self.d1.cross(&o.v) + self.v.cross(&o.d1),
+            d2: self.d2.cross(&o.v) + self.d1.cross(&o.d1) * 2.0 + self.v.cross(&o.d2),
+        }
+    }
+
+    /// u = v/|v| with r = |v|: r' = u·v', u' = (v' − u r')/r,
+    /// r'' = u'·v' + u·v'', u'' = (v'' − 2u' r' − u r'')/r.
+    fn normalize(&self) -> Vjet {
+        let r = self.v.norm();
+        let u = self.v / r;
+        let r1 = u.dot(&self.d1);
+        let u1 = (self.d1 - u * r1) / r;
+        let r2 = u1.dot(&self.d1) + u.dot(&self.d2);
+        let u2 = (self.d2 - u1 * (2.0 * r1) - u * r2) / r;
+        Vjet {
+            v: u,
+            d1: u1,
+            d2: u2,
+        }
+    }
+}
+
+/// The reference's own attitude and its feed-forward body rate and angular
+/// acceleration, from the reference alone (differential flatness, Mellinger
+/// and Kumar 2011).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeFeedForward {
+    /// R_r = [b1 b2 b3] of the reference thrust direction and yaw.
+    pub rotation: Matrix3<f64>,
+    /// Ω_r = vee(R_rᵀ Ṙ_r), body frame of R_r \[rad/s\].
+    pub omega: Vector3<f64>,
+    /// Ω̇_r = vee(R_rᵀ R̈_r − Ω̂_r²) \[rad/s²\].
+    pub omega_dot: Vector3<f64>,
+}
+
+/// The feed-forward of a flat reference: the thrust acceleration along the
+/// reference `a_r = p̈_r + g e3 − A_r/m` (with the nominal drag at the
+/// reference, or none), its derivatives from the reference's jerk and snap,
+/// then R_r from `a_r/|a_r|` and the yaw, and Ω_r, Ω̇_r by differentiating
+/// R_r exactly.
+pub fn attitude_feed_forward(
+    r: &FlatReference,
+    vehicle: &Vehicle,
+    drag: Option<DragModel>,
+) -> AttitudeFeedForward {
+    let p = &r.position.d;
+    let mut a = Vjet {
+        v: p[2] + Vector3::new(0.0, 0.0, vehicle.gravity),
+        d1: p[3],
+        d2: p[4],
+    };
+    if let Some(model) = drag {
+        let k = Vector3::from(vehicle.drag()) / vehicle.mass;
+        let o = match model {
+            DragModel::Position => 0,
+            DragModel::Velocity => 1,
+        };
+        a.v += k.component_mul(&p[o]);
+        a.d1 += k.component_mul(&p[o + 1]);
+        a.d2 += k.component_mul(&p[o + 2]);
+    }
+    // Keep the direction defined even for a reference in free fall.
+    if a.v.norm() < 1e-9 * vehicle.gravity {
+        a.v = Vector3::new(0.0, 0.0, 1e-9 * vehicle.gravity);
+    }
+    let b3 = a.normalize();
+    let (s, c) = sin_cos(r.yaw[0]);
+    let (w1, w2) = (r.yaw[1], r.yaw[2]);
+    let b1c = Vjet {
+        v: Vector3::new(c, s, 0.0),
+        d1: Vector3::new(-s, c, 0.0) * w1,
+        d2: Vector3::new(-s, c, 0.0) * w2 - Vector3::new(c, s, 0.0) * (w1 * w1),
+    };
+    let b2 = b3.cross(&b1c).normalize();
+    let b1 = b2.cross(&b3);
+    let rot = Matrix3::from_columns(&[b1.v, b2.v, b3.v]);
+    let rot1 = Matrix3::from_columns(&[b1.d1, b2.d1, b3.d1]);
+    let rot2 = Matrix3::from_columns(&[b1.d2, b2.d2, b3.d2]);
+    let rt = rot.transpose();
+    let omega_hat = rt * rot1;
+    let omega = vee(&omega_hat);
+    let omega_dot = vee(&(rt * rot2 - omega_hat * omega_hat));
+    AttitudeFeedForward {
+        rotation: rot,
+        omega,
+        omega_dot,
+    }
+}
+
+/// The rotation matrix of a state's attitude (body → inertial).
+#[inline]
+pub fn rotation(x: &RigidState) -> Matrix3<f64> {
+    *x.attitude.to_rotation_matrix().matrix()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::{EllipseHelix, Reference};
+
+    fn reference(t: f64) -> FlatReference {
+        let h = EllipseHelix {
+            center: [0.0, 0.0],
+            semi_axes: [2.0, 1.5],
+            period: 4.0,
+            phase: 0.3,
+            climb_rate: 0.2,
+            start_height: 1.0,
+        };
+        let w = 0.7;
+        FlatReference {
+            position: h.jet(t),
+            yaw: [
+                0.5 * (w * t).sin(),
+                0.5 * w * (w * t).cos(),
+                -0.5 * w * w * (w * t).sin(),
+                0.0,
+                0.0,
+            ],
+        }
+    }
+
+    /// Ω_r and Ω̇_r against central differences of R_r(t).
+    #[test]
+    fn feed_forward_matches_finite_differences() {
+        let v = Vehicle::paper();
+        for drag in [None, Some(DragModel::Position), Some(DragModel::Velocity)] {
+            for &t in &[0.0, 0.7, 2.9] {
+                let h = 1e-5;
+                let f = |t: f64| attitude_feed_forward(&reference(t), &v, drag);
+                let (m, p, c) = (f(t - h), f(t + h), f(t));
+                let rdot = (p.rotation - m.rotation) / (2.0 * h);
+                let omega_fd = vee(&(c.rotation.transpose() * rdot));
+                assert!((omega_fd - c.omega).norm() < 1e-7, "{omega_fd} {}", c.omega);
+                let od_fd = (p.omega - m.omega) / (2.0 * h);
+                assert!(
+                    (od_fd - c.omega_dot).norm() < 1e-6,
+                    "{od_fd} {}",
+                    c.omega_dot
+                );
+                // R_r is a rotation.
+                let e = c.rotation.transpose() * c.rotation - Matrix3::identity();
+                assert!(e.norm() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn limiting_rule() {
+        let l = FlightLimits::default();
+        let g = 10.0;
+        // Inside: untouched.
+        let (a, lim) = l.limit_thrust_accel(Vector3::new(1.0, 2.0, 10.0), g);
+        assert_eq!(a, Vector3::new(1.0, 2.0, 10.0));
+        assert_eq!(lim, Limited::default());
+        // Free fall request: vertical clamped to the minimum, tilt kept ≤ 45°.
+        let (a, lim) = l.limit_thrust_accel(Vector3::new(5.0, 0.0, -3.0), g);
+        assert_eq!(a[2], 1.0);
+        assert!(a[0] <= 1.0 + 1e-12 && lim.thrust && lim.tilt);
+        // Far sideways: tilt limit.
+        let (a, lim) = l.limit_thrust_accel(Vector3::new(100.0, 0.0, 10.0), g);
+        assert!((a[0] - 10.0).abs() < 1e-9 && lim.tilt);
+        // Non-finite: hover, flagged.
+        let (a, lim) = l.limit_thrust_accel(Vector3::new(f64::NAN, 0.0, 10.0), g);
+        assert_eq!(a, Vector3::new(0.0, 0.0, g));
+        assert!(lim.thrust);
+    }
+
+    #[test]
+    fn limits_validate_names_field() {
+        let bad = FlightLimits {
+            tilt_max: 2.0,
+            ..Default::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "limits.tilt_max");
+    }
+}

@@ -1,0 +1,314 @@
+//! Cascaded PID in the PX4 style (`mc_pos_control` → `mc_att_control` →
+//! `mc_rate_control`), in SI units.
+//!
+//! ## Law
+//!
+//! Frames: inertial z up (e3), `R` body → inertial, ω in the body frame.
+//! Five loops, outermost first:
+//!
+//! ```text
+//! position P      v_sp = ṗ_r + K_pp∘(p_r − p)                clamped to vel_max_xy, vel_max_z
+//! velocity PID    e_v  = v_sp − v
+//!                 a_sp = p̈_r + K_vp∘e_v + I_v + K_vd∘(p̈_r − v̇̂)
+//!                 I_v += K_vi∘e_v·dt   (only while the last command was not limited; |I_v,i| ≤ vel_i_max)
+//! thrust vector   a = a_sp + g e3 → limited by the baseline rule (tilt ≤ tilt_max, thrust bounds)
+//!                 U1 = m|a|,  R_d = [b1 b2 b3] from b3 = a/|a| and ψ_r
+//! attitude P      q_e = q⁻¹ ⊗ q_d,  ω_sp = K_att∘(2 sgn(q_e,w) q_e,xyz) + Rᵀe3·ψ̇_r   clamped to rate_max
+//! rate PID        e_ω = ω_sp − ω
+//!                 α = K_ωp∘e_ω + I_ω − K_ωd∘ω̇̂,   τ = J α
+//!                 I_ω += K_ωi∘e_ω·dt   (|I_ω,i| ≤ rate_i_max)
+//! ```
+//!
+//! `v̇̂`, `ω̇̂` are backward differences of the measured velocity and rate,
+//! low-passed at `d_cutoff_hz`. As in PX4 the loops know the hover thrust
+//! (here `m g` of the nominal model) but no drag and no gyroscopic term;
+//! the velocity loop's D acts on the velocity error rate (with the
+//! reference acceleration) so it does not fight the acceleration
+//! feed-forward, and PX4's yaw-weighted attitude error is replaced by the
+//! plain quaternion error. The rate loop outputs an angular acceleration,
+//! scaled by the nominal inertia, so the gains are vehicle-size free.
+//!
+//! Anti-windup: each integrator is clamped to its bound, and the velocity
+//! integrator freezes while the thrust vector is limited (conditional
+//! integration).
+//!
+//! ## Default gains
+//!
+//! | vehicle | K_pp | K_vp | K_vi | K_vd | K_att | K_ωp | K_ωi | K_ωd |
+//! |---|---|---|---|---|---|---|---|---|
+//! | paper 40 kg ([`PidSettings::paper`]) | 1.5 | 3, 3, 4 | 1, 1, 2 | 0.2, 0.2, 0 | 8, 8, 4 | 30, 30, 15 | 5, 5, 3 | 0.3, 0.3, 0 |
+//! | Crazyflie ([`PidSettings::crazyflie`]) | 2 | 4, 4, 5 | 2, 2, 3 | 0.2, 0.2, 0 | 10, 10, 5 | 50, 50, 25 | 10, 10, 5 | 0.5, 0.5, 0 |
+//!
+//! Units: K_pp 1/s, K_vp 1/s, K_vi 1/s², K_vd –, K_att 1/s, K_ωp 1/s,
+//! K_ωi 1/s², K_ωd –. The ratios follow PX4's defaults (position ≈ ½
+//! velocity bandwidth, attitude ≈ ¼ rate bandwidth); the velocity limits
+//! are PX4's `MPC_XY_VEL_MAX` = 12 m/s and 3 m/s vertically; `rate_max`
+//! is PX4's 220°/s (roll, pitch) and 200°/s (yaw) on the paper vehicle and
+//! 600/300°/s on the Crazyflie.
+
+use super::baseline::{
+    attitude_from_thrust, check3, non_negative, positive, vehicle_ok, FlightLimits, SettingsError,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use crate::math::{exp, sqrt};
+use crate::params::Vehicle;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Gains and limits of [`PidController`] (units in the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct PidSettings {
+    /// Position P gain K_pp per axis \[1/s\], > 0.
+    pub pos_p: [f64; 3],
+    /// Velocity P gain K_vp \[1/s\], > 0.
+    pub vel_p: [f64; 3],
+    /// Velocity I gain K_vi \[1/s²\], ≥ 0.
+    pub vel_i: [f64; 3],
+    /// Velocity D gain K_vd \[–\], ≥ 0.
+    pub vel_d: [f64; 3],
+    /// Bound on each velocity integrator \[m/s²\], ≥ 0.
+    pub vel_i_max: f64,
+    /// Horizontal speed limit of the velocity setpoint \[m/s\], > 0.
+    pub vel_max_xy: f64,
+    /// Vertical speed limit of the velocity setpoint \[m/s\], > 0.
+    pub vel_max_z: f64,
+    /// Attitude P gain K_att per body axis \[1/s\], > 0.
+    pub att_p: [f64; 3],
+    /// Body-rate setpoint limit per axis \[rad/s\], > 0.
+    pub rate_max: [f64; 3],
+    /// Rate P gain K_ωp \[1/s\], > 0.
+    pub rate_p: [f64; 3],
+    /// Rate I gain K_ωi \[1/s²\], ≥ 0.
+    pub rate_i: [f64; 3],
+    /// Rate D gain K_ωd \[–\], ≥ 0.
+    pub rate_d: [f64; 3],
+    /// Bound on each rate integrator \[rad/s²\], ≥ 0.
+    pub rate_i_max: f64,
+    /// Cut-off of the derivative low-pass filters \[Hz\], > 0.
+    pub d_cutoff_hz: f64,
+    /// Thrust and tilt limits.
+    pub limits: FlightLimits,
+}
+
+impl Default for PidSettings {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl PidSettings {
+    /// Gains for the paper's 40 kg vehicle (table in the module doc).
+    pub fn paper() -> Self {
+        Self {
+            pos_p: [1.5; 3],
+            vel_p: [3.0, 3.0, 4.0],
+            vel_i: [1.0, 1.0, 2.0],
+            vel_d: [0.2, 0.2, 0.0],
+            vel_i_max: 2.0,
+            vel_max_xy: 12.0,
+            vel_max_z: 3.0,
+            att_p: [8.0, 8.0, 4.0],
+            rate_max: [3.84, 3.84, 3.49],
+            rate_p: [30.0, 30.0, 15.0],
+            rate_i: [5.0, 5.0, 3.0],
+            rate_d: [0.3, 0.3, 0.0],
+            rate_i_max: 5.0,
+            d_cutoff_hz: 30.0,
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// Gains for a Crazyflie-class vehicle (table in the module doc).
+    pub fn crazyflie() -> Self {
+        Self {
+            pos_p: [2.0; 3],
+            vel_p: [4.0, 4.0, 5.0],
+            vel_i: [2.0, 2.0, 3.0],
+            vel_d: [0.2, 0.2, 0.0],
+            vel_i_max: 2.0,
+            vel_max_xy: 12.0,
+            vel_max_z: 3.0,
+            att_p: [10.0, 10.0, 5.0],
+            rate_max: [10.47, 10.47, 5.24],
+            rate_p: [50.0, 50.0, 25.0],
+            rate_i: [10.0, 10.0, 5.0],
+            rate_d: [0.5, 0.5, 0.0],
+            rate_i_max: 20.0,
+            d_cutoff_hz: 50.0,
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// Checks every gain and bound (ranges on the fields) and the limits.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        check3(["pos_p[0]", "pos_p[1]", "pos_p[2]"], self.pos_p, positive)?;
+        check3(["vel_p[0]", "vel_p[1]", "vel_p[2]"], self.vel_p, positive)?;
+        check3(
+            ["vel_i[0]", "vel_i[1]", "vel_i[2]"],
+            self.vel_i,
+            non_negative,
+        )?;
+        check3(
+            ["vel_d[0]", "vel_d[1]", "vel_d[2]"],
+            self.vel_d,
+            non_negative,
+        )?;
+        non_negative("vel_i_max", self.vel_i_max)?;
+        positive("vel_max_xy", self.vel_max_xy)?;
+        positive("vel_max_z", self.vel_max_z)?;
+        check3(["att_p[0]", "att_p[1]", "att_p[2]"], self.att_p, positive)?;
+        check3(
+            ["rate_max[0]", "rate_max[1]", "rate_max[2]"],
+            self.rate_max,
+            positive,
+        )?;
+        check3(
+            ["rate_p[0]", "rate_p[1]", "rate_p[2]"],
+            self.rate_p,
+            positive,
+        )?;
+        check3(
+            ["rate_i[0]", "rate_i[1]", "rate_i[2]"],
+            self.rate_i,
+            non_negative,
+        )?;
+        check3(
+            ["rate_d[0]", "rate_d[1]", "rate_d[2]"],
+            self.rate_d,
+            non_negative,
+        )?;
+        non_negative("rate_i_max", self.rate_i_max)?;
+        positive("d_cutoff_hz", self.d_cutoff_hz)?;
+        self.limits.validate()
+    }
+}
+
+/// The loops' memory: integrators and derivative filters.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct PidMemory {
+    vel_int: Vector3<f64>,
+    rate_int: Vector3<f64>,
+    prev: Option<(Vector3<f64>, Vector3<f64>)>,
+    acc_filt: Vector3<f64>,
+    omega_dot_filt: Vector3<f64>,
+    limited: bool,
+}
+
+/// PX4-style cascaded PID (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PidController {
+    vehicle: Vehicle,
+    s: PidSettings,
+    j: Matrix3<f64>,
+    mem: PidMemory,
+}
+
+impl PidController {
+    /// A controller with the nominal model `vehicle` and `settings`.
+    pub fn new(vehicle: Vehicle, settings: PidSettings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        vehicle_ok(&vehicle)?;
+        Ok(Self {
+            vehicle,
+            s: settings,
+            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
+            mem: PidMemory::default(),
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &PidSettings {
+        &self.s
+    }
+
+    /// The velocity and rate integrators `(I_v, I_ω)`.
+    pub fn integrators(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.mem.vel_int, self.mem.rate_int)
+    }
+}
+
+fn clamp_abs(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    v.map(|c| c.clamp(-max, max))
+}
+
+impl FlightController for PidController {
+    fn name(&self) -> &'static str {
+        "pid"
+    }
+
+    fn reset(&mut self) {
+        self.mem = PidMemory::default();
+    }
+
+    fn control(&mut self, _t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+        let s = &self.s;
+        let (m, g) = (self.vehicle.mass, self.vehicle.gravity);
+        let p = &r.position.d;
+        let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
+
+        // Derivative estimates (zero on the first step).
+        let alpha = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+        if let Some((v_prev, w_prev)) = self.mem.prev {
+            if dt > 0.0 {
+                let acc = (x.velocity - v_prev) / dt;
+                let wd = (x.omega - w_prev) / dt;
+                self.mem.acc_filt += (acc - self.mem.acc_filt) * alpha;
+                self.mem.omega_dot_filt += (wd - self.mem.omega_dot_filt) * alpha;
+            }
+        }
+        self.mem.prev = Some((x.velocity, x.omega));
+
+        // Position P with velocity feed-forward, speed-limited.
+        let mut v_sp = p[1] + Vector3::from(s.pos_p).component_mul(&(p[0] - x.position));
+        let h = sqrt(v_sp[0] * v_sp[0] + v_sp[1] * v_sp[1]);
+        if h > s.vel_max_xy {
+            v_sp[0] *= s.vel_max_xy / h;
+            v_sp[1] *= s.vel_max_xy / h;
+        }
+        v_sp[2] = v_sp[2].clamp(-s.vel_max_z, s.vel_max_z);
+
+        // Velocity PID with acceleration feed-forward.
+        let e_v = v_sp - x.velocity;
+        if !self.mem.limited {
+            self.mem.vel_int += Vector3::from(s.vel_i).component_mul(&e_v) * dt;
+        }
+        self.mem.vel_int = clamp_abs(self.mem.vel_int, s.vel_i_max);
+        let a_sp = p[2]
+            + Vector3::from(s.vel_p).component_mul(&e_v)
+            + self.mem.vel_int
+            + Vector3::from(s.vel_d).component_mul(&(p[2] - self.mem.acc_filt));
+
+        // Thrust vector → thrust and attitude setpoint.
+        let (a, mut limited) = s
+            .limits
+            .limit_thrust_accel(a_sp + Vector3::new(0.0, 0.0, g), g);
+        let an = a.norm();
+        let thrust = s.limits.clamp_thrust(m * an, m, g, &mut limited);
+        let rd = attitude_from_thrust(&(a / an), r.yaw[0]);
+        let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
+        self.mem.limited = limited.thrust || limited.tilt;
+
+        // Attitude P on the quaternion error, yaw-rate feed-forward.
+        let qe = x.attitude.inverse() * qd;
+        let sgn = if qe.w >= 0.0 { 2.0 } else { -2.0 };
+        let e_q = Vector3::new(qe.i, qe.j, qe.k) * sgn;
+        let e3_body = x.attitude.inverse_transform_vector(&Vector3::z());
+        let mut w_sp = Vector3::from(s.att_p).component_mul(&e_q) + e3_body * r.yaw[1];
+        for i in 0..3 {
+            w_sp[i] = w_sp[i].clamp(-s.rate_max[i], s.rate_max[i]);
+        }
+
+        // Rate PID, D on the measurement.
+        let e_w = w_sp - x.omega;
+        self.mem.rate_int += Vector3::from(s.rate_i).component_mul(&e_w) * dt;
+        self.mem.rate_int = clamp_abs(self.mem.rate_int, s.rate_i_max);
+        let alpha_cmd = Vector3::from(s.rate_p).component_mul(&e_w) + self.mem.rate_int
+            - Vector3::from(s.rate_d).component_mul(&self.mem.omega_dot_filt);
+        let torque = self.j * alpha_cmd;
+        Command {
+            wrench: Wrench { thrust, torque },
+            limited,
+        }
+    }
+}

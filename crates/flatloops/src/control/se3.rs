@@ -1,0 +1,179 @@
+//! Geometric tracking control on SE(3): T. Lee, M. Leok, N. H. McClamroch,
+//! "Geometric tracking control of a quadrotor UAV on SE(3)", IEEE CDC 2010,
+//! with the feed-forward body rate taken from the reference's jerk and
+//! snap, as RotorPy (`rotorpy/controllers/quadrotor_control.py`, `SE3Control`)
+//! and the Crazyflie firmware (`src/modules/src/controller/controller_lee.c`)
+//! fly it.
+//!
+//! ## Law
+//!
+//! Frames: inertial z up (e3), `R` body → inertial, Ω in the body frame.
+//! With `e_p = p − p_r`, `e_v = v − ṗ_r` and the controller's nominal model
+//! (mass m, inertia J, optional drag acceleration `A/m`):
+//!
+//! ```text
+//! a_c  = −k_p∘e_p − k_v∘e_v + p̈_r + g e3 − A(x)/m      (limited: baseline rule)
+//! U1   = m a_c · R e3                                  (clamped to the thrust limits)
+//! b3c  = a_c/|a_c|,  R_c = [b2c × b3c, b2c, b3c],  b2c ∝ b3c × [cos ψ_r, sin ψ_r, 0]
+//! e_R  = ½ vee(R_cᵀR − RᵀR_c),   e_Ω = Ω − RᵀR_c Ω_d
+//! τ    = J(−k_R∘e_R − k_Ω∘e_Ω) + Ω × JΩ − J(Ω̂ RᵀR_c Ω_d − RᵀR_c Ω̇_d)
+//! ```
+//!
+//! Lee's gains multiply forces and torques; here they are per unit mass and
+//! per unit inertia (RotorPy's convention), so `k_p` is in 1/s², `k_R` in 1/s².
+//! Ω_d and Ω̇_d are the body rate and angular acceleration of the
+//! reference's own attitude R_r (from `p⃛_r`, `p⁗_r` and the yaw
+//! derivatives, see [`attitude_feed_forward`]); this is exact when the
+//! vehicle is on the reference and a feed-forward otherwise.
+//!
+//! ## Default gains
+//!
+//! | vehicle | k_p (x, y, z) | k_v (x, y, z) | k_R | k_Ω | source |
+//! |---|---|---|---|---|---|
+//! | Crazyflie ([`Se3Settings::crazyflie`]) | 6.5, 6.5, 15 | 4, 4, 9 | 544 | 46.64 | RotorPy's Crazyflie defaults |
+//! | paper 40 kg ([`Se3Settings::paper`]) | 4, 4, 6 | 4, 4, 5 | 100 | 20 | chosen here: attitude ω_n = 10 rad/s, ζ = 1, keeping torques inside a thrust-to-weight-2 vehicle's authority |
+//!
+//! Drag compensation uses the model named in the settings (`None` turns it
+//! off, as in Lee et al.).
+
+use super::baseline::{
+    attitude_feed_forward, attitude_from_thrust, check3, drag_accel, positive, rotation, vee,
+    vehicle_ok, FlightLimits, SettingsError,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use crate::params::{DragModel, Vehicle};
+use nalgebra::{Matrix3, Vector3};
+
+/// Gains and limits of [`Se3Controller`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct Se3Settings {
+    /// Position gain k_p per axis \[1/s²\], > 0.
+    pub kp: [f64; 3],
+    /// Velocity gain k_v per axis \[1/s\], > 0.
+    pub kv: [f64; 3],
+    /// Attitude gain k_R per body axis \[1/s²\], > 0.
+    pub kr: [f64; 3],
+    /// Rate gain k_Ω per body axis \[1/s\], > 0.
+    pub kw: [f64; 3],
+    /// Nominal drag compensated in the position loop (`None`: none).
+    pub drag: Option<DragModel>,
+    /// Thrust and tilt limits.
+    pub limits: FlightLimits,
+}
+
+impl Default for Se3Settings {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl Se3Settings {
+    /// Gains for the paper's 40 kg vehicle (table in the module doc).
+    pub fn paper() -> Self {
+        Self {
+            kp: [4.0, 4.0, 6.0],
+            kv: [4.0, 4.0, 5.0],
+            kr: [100.0; 3],
+            kw: [20.0; 3],
+            drag: Some(DragModel::Position),
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// RotorPy's gains for the Crazyflie (table in the module doc).
+    pub fn crazyflie() -> Self {
+        Self {
+            kp: [6.5, 6.5, 15.0],
+            kv: [4.0, 4.0, 9.0],
+            kr: [544.0; 3],
+            kw: [46.64; 3],
+            drag: Some(DragModel::Velocity),
+            limits: FlightLimits::default(),
+        }
+    }
+
+    /// Checks every gain (finite, > 0) and the limits.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        check3(["kp[0]", "kp[1]", "kp[2]"], self.kp, positive)?;
+        check3(["kv[0]", "kv[1]", "kv[2]"], self.kv, positive)?;
+        check3(["kr[0]", "kr[1]", "kr[2]"], self.kr, positive)?;
+        check3(["kw[0]", "kw[1]", "kw[2]"], self.kw, positive)?;
+        self.limits.validate()
+    }
+}
+
+/// Lee–Leok–McClamroch geometric controller (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Se3Controller {
+    vehicle: Vehicle,
+    s: Se3Settings,
+    j: Matrix3<f64>,
+}
+
+impl Se3Controller {
+    /// A controller with the nominal model `vehicle` and `settings`.
+    pub fn new(vehicle: Vehicle, settings: Se3Settings) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        vehicle_ok(&vehicle)?;
+        Ok(Self {
+            vehicle,
+            s: settings,
+            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Se3Settings {
+        &self.s
+    }
+}
+
+impl FlightController for Se3Controller {
+    fn name(&self) -> &'static str {
+        "se3"
+    }
+
+    fn reset(&mut self) {}
+
+    fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+        let v = &self.vehicle;
+        let (m, g) = (v.mass, v.gravity);
+        let p = &r.position.d;
+        let e_p = x.position - p[0];
+        let e_v = x.velocity - p[1];
+        let kp = Vector3::from(self.s.kp);
+        let kv = Vector3::from(self.s.kv);
+        let mut a =
+            -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
+        if let Some(model) = self.s.drag {
+            a -= drag_accel(v, model, &x.position, &x.velocity);
+        }
+        let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
+        let rot = rotation(x);
+        let thrust =
+            self.s
+                .limits
+                .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
+
+        let b3c = a / a.norm();
+        let rc = attitude_from_thrust(&b3c, r.yaw[0]);
+        let ff = attitude_feed_forward(r, v, self.s.drag);
+        let e_r = vee(&(rc.transpose() * rot - rot.transpose() * rc)) * 0.5;
+        let rtrc = rot.transpose() * rc;
+        let w_d = rtrc * ff.omega;
+        let wd_dot = rtrc * ff.omega_dot;
+        let e_w = x.omega - w_d;
+        let kr = Vector3::from(self.s.kr);
+        let kw = Vector3::from(self.s.kw);
+        let jw = self.j * x.omega;
+        let torque = self.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
+            + x.omega.cross(&jw)
+            - self.j * (x.omega.cross(&w_d) - wd_dot);
+        Command {
+            wrench: Wrench { thrust, torque },
+            limited,
+        }
+    }
+}
