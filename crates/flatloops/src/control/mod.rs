@@ -3,6 +3,7 @@
 
 pub mod backstepping;
 pub mod baseline;
+pub mod flatness;
 pub mod flight;
 pub mod paper;
 pub mod pid;
