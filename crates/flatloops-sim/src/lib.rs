@@ -11,3 +11,4 @@ pub mod reproduce;
 pub mod scenario;
 pub mod rng;
 pub mod wind;
+pub mod sensors;
