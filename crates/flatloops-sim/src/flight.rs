@@ -195,16 +195,27 @@ impl PaperFlight {
                     &x,
                     h,
                 )?,
-                ControlMode::Held { .. } => {
-                    rk4_step(&mut |tt, xx: &State| self.derivative(tt, xx, &held), t, &x, h)?
-                }
+                ControlMode::Held { .. } => rk4_step(
+                    &mut |tt, xx: &State| self.derivative(tt, xx, &held),
+                    t,
+                    &x,
+                    h,
+                )?,
             };
             if let Some(what) = bad_state(&next) {
-                return Err(FlightError::Diverged { t: t + h, what, state: to_array(&x) });
+                return Err(FlightError::Diverged {
+                    t: t + h,
+                    what,
+                    state: to_array(&x),
+                });
             }
             x = next;
         }
-        Ok(FlightSummary { metrics, lyapunov: lyap, final_state: x })
+        Ok(FlightSummary {
+            metrics,
+            lyapunov: lyap,
+            final_state: x,
+        })
     }
 
     fn sample(
@@ -237,7 +248,11 @@ impl PaperFlight {
 }
 
 fn singular(t: f64, x: &State) -> FlightError {
-    FlightError::Singular { t, theta: x[4], state: to_array(x) }
+    FlightError::Singular {
+        t,
+        theta: x[4],
+        state: to_array(x),
+    }
 }
 
 fn to_array(x: &State) -> [f64; 12] {

@@ -75,7 +75,15 @@ pub struct Lyapunov {
     cert: Verdict,
 }
 
-/// Whether one Lyapunov function met its claimed decay along a flight.
+/// A verdict judges the transient: the samples from t = 0 until V first falls
+/// below this fraction of V(0) (the errors have shrunk a hundredfold). After
+/// that, round-off and the zero-order hold of a digital controller leave an
+/// error floor that no exponential bound describes, and a ratio would only
+/// measure that floor. A flight whose V never gets there is judged whole.
+pub const VERDICT_WINDOW: f64 = 1e-4;
+
+/// Whether one Lyapunov function met its claimed decay along a flight
+/// (over the transient, see [`VERDICT_WINDOW`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Verdict {
     /// The decay rate claimed or proven: V(t) ≤ V(0)·e^{−rate·t}.
@@ -88,6 +96,10 @@ pub struct Verdict {
     pub max_bound_ratio: f64,
     /// The first sample time at which the bound failed.
     pub first_violation: Option<f64>,
+    /// V(t)/V(0) at that sample.
+    pub violation_level: Option<f64>,
+    /// The time the transient ended (V < [`VERDICT_WINDOW`]·V(0)), if it did.
+    pub judged_until: Option<f64>,
 }
 
 /// Both verdicts of a flight.
@@ -107,12 +119,21 @@ impl Verdict {
             derivative_held: true,
             max_bound_ratio: 0.0,
             first_violation: None,
+            violation_level: None,
+            judged_until: None,
         }
     }
 
     fn add(&mut self, t: f64, v0: f64, v: f64, v_dot: f64) {
         const REL: f64 = 1e-6;
         const ABS: f64 = 1e-24;
+        if self.judged_until.is_some() {
+            return;
+        }
+        if v0 > 0.0 && v < VERDICT_WINDOW * v0 {
+            self.judged_until = Some(t);
+            return;
+        }
         if v_dot + self.rate * v > REL * (v_dot.abs() + self.rate * v) + ABS {
             self.derivative_held = false;
         }
@@ -131,6 +152,7 @@ impl Verdict {
         if ratio > 1.0 + REL && self.bound_held {
             self.bound_held = false;
             self.first_violation = Some(t);
+            self.violation_level = (v0 > 0.0).then(|| v / v0);
         }
     }
 }
@@ -166,6 +188,9 @@ impl Lyapunov {
 
     /// The verdicts so far.
     pub fn report(&self) -> LyapunovReport {
-        LyapunovReport { paper: self.paper, certificate: self.cert }
+        LyapunovReport {
+            paper: self.paper,
+            certificate: self.cert,
+        }
     }
 }

@@ -51,9 +51,16 @@ pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
     let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
     let mut metrics = crate::metrics::Metrics::new();
     let l = flight.controller.loops();
-    let cert = flatloops::lyapunov::Certificate::new(l.k1(), l.k2(), flatloops::lyapunov::Certificate::<6>::DEFAULT_FRACTION)
-        .expect("validated gains");
-    let mut lyap = crate::metrics::Lyapunov::new(flatloops::lyapunov::paper_claimed_rate(l.k1(), l.k2()), cert.rate);
+    let cert = flatloops::lyapunov::Certificate::new(
+        l.k1(),
+        l.k2(),
+        flatloops::lyapunov::Certificate::<6>::DEFAULT_FRACTION,
+    )
+    .expect("validated gains");
+    let mut lyap = crate::metrics::Lyapunov::new(
+        flatloops::lyapunov::paper_claimed_rate(l.k1(), l.k2()),
+        cert.rate,
+    );
     let res = flight.run(|s| {
         samples.push(*s);
         metrics.add(s);
@@ -85,11 +92,19 @@ pub fn time_series_csv(r: &FlightResult) -> String {
         let _ = write!(out, ",u{i}");
     }
     out.push_str(",v_paper,v_paper_dot,v_paper_bound,v_cert,v_cert_dot,v_cert_bound\n");
-    let (v0p, v0c) = r.samples.first().map_or((0.0, 0.0), |s| (s.v_paper, s.v_cert));
+    let (v0p, v0c) = r
+        .samples
+        .first()
+        .map_or((0.0, 0.0), |s| (s.v_paper, s.v_cert));
     let (rp, rc) = (r.lyapunov.paper.rate, r.lyapunov.certificate.rate);
     for s in &r.samples {
         let _ = write!(out, "{}", s.t);
-        for v in s.x.iter().chain(s.x_ref.iter()).chain(s.x_virt.iter()).chain(s.u.iter()) {
+        for v in
+            s.x.iter()
+                .chain(s.x_ref.iter())
+                .chain(s.x_virt.iter())
+                .chain(s.u.iter())
+        {
             let _ = write!(out, ",{v:e}");
         }
         let _ = writeln!(
@@ -139,8 +154,13 @@ pub fn summary_json(r: &FlightResult) -> String {
     let vehicle = sc.vehicle().unwrap_or_default();
     let sim = &sc.simulation;
     let (control, rate) = match sim.control {
-        crate::scenario::ControlKind::Continuous => ("continuous (control evaluated at every RK4 stage)", None),
-        crate::scenario::ControlKind::Held => ("held (zero-order hold at the control rate)", sim.control_rate),
+        crate::scenario::ControlKind::Continuous => {
+            ("continuous (control evaluated at every RK4 stage)", None)
+        }
+        crate::scenario::ControlKind::Held => (
+            "held (zero-order hold at the control rate)",
+            sim.control_rate,
+        ),
     };
     let summary = Summary {
         name: &sc.name,
@@ -178,7 +198,9 @@ pub fn summary_json(r: &FlightResult) -> String {
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
 pub fn write_flight(dir: &Path, r: &FlightResult) -> std::io::Result<[PathBuf; 2]> {
     let csv = dir.join("flights").join(format!("{}.csv", r.scenario.name));
-    let json = dir.join("flights").join(format!("{}.json", r.scenario.name));
+    let json = dir
+        .join("flights")
+        .join(format!("{}.json", r.scenario.name));
     write_atomic(&csv, time_series_csv(r).as_bytes())?;
     write_atomic(&json, summary_json(r).as_bytes())?;
     Ok([csv, json])

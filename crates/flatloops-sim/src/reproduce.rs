@@ -36,15 +36,42 @@ pub struct Table3Spec {
 
 /// The built-in copies of `scenarios/paper/*.toml`.
 pub const BUILTIN: &[(&str, &str)] = &[
-    ("reproduce.toml", include_str!("../../../scenarios/paper/reproduce.toml")),
-    ("test1.toml", include_str!("../../../scenarios/paper/test1.toml")),
-    ("test2.toml", include_str!("../../../scenarios/paper/test2.toml")),
-    ("test3.toml", include_str!("../../../scenarios/paper/test3.toml")),
-    ("test4.toml", include_str!("../../../scenarios/paper/test4.toml")),
-    ("test5.toml", include_str!("../../../scenarios/paper/test5.toml")),
-    ("test6.toml", include_str!("../../../scenarios/paper/test6.toml")),
-    ("test7.toml", include_str!("../../../scenarios/paper/test7.toml")),
-    ("test8.toml", include_str!("../../../scenarios/paper/test8.toml")),
+    (
+        "reproduce.toml",
+        include_str!("../../../scenarios/paper/reproduce.toml"),
+    ),
+    (
+        "test1.toml",
+        include_str!("../../../scenarios/paper/test1.toml"),
+    ),
+    (
+        "test2.toml",
+        include_str!("../../../scenarios/paper/test2.toml"),
+    ),
+    (
+        "test3.toml",
+        include_str!("../../../scenarios/paper/test3.toml"),
+    ),
+    (
+        "test4.toml",
+        include_str!("../../../scenarios/paper/test4.toml"),
+    ),
+    (
+        "test5.toml",
+        include_str!("../../../scenarios/paper/test5.toml"),
+    ),
+    (
+        "test6.toml",
+        include_str!("../../../scenarios/paper/test6.toml"),
+    ),
+    (
+        "test7.toml",
+        include_str!("../../../scenarios/paper/test7.toml"),
+    ),
+    (
+        "test8.toml",
+        include_str!("../../../scenarios/paper/test8.toml"),
+    ),
 ];
 
 /// Every flight of the experiment, loaded and validated, before anything runs.
@@ -63,8 +90,10 @@ fn read(dir: Option<&Path>, name: &str) -> Result<(String, String), ScenarioErro
     match dir {
         Some(d) => {
             let p = d.join(name);
-            let text = std::fs::read_to_string(&p)
-                .map_err(|source| ScenarioError::Io { path: p.display().to_string(), source })?;
+            let text = std::fs::read_to_string(&p).map_err(|source| ScenarioError::Io {
+                path: p.display().to_string(),
+                source,
+            })?;
             Ok((p.display().to_string(), text))
         }
         None => BUILTIN
@@ -73,7 +102,10 @@ fn read(dir: Option<&Path>, name: &str) -> Result<(String, String), ScenarioErro
             .map(|(n, t)| (format!("<built-in scenarios/paper/{n}>"), t.to_string()))
             .ok_or_else(|| ScenarioError::Io {
                 path: name.into(),
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "not a built-in scenario"),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "not a built-in scenario",
+                ),
             }),
     }
 }
@@ -83,13 +115,19 @@ impl Experiment {
     /// (or the built-in copies), validating all of them.
     pub fn load(dir: Option<&Path>) -> Result<Self, ScenarioError> {
         let (path, text) = read(dir, "reproduce.toml")?;
-        let spec: ReproduceSpec = toml::from_str(&text)
-            .map_err(|e| ScenarioError::Parse { path: path.clone(), message: e.to_string() })?;
+        let spec: ReproduceSpec = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
         let load = |name: &str| {
             let (p, t) = read(dir, name)?;
             Scenario::from_toml(&t, &p)
         };
-        let table2 = spec.table2.iter().map(|n| load(n)).collect::<Result<Vec<_>, _>>()?;
+        let table2 = spec
+            .table2
+            .iter()
+            .map(|n| load(n))
+            .collect::<Result<Vec<_>, _>>()?;
         let base = load(&spec.table3.base)?;
         let mut table3 = Vec::new();
         for &p in &spec.table3.percent {
@@ -103,26 +141,45 @@ impl Experiment {
                 });
             }
             s.name = format!("table3_{}_{}", spec.table3.parameter, format_percent(p));
-            s.description = format!("{} with the plant's {} {:+}% off the controller's", base.name, spec.table3.parameter, p);
+            s.description = format!(
+                "{} with the plant's {} {:+}% off the controller's",
+                base.name, spec.table3.parameter, p
+            );
             s.validate(&path)?;
             table3.push((p, s));
         }
-        Ok(Self { table2, table3, parameter: spec.table3.parameter })
+        Ok(Self {
+            table2,
+            table3,
+            parameter: spec.table3.parameter,
+        })
     }
 
     /// Flies every flight (in parallel) and returns the results in order:
     /// Table II rows, then Table III rows.
     pub fn run(&self) -> Result<Reproduction, ScenarioError> {
-        let all: Vec<&Scenario> = self.table2.iter().chain(self.table3.iter().map(|(_, s)| s)).collect();
-        let flights = all.par_iter().map(|s| fly(s)).collect::<Result<Vec<_>, _>>()?;
+        let all: Vec<&Scenario> = self
+            .table2
+            .iter()
+            .chain(self.table3.iter().map(|(_, s)| s))
+            .collect();
+        let flights = all
+            .par_iter()
+            .map(|s| fly(s))
+            .collect::<Result<Vec<_>, _>>()?;
         let rows = |fs: &[FlightResult], label: &dyn Fn(usize) -> String| {
-            fs.iter().enumerate().map(|(i, f)| (label(i), f.metrics.rmse)).collect::<Vec<_>>()
+            fs.iter()
+                .enumerate()
+                .map(|(i, f)| (label(i), f.metrics.rmse))
+                .collect::<Vec<_>>()
         };
         let n2 = self.table2.len();
         let first = &self.table2[0].simulation;
         let control = match first.control {
             crate::scenario::ControlKind::Continuous => "continuous-time control".to_string(),
-            crate::scenario::ControlKind::Held => format!("control held at {} Hz", first.control_rate.unwrap_or(0.0)),
+            crate::scenario::ControlKind::Held => {
+                format!("control held at {} Hz", first.control_rate.unwrap_or(0.0))
+            }
         };
         let note = format!(
             "Exact model unless stated; RK4 step {} s, {control}; RMSE over samples every {} s, both ends included; \
@@ -136,12 +193,19 @@ impl Experiment {
             notes: vec![note.clone()],
         };
         let table3 = RmseTable {
-            title: format!("Table III — tracking RMSE × 10⁻³, plant {} off the controller's", self.parameter),
+            title: format!(
+                "Table III — tracking RMSE × 10⁻³, plant {} off the controller's",
+                self.parameter
+            ),
             label: format!("Δ{} %", self.parameter),
             rows: rows(&flights[n2..], &|i| format_percent(self.table3[i].0)),
             notes: vec![note],
         };
-        Ok(Reproduction { table2, table3, flights })
+        Ok(Reproduction {
+            table2,
+            table3,
+            flights,
+        })
     }
 }
 

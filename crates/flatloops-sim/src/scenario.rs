@@ -272,8 +272,10 @@ fn whole_multiple(ratio: f64) -> Option<usize> {
 impl Scenario {
     /// Parses TOML text; `path` names the source in messages.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text)
-            .map_err(|e| ScenarioError::Parse { path: path.into(), message: e.to_string() })?;
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
         s.validate(path)?;
         Ok(s)
     }
@@ -281,8 +283,10 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Io { path: p.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: p.clone(),
+            source,
+        })?;
         Self::from_toml(&text, &p)
     }
 
@@ -296,7 +300,10 @@ impl Scenario {
         };
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
             o.or(b).ok_or_else(|| {
-                (format!("vehicle.{name}"), "missing (give it, or a `preset`)".to_string())
+                (
+                    format!("vehicle.{name}"),
+                    "missing (give it, or a `preset`)".to_string(),
+                )
             })
         };
         Ok(Vehicle {
@@ -320,34 +327,73 @@ impl Scenario {
             allowed: allowed.into(),
         };
         if self.name.is_empty()
-            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
-            return Err(bad("name", format!("{:?}", self.name), "non-empty, of letters, digits, '-' and '_'"));
+            return Err(bad(
+                "name",
+                format!("{:?}", self.name),
+                "non-empty, of letters, digits, '-' and '_'",
+            ));
         }
-        let vehicle = self.vehicle().map_err(|(f, a)| bad(&f, "none".into(), &a))?;
+        let vehicle = self
+            .vehicle()
+            .map_err(|(f, a)| bad(&f, "none".into(), &a))?;
         vehicle.check().map_err(|(f, v)| {
-            let allowed = if f.starts_with('k') { "finite and >= 0" } else { "finite and > 0" };
+            let allowed = if f.starts_with('k') {
+                "finite and >= 0"
+            } else {
+                "finite and > 0"
+            };
             bad(&format!("vehicle.{f}"), v.to_string(), allowed)
         })?;
-        self.trajectory
-            .check()
-            .map_err(|(f, v)| bad(&format!("trajectory.{f}"), v.to_string(), "finite (periods, durations > 0; semi-axes >= 0)"))?;
-        for (axis, sig) in [("roll", &self.attitude.roll), ("pitch", &self.attitude.pitch), ("yaw", &self.attitude.yaw)] {
-            sig.check()
-                .map_err(|(f, v)| bad(&format!("attitude.{axis}.{f}"), v.to_string(), "finite (period > 0)"))?;
+        self.trajectory.check().map_err(|(f, v)| {
+            bad(
+                &format!("trajectory.{f}"),
+                v.to_string(),
+                "finite (periods, durations > 0; semi-axes >= 0)",
+            )
+        })?;
+        for (axis, sig) in [
+            ("roll", &self.attitude.roll),
+            ("pitch", &self.attitude.pitch),
+            ("yaw", &self.attitude.yaw),
+        ] {
+            sig.check().map_err(|(f, v)| {
+                bad(
+                    &format!("attitude.{axis}.{f}"),
+                    v.to_string(),
+                    "finite (period > 0)",
+                )
+            })?;
         }
         let ie = &self.initial_error;
-        for (name, arr) in [("position", ie.position), ("attitude", ie.attitude), ("velocity", ie.velocity), ("rates", ie.rates)] {
+        for (name, arr) in [
+            ("position", ie.position),
+            ("attitude", ie.attitude),
+            ("velocity", ie.velocity),
+            ("rates", ie.rates),
+        ] {
             for (i, v) in arr.iter().enumerate() {
                 if !v.is_finite() {
-                    return Err(bad(&format!("initial_error.{name}[{i}]"), v.to_string(), "finite"));
+                    return Err(bad(
+                        &format!("initial_error.{name}[{i}]"),
+                        v.to_string(),
+                        "finite",
+                    ));
                 }
             }
         }
         for (name, k) in [("k1", self.gains.k1), ("k2", self.gains.k2)] {
             for (i, v) in k.iter().enumerate() {
                 if !(v.is_finite() && *v > 0.0) {
-                    return Err(bad(&format!("gains.{name}[{i}]"), v.to_string(), "finite and > 0"));
+                    return Err(bad(
+                        &format!("gains.{name}[{i}]"),
+                        v.to_string(),
+                        "finite and > 0",
+                    ));
                 }
             }
         }
@@ -356,30 +402,65 @@ impl Scenario {
             return Err(bad("simulation.step", s.step.to_string(), "finite and > 0"));
         }
         if !(s.duration.is_finite() && s.duration > 0.0) {
-            return Err(bad("simulation.duration", s.duration.to_string(), "finite and > 0"));
+            return Err(bad(
+                "simulation.duration",
+                s.duration.to_string(),
+                "finite and > 0",
+            ));
         }
         if whole_multiple(s.duration / s.step).is_none() {
-            return Err(bad("simulation.duration", s.duration.to_string(), "a whole number (>= 1) of steps"));
+            return Err(bad(
+                "simulation.duration",
+                s.duration.to_string(),
+                "a whole number (>= 1) of steps",
+            ));
         }
         if s.duration / s.step > 1e9 {
-            return Err(bad("simulation.duration", s.duration.to_string(), "at most 1e9 steps"));
+            return Err(bad(
+                "simulation.duration",
+                s.duration.to_string(),
+                "at most 1e9 steps",
+            ));
         }
         if !(s.sample_interval.is_finite() && s.sample_interval > 0.0)
             || whole_multiple(s.sample_interval / s.step).is_none()
         {
-            return Err(bad("simulation.sample_interval", s.sample_interval.to_string(), "> 0 and a whole number of steps"));
+            return Err(bad(
+                "simulation.sample_interval",
+                s.sample_interval.to_string(),
+                "> 0 and a whole number of steps",
+            ));
         }
         if s.control == ControlKind::Held {
-            let rate = s.control_rate.ok_or_else(|| bad("simulation.control_rate", "none".into(), "given (Hz) when control = \"held\""))?;
-            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * s.step)).is_none() {
-                return Err(bad("simulation.control_rate", rate.to_string(), "> 0 Hz with a period that is a whole number of steps"));
+            let rate = s.control_rate.ok_or_else(|| {
+                bad(
+                    "simulation.control_rate",
+                    "none".into(),
+                    "given (Hz) when control = \"held\"",
+                )
+            })?;
+            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * s.step)).is_none()
+            {
+                return Err(bad(
+                    "simulation.control_rate",
+                    rate.to_string(),
+                    "> 0 Hz with a period that is a whole number of steps",
+                ));
             }
         }
         for (name, p) in self.mismatch.entries() {
             let drag = name.starts_with('k');
             let ok = p.is_finite() && if drag { p >= -100.0 } else { p > -100.0 };
             if !ok {
-                return Err(bad(&format!("mismatch.{name}"), p.to_string(), if drag { "finite and >= -100 (percent)" } else { "finite and > -100 (percent)" }));
+                return Err(bad(
+                    &format!("mismatch.{name}"),
+                    p.to_string(),
+                    if drag {
+                        "finite and >= -100 (percent)"
+                    } else {
+                        "finite and > -100 (percent)"
+                    },
+                ));
             }
         }
         Ok(())
@@ -394,7 +475,9 @@ impl Scenario {
             value,
             allowed: allowed.into(),
         };
-        let vehicle = self.vehicle().map_err(|(f, a)| invalid(&f, "none".into(), &a))?;
+        let vehicle = self
+            .vehicle()
+            .map_err(|(f, a)| invalid(&f, "none".into(), &a))?;
         let drag: DragModel = self.vehicle.drag_model;
         let model = PaperModel::new(vehicle, drag);
         let plant = PaperModel::new(self.mismatch.apply(&vehicle), drag);
@@ -423,7 +506,10 @@ impl Scenario {
         Ok(PaperFlight {
             plant,
             controller,
-            reference: PaperReference { path: self.trajectory, attitude: self.attitude },
+            reference: PaperReference {
+                path: self.trajectory,
+                attitude: self.attitude,
+            },
             initial_error: err,
             timing: Timing {
                 steps: step_count(s.duration),

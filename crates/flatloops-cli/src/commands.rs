@@ -1,0 +1,92 @@
+//! The subcommands: each loads and validates everything first (so bad input
+//! writes nothing), then runs, writes and prints.
+
+use crate::Failure;
+use flatloops_sim::output::{fly, write_atomic, write_flight, FlightResult};
+use flatloops_sim::reproduce::Experiment;
+use flatloops_sim::scenario::Scenario;
+use std::path::Path;
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
+    move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
+}
+
+/// Writes a flight's files and reports how it ended.
+fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure> {
+    write_flight(out, r).map_err(io(out))?;
+    Ok(r.error
+        .as_ref()
+        .map(|e| format!("flight `{}` stopped: {e}", r.scenario.name)))
+}
+
+/// `flatloops reproduce`.
+pub fn reproduce(out: &Path, scenarios: Option<&Path>) -> Result<(), Failure> {
+    let exp = Experiment::load(scenarios).map_err(|e| Failure::Usage(e.to_string()))?;
+    let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
+    let mut stopped = Vec::new();
+    for f in &rep.flights {
+        stopped.extend(finish_flight(out, f)?);
+    }
+    for (name, table) in [("table2", &rep.table2), ("table3", &rep.table3)] {
+        let md = out.join(format!("{name}.md"));
+        write_atomic(&md, table.markdown().as_bytes()).map_err(io(&md))?;
+        let csv = out.join(format!("{name}.csv"));
+        write_atomic(&csv, table.csv().as_bytes()).map_err(io(&csv))?;
+        println!("{}", table.text());
+    }
+    print_verdicts(&rep.flights);
+    println!("wrote {}", out.display());
+    if stopped.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Run(stopped.join("\n")))
+    }
+}
+
+/// `flatloops run`.
+pub fn run(scenario: &Path, out: &Path) -> Result<(), Failure> {
+    let sc = Scenario::load(scenario).map_err(|e| Failure::Usage(e.to_string()))?;
+    let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
+    let stopped = finish_flight(out, &r)?;
+    let m = &r.metrics;
+    println!("{}: {}", sc.name, sc.description);
+    println!("{:>6} {:>14} {:>14}", "state", "RMSE", "RMSE vs x*");
+    for i in 0..12 {
+        let virt = if i >= 6 {
+            format!("{:14.6e}", m.rmse_virtual[i - 6])
+        } else {
+            String::new()
+        };
+        println!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
+    }
+    print_verdicts(std::slice::from_ref(&r));
+    println!("wrote {}", out.display());
+    match stopped {
+        None => Ok(()),
+        Some(m) => Err(Failure::Run(m)),
+    }
+}
+
+fn print_verdicts(flights: &[FlightResult]) {
+    println!("Lyapunov: paper V against eq. (38) | certificate V_c against its proven rate");
+    for f in flights {
+        let l = &f.lyapunov;
+        let verdict = |held: bool| if held { "held" } else { "FAILED" };
+        let bound =
+            |v: &flatloops_sim::metrics::Verdict| match (v.first_violation, v.violation_level) {
+                (None, _) => "held".to_string(),
+                (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
+                (Some(t), None) => format!("FAILED from t = {t:.2} s"),
+            };
+        println!(
+            "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
+            f.scenario.name,
+            bound(&l.paper),
+            l.paper.max_bound_ratio,
+            verdict(l.paper.derivative_held),
+            l.certificate.rate,
+            bound(&l.certificate),
+            verdict(l.certificate.derivative_held),
+        );
+    }
+}

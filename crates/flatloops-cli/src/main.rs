@@ -1,0 +1,71 @@
+//! `flatloops`: flatness-based control in successive loops, from the command line.
+//!
+//! The binary only parses arguments, calls the libraries and prints. Exit
+//! status: 0 on success, 1 when a flight stopped early (diverged or singular;
+//! finished flights are still written), 2 for a bad scenario file or flag
+//! (then nothing is written).
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+mod commands;
+
+#[derive(Parser)]
+#[command(
+    name = "flatloops",
+    version,
+    about = "Flatness-based control in successive loops for quadrotors"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fly the paper's experiment and write Tables II and III, one CSV and one JSON per flight.
+    Reproduce {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folder holding reproduce.toml and its scenarios (default: the built-in copies of scenarios/paper).
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
+    },
+    /// Fly one scenario file.
+    Run {
+        /// The scenario (TOML).
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// How a command failed, which decides the exit status.
+pub enum Failure {
+    /// Bad input: exit 2, nothing written.
+    Usage(String),
+    /// A flight stopped early or a file could not be written: exit 1.
+    Run(String),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce { out, scenarios } => commands::reproduce(&out, scenarios.as_deref()),
+        Command::Run { scenario, out } => commands::run(&scenario, &out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Usage(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(1)
+        }
+    }
+}
