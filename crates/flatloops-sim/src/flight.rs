@@ -92,8 +92,9 @@ pub enum FlightError {
     },
 }
 
-/// |cos θ| below this is treated as the singularity θ = ±π/2.
-const SINGULAR_COS: f64 = 1e-6;
+/// |cos θ| below this is treated as the singularity θ = ±π/2 (within 0.06°),
+/// where M(η) and W⁻¹(η) lose rank and the Euler-angle model means nothing.
+const SINGULAR_COS: f64 = 1e-3;
 /// A state entry beyond this magnitude is divergence.
 const DIVERGED: f64 = 1e9;
 

@@ -1,0 +1,152 @@
+//! The `flatloops` binary run as a process on scenario files.
+//!
+//! A good file must give tables and files; each bad file must give a message
+//! naming the field, exit status 2, and write nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flatloops"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flatloops-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn good() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper/test1.toml"))
+        .unwrap()
+        .replace("duration = 40.0", "duration = 2.0")
+}
+
+fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
+    let file = dir.join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let o = bin().arg("run").arg(&file).arg("--out").arg(&out).output().unwrap();
+    (o, out)
+}
+
+#[test]
+fn good_scenario_writes_series_and_summary() {
+    let d = tmp("good");
+    let (o, out) = run_text(&d, &good());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("x12") && stdout.contains("Lyapunov"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("flights/test1.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with("t,x1,x2") && header.ends_with("v_cert_bound"), "{header}");
+    assert_eq!(csv.lines().count(), 1 + 201, "2 s at 0.01 s, both ends");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("flights/test1.json")).unwrap()).unwrap();
+    assert_eq!(json["status"], "completed");
+    assert_eq!(json["metrics"]["rmse"].as_array().unwrap().len(), 12);
+    assert!(json["conditions"]["control"].as_str().unwrap().starts_with("held"));
+}
+
+#[test]
+fn reproduce_writes_both_tables() {
+    let d = tmp("reproduce");
+    let out = d.join("out");
+    let o = bin().arg("reproduce").arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("Table II") && stdout.contains("Table III"));
+    for f in ["table2.md", "table2.csv", "table3.md", "table3.csv"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let t2 = std::fs::read_to_string(out.join("table2.csv")).unwrap();
+    assert_eq!(t2.lines().count(), 9, "header and eight tests");
+    let t3 = std::fs::read_to_string(out.join("table3.csv")).unwrap();
+    assert_eq!(t3.lines().count(), 8, "header and 0..60 %");
+    let flights = std::fs::read_dir(out.join("flights")).unwrap().count();
+    assert_eq!(flights, 2 * 15);
+}
+
+fn assert_rejected(name: &str, text: &str, must_mention: &[&str]) {
+    let d = tmp(name);
+    let (o, out) = run_text(&d, text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+    for m in must_mention {
+        assert!(err.contains(m), "{name}: message {err:?} should mention {m:?}");
+    }
+    assert!(!out.exists(), "{name}: nothing may be written");
+}
+
+#[test]
+fn missing_field_is_named() {
+    assert_rejected("missing", &good().replace("duration = 2.0", ""), &["duration"]);
+}
+
+#[test]
+fn wrong_type_is_named() {
+    assert_rejected("type", &good().replace("step = 0.001", "step = \"fast\""), &["step"]);
+}
+
+#[test]
+fn negative_mass_is_named() {
+    assert_rejected(
+        "mass",
+        &good().replace("preset = \"paper\"", "preset = \"paper\"\nmass = -40.0"),
+        &["vehicle.mass", "-40", "> 0"],
+    );
+}
+
+#[test]
+fn non_positive_gain_is_named() {
+    assert_rejected(
+        "gain",
+        &good().replace("k1 = [2.0, 2.0, 2.0", "k1 = [2.0, 0.0, 2.0"),
+        &["gains.k1[1]", "> 0"],
+    );
+}
+
+#[test]
+fn non_positive_step_is_named() {
+    assert_rejected("step", &good().replace("step = 0.001", "step = -0.001"), &["simulation.step", "> 0"]);
+}
+
+#[test]
+fn nan_is_named() {
+    assert_rejected(
+        "nan",
+        &good().replace("climb_rate = 0.10", "climb_rate = nan"),
+        &["trajectory.climb_rate", "NaN"],
+    );
+}
+
+#[test]
+fn unknown_field_is_named() {
+    assert_rejected("unknown", &good().replace("[gains]", "[gains]\nk3 = 1.0"), &["k3"]);
+}
+
+#[test]
+fn bad_flag_exits_2() {
+    let o = bin().arg("run").arg("--no-such-flag").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn singular_flight_stops_with_diagnostic_and_status_1() {
+    // A pitch setpoint ramping through 90° drives the Euler-angle model into
+    // its singularity; the flight must stop, name the time, and write no NaN.
+    let text = good().replace(
+        "[initial_error]",
+        "[attitude]\npitch = { kind = \"ramp\", offset = 1.4, rate = 0.2 }\n\n[initial_error]",
+    );
+    let d = tmp("singular");
+    let (o, out) = run_text(&d, &text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("singular") && err.contains("t = "), "{err}");
+    let csv = std::fs::read_to_string(out.join("flights/test1.csv")).unwrap();
+    assert!(!csv.to_lowercase().contains("nan") && !csv.contains("inf"), "no NaN/inf in the output");
+    let json = std::fs::read_to_string(out.join("flights/test1.json")).unwrap();
+    assert!(json.contains("stopped"));
+}
