@@ -12,3 +12,4 @@ pub mod scenario;
 pub mod rng;
 pub mod wind;
 pub mod sensors;
+pub mod estimate;

@@ -1,0 +1,382 @@
+//! State estimation on the paper's 12-state model: an extended Kalman filter
+//! and the nonlinear H∞ Kalman filter of the paper's Remark 3.
+//!
+//! # Model
+//!
+//! Process `x_{k+1} = f_d(x_k, u_k) + w_k`, `f_d` one RK4 step of size `dt`
+//! of `ẋ = F(x, u)` (eq. 19, [`PaperModel::derivative`]), `w_k ~ N(0, Q dt)`
+//! with `Q = diag(q²)` set per state group ([`StateGroups`]).
+//! Measurement `y_k = H x_k + v_k`, `H` selecting `[ξ, η, η̇]`
+//! ([`crate::sensors`]), `v_k ~ N(0, R)`, `R = diag(σ²)` from the sensor
+//! settings (each σ floored at [`MIN_MEASUREMENT_STD`] so `R` is invertible).
+//!
+//! The model is linearised at every step around the current estimate and the
+//! last input (Remark 3): `A = ∂F/∂x(x̂_k, u_k)` by the analytic Jacobians of
+//! [`jacobian`], `Φ = I + A dt + (A dt)²/2`.
+//!
+//! # Filters
+//!
+//! ```text
+//! predict:   x̂⁻ = f_d(x̂, u),   P⁻ = Φ P Φᵀ + Q dt                   (both)
+//! EKF:       K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹,   x̂ = x̂⁻ + K(y − Hx̂⁻),
+//!            P = (I − KH)P⁻(I − KH)ᵀ + KRKᵀ                        (Joseph form)
+//! H∞ KF:     P = (P⁻⁻¹ − θ I + HᵀR⁻¹H)⁻¹,   K = P HᵀR⁻¹,   x̂ = x̂⁻ + K(y − Hx̂⁻)
+//! ```
+//!
+//! The H∞ form is D. Simon, *Optimal State Estimation* (Wiley, 2006),
+//! §11.3, with the weight `S̄ = I`, split into predict and correct: it
+//! bounds the ratio of estimation error energy to disturbance energy by
+//! `1/θ`, and exists only while `P⁻⁻¹ − θI + HᵀR⁻¹H` is positive definite
+//! (checked at every step; [`EstimateError::HInfCondition`] otherwise). At
+//! `θ = 0` it is the Kalman filter in information form, so as `θ → 0` the H∞
+//! KF approaches the EKF (tested). θ has the units of the inverse squared
+//! state error; larger θ inflates `P` and so the gain.
+//!
+//! Innovations of the attitude channels are wrapped to (−π, π].
+//!
+//! # Use in a loop
+//!
+//! At control step k: `correct(y_k)` when a fresh measurement is there,
+//! compute `u_k` from [`Filter::state`], then `predict(u_k)`.
+//!
+//! ```
+//! use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+//! use flatloops::{DragModel, Vehicle};
+//! use flatloops_sim::estimate::{EstimatorSettings, Filter};
+//! use flatloops_sim::sensors::{measure_exact, SensorSettings};
+//!
+//! let model = PaperModel::new(Vehicle::paper(), DragModel::Velocity);
+//! let sensors = SensorSettings { position_noise: [0.05; 3], ..Default::default() };
+//! let mut f = Filter::with_sensors(model, &EstimatorSettings::default(), &sensors, 0.01,
+//!                                  State::zeros()).unwrap();
+//! let truth = State::zeros();
+//! for _ in 0..10 {
+//!     f.correct(&measure_exact(&truth)).unwrap();
+//!     f.predict(&Input::zeros()).unwrap();
+//! }
+//! assert!(f.state().norm() < 1e-12);
+//! ```
+
+pub mod jacobian;
+
+use crate::integrate::rk4_step;
+use crate::sensors::{
+    measurement_matrix, Measurement, MeasurementMatrix, SensorSettings, MEASUREMENT_DIM,
+};
+use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
+use nalgebra::SMatrix;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The 12 × 12 state covariance.
+pub type Covariance = SMatrix<f64, 12, 12>;
+
+/// The smallest measurement standard deviation the filters assume.
+pub const MIN_MEASUREMENT_STD: f64 = 1e-6;
+
+/// Which filter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EstimatorKind {
+    /// Extended Kalman filter.
+    #[default]
+    Ekf,
+    /// Nonlinear H∞ Kalman filter with attenuation parameter `theta`.
+    Hinf,
+}
+
+/// One value per state group, in the state's units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateGroups {
+    /// Position ξ \[m\].
+    pub position: f64,
+    /// Attitude η \[rad\].
+    pub attitude: f64,
+    /// Velocity ξ̇ \[m/s\].
+    pub velocity: f64,
+    /// Euler-angle rates η̇ \[rad/s\].
+    pub rates: f64,
+}
+
+impl StateGroups {
+    fn diagonal(&self) -> State {
+        State::from_fn(|i, _| match i / 3 {
+            0 => self.position,
+            1 => self.attitude,
+            2 => self.velocity,
+            _ => self.rates,
+        })
+    }
+
+    fn validate(&self, at: &str, positive: bool) -> Result<(), EstimateError> {
+        for (name, v) in [
+            ("position", self.position),
+            ("attitude", self.attitude),
+            ("velocity", self.velocity),
+            ("rates", self.rates),
+        ] {
+            if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
+                return Err(EstimateError::Setting {
+                    field: format!("{at}.{name}"),
+                    value: v.to_string(),
+                    allowed: if positive {
+                        "a finite value > 0"
+                    } else {
+                        "a finite value >= 0"
+                    },
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Filter settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSettings {
+    /// EKF or H∞ KF.
+    pub kind: EstimatorKind,
+    /// H∞ attenuation parameter θ ≥ 0 (unused by the EKF).
+    pub theta: f64,
+    /// Process noise densities `q` per group, per √s (`Q dt = diag(q²) dt`).
+    pub process_noise: StateGroups,
+    /// Initial standard deviations per group (`P₀ = diag(σ²)`).
+    pub initial_std: StateGroups,
+}
+
+impl Default for EstimatorSettings {
+    fn default() -> Self {
+        Self {
+            kind: EstimatorKind::Ekf,
+            theta: 0.0,
+            process_noise: StateGroups {
+                position: 1e-3,
+                attitude: 1e-3,
+                velocity: 0.1,
+                rates: 0.1,
+            },
+            initial_std: StateGroups {
+                position: 0.1,
+                attitude: 0.05,
+                velocity: 0.2,
+                rates: 0.1,
+            },
+        }
+    }
+}
+
+impl EstimatorSettings {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), EstimateError> {
+        if !(self.theta.is_finite() && self.theta >= 0.0) {
+            return Err(EstimateError::Setting {
+                field: "theta".into(),
+                value: self.theta.to_string(),
+                allowed: "a finite value >= 0",
+            });
+        }
+        self.process_noise.validate("process_noise", false)?;
+        self.initial_std.validate("initial_std", true)
+    }
+}
+
+/// What can go wrong in a filter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EstimateError {
+    /// A bad setting.
+    #[error("estimator setting `{field}` = {value}: allowed {allowed}")]
+    Setting {
+        /// Name of the field.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+    /// The model is singular at the estimate (cos θ = 0).
+    #[error(transparent)]
+    Singular(#[from] Singular),
+    /// The H∞ existence condition failed: reduce θ.
+    #[error("H-infinity filter condition P^-1 - theta I + H'R^-1 H > 0 fails at theta = {theta}")]
+    HInfCondition {
+        /// The attenuation parameter.
+        theta: f64,
+    },
+    /// A covariance lost positive definiteness (numerical breakdown).
+    #[error("filter covariance is not positive definite")]
+    Covariance,
+}
+
+/// An EKF or H∞ KF on the paper's model.
+#[derive(Debug, Clone)]
+pub struct Filter {
+    model: PaperModel,
+    kind: EstimatorKind,
+    theta: f64,
+    dt: f64,
+    q_dt: Covariance,
+    r: SMatrix<f64, MEASUREMENT_DIM, MEASUREMENT_DIM>,
+    r_inv: SMatrix<f64, MEASUREMENT_DIM, MEASUREMENT_DIM>,
+    h: MeasurementMatrix,
+    x: State,
+    p: Covariance,
+}
+
+impl Filter {
+    /// A filter with step `dt` \[s\], measurement noise standard deviations
+    /// `measurement_std` (measurement order) and initial estimate `x0`.
+    pub fn new(
+        model: PaperModel,
+        settings: &EstimatorSettings,
+        measurement_std: &Measurement,
+        dt: f64,
+        x0: State,
+    ) -> Result<Self, EstimateError> {
+        settings.validate()?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(EstimateError::Setting {
+                field: "dt".into(),
+                value: dt.to_string(),
+                allowed: "a finite step > 0 s",
+            });
+        }
+        for (i, s) in measurement_std.iter().enumerate() {
+            if !(s.is_finite() && *s >= 0.0) {
+                return Err(EstimateError::Setting {
+                    field: format!("measurement_std[{i}]"),
+                    value: s.to_string(),
+                    allowed: "a finite value >= 0",
+                });
+            }
+        }
+        let r_var = measurement_std.map(|s| s.max(MIN_MEASUREMENT_STD).powi(2));
+        let q = settings.process_noise.diagonal();
+        let p0 = settings.initial_std.diagonal();
+        Ok(Self {
+            model,
+            kind: settings.kind,
+            theta: settings.theta,
+            dt,
+            q_dt: Covariance::from_diagonal(&q.map(|q| q * q * dt)),
+            r: SMatrix::from_diagonal(&r_var),
+            r_inv: SMatrix::from_diagonal(&r_var.map(|v| 1.0 / v)),
+            h: measurement_matrix(),
+            x: x0,
+            p: Covariance::from_diagonal(&p0.map(|s| s * s)),
+        })
+    }
+
+    /// A filter assuming the noise of `sensors`.
+    pub fn with_sensors(
+        model: PaperModel,
+        settings: &EstimatorSettings,
+        sensors: &SensorSettings,
+        dt: f64,
+        x0: State,
+    ) -> Result<Self, EstimateError> {
+        Self::new(model, settings, &sensors.noise_std(), dt, x0)
+    }
+
+    /// The estimate.
+    #[inline]
+    pub fn state(&self) -> &State {
+        &self.x
+    }
+
+    /// The error covariance (for the H∞ KF: its `P`, a bound rather than a
+    /// covariance when θ > 0).
+    #[inline]
+    pub fn covariance(&self) -> &Covariance {
+        &self.p
+    }
+
+    /// Which filter this is.
+    pub fn kind(&self) -> EstimatorKind {
+        self.kind
+    }
+
+    /// Time update with the input `u` applied over the next step.
+    pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+        let (a, _) = jacobian::jacobians(&self.model, &self.x, u)?;
+        let model = self.model;
+        let x = rk4_step(
+            &mut |_, x: &State| model.derivative(x, u),
+            0.0,
+            &self.x,
+            self.dt,
+        )?;
+        let ad = a * self.dt;
+        let phi = Covariance::identity() + ad + ad * ad * 0.5;
+        self.x = x;
+        self.p = symmetric(&(phi * self.p * phi.transpose() + self.q_dt));
+        Ok(())
+    }
+
+    /// Measurement update with a fresh measurement `y`.
+    pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
+        let mut innovation = y - self.h * self.x;
+        for i in 3..6 {
+            innovation[i] = wrap_angle(innovation[i]);
+        }
+        match self.kind {
+            EstimatorKind::Ekf => {
+                let ht = self.h.transpose();
+                let s = self.h * self.p * ht + self.r;
+                let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+                // K = P Hᵀ S⁻¹, as Kᵀ = S⁻¹ H P.
+                let k = s_chol.solve(&(self.h * self.p)).transpose();
+                let ikh = Covariance::identity() - k * self.h;
+                self.x += k * innovation;
+                self.p = symmetric(&(ikh * self.p * ikh.transpose() + k * self.r * k.transpose()));
+            }
+            EstimatorKind::Hinf => {
+                let p_inv = self
+                    .p
+                    .cholesky()
+                    .ok_or(EstimateError::Covariance)?
+                    .inverse();
+                let ht_rinv = self.h.transpose() * self.r_inv;
+                let info = p_inv - Covariance::identity() * self.theta + ht_rinv * self.h;
+                let chol = symmetric(&info)
+                    .cholesky()
+                    .ok_or(EstimateError::HInfCondition { theta: self.theta })?;
+                self.p = symmetric(&chol.inverse());
+                let k = self.p * ht_rinv;
+                self.x += k * innovation;
+            }
+        }
+        Ok(())
+    }
+
+    /// Normalised estimation error squared `eᵀP⁻¹e` with `e = x − x̂`
+    /// (attitude errors wrapped).
+    pub fn nees(&self, truth: &State) -> Result<f64, EstimateError> {
+        let mut e = truth - self.x;
+        for i in 3..6 {
+            e[i] = wrap_angle(e[i]);
+        }
+        let chol = self.p.cholesky().ok_or(EstimateError::Covariance)?;
+        Ok(e.dot(&chol.solve(&e)))
+    }
+}
+
+#[inline]
+fn symmetric(p: &Covariance) -> Covariance {
+    (p + p.transpose()) * 0.5
+}
+
+/// Wraps an angle to (−π, π].
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w == -PI {
+        PI
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests;

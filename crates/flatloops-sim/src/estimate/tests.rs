@@ -1,0 +1,297 @@
+//! Filter tests on a small vehicle with unequal inertias and velocity drag.
+//!
+//! Consistency (NEES): when the truth follows exactly the filter's model,
+//! `x_{k+1} = f_d(x_k, u_k) + w_k`, `y_k = Hx_k + v_k`, with the filter's Q
+//! and R, the EKF's error `e_k` is close to `N(0, P_k)`, so over `N`
+//! independent runs `Σ_runs e_kᵀP_k⁻¹e_k ~ χ²(12N)` at each step k
+//! (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking
+//! and Navigation*, §5.4). The two-sided 95 % interval of the average NEES
+//! must then hold at about 95 % of the steps.
+
+use super::*;
+use crate::rng::{stream_rng, Stream};
+use crate::sensors::{measure_exact, Sensors};
+use flatloops::{DragModel, Vehicle};
+use rand::Rng as _;
+use rand_distr::StandardNormal;
+
+const DT: f64 = 0.01;
+
+fn model() -> PaperModel {
+    PaperModel::new(
+        Vehicle {
+            mass: 1.5,
+            gravity: 9.81,
+            kx: 0.3,
+            ky: 0.4,
+            kz: 0.5,
+            ixx: 0.03,
+            iyy: 0.035,
+            izz: 0.05,
+        },
+        DragModel::Velocity,
+    )
+}
+
+/// A smooth, bounded excitation: accelerations and zero-mean torques.
+fn input(k: usize) -> Input {
+    let t = k as f64 * DT;
+    Input::new(
+        0.5 * (0.7 * t).sin(),
+        0.4 * (0.5 * t).cos(),
+        0.3 * t.sin(),
+        0.003 * (1.3 * t).cos(),
+        0.003 * (1.1 * t).cos(),
+        0.004 * (0.9 * t).cos(),
+    )
+}
+
+fn sensor_settings() -> SensorSettings {
+    SensorSettings {
+        position_noise: [0.05; 3],
+        attitude_noise: [0.01; 3],
+        rate_noise: [0.02; 3],
+        ..Default::default()
+    }
+}
+
+fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
+    EstimatorSettings {
+        kind,
+        theta,
+        process_noise: StateGroups {
+            position: 0.01,
+            attitude: 0.01,
+            velocity: 0.2,
+            rates: 0.05,
+        },
+        initial_std: StateGroups {
+            position: 0.1,
+            attitude: 0.05,
+            velocity: 0.2,
+            rates: 0.1,
+        },
+    }
+}
+
+fn step_truth(x: &State, u: &Input) -> State {
+    let m = model();
+    rk4_step(&mut |_, x: &State| m.derivative(x, u), 0.0, x, DT).unwrap()
+}
+
+fn start_state() -> State {
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    x[6] = 0.3;
+    x[10] = 0.05;
+    x
+}
+
+/// χ²(k) quantile at standard-normal quantile z (Wilson–Hilferty; accurate
+/// to well under 1 % for k ≥ 100).
+fn chi2_quantile(k: f64, z: f64) -> f64 {
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// Runs the truth without noise and a filter from a wrong initial estimate
+/// on exact measurements; returns the final error's max norm.
+fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f64 {
+    let mut truth = start_state();
+    let mut x0 = truth;
+    for (i, e) in [
+        0.2, -0.1, 0.15, 0.05, -0.04, 0.03, 0.3, -0.2, 0.1, 0.1, -0.05, 0.08,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        x0[i] += e;
+    }
+    let mut f = Filter::with_sensors(model(), settings, &sensor_settings(), DT, x0).unwrap();
+    for k in 0..steps {
+        f.correct(&measure_exact(&truth)).unwrap();
+        let u = input(k);
+        f.predict(&u).unwrap();
+        truth = step_truth(&truth, &u);
+    }
+    (f.state() - truth).amax()
+}
+
+#[test]
+fn filters_track_the_true_state_without_noise() {
+    // 10 s at 100 Hz from errors of up to 0.3 (m, rad, m/s, rad/s).
+    let ekf = track_noise_free(&estimator(EstimatorKind::Ekf, 0.0), 1000);
+    let hinf = track_noise_free(&estimator(EstimatorKind::Hinf, 0.5), 1000);
+    eprintln!("noise-free final error: EKF {ekf:e}, H∞ KF {hinf:e}");
+    assert!(ekf < 1e-6, "EKF final error {ekf:e}");
+    assert!(hinf < 1e-6, "H∞ KF final error {hinf:e}");
+}
+
+#[test]
+fn filters_stay_exact_from_the_exact_state() {
+    let mut truth = start_state();
+    let mut f = Filter::with_sensors(
+        model(),
+        &estimator(EstimatorKind::Ekf, 0.0),
+        &sensor_settings(),
+        DT,
+        truth,
+    )
+    .unwrap();
+    for k in 0..300 {
+        f.correct(&measure_exact(&truth)).unwrap();
+        f.predict(&input(k)).unwrap();
+        truth = step_truth(&truth, &input(k));
+        assert!((f.state() - truth).amax() < 1e-12, "step {k}");
+    }
+}
+
+/// One seeded Monte Carlo run; returns the NEES after each correction.
+fn nees_run(settings: &EstimatorSettings, seed: u64, steps: usize) -> Vec<f64> {
+    let mut rng = stream_rng(seed, Stream::Process);
+    let mut normal = move || -> f64 { rng.sample(StandardNormal) };
+    let x_hat = start_state();
+    let p0 = settings.initial_std.diagonal();
+    let mut truth = x_hat + State::from_fn(|i, _| p0[i] * normal());
+    let q_std = settings.process_noise.diagonal() * DT.sqrt();
+    let mut sensors = Sensors::new(&sensor_settings(), DT, seed).unwrap();
+    let mut f = Filter::with_sensors(model(), settings, &sensor_settings(), DT, x_hat).unwrap();
+    let mut out = Vec::with_capacity(steps);
+    for k in 0..steps {
+        f.correct(&sensors.sample(&truth).measurement).unwrap();
+        out.push(f.nees(&truth).unwrap());
+        let u = input(k);
+        f.predict(&u).unwrap();
+        truth = step_truth(&truth, &u) + State::from_fn(|i, _| q_std[i] * normal());
+    }
+    out
+}
+
+#[test]
+fn ekf_nees_is_within_chi_square_bounds() {
+    let (runs, steps) = (50, 300);
+    let settings = estimator(EstimatorKind::Ekf, 0.0);
+    let all: Vec<Vec<f64>> = (0..runs).map(|s| nees_run(&settings, s, steps)).collect();
+    let k = 12.0 * runs as f64;
+    let (lo, hi) = (
+        chi2_quantile(k, -1.96) / runs as f64,
+        chi2_quantile(k, 1.96) / runs as f64,
+    );
+    let mut inside = 0;
+    let mut total = 0.0;
+    for step in 0..steps {
+        let avg = all.iter().map(|r| r[step]).sum::<f64>() / runs as f64;
+        total += avg;
+        if (lo..=hi).contains(&avg) {
+            inside += 1;
+        }
+    }
+    let frac = inside as f64 / steps as f64;
+    let mean = total / steps as f64;
+    eprintln!("NEES: mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
+    assert!(
+        frac >= 0.85,
+        "average NEES inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps (mean {mean:.2})"
+    );
+    assert!((mean - 12.0).abs() < 1.0, "time-averaged NEES {mean:.3}");
+}
+
+#[test]
+fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
+    let steps = 300;
+    let run = |kind, theta| {
+        let mut rng = stream_rng(3, Stream::Process);
+        let mut truth = start_state();
+        let mut sensors = Sensors::new(&sensor_settings(), DT, 3).unwrap();
+        let mut f = Filter::with_sensors(
+            model(),
+            &estimator(kind, theta),
+            &sensor_settings(),
+            DT,
+            start_state(),
+        )
+        .unwrap();
+        let mut xs = Vec::with_capacity(steps);
+        for k in 0..steps {
+            f.correct(&sensors.sample(&truth).measurement).unwrap();
+            xs.push((*f.state(), f.covariance().trace()));
+            f.predict(&input(k)).unwrap();
+            truth = step_truth(&truth, &input(k))
+                + State::from_fn(|_, _| 0.002 * rng.sample::<f64, _>(StandardNormal));
+        }
+        xs
+    };
+    let ekf = run(EstimatorKind::Ekf, 0.0);
+    let dist = |theta: f64| {
+        let h = run(EstimatorKind::Hinf, theta);
+        h.iter()
+            .zip(&ekf)
+            .map(|(a, b)| (a.0 - b.0).amax())
+            .fold(0.0, f64::max)
+    };
+    // At θ = 0 the information form is the same filter: rounding only.
+    assert!(dist(0.0) < 1e-9, "θ = 0: {:e}", dist(0.0));
+    let thetas = [1.0, 1e-1, 1e-2, 1e-3, 1e-4];
+    let d: Vec<f64> = thetas.iter().map(|&t| dist(t)).collect();
+    eprintln!("H∞ − EKF max gap {d:?} for θ = {thetas:?}");
+    for i in 1..d.len() {
+        // First order in θ: each decade shrinks the gap about tenfold.
+        assert!(d[i] < 0.2 * d[i - 1], "gaps {d:?} for θ = {thetas:?}");
+    }
+    assert!(d[0] > 0.0);
+    // θ > 0 inflates the bound P.
+    let h = run(EstimatorKind::Hinf, 1.0);
+    assert!(h.iter().zip(&ekf).skip(1).all(|(a, b)| a.1 > b.1));
+}
+
+#[test]
+fn hinf_condition_failure_is_reported() {
+    let mut f = Filter::with_sensors(
+        model(),
+        &estimator(EstimatorKind::Hinf, 1e6),
+        &sensor_settings(),
+        DT,
+        start_state(),
+    )
+    .unwrap();
+    assert_eq!(
+        f.correct(&measure_exact(&start_state())),
+        Err(EstimateError::HInfCondition { theta: 1e6 })
+    );
+}
+
+#[test]
+fn settings_parse_and_validate() {
+    let s: EstimatorSettings = toml::from_str(
+        "kind = \"hinf\"\ntheta = 0.1\n[process_noise]\nposition = 0.0\nattitude = 0.0\nvelocity = 0.5\nrates = 0.2\n",
+    )
+    .unwrap();
+    assert_eq!(s.kind, EstimatorKind::Hinf);
+    assert!(s.validate().is_ok());
+    assert!(toml::from_str::<EstimatorSettings>("gain = 1.0\n").is_err());
+    let bad = EstimatorSettings {
+        theta: -1.0,
+        ..Default::default()
+    };
+    assert!(
+        matches!(bad.validate(), Err(EstimateError::Setting { field, .. }) if field == "theta")
+    );
+    let bad = EstimatorSettings {
+        initial_std: StateGroups {
+            velocity: 0.0,
+            ..EstimatorSettings::default().initial_std
+        },
+        ..Default::default()
+    };
+    assert!(
+        matches!(bad.validate(), Err(EstimateError::Setting { field, .. }) if field == "initial_std.velocity")
+    );
+}
+
+#[test]
+fn wrap_angle_range() {
+    assert_eq!(wrap_angle(PI), PI);
+    assert_eq!(wrap_angle(-PI), PI);
+    assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+    assert_eq!(wrap_angle(0.25), 0.25);
+}
