@@ -3,6 +3,7 @@
 //! Simulation around the `flatloops` core: integrators, plants, flights,
 //! metrics, scenario files and outputs.
 
+pub mod arm;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;
