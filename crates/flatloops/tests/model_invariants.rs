@@ -243,3 +243,28 @@ fn translational_rows_of_eq19() {
         assert_close(&Vector3::new(x[9], x[10], x[11]), &ang, 0.0, 0.0, "η̇ = ω_E");
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn eq13_thrust_acceleration_and_eq14_magnitude(eta in angles(), u1 in 0.0..800.0f64) {
+        // Eq. (13) as printed, component by component, is (U1/m)·R(η)e₃ − g e₃,
+        // and eq. (14): v1² + v2² + (v3 + g)² = U1²/m² (ERRATA: m², not m).
+        let v = Vehicle::paper();
+        let (m, g) = (v.mass, v.gravity);
+        let (sp, cp) = eta[0].sin_cos();
+        let (st, ct) = eta[1].sin_cos();
+        let (ss, cs) = eta[2].sin_cos();
+        let printed = Vector3::new(
+            (cs * st * cp + ss * sp) * u1 / m,
+            (ss * st * cp - cs * sp) * u1 / m,
+            -g + ct * cp * u1 / m,
+        );
+        let via_r = rotation(&eta) * Vector3::z() * (u1 / m) - Vector3::z() * g;
+        assert_close(&printed, &via_r, 1e-13, 1e-13, "eq. (13) = (U1/m)Re₃ − ge₃");
+        let n2 = printed[0].powi(2) + printed[1].powi(2) + (printed[2] + g).powi(2);
+        assert_close_f(u1 * u1 / (m * m), n2, 1e-12, 1e-12, "eq. (14) with m²");
+        assert_close_f(u1, m * n2.sqrt(), 1e-12, 1e-12, "U1 = m·√(v1² + v2² + (v3+g)²)");
+    }
+}
