@@ -8,6 +8,7 @@ pub mod flight;
 pub mod integrate;
 pub mod metrics;
 pub mod output;
+pub mod plant;
 pub mod reproduce;
 pub mod scenario;
 pub mod rng;
