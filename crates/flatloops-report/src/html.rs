@@ -344,13 +344,37 @@ pub fn flatten(v: &Value) -> Vec<(String, String)> {
     out
 }
 
+/// Sort rank of a flattened summary key by its top-level field.
+fn key_rank(key: &str) -> usize {
+    const ORDER: [&str; 9] = [
+        "name",
+        "description",
+        "version",
+        "status",
+        "conditions",
+        "lyapunov",
+        "metrics",
+        "rmse",
+        "peak_u",
+    ];
+    let top = key.split(['.', '[']).next().unwrap_or(key);
+    ORDER.iter().position(|o| *o == top).unwrap_or(ORDER.len())
+}
+
 fn fmt_num(x: f64) -> String {
     if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
         let s = format!("{x:.6}");
         let s = s.trim_end_matches('0').trim_end_matches('.');
         s.to_owned()
     } else {
-        format!("{x:.4e}")
+        // 1.2300e-4 -> 1.23e-4
+        let s = format!("{x:.4e}");
+        match s.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => s,
+        }
     }
 }
 
@@ -378,6 +402,9 @@ fn conditions(h: &mut String, res: &Results) {
             }
         }
     }
+    // The run's identity and conditions first, then verdicts and metrics,
+    // then the rest (the scenario echo, unknown fields); stable within.
+    keys.sort_by_key(|k| key_rank(k));
     h.push_str(
         "<table class=\"data\" id=\"table-conditions\"><thead><tr><th class=\"text\">field</th>",
     );
@@ -504,6 +531,15 @@ fn flight_section(
 ) -> Result<(), ReportError> {
     let id = figure::sanitize(&f.name);
     let _ = writeln!(h, "<h2 id=\"flight-{id}\">Flight {}</h2>", esc(&f.name));
+    if let Some(d) = f
+        .summary
+        .as_ref()
+        .and_then(|v| v.get("description"))
+        .and_then(Value::as_str)
+        .filter(|d| !d.is_empty())
+    {
+        let _ = writeln!(h, "<p>{}</p>", esc(d));
+    }
     let s = &f.series;
     let p = verdict::check(s, "v_paper", "v_paper_bound");
     let c = verdict::check(s, "v_cert", "v_cert_bound");
