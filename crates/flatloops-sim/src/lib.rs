@@ -4,6 +4,7 @@
 //! metrics, scenario files and outputs.
 
 pub mod arm;
+pub mod compare;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;

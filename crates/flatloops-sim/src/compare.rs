@@ -1,0 +1,748 @@
+//! Every flight controller over the same flights and disturbances, in one
+//! table.
+//!
+//! A [`CompareSpec`] (TOML, see `scenarios/compare.toml`) names a vehicle
+//! preset, a drag model, the controllers, the flights (position paths with a
+//! yaw signal and an optional initial offset) and the disturbances (plant
+//! parameters that differ from the controllers' model by percentages: drag
+//! coefficients as in the paper's Table III, mass, inertia). [`run_compare`]
+//! flies every (flight, disturbance, controller) on the rigid-body truth
+//! plant ([`crate::plant`]), in parallel and deterministically (the order
+//! and the bits of the result do not depend on the thread count), and
+//! returns a [`CompareReport`]: one [`CompareRow`] per flight, rendered by
+//! [`CompareReport::markdown`] and [`CompareReport::csv`] and written by
+//! [`write_report`].
+//!
+//! ```toml
+//! vehicle = "paper"              # "paper" or "crazyflie": model, airframe and gain presets
+//! drag_model = "velocity"        # "position" (as the paper prints it) or "velocity"
+//! controllers = ["flatness", "pid", "se3", "backstepping"]   # optional; default all
+//! duration = 20.0                # s per flight
+//! step = 0.001                   # RK4 step, s (optional)
+//! control_period = 0.001         # controller period, a whole number of steps (optional)
+//! actuation = "rotors"           # "rotors", "rotors_lag" or "wrench" (optional)
+//!
+//! [[flights]]
+//! name = "helix"
+//! path = { kind = "helix", center = [0.0, 0.0], semi_axes = [2.0, 2.0], period = 20.0, phase = 0.0, climb_rate = 0.1, start_height = 1.0 }
+//! yaw = { kind = "constant", value = 0.0 }   # optional
+//! initial_offset = [0.0, 0.0, 0.0]           # optional, m
+//!
+//! [[disturbances]]
+//! name = "ky+20%"
+//! ky = 20.0                      # % change of the plant's Ky; also kx, kz, mass, inertia
+//! ```
+//!
+//! ## Metrics (per flight, over every integration step)
+//!
+//! Position RMSE and maximum of |p − p_r|; attitude RMSE and maximum of the
+//! angle between the attitude and the reference's flat-output attitude (ZYX
+//! yaw, the paper's convention; the baselines construct their heading as Lee
+//! et al. do, which differs from it by a second-order amount at large
+//! tilt); peak thrust and peak |τ| per axis of the wrench actually applied;
+//! control effort ∫U1² dt and ∫|τ|² dt; time any rotor saturated, time the
+//! controller clamped thrust or tilt; the largest tilt flown. A flight is
+//! **ok** when it completed, stayed finite, and its tilt stayed within the
+//! controllers' tilt limit (45°) plus 5°.
+
+use crate::output::write_atomic;
+use crate::plant::realizable::{fly, ControlTiming, FlatTrajectory, Outcome, RunSettings};
+use crate::plant::rigid::{Actuation, TruthPlant};
+use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
+use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
+use flatloops::control::pid::{PidController, PidSettings};
+use flatloops::control::se3::{Se3Controller, Se3Settings};
+use flatloops::control::FlightController;
+use flatloops::quadrotor::mixer::Airframe;
+use flatloops::trajectory::{Path, Signal};
+use flatloops::{DragModel, Vehicle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// The tilt limit every controller uses by default \[rad\] (45°).
+pub const TILT_LIMIT: f64 = core::f64::consts::FRAC_PI_4;
+/// Margin above [`TILT_LIMIT`] a flight may reach and still be "ok" \[rad\] (5°).
+pub const TILT_MARGIN: f64 = 5.0 * core::f64::consts::PI / 180.0;
+
+/// Which vehicle: nominal model, airframe and controller gain presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VehiclePreset {
+    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
+    Paper,
+    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
+    Crazyflie,
+}
+
+impl VehiclePreset {
+    /// The nominal vehicle.
+    pub fn vehicle(self) -> Vehicle {
+        match self {
+            Self::Paper => Vehicle::paper(),
+            Self::Crazyflie => Vehicle::crazyflie(),
+        }
+    }
+    /// The rotor airframe.
+    pub fn airframe(self) -> Airframe {
+        match self {
+            Self::Paper => Airframe::paper(),
+            Self::Crazyflie => Airframe::crazyflie(),
+        }
+    }
+}
+
+/// The controllers a comparison can fly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// Successive loops ([`FlatnessController`]).
+    Flatness,
+    /// PX4-style cascaded PID ([`PidController`]).
+    Pid,
+    /// Lee–Leok–McClamroch geometric control ([`Se3Controller`]).
+    Se3,
+    /// Recursive backstepping ([`BacksteppingController`]).
+    Backstepping,
+}
+
+impl ControllerKind {
+    /// All four, in table order.
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::Flatness,
+        ControllerKind::Pid,
+        ControllerKind::Se3,
+        ControllerKind::Backstepping,
+    ];
+
+    /// The controller with its preset gains for `preset`, the nominal model
+    /// `vehicle` and (for the model-based ones) the drag model `drag`.
+    pub fn build(
+        self,
+        preset: VehiclePreset,
+        vehicle: Vehicle,
+        drag: DragModel,
+    ) -> Result<Box<dyn FlightController + Send>, CompareError> {
+        let small = preset == VehiclePreset::Crazyflie;
+        let err = |e: flatloops::control::baseline::SettingsError| CompareError::Controller {
+            controller: self,
+            message: e.to_string(),
+        };
+        Ok(match self {
+            Self::Flatness => Box::new(
+                FlatnessController::new(vehicle, drag, FlatnessSettings::for_vehicle(&vehicle))
+                    .map_err(|e| CompareError::Controller {
+                        controller: self,
+                        message: e.to_string(),
+                    })?,
+            ),
+            Self::Pid => {
+                let s = if small {
+                    PidSettings::crazyflie()
+                } else {
+                    PidSettings::paper()
+                };
+                Box::new(PidController::new(vehicle, s).map_err(err)?)
+            }
+            Self::Se3 => {
+                let mut s = if small {
+                    Se3Settings::crazyflie()
+                } else {
+                    Se3Settings::paper()
+                };
+                s.drag = Some(drag);
+                Box::new(Se3Controller::new(vehicle, s).map_err(err)?)
+            }
+            Self::Backstepping => {
+                let mut s = if small {
+                    BacksteppingSettings::crazyflie()
+                } else {
+                    BacksteppingSettings::paper()
+                };
+                s.drag = Some(drag);
+                Box::new(BacksteppingController::new(vehicle, s).map_err(err)?)
+            }
+        })
+    }
+
+    /// The name used in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Flatness => "flatness",
+            Self::Pid => "pid",
+            Self::Se3 => "se3",
+            Self::Backstepping => "backstepping",
+        }
+    }
+}
+
+/// How commands reach the body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuationSpec {
+    /// Through the preset airframe's four rotors with their thrust limits.
+    #[default]
+    Rotors,
+    /// As `rotors`, with the first-order motor lag.
+    RotorsLag,
+    /// The commanded wrench acts exactly (no rotor limits).
+    Wrench,
+}
+
+/// One flight: a path, a yaw signal and an initial position offset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlightSpec {
+    /// Row label, unique and non-empty.
+    pub name: String,
+    /// Position reference.
+    pub path: Path,
+    /// Yaw reference (default constant 0).
+    #[serde(default)]
+    pub yaw: Signal,
+    /// Offset of the initial position from the reference's \[m\] (default 0).
+    #[serde(default)]
+    pub initial_offset: [f64; 3],
+}
+
+/// One disturbance: the plant's parameters differ from the controllers'
+/// model by these percentages (0 = exact model).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// Row label, unique and non-empty.
+    pub name: String,
+    /// % change of Kx, in [−100, 500].
+    #[serde(default)]
+    pub kx: f64,
+    /// % change of Ky, in [−100, 500] (the paper's Table III varies this).
+    #[serde(default)]
+    pub ky: f64,
+    /// % change of Kz, in [−100, 500].
+    #[serde(default)]
+    pub kz: f64,
+    /// % change of the mass, in [−50, 100].
+    #[serde(default)]
+    pub mass: f64,
+    /// % change of Ixx, Iyy and Izz together, in [−50, 100].
+    #[serde(default)]
+    pub inertia: f64,
+}
+
+impl DisturbanceSpec {
+    /// The plant's vehicle: `nominal` with the percentages applied.
+    pub fn apply(&self, nominal: &Vehicle) -> Vehicle {
+        let f = |p: f64| 1.0 + p / 100.0;
+        Vehicle {
+            mass: nominal.mass * f(self.mass),
+            kx: nominal.kx * f(self.kx),
+            ky: nominal.ky * f(self.ky),
+            kz: nominal.kz * f(self.kz),
+            ixx: nominal.ixx * f(self.inertia),
+            iyy: nominal.iyy * f(self.inertia),
+            izz: nominal.izz * f(self.inertia),
+            ..*nominal
+        }
+    }
+}
+
+fn default_controllers() -> Vec<ControllerKind> {
+    ControllerKind::ALL.to_vec()
+}
+fn default_step() -> f64 {
+    1e-3
+}
+
+/// A comparison: see the module documentation for the file format.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareSpec {
+    /// Vehicle preset (model, airframe, gains).
+    pub vehicle: VehiclePreset,
+    /// Drag model of the plant and of the model-based controllers.
+    pub drag_model: DragModel,
+    /// Controllers to fly, no repeats (default all four).
+    #[serde(default = "default_controllers")]
+    pub controllers: Vec<ControllerKind>,
+    /// Duration of every flight \[s\], in (0, 3600].
+    pub duration: f64,
+    /// RK4 step \[s\], in (0, 0.01] (default 0.001).
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// Control period \[s\], a whole multiple of `step`, ≤ 0.1 (default 0.001).
+    #[serde(default = "default_step")]
+    pub control_period: f64,
+    /// How commands reach the body (default `rotors`).
+    #[serde(default)]
+    pub actuation: ActuationSpec,
+    /// The flights, at least one.
+    pub flights: Vec<FlightSpec>,
+    /// The disturbances, at least one.
+    pub disturbances: Vec<DisturbanceSpec>,
+}
+
+/// A comparison could not be read, is invalid, or could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompareError {
+    /// The TOML did not parse or has unknown or missing fields.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file (or a label for a string).
+        path: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// The file could not be read.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        message: String,
+    },
+    /// A field is out of its allowed range.
+    #[error("`{field}` = {value} is out of range (allowed: {allowed})")]
+    Invalid {
+        /// The field's path in the spec, e.g. `flights[1].path.period`.
+        field: String,
+        /// The value as written.
+        value: String,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+    /// A controller rejected its settings.
+    #[error("controller {controller:?}: {message}")]
+    Controller {
+        /// Which controller.
+        controller: ControllerKind,
+        /// Its settings error.
+        message: String,
+    },
+    /// The plant or the runner rejected a parameter.
+    #[error("flight setup: {0}")]
+    Setup(String),
+}
+
+fn invalid(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> CompareError {
+    CompareError::Invalid {
+        field: field.into(),
+        value: value.to_string(),
+        allowed,
+    }
+}
+
+impl CompareSpec {
+    /// Parses a spec from TOML text (`path` labels messages) and validates it.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, CompareError> {
+        let spec: CompareSpec = toml::from_str(text).map_err(|e| CompareError::Parse {
+            path: path.to_string(),
+            message: e.to_string(),
+        })?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Reads, parses and validates a spec file.
+    pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CompareError::Io {
+            path: label.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml(&text, &label)
+    }
+
+    /// The default comparison shipped as `scenarios/compare.toml`.
+    pub fn default_spec() -> Self {
+        Self::from_toml(DEFAULT_SPEC, "scenarios/compare.toml")
+            .expect("the shipped compare.toml is valid (tested)")
+    }
+
+    /// Checks every field; the error names the field, its value and the
+    /// allowed range.
+    pub fn validate(&self) -> Result<(), CompareError> {
+        if self.controllers.is_empty() {
+            return Err(invalid("controllers", "[]", "at least one controller"));
+        }
+        for (i, c) in self.controllers.iter().enumerate() {
+            if self.controllers[..i].contains(c) {
+                return Err(invalid(
+                    format!("controllers[{i}]"),
+                    c.name(),
+                    "each controller at most once",
+                ));
+            }
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(invalid("duration", self.duration, "in (0, 3600] s"));
+        }
+        if !(self.step.is_finite() && self.step > 0.0 && self.step <= 0.01) {
+            return Err(invalid("step", self.step, "in (0, 0.01] s"));
+        }
+        let n = (self.control_period / self.step).round();
+        if !(self.control_period.is_finite()
+            && self.control_period <= 0.1
+            && n >= 1.0
+            && (n * self.step - self.control_period).abs() <= 1e-9 * self.control_period)
+        {
+            return Err(invalid(
+                "control_period",
+                self.control_period,
+                "a whole multiple of step, <= 0.1 s",
+            ));
+        }
+        if self.flights.is_empty() {
+            return Err(invalid("flights", "[]", "at least one flight"));
+        }
+        for (i, f) in self.flights.iter().enumerate() {
+            if f.name.trim().is_empty() {
+                return Err(invalid(
+                    format!("flights[{i}].name"),
+                    "\"\"",
+                    "a non-empty name",
+                ));
+            }
+            if self.flights[..i].iter().any(|g| g.name == f.name) {
+                return Err(invalid(
+                    format!("flights[{i}].name"),
+                    &f.name,
+                    "a name not used by another flight",
+                ));
+            }
+            if let Err((field, value)) = f.path.check() {
+                return Err(invalid(
+                    format!("flights[{i}].path.{field}"),
+                    value,
+                    "finite; period and duration > 0; semi-axes >= 0",
+                ));
+            }
+            if let Err((field, value)) = f.yaw.check() {
+                return Err(invalid(
+                    format!("flights[{i}].yaw.{field}"),
+                    value,
+                    "finite; period > 0",
+                ));
+            }
+            for k in 0..3 {
+                let v = f.initial_offset[k];
+                if !(v.is_finite() && v.abs() <= 100.0) {
+                    return Err(invalid(
+                        format!("flights[{i}].initial_offset[{k}]"),
+                        v,
+                        "in [-100, 100] m",
+                    ));
+                }
+            }
+        }
+        if self.disturbances.is_empty() {
+            return Err(invalid("disturbances", "[]", "at least one disturbance"));
+        }
+        for (i, d) in self.disturbances.iter().enumerate() {
+            if d.name.trim().is_empty() {
+                return Err(invalid(
+                    format!("disturbances[{i}].name"),
+                    "\"\"",
+                    "a non-empty name",
+                ));
+            }
+            if self.disturbances[..i].iter().any(|g| g.name == d.name) {
+                return Err(invalid(
+                    format!("disturbances[{i}].name"),
+                    &d.name,
+                    "a name not used by another disturbance",
+                ));
+            }
+            for (field, v, lo, hi, allowed) in [
+                ("kx", d.kx, -100.0, 500.0, "in [-100, 500] %"),
+                ("ky", d.ky, -100.0, 500.0, "in [-100, 500] %"),
+                ("kz", d.kz, -100.0, 500.0, "in [-100, 500] %"),
+                ("mass", d.mass, -50.0, 100.0, "in [-50, 100] %"),
+                ("inertia", d.inertia, -50.0, 100.0, "in [-50, 100] %"),
+            ] {
+                if !(v.is_finite() && v >= lo && v <= hi) {
+                    return Err(invalid(format!("disturbances[{i}].{field}"), v, allowed));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The spec shipped as `scenarios/compare.toml`.
+pub const DEFAULT_SPEC: &str = include_str!("../../../scenarios/compare.toml");
+
+/// One flown (flight, disturbance, controller).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompareRow {
+    /// Flight name.
+    pub flight: String,
+    /// Disturbance name.
+    pub disturbance: String,
+    /// Controller name.
+    pub controller: String,
+    /// RMS position error \[m\].
+    pub position_rmse: f64,
+    /// Largest position error \[m\].
+    pub position_max: f64,
+    /// RMS attitude error \[rad\].
+    pub attitude_rmse: f64,
+    /// Largest attitude error \[rad\].
+    pub attitude_max: f64,
+    /// Peak applied thrust \[N\].
+    pub peak_thrust: f64,
+    /// Peak applied |τ| per body axis \[N·m\].
+    pub peak_torque: [f64; 3],
+    /// ∫U1² dt \[N²·s\].
+    pub thrust_effort: f64,
+    /// ∫|τ|² dt \[N²·m²·s\].
+    pub torque_effort: f64,
+    /// Time any rotor was saturated \[s\].
+    pub saturation_time: f64,
+    /// Time the controller clamped its thrust \[s\].
+    pub thrust_limited_time: f64,
+    /// Time the controller clamped its tilt \[s\].
+    pub tilt_limited_time: f64,
+    /// Largest tilt of the body z axis from vertical \[rad\] (logged samples).
+    pub max_tilt: f64,
+    /// Time flown \[s\] (less than the duration if the flight stopped).
+    pub flown: f64,
+    /// Flown to the end.
+    pub completed: bool,
+    /// Every state and command stayed finite.
+    pub finite: bool,
+    /// Completed, finite and within the tilt limit plus margin.
+    pub ok: bool,
+}
+
+/// The result of [`run_compare`]: one row per flight, in the order
+/// flights × disturbances × controllers of the spec.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompareReport {
+    /// The spec that was flown.
+    pub spec: CompareSpec,
+    /// The rows.
+    pub rows: Vec<CompareRow>,
+}
+
+/// Flies the whole comparison (in parallel with rayon; deterministic).
+pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
+    spec.validate()?;
+    let nominal = spec.vehicle.vehicle();
+    // Build every controller once up front so a settings error is reported
+    // before anything is flown.
+    for &c in &spec.controllers {
+        c.build(spec.vehicle, nominal, spec.drag_model)?;
+    }
+    let mut jobs = Vec::new();
+    for f in &spec.flights {
+        for d in &spec.disturbances {
+            for &c in &spec.controllers {
+                jobs.push((f, d, c));
+            }
+        }
+    }
+    let rows: Result<Vec<CompareRow>, CompareError> = jobs
+        .par_iter()
+        .map(|&(f, d, c)| fly_one(spec, &nominal, f, d, c))
+        .collect();
+    Ok(CompareReport {
+        spec: spec.clone(),
+        rows: rows?,
+    })
+}
+
+fn fly_one(
+    spec: &CompareSpec,
+    nominal: &Vehicle,
+    f: &FlightSpec,
+    d: &DisturbanceSpec,
+    c: ControllerKind,
+) -> Result<CompareRow, CompareError> {
+    let truth = d.apply(nominal);
+    let actuation = match spec.actuation {
+        ActuationSpec::Wrench => Actuation::Wrench,
+        ActuationSpec::Rotors => Actuation::Rotors {
+            airframe: spec.vehicle.airframe(),
+            motor_lag: false,
+        },
+        ActuationSpec::RotorsLag => Actuation::Rotors {
+            airframe: spec.vehicle.airframe(),
+            motor_lag: true,
+        },
+    };
+    let plant = TruthPlant::new(truth, spec.drag_model, actuation)
+        .map_err(|e| CompareError::Setup(e.to_string()))?;
+    let mut ctl = c.build(spec.vehicle, *nominal, spec.drag_model)?;
+    let reference = FlatTrajectory {
+        path: f.path,
+        yaw: f.yaw,
+    };
+    let mut x0 = plant.initial_state(&reference.at(0.0));
+    x0.rigid.position += nalgebra::Vector3::from(f.initial_offset);
+    let settings = RunSettings {
+        duration: spec.duration,
+        step: spec.step,
+        timing: ControlTiming::Held {
+            period: spec.control_period,
+        },
+        log_every: ((spec.control_period / spec.step).round() as usize).max(1),
+        divergence: 1e3,
+    };
+    let flight = fly(&plant, ctl.as_mut(), &|t| reference.at(t), &x0, &settings)
+        .map_err(|e| CompareError::Setup(e.to_string()))?;
+    let s = &flight.summary;
+    let max_tilt = flight
+        .samples
+        .iter()
+        .map(|smp| {
+            let b3 = smp
+                .state
+                .rigid
+                .attitude
+                .transform_vector(&nalgebra::Vector3::z());
+            b3[2].clamp(-1.0, 1.0).acos()
+        })
+        .fold(0.0, f64::max);
+    let completed = matches!(flight.outcome, Outcome::Completed);
+    let finite = s.finite;
+    Ok(CompareRow {
+        flight: f.name.clone(),
+        disturbance: d.name.clone(),
+        controller: c.name().to_string(),
+        position_rmse: s.position_rmse,
+        position_max: s.position_max_error,
+        attitude_rmse: s.attitude_rmse,
+        attitude_max: s.attitude_max_error,
+        peak_thrust: s.peak_thrust,
+        peak_torque: s.peak_torque,
+        thrust_effort: s.thrust_effort,
+        torque_effort: s.torque_effort,
+        saturation_time: s.any_saturation_time,
+        thrust_limited_time: s.thrust_limited_time,
+        tilt_limited_time: s.tilt_limited_time,
+        max_tilt,
+        flown: s.duration,
+        completed,
+        finite,
+        ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
+    })
+}
+
+const DEG: f64 = 180.0 / core::f64::consts::PI;
+
+const CSV_HEADER: &str = "flight,disturbance,controller,position_rmse_m,position_max_m,\
+attitude_rmse_deg,attitude_max_deg,peak_thrust_n,peak_torque_x_nm,peak_torque_y_nm,\
+peak_torque_z_nm,thrust_effort_n2s,torque_effort_n2m2s,saturation_s,thrust_limited_s,\
+tilt_limited_s,max_tilt_deg,flown_s,completed,finite,ok";
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+impl CompareReport {
+    /// The table as CSV (header, then one line per row; angles in degrees).
+    pub fn csv(&self) -> String {
+        let mut out = String::from(CSV_HEADER);
+        out.push('\n');
+        for r in &self.rows {
+            let _ = writeln!(
+                out,
+                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
+                csv_field(&r.flight),
+                csv_field(&r.disturbance),
+                r.controller,
+                r.position_rmse,
+                r.position_max,
+                r.attitude_rmse * DEG,
+                r.attitude_max * DEG,
+                r.peak_thrust,
+                r.peak_torque[0],
+                r.peak_torque[1],
+                r.peak_torque[2],
+                r.thrust_effort,
+                r.torque_effort,
+                r.saturation_time,
+                r.thrust_limited_time,
+                r.tilt_limited_time,
+                r.max_tilt * DEG,
+                r.flown,
+                r.completed,
+                r.finite,
+                r.ok
+            );
+        }
+        out
+    }
+
+    /// The table as Markdown, with a heading stating the conditions.
+    pub fn markdown(&self) -> String {
+        let s = &self.spec;
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "# Controller comparison\n\nVehicle `{:?}`, drag model `{:?}`, actuation `{:?}`, \
+             {} s per flight, RK4 step {} s, control held over {} s.\n",
+            s.vehicle, s.drag_model, s.actuation, s.duration, s.step, s.control_period
+        );
+        out.push_str(
+            "| flight | disturbance | controller | pos RMSE [m] | pos max [m] | att RMSE [°] \
+             | att max [°] | peak U1 [N] | peak τ x/y/z [N·m] | ∫U1² [N²s] | ∫τ² [N²m²s] \
+             | rotor sat [s] | thrust lim [s] | tilt lim [s] | max tilt [°] | ok |\n",
+        );
+        out.push_str(
+            "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|\n",
+        );
+        for r in &self.rows {
+            let ok = if r.ok {
+                "yes".to_string()
+            } else if !r.finite {
+                format!("no (non-finite at {:.3} s)", r.flown)
+            } else if !r.completed {
+                format!("no (stopped at {:.3} s)", r.flown)
+            } else {
+                "no (tilt)".to_string()
+            };
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
+                r.flight,
+                r.disturbance,
+                r.controller,
+                r.position_rmse,
+                r.position_max,
+                r.attitude_rmse * DEG,
+                r.attitude_max * DEG,
+                r.peak_thrust,
+                r.peak_torque[0],
+                r.peak_torque[1],
+                r.peak_torque[2],
+                r.thrust_effort,
+                r.torque_effort,
+                r.saturation_time,
+                r.thrust_limited_time,
+                r.tilt_limited_time,
+                r.max_tilt * DEG,
+                ok
+            );
+        }
+        out
+    }
+}
+
+/// Writes `compare.md` and `compare.csv` into `dir` (created if missing),
+/// each atomically (temporary file, then rename). Returns the two paths.
+pub fn write_report(
+    dir: &std::path::Path,
+    report: &CompareReport,
+) -> std::io::Result<[PathBuf; 2]> {
+    let md = dir.join("compare.md");
+    let csv = dir.join("compare.csv");
+    write_atomic(&md, report.markdown().as_bytes())?;
+    write_atomic(&csv, report.csv().as_bytes())?;
+    Ok([md, csv])
+}

@@ -1,0 +1,148 @@
+//! The comparison spec: the shipped default is valid, every out-of-range
+//! value is reported with its field's path, and a small comparison flies,
+//! renders and is deterministic.
+
+use flatloops_sim::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
+
+const SMALL: &str = r#"
+vehicle = "paper"
+drag_model = "velocity"
+duration = 1.0
+
+[[flights]]
+name = "circle"
+path = { kind = "helix", center = [0.0, 0.0], semi_axes = [2.0, 2.0], period = 20.0, phase = 0.0, climb_rate = 0.1, start_height = 1.0 }
+
+[[disturbances]]
+name = "nominal"
+
+[[disturbances]]
+name = "mass+20%"
+mass = 20.0
+"#;
+
+fn field_of(text: &str) -> String {
+    match CompareSpec::from_toml(text, "test.toml") {
+        Err(CompareError::Invalid { field, .. }) => field,
+        other => panic!("expected an Invalid error, got {other:?}"),
+    }
+}
+
+#[test]
+fn shipped_default_is_valid() {
+    let spec = CompareSpec::from_toml(DEFAULT_SPEC, "scenarios/compare.toml").unwrap();
+    assert_eq!(spec.controllers.len(), 4);
+    assert!(spec.flights.iter().any(|f| f.name == "aggressive"));
+    assert_eq!(CompareSpec::default_spec(), spec);
+}
+
+#[test]
+fn bad_values_name_their_field() {
+    let cases = [
+        ("duration = 1.0", "duration = -1.0", "duration"),
+        ("duration = 1.0", "duration = 1.0\nstep = 0.5", "step"),
+        (
+            "duration = 1.0",
+            "duration = 1.0\ncontrol_period = 0.0015",
+            "control_period",
+        ),
+        ("period = 20.0", "period = 0.0", "flights[0].path.period"),
+        (
+            "semi_axes = [2.0, 2.0]",
+            "semi_axes = [-2.0, 2.0]",
+            "flights[0].path.semi_axes[0]",
+        ),
+        ("mass = 20.0", "mass = 300.0", "disturbances[1].mass"),
+        ("mass = 20.0", "inertia = -80.0", "disturbances[1].inertia"),
+        ("mass = 20.0", "ky = -200.0", "disturbances[1].ky"),
+        (
+            "name = \"mass+20%\"",
+            "name = \"nominal\"",
+            "disturbances[1].name",
+        ),
+        (
+            "duration = 1.0",
+            "duration = 1.0\ncontrollers = [\"pid\", \"pid\"]",
+            "controllers[1]",
+        ),
+        (
+            "duration = 1.0",
+            "duration = 1.0\ncontrollers = []",
+            "controllers",
+        ),
+    ];
+    for (from, to, field) in cases {
+        let text = SMALL.replacen(from, to, 1);
+        assert_ne!(text, SMALL, "{from} not found");
+        assert_eq!(field_of(&text), field, "{to}");
+    }
+    // The message names the field, the value and the range.
+    let e = CompareSpec::from_toml(&SMALL.replacen("mass = 20.0", "mass = 300.0", 1), "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("disturbances[1].mass") && e.contains("300") && e.contains("[-50, 100]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn unknown_and_missing_fields_are_parse_errors() {
+    let unknown = SMALL.replacen("duration = 1.0", "duration = 1.0\nspeed = 3.0", 1);
+    let e = CompareSpec::from_toml(&unknown, "t").unwrap_err();
+    assert!(
+        matches!(&e, CompareError::Parse { message, .. } if message.contains("speed")),
+        "{e}"
+    );
+    let missing = SMALL.replacen("drag_model = \"velocity\"", "", 1);
+    let e = CompareSpec::from_toml(&missing, "t").unwrap_err();
+    assert!(
+        matches!(&e, CompareError::Parse { message, .. } if message.contains("drag_model")),
+        "{e}"
+    );
+    let bad_kind = SMALL.replacen("\"paper\"", "\"jumbo\"", 1);
+    assert!(matches!(
+        CompareSpec::from_toml(&bad_kind, "t"),
+        Err(CompareError::Parse { .. })
+    ));
+}
+
+#[test]
+fn small_comparison_flies_renders_and_is_deterministic() {
+    let spec = CompareSpec::from_toml(SMALL, "small").unwrap();
+    let a = run_compare(&spec).unwrap();
+    assert_eq!(a.rows.len(), 2 * 4);
+    for r in &a.rows {
+        assert!(r.ok && r.finite && r.completed, "{r:?}");
+        assert!(r.position_max < 0.5, "{r:?}");
+    }
+    // Nominal rows start on the reference and stay close to it.
+    for r in a.rows.iter().filter(|r| r.disturbance == "nominal") {
+        assert!(r.position_max < 1e-2, "{r:?}");
+    }
+    let b = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run_compare(&spec).unwrap());
+    assert_eq!(a, b, "same bits on one thread and many");
+    let md = a.markdown();
+    assert_eq!(md.lines().filter(|l| l.starts_with("| circle")).count(), 8);
+    let csv = a.csv();
+    assert_eq!(csv.lines().count(), 9);
+    assert!(csv.lines().skip(1).all(|l| l.split(',').count() == 21));
+    let dir = std::env::temp_dir().join(format!("flatloops-compare-{}", std::process::id()));
+    let [m, c] = flatloops_sim::compare::write_report(&dir, &a).unwrap();
+    assert_eq!(std::fs::read_to_string(m).unwrap(), md);
+    assert_eq!(std::fs::read_to_string(c).unwrap(), csv);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The shipped comparison, printed (`cargo test --release --test compare_spec -- --ignored --nocapture`).
+#[test]
+#[ignore = "flies the full default comparison"]
+fn default_comparison_table() {
+    let report = run_compare(&CompareSpec::default_spec()).unwrap();
+    println!("{}", report.markdown());
+    assert!(report.rows.iter().all(|r| r.finite));
+}
