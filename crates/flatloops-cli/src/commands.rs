@@ -90,3 +90,21 @@ fn print_verdicts(flights: &[FlightResult]) {
         );
     }
 }
+
+/// `flatloops bench`.
+pub fn bench() -> Result<(), Failure> {
+    let f = flatloops_sim::bench::measure();
+    let exp = Experiment::load(None).map_err(|e| Failure::Usage(e.to_string()))?;
+    let t0 = std::time::Instant::now();
+    let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
+    let reproduce_s = t0.elapsed().as_secs_f64();
+    let steps: usize = rep.flights.iter().map(|f| f.samples.len()).sum();
+    println!("paper form, {} build, {} threads", if cfg!(debug_assertions) { "debug" } else { "release" }, std::thread::available_parallelism().map_or(1, |n| n.get()));
+    println!("  model evaluation                 {:8.1} ns", f.model_ns);
+    println!("  controller evaluation            {:8.1} ns", f.control_ns);
+    println!("  control + RK4 step (held)        {:8.1} ns", f.step_held_ns);
+    println!("  RK4 step, control at each stage  {:8.1} ns", f.step_continuous_ns);
+    println!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
+    println!("  reproduce ({} flights, {} samples) {:8.3} s wall", rep.flights.len(), steps, reproduce_s);
+    Ok(())
+}

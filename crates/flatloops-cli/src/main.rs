@@ -33,6 +33,8 @@ enum Command {
         #[arg(long)]
         scenarios: Option<PathBuf>,
     },
+    /// Print timing figures of the paper form on this machine (release build recommended).
+    Bench,
     /// Fly one scenario file.
     Run {
         /// The scenario (TOML).
@@ -56,6 +58,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Reproduce { out, scenarios } => commands::reproduce(&out, scenarios.as_deref()),
         Command::Run { scenario, out } => commands::run(&scenario, &out),
+        Command::Bench => commands::bench(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,6 +5,7 @@
 
 pub mod arm;
 pub mod compare;
+pub mod bench;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;
