@@ -14,7 +14,12 @@ use flatloops_sim::flight::{ControlMode, PaperFlight, Sample, Timing};
 use nalgebra::Vector6;
 
 fn unequal() -> Vehicle {
-    Vehicle { ixx: 8.0, iyy: 10.6, izz: 14.0, ..Vehicle::paper() }
+    Vehicle {
+        ixx: 8.0,
+        iyy: 10.6,
+        izz: 14.0,
+        ..Vehicle::paper()
+    }
 }
 
 fn reference() -> PaperReference {
@@ -28,9 +33,22 @@ fn reference() -> PaperReference {
             start_height: 2.0,
         }),
         attitude: Attitude {
-            roll: Signal::Sine { offset: 0.0, amplitude: 0.2, period: 7.0, phase: 0.0 },
-            pitch: Signal::Sine { offset: 0.1, amplitude: 0.15, period: 5.0, phase: 1.0 },
-            yaw: Signal::Ramp { offset: 0.0, rate: 0.1 },
+            roll: Signal::Sine {
+                offset: 0.0,
+                amplitude: 0.2,
+                period: 7.0,
+                phase: 0.0,
+            },
+            pitch: Signal::Sine {
+                offset: 0.1,
+                amplitude: 0.15,
+                period: 5.0,
+                phase: 1.0,
+            },
+            yaw: Signal::Ramp {
+                offset: 0.0,
+                rate: 0.1,
+            },
         },
     }
 }
@@ -61,7 +79,14 @@ fn run(f: &PaperFlight) -> Vec<Sample> {
 
 #[test]
 fn zero_initial_error_stays_on_reference() {
-    let f = flight(2.0, 4.0, State::zeros(), ControlMode::Continuous, 1e-3, 20.0);
+    let f = flight(
+        2.0,
+        4.0,
+        State::zeros(),
+        ControlMode::Continuous,
+        1e-3,
+        20.0,
+    );
     let max = run(&f)
         .iter()
         .map(|s| (s.x - s.x_ref).amax())
@@ -72,8 +97,10 @@ fn zero_initial_error_stays_on_reference() {
 #[test]
 fn initial_error_follows_closed_form() {
     let mut err = State::zeros();
-    err.fixed_rows_mut::<6>(0).copy_from(&Vector6::new(0.5, -0.3, 0.2, 0.05, -0.04, 0.03));
-    err.fixed_rows_mut::<6>(6).copy_from(&Vector6::new(0.1, 0.0, -0.2, 0.02, 0.01, -0.03));
+    err.fixed_rows_mut::<6>(0)
+        .copy_from(&Vector6::new(0.5, -0.3, 0.2, 0.05, -0.04, 0.03));
+    err.fixed_rows_mut::<6>(6)
+        .copy_from(&Vector6::new(0.1, 0.0, -0.2, 0.02, 0.01, -0.03));
     let f = flight(1.5, 3.0, err, ControlMode::Continuous, 1e-3, 10.0);
     let k1 = f.controller.loops().k1();
     let k2 = f.controller.loops().k2();
@@ -99,7 +126,16 @@ fn held_control_deviation_shrinks_with_the_period() {
     let h = 1e-4;
     let base = run(&flight(2.0, 4.0, err, ControlMode::Continuous, h, 5.0));
     let dev = |m: usize| {
-        let held = run(&flight(2.0, 4.0, err, ControlMode::Held { steps_per_update: m }, h, 5.0));
+        let held = run(&flight(
+            2.0,
+            4.0,
+            err,
+            ControlMode::Held {
+                steps_per_update: m,
+            },
+            h,
+            5.0,
+        ));
         base.iter()
             .zip(&held)
             .map(|(a, b)| (a.x - b.x).amax())
@@ -107,7 +143,10 @@ fn held_control_deviation_shrinks_with_the_period() {
     };
     let (d1, d2) = (dev(10), dev(20)); // control periods 1 ms and 2 ms
     let ratio = d2 / d1;
-    assert!(d1 > 0.0 && (1.8..2.2).contains(&ratio), "d(1ms) = {d1:e}, d(2ms) = {d2:e}, ratio {ratio}");
+    assert!(
+        d1 > 0.0 && (1.8..2.2).contains(&ratio),
+        "d(1ms) = {d1:e}, d(2ms) = {d2:e}, ratio {ratio}"
+    );
 }
 
 #[test]
@@ -115,9 +154,21 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
     let model = PaperModel::new(unequal(), DragModel::Position);
     let mut plant = model;
     plant.vehicle.ky *= 1.4;
-    let mut f = flight(2.0, 4.0, State::zeros(), ControlMode::Continuous, 1e-3, 20.0);
+    let mut f = flight(
+        2.0,
+        4.0,
+        State::zeros(),
+        ControlMode::Continuous,
+        1e-3,
+        20.0,
+    );
     f.plant = plant;
-    f.controller = PaperController::new(model, *f.controller.loops().k1(), *f.controller.loops().k2()).unwrap();
+    f.controller = PaperController::new(
+        model,
+        *f.controller.loops().k1(),
+        *f.controller.loops().k2(),
+    )
+    .unwrap();
     let samples = run(&f);
     let mut max = [0.0f64; 12];
     for s in &samples {
@@ -125,7 +176,10 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
             max[i] = max[i].max((s.x[i] - s.x_ref[i]).abs());
         }
     }
-    assert!(max[1] > 1e-3 && max[7] > 1e-4, "y and y-rate must move: {max:?}");
+    assert!(
+        max[1] > 1e-3 && max[7] > 1e-4,
+        "y and y-rate must move: {max:?}"
+    );
     for i in [0, 2, 3, 4, 5, 6, 8, 9, 10, 11] {
         assert!(max[i] <= 1e-9, "x{} moved by {:e}", i + 1, max[i]);
     }
