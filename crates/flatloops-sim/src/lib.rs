@@ -17,3 +17,4 @@ pub mod rng;
 pub mod wind;
 pub mod sensors;
 pub mod estimate;
+pub mod sweep;

@@ -626,10 +626,10 @@ mod tests {
         // P(3, x) = 1 − e^{−x}(1 + x + x²/2) ≈ x³/6 for small x.
         let x = 1e-4;
         assert!((gamma_tail(2, x) / (x * x * x / 6.0) - 1.0).abs() < 1e-3);
-        for x in [0.5, 1.9, 2.0, 5.0] {
-            let direct = 1.0 - (-x as f64).exp() * (1.0 + x + 0.5 * x * x);
+        for x in [0.5f64, 1.9, 2.0, 5.0] {
+            let direct = 1.0 - (-x).exp() * (1.0 + x + 0.5 * x * x);
             assert!((gamma_tail(2, x) - direct).abs() < 1e-14, "x = {x}");
-            let direct = 1.0 - (-x as f64).exp() * (1.0 + x);
+            let direct = 1.0 - (-x).exp() * (1.0 + x);
             assert!((gamma_tail(1, x) - direct).abs() < 1e-14, "x = {x}");
         }
     }
@@ -706,11 +706,13 @@ mod tests {
 
     #[test]
     fn bad_settings_name_the_field() {
-        let mut s = WindSettings::default();
-        s.dryden = Some(DrydenSettings {
-            altitude: 1000.0,
-            ..settings()
-        });
+        let s = WindSettings {
+            dryden: Some(DrydenSettings {
+                altitude: 1000.0,
+                ..settings()
+            }),
+            ..Default::default()
+        };
         let e = s.validate().unwrap_err();
         assert_eq!(e.field, "dryden.altitude");
         let s = WindSettings {
