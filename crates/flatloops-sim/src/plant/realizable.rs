@@ -210,10 +210,10 @@ pub struct Flight {
 
 impl Flight {
     /// The flight if completed, else the diagnostic.
-    pub fn completed(self) -> Result<Flight, Diagnostic> {
+    pub fn completed(self) -> Result<Flight, Box<Diagnostic>> {
         match self.outcome {
             Outcome::Completed => Ok(self),
-            Outcome::Stopped(d) => Err(d),
+            Outcome::Stopped(d) => Err(Box::new(d)),
         }
     }
 }
@@ -301,7 +301,7 @@ pub fn fly(
     if settings.log_every == 0 {
         return bad("log_every", 0.0, ">= 1");
     }
-    if !(settings.divergence > 0.0) {
+    if settings.divergence.is_nan() || settings.divergence <= 0.0 {
         return bad("divergence", settings.divergence, "> 0");
     }
     let hold = match settings.timing {

@@ -105,7 +105,7 @@ use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::{rotation_trig, w_inv_trig, w_trig, EulerTrig};
 use crate::quadrotor::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
 use core::f64::consts::{FRAC_PI_2, PI, TAU};
-use core::ops::{Add, Mul, Neg, Sub};
+use core::ops::{Add, Div, Mul, Neg, Sub};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 // ---------------------------------------------------------------------------
@@ -136,15 +136,6 @@ impl Taylor2 {
     #[inline]
     pub const fn constant(v: f64) -> Self {
         Self::new(v, 0.0, 0.0)
-    }
-
-    /// `self / o`.
-    #[inline]
-    pub fn div(self, o: Self) -> Self {
-        let q = self.v / o.v;
-        let q1 = (self.d1 - q * o.d1) / o.v;
-        let q2 = (self.d2 - 2.0 * q1 * o.d1 - q * o.d2) / o.v;
-        Self::new(q, q1, q2)
     }
 
     /// `√self` (self.v > 0).
@@ -191,6 +182,18 @@ impl Sub for Taylor2 {
     #[inline]
     fn sub(self, o: Self) -> Self {
         Self::new(self.v - o.v, self.d1 - o.d1, self.d2 - o.d2)
+    }
+}
+
+impl Div for Taylor2 {
+    type Output = Self;
+    /// `self / o` (o.v ≠ 0).
+    #[inline]
+    fn div(self, o: Self) -> Self {
+        let q = self.v / o.v;
+        let q1 = (self.d1 - q * o.d1) / o.v;
+        let q2 = (self.d2 - 2.0 * q1 * o.d1 - q * o.d2) / o.v;
+        Self::new(q, q1, q2)
     }
 }
 
@@ -294,7 +297,7 @@ fn direction(t: &Vector3<f64>, lim: &InversionLimits) -> (Direction, f64) {
 
 #[inline]
 fn clamp_thrust(raw: f64, lim: &InversionLimits) -> (f64, bool) {
-    if !(raw >= lim.thrust_min) {
+    if raw.is_nan() || raw < lim.thrust_min {
         (lim.thrust_min, true)
     } else if raw > lim.thrust_max {
         (lim.thrust_max, true)
@@ -337,12 +340,12 @@ pub fn thrust_inversion(t: &[Taylor2; 3], yaw: Taylor2, lim: &InversionLimits) -
         Direction::Degenerate | Direction::Upright => [zero, zero, one],
         Direction::Free => {
             let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
-            [t[0].div(n), t[1].div(n), t[2].div(n)]
+            [t[0] / n, t[1] / n, t[2] / n]
         }
         Direction::Tilted => {
             let (s, c) = sin_cos(lim.tilt_max);
             let h = (t[0] * t[0] + t[1] * t[1]).sqrt();
-            [t[0].div(h) * s, t[1].div(h) * s, Taylor2::constant(c)]
+            [t[0] / h * s, t[1] / h * s, Taylor2::constant(c)]
         }
     };
     if !matches!(dir, Direction::Free) {
@@ -506,7 +509,7 @@ impl StrictFeedback<3> for EulerRotational {
     ) -> Option<Vector3<f64>> {
         // g₂⁻¹ = M(η): a product, no inverse.
         let t = EulerTrig::new(x1);
-        if !(t.cth.abs() >= SINGULAR_COS) {
+        if t.cth.is_nan() || t.cth.abs() < SINGULAR_COS {
             return None;
         }
         Some(inertia_matrix(&self.vehicle, &t) * rhs)
@@ -1040,7 +1043,7 @@ mod tests {
         let f = |t: Taylor2| {
             let (s, c) = t.sin_cos();
             let a = Taylor2::atan2(s, c + Taylor2::constant(2.0));
-            (a * (t * t + Taylor2::constant(1.0)).sqrt()).div(t + Taylor2::constant(3.0))
+            (a * (t * t + Taylor2::constant(1.0)).sqrt()) / (t + Taylor2::constant(3.0))
         };
         for &t0 in &[-1.3, 0.2, 2.5] {
             let j = f(Taylor2::new(t0, 1.0, 0.0));

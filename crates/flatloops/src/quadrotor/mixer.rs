@@ -21,10 +21,11 @@
 //! is exact in closed form, `B⁻¹ = Bᵀ diag(1/|rₖ|²)` (no factorisation):
 //! where no rotor saturates, `B·(B⁻¹w) = w` to rounding.
 //!
-//! Saturation rule ([`Mixer::mix`]): each rotor thrust is clamped to
-//! `[thrust_min, thrust_max]` independently and the clamped rotors are
-//! reported; the wrench actually produced is `B·f_clamped`
-//! ([`Mixer::allocate`]). A first-order motor lag `ḟ = (f_cmd − f)/τ_m` is a
+//! Saturation rule ([`Mixer::mix`]): where the exact inverse asks a rotor for
+//! more (or less) than it can give, the request is desaturated with priority
+//! roll/pitch torque > collective thrust > yaw torque, and the rotors whose
+//! request was out of range are reported; the wrench actually produced is
+//! `B·f` of the thrusts returned ([`Mixer::allocate`]). A first-order motor lag `ḟ = (f_cmd − f)/τ_m` is a
 //! parameter of the [`Airframe`]; its state lives in the simulator.
 
 use crate::math::sqrt;
@@ -107,9 +108,9 @@ impl Airframe {
     ///   of the Bitcraze firmware's power distribution, `ARM_LENGTH`);
     /// * per-rotor thrust 0 … 0.1597 N: the identification of J. Förster,
     ///   "System Identification of the Crazyflie 2.0 Nano Quadrocopter", BSc
-    ///   thesis, ETH Zürich, 2015, fits f = 2.130295·10⁻¹¹ c² + 1.032633·10⁻⁶ c
-    ///   + 5.484560·10⁻⁴ N for the 16-bit command c, and ϖ = 0.04076521 c +
-    ///   380.8359 rad/s; at c = 65535 this is 0.1597 N at 3052 rad/s;
+    ///   thesis, ETH Zürich, 2015, fits the rotor thrust
+    ///   f = 2.130295·10⁻¹¹ c² + 1.032633·10⁻⁶ c + 5.484560·10⁻⁴ N for the
+    ///   16-bit command c, and the rotor speed ϖ = 0.04076521 c + 380.8359 rad/s; at c = 65535 this is 0.1597 N at 3052 rad/s;
     /// * k_f = 0.1597 / 3052² = 1.714·10⁻⁸ N/(rad/s)² (the quadratic fit through
     ///   full thrust);
     /// * drag-torque ratio κ = 0.005964552 m from the same thesis (torque =
@@ -251,27 +252,69 @@ impl Mixer {
         [f[0], f[1], f[2], f[3]]
     }
 
-    /// Rotor thrusts for a wrench, each clamped to the rotor limits, with the
-    /// clamped rotors reported. A non-finite request is clamped to the lower
-    /// limit and reported as saturated, so the output is always finite.
+    /// Rotor thrusts for a wrench within the rotor limits, with the rotors
+    /// whose unsaturated request was outside the limits reported.
+    ///
+    /// Where the exact inverse is out of range, the request is desaturated in
+    /// order of priority, roll/pitch torque first, then collective thrust,
+    /// then yaw torque:
+    ///
+    /// 1. the roll/pitch part `f_rp = B⁻¹[0, τx, τy, 0]` is scaled down until
+    ///    its spread fits the rotor range;
+    /// 2. the collective part (U1/4 per rotor) is moved to the nearest value
+    ///    that keeps every rotor in range with f_rp;
+    /// 3. the yaw part is added with the largest factor in \[0, 1\] that keeps
+    ///    every rotor in range.
+    ///
+    /// A non-finite request gives every rotor `thrust_min`, all reported.
     #[inline]
     pub fn mix(&self, thrust: f64, torque: &Vector3<f64>) -> Mixed {
         let raw = self.unsaturated(thrust, torque);
-        let mut out = Mixed {
-            thrust: raw,
-            saturated: [false; 4],
-        };
+        let (lo, hi) = (self.thrust_min, self.thrust_max);
+        let mut saturated = [false; 4];
         for i in 0..4 {
-            let f = raw[i];
-            if !(f >= self.thrust_min) {
-                out.thrust[i] = self.thrust_min;
-                out.saturated[i] = true;
-            } else if f > self.thrust_max {
-                out.thrust[i] = self.thrust_max;
-                out.saturated[i] = true;
+            saturated[i] = !(raw[i] >= lo && raw[i] <= hi);
+        }
+        if !saturated.iter().any(|&s| s) {
+            return Mixed {
+                thrust: raw,
+                saturated,
+            };
+        }
+        if !(thrust.is_finite() && torque.iter().all(|v| v.is_finite())) {
+            return Mixed {
+                thrust: [lo; 4],
+                saturated: [true; 4],
+            };
+        }
+        let col = |k: usize| -> [f64; 4] { core::array::from_fn(|i| self.b_inv[(i, k)]) };
+        let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+        let mut rp: [f64; 4] = core::array::from_fn(|i| torque[0] * c1[i] + torque[1] * c2[i]);
+        let yaw: [f64; 4] = core::array::from_fn(|i| torque[2] * c3[i]);
+        // 1. Roll/pitch spread.
+        let (mn, mx) = min_max(&rp);
+        let range = hi - lo;
+        if mx - mn > range {
+            let k = range / (mx - mn);
+            rp.iter_mut().for_each(|f| *f *= k);
+        }
+        // 2. Collective thrust: c0 is uniform (1/4) for both layouts.
+        let (mn, mx) = min_max(&rp);
+        let c = c0[0];
+        let base = (thrust * c).clamp(lo - mn, (hi - mx).max(lo - mn));
+        // 3. Yaw with the largest admissible factor.
+        let mut lambda: f64 = 1.0;
+        for i in 0..4 {
+            let f = base + rp[i];
+            if yaw[i] > 0.0 {
+                lambda = lambda.min((hi - f) / yaw[i]);
+            } else if yaw[i] < 0.0 {
+                lambda = lambda.min((lo - f) / yaw[i]);
             }
         }
-        out
+        let lambda = lambda.max(0.0);
+        let thrust = core::array::from_fn(|i| (base + rp[i] + lambda * yaw[i]).clamp(lo, hi));
+        Mixed { thrust, saturated }
     }
 
     /// The wrench `(U1, τ)` that rotor thrusts `f` produce, `B f`.
@@ -280,6 +323,13 @@ impl Mixer {
         let w = self.b * Vector4::from(*f);
         (w[0], Vector3::new(w[1], w[2], w[3]))
     }
+}
+
+fn min_max(f: &[f64; 4]) -> (f64, f64) {
+    f.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        })
 }
 
 #[cfg(test)]
@@ -319,6 +369,23 @@ mod tests {
         let mixed = m.mix(f64::NAN, &Vector3::zeros());
         assert!(mixed.thrust.iter().all(|f| f.is_finite()));
         assert!(mixed.saturated.iter().all(|&s| s));
+    }
+
+    #[test]
+    fn desaturation_keeps_roll_pitch_then_thrust_then_yaw() {
+        let m = Airframe::paper().mixer();
+        // A large yaw request at hover: thrust and roll/pitch kept, yaw reduced.
+        let mixed = m.mix(400.0, &Vector3::new(30.0, -20.0, 50.0));
+        assert!(mixed.any_saturated());
+        let (u1, t) = m.allocate(&mixed.thrust);
+        assert!((u1 - 400.0).abs() < 1e-9);
+        assert!((t[0] - 30.0).abs() < 1e-9 && (t[1] + 20.0).abs() < 1e-9);
+        assert!(t[2] > 0.0 && t[2] < 50.0);
+        // Near full thrust, a roll request: roll kept, thrust given up.
+        let mixed = m.mix(780.0, &Vector3::new(100.0, 0.0, 0.0));
+        let (u1, t) = m.allocate(&mixed.thrust);
+        assert!((t[0] - 100.0).abs() < 1e-9 && u1 < 780.0);
+        assert!(mixed.thrust.iter().all(|&f| (0.0..=200.0).contains(&f)));
     }
 
     #[test]
