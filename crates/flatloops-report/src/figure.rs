@@ -346,6 +346,7 @@ impl<'a> Figure<'a> {
                 &lines,
                 false,
                 time_range(t),
+                None,
             )?;
         }
         Ok(())
@@ -388,6 +389,7 @@ impl<'a> Figure<'a> {
                 &lines,
                 false,
                 time_range(t),
+                None,
             )?;
         }
         Ok(())
@@ -543,11 +545,13 @@ impl<'a> Figure<'a> {
             if let Some(v) = s.col(v) {
                 lines.push(Line::new(ACTUAL, 2, decimate(t, v, self.max_points)));
             }
-            let verdict = crate::verdict::check(s, v, b).map(|vd| vd.short());
-            let title = match verdict {
-                Some(vd) => format!("{title}: {vd}"),
+            let verdict = crate::verdict::check(s, v, b);
+            let title = match &verdict {
+                Some(vd) => format!("{title}: {}", vd.short()),
                 None => title.to_owned(),
             };
+            // A grey vertical line marks the end of the judged transient.
+            let marker = verdict.and_then(|vd| vd.judged_until);
             line_panel(
                 area,
                 &title,
@@ -556,6 +560,7 @@ impl<'a> Figure<'a> {
                 &lines,
                 true,
                 time_range(t),
+                marker,
             )?;
         }
         Ok(())
@@ -800,6 +805,7 @@ fn line_panel<DB: DrawingBackend>(
     lines: &[Line],
     log_y: bool,
     x_range: Option<(f64, f64)>,
+    vline: Option<f64>,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -872,6 +878,12 @@ where
         log_y,
         (xr.1 - xr.0, yr.1 - yr.0),
     )?;
+    if let Some(x) = vline.filter(|x| (xr.0..=xr.1).contains(x)) {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(x, yr.0), (x, yr.1)],
+            REFERENCE.stroke_width(1),
+        )))?;
+    }
     let (w, h) = chart.plotting_area().dim_in_pixel();
     let scale = (w as f64 / (xr.1 - xr.0), h as f64 / (yr.1 - yr.0));
     for (l, p) in lines.iter().zip(&transformed) {

@@ -170,30 +170,41 @@ fn rel(res: &Results, p: &std::path::Path) -> String {
 fn verdict_html(v: Option<&Verdict>) -> String {
     match v.and_then(|v| v.bound_held.map(|b| (b, v))) {
         Some((true, v)) => format!(
-            "<span class=\"ok\">held</span> (max V/bound {:.3})",
-            v.max_ratio.unwrap_or(f64::NAN)
+            "<span class=\"ok\">held</span> (max V/bound {})",
+            fmt_num(v.max_ratio.unwrap_or(f64::NAN))
         ),
         Some((false, v)) => format!(
-            "<span class=\"bad\">exceeded</span>{} (max V/bound {:.3})",
+            "<span class=\"bad\">exceeded</span>{} (max V/bound {})",
             v.first_violation
                 .map(|t| format!(" from t = {t:.3} s"))
                 .unwrap_or_default(),
-            v.max_ratio.unwrap_or(f64::NAN)
+            fmt_num(v.max_ratio.unwrap_or(f64::NAN))
         ),
         None => "<span class=\"na\">no data</span>".into(),
     }
 }
 
-fn decreasing_html(v: Option<&Verdict>) -> String {
-    match v.and_then(|v| v.decreasing.map(|d| (d, v))) {
-        Some((true, _)) => "<span class=\"ok\">yes</span>".into(),
+fn rate_html(v: Option<&Verdict>) -> String {
+    match v.and_then(|v| v.rate_held.map(|d| (d, v))) {
+        Some((true, _)) => "<span class=\"ok\">held</span>".into(),
         Some((false, v)) => format!(
-            "<span class=\"bad\">no</span>{}",
-            v.first_increase
-                .map(|t| format!(", first at t = {t:.3} s"))
+            "<span class=\"bad\">failed</span>{}",
+            v.first_rate_failure
+                .map(|t| format!(" from t = {t:.3} s"))
                 .unwrap_or_default()
         ),
         None => "<span class=\"na\">no data</span>".into(),
+    }
+}
+
+fn window_html(v: Option<&Verdict>) -> String {
+    let rate = v
+        .and_then(|v| v.rate)
+        .map(|r| format!("rate {r:.3}/s"))
+        .unwrap_or_else(|| "rate unknown".into());
+    match v.and_then(|v| v.judged_until) {
+        Some(t) => format!("{rate}; judged until t = {t:.3} s"),
+        None => format!("{rate}; judged over the whole flight"),
     }
 }
 
@@ -239,16 +250,18 @@ fn overview(h: &mut String, res: &Results) {
     h.push_str("<h2 id=\"flights\">Flights</h2>\n");
     h.push_str(
         "<p>The Lyapunov verdicts are checked here from each time series: \
-         <em>bound</em> is V(t) ≤ V(0)·exp(−rate·t) at every sample (relative tolerance 1e-6); \
-         <em>V̇ ≤ 0</em> is the logged derivative never positive. The paper's V is eq. (32) \
-         with its claimed rate 2·k_min (eq. 38); the certificate is the weighted form of docs/. \
-         Where the JSON summary states its own verdict it is shown in brackets.</p>\n",
+         <em>bound</em> is V(t) ≤ V(0)·exp(−rate·t) at every sample, <em>rate</em> is \
+         V̇ ≤ −rate·V (both to a relative 1e-6), judged over the transient: until V first falls \
+         below 1e-4·V(0), after which round-off and the controller's hold leave an error floor. \
+         The paper's V is eq. (32) with its claimed rate 2·k_min (eq. 38); the certificate is \
+         the weighted form with its proven rate. Where the JSON summary states its own verdict \
+         it is shown in brackets.</p>\n",
     );
     h.push_str(
         "<table class=\"data\" id=\"table-flights\"><thead><tr><th class=\"text\">flight</th>\
          <th class=\"text\">status</th><th>samples</th><th>duration [s]</th><th>inputs</th>\
-         <th class=\"text\">paper V: bound</th><th class=\"text\">paper V: V̇ ≤ 0</th>\
-         <th class=\"text\">certificate: bound</th><th class=\"text\">certificate: V̇ ≤ 0</th>\
+         <th class=\"text\">paper V: bound</th><th class=\"text\">paper V: V̇ ≤ −rate·V</th>\
+         <th class=\"text\">certificate: bound</th><th class=\"text\">certificate: V̇ ≤ −rate·V</th>\
          <th class=\"text\">files</th></tr></thead><tbody>\n",
     );
     for f in &res.flights {
@@ -281,10 +294,10 @@ fn overview(h: &mut String, res: &Results) {
             s.input_count(),
             verdict_html(p.as_ref()),
             claim("paper"),
-            decreasing_html(p.as_ref()),
+            rate_html(p.as_ref()),
             verdict_html(c.as_ref()),
             claim("certificate"),
-            decreasing_html(c.as_ref()),
+            rate_html(c.as_ref()),
         );
     }
     h.push_str("</tbody></table>\n");
@@ -545,12 +558,15 @@ fn flight_section(
     let c = verdict::check(s, "v_cert", "v_cert_bound");
     let _ = writeln!(
         h,
-        "<ul class=\"verdicts\"><li>Paper's V (eq. 32), bound V(0)·exp(−2 k_min t): {}; V̇ ≤ 0: {}</li>\
-         <li>Certificate V_c, bound V_c(0)·exp(−α t): {}; V̇_c ≤ 0: {}</li></ul>",
+        "<ul class=\"verdicts\"><li>Paper's V (eq. 32), bound V(0)·exp(−2 k_min t): {}; \
+         V̇ ≤ −rate·V: {} ({})</li>\
+         <li>Certificate V_c, bound V_c(0)·exp(−α t): {}; V̇_c ≤ −α·V_c: {} ({})</li></ul>",
         verdict_html(p.as_ref()),
-        decreasing_html(p.as_ref()),
+        rate_html(p.as_ref()),
+        window_html(p.as_ref()),
         verdict_html(c.as_ref()),
-        decreasing_html(c.as_ref())
+        rate_html(c.as_ref()),
+        window_html(c.as_ref())
     );
     let mut links = format!(
         "<a href=\"{}\">time series (CSV)</a>",

@@ -6,7 +6,8 @@
 //!
 //! Without a Chromium binary the test prints why and passes, unless
 //! `FLATLOOPS_REQUIRE_CHROMIUM=1` (set in CI after `.ci/install-chromium.sh`),
-//! in which case it fails. `FLATLOOPS_CHROMIUM` names another binary.
+//! in which case it fails. `FLATLOOPS_CHROMIUM` names the binary to use
+//! (and only that one).
 
 mod common;
 
@@ -19,7 +20,9 @@ use flatloops_report::{all_figures, write_figures, write_report, ReportOptions, 
 
 fn find_chromium() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("FLATLOOPS_CHROMIUM") {
-        return Some(PathBuf::from(p));
+        // An explicit choice is the only one tried.
+        let p = PathBuf::from(p);
+        return p.is_file().then_some(p);
     }
     let path = std::env::var_os("PATH").unwrap_or_default();
     let mut dirs: Vec<PathBuf> = std::env::split_paths(&path).collect();
