@@ -532,7 +532,14 @@ impl<'a> Figure<'a> {
     {
         let t = s.col("t").unwrap_or(&[]);
         let (legend_area, grid) = body.split_vertically(30);
-        draw_legend(&legend_area, &[("V(t)", ACTUAL), ("bound", SETPOINT)])?;
+        draw_legend(
+            &legend_area,
+            &[
+                ("V(t)", ACTUAL),
+                ("bound", SETPOINT),
+                ("end of the judged transient (V < 1e-4·V(0))", REFERENCE),
+            ],
+        )?;
         let panels = grid.split_evenly((1, 2));
         for (area, (v, b, title)) in panels.iter().zip([
             ("v_paper", "v_paper_bound", "paper's V (eq. 32)"),
