@@ -19,8 +19,79 @@ fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure
         .map(|e| format!("flight `{}` stopped: {e}", r.scenario.name)))
 }
 
+/// A progress bar on stderr when it is a terminal; hidden otherwise, so
+/// piped output stays quiet and parseable.
+fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg:>10} [{bar:30}] {pos}/{len} {per_sec} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// `flatloops report DIR`: figures and report.html from a results folder.
+pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
+    if !dir.is_dir() {
+        return Err(Failure::Usage(format!(
+            "{} is not a results folder",
+            dir.display()
+        )));
+    }
+    let bar = progress_bar(0, "figures");
+    let opts = flatloops_report::FigureOptions::default();
+    let figures = flatloops_report::write_figures_with(dir, &opts, |done, total, _| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })
+    .map_err(|e| Failure::Run(format!("figures: {e}")))?;
+    bar.finish_and_clear();
+    let ropts = flatloops_report::ReportOptions {
+        command: Some(command.to_string()),
+        version: Some(env!("CARGO_PKG_VERSION").to_string()),
+        ..Default::default()
+    };
+    let page = flatloops_report::write_report(dir, &ropts)
+        .map_err(|e| Failure::Run(format!("report: {e}")))?;
+    println!(
+        "wrote {} figure files and {}",
+        figures.len(),
+        page.display()
+    );
+    Ok(())
+}
+
+/// `flatloops compare`.
+pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(), Failure> {
+    use flatloops_sim::compare::{run_compare, write_report, CompareSpec};
+    let spec = match spec {
+        Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
+        None => CompareSpec::default_spec(),
+    };
+    let bar = progress_bar(1, "compare");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let rep = run_compare(&spec).map_err(|e| Failure::Usage(e.to_string()))?;
+    bar.finish_and_clear();
+    write_report(out, &rep)
+        .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
+    print!("{}", rep.markdown());
+    if with_report {
+        report(out, "flatloops compare")?;
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
 /// `flatloops reproduce`.
-pub fn reproduce(out: &Path, scenarios: Option<&Path>) -> Result<(), Failure> {
+pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Result<(), Failure> {
     let exp = Experiment::load(scenarios).map_err(|e| Failure::Usage(e.to_string()))?;
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
     let mut stopped = Vec::new();
@@ -35,6 +106,9 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>) -> Result<(), Failure> {
         println!("{}", table.text());
     }
     print_verdicts(&rep.flights);
+    if with_report {
+        report(out, "flatloops reproduce")?;
+    }
     println!("wrote {}", out.display());
     if stopped.is_empty() {
         Ok(())
@@ -44,7 +118,7 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>) -> Result<(), Failure> {
 }
 
 /// `flatloops run`.
-pub fn run(scenario: &Path, out: &Path) -> Result<(), Failure> {
+pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure> {
     let sc = Scenario::load(scenario).map_err(|e| Failure::Usage(e.to_string()))?;
     let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
     let stopped = finish_flight(out, &r)?;
@@ -60,6 +134,9 @@ pub fn run(scenario: &Path, out: &Path) -> Result<(), Failure> {
         println!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
     }
     print_verdicts(std::slice::from_ref(&r));
+    if with_report {
+        report(out, "flatloops run")?;
+    }
     println!("wrote {}", out.display());
     match stopped {
         None => Ok(()),
@@ -99,12 +176,31 @@ pub fn bench() -> Result<(), Failure> {
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
     let reproduce_s = t0.elapsed().as_secs_f64();
     let steps: usize = rep.flights.iter().map(|f| f.samples.len()).sum();
-    println!("paper form, {} build, {} threads", if cfg!(debug_assertions) { "debug" } else { "release" }, std::thread::available_parallelism().map_or(1, |n| n.get()));
+    println!(
+        "paper form, {} build, {} threads",
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        },
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
     println!("  model evaluation                 {:8.1} ns", f.model_ns);
     println!("  controller evaluation            {:8.1} ns", f.control_ns);
-    println!("  control + RK4 step (held)        {:8.1} ns", f.step_held_ns);
-    println!("  RK4 step, control at each stage  {:8.1} ns", f.step_continuous_ns);
+    println!(
+        "  control + RK4 step (held)        {:8.1} ns",
+        f.step_held_ns
+    );
+    println!(
+        "  RK4 step, control at each stage  {:8.1} ns",
+        f.step_continuous_ns
+    );
     println!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
-    println!("  reproduce ({} flights, {} samples) {:8.3} s wall", rep.flights.len(), steps, reproduce_s);
+    println!(
+        "  reproduce ({} flights, {} samples) {:8.3} s wall",
+        rep.flights.len(),
+        steps,
+        reproduce_s
+    );
     Ok(())
 }

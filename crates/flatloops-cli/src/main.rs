@@ -32,6 +32,25 @@ enum Command {
         /// Folder holding reproduce.toml and its scenarios (default: the built-in copies of scenarios/paper).
         #[arg(long)]
         scenarios: Option<PathBuf>,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
+    /// Fly every controller over the same flights and disturbances and write one table.
+    Compare {
+        /// The comparison spec (default: the built-in copy of scenarios/compare.toml).
+        spec: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
+    /// Rebuild the figures and report.html of a results folder.
+    Report {
+        /// The results folder (as written by reproduce, run or compare).
+        dir: PathBuf,
     },
     /// Print timing figures of the paper form on this machine (release build recommended).
     Bench,
@@ -42,6 +61,9 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
     },
 }
 
@@ -56,8 +78,22 @@ pub enum Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Reproduce { out, scenarios } => commands::reproduce(&out, scenarios.as_deref()),
-        Command::Run { scenario, out } => commands::run(&scenario, &out),
+        Command::Reproduce {
+            out,
+            scenarios,
+            no_report,
+        } => commands::reproduce(&out, scenarios.as_deref(), !no_report),
+        Command::Run {
+            scenario,
+            out,
+            no_report,
+        } => commands::run(&scenario, &out, !no_report),
+        Command::Compare {
+            spec,
+            out,
+            no_report,
+        } => commands::compare(spec.as_deref(), &out, !no_report),
+        Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
     };
     match result {
