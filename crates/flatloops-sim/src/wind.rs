@@ -580,6 +580,7 @@ mod tests {
         for i in 0..3 {
             let s2 = p.sigma[i] * p.sigma[i];
             let var = autocovariance(&series[i], 0);
+            eprintln!("Dryden component {i}: variance / σ² = {:.4}", var / s2);
             assert!(
                 (var / s2 - 1.0).abs() < 0.05,
                 "component {i}: variance {var} vs model {s2}"
