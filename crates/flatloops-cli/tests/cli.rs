@@ -18,16 +18,25 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn good() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/paper/test1.toml"))
-        .unwrap()
-        .replace("duration = 40.0", "duration = 2.0")
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/paper/test1.toml"
+    ))
+    .unwrap()
+    .replace("duration = 40.0", "duration = 2.0")
 }
 
 fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
     let file = dir.join("s.toml");
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let o = bin().arg("run").arg(&file).arg("--out").arg(&out).output().unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     (o, out)
 }
 
@@ -37,23 +46,38 @@ fn good_scenario_writes_series_and_summary() {
     let (o, out) = run_text(&d, &good());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("x12") && stdout.contains("Lyapunov"), "{stdout}");
+    assert!(
+        stdout.contains("x12") && stdout.contains("Lyapunov"),
+        "{stdout}"
+    );
     let csv = std::fs::read_to_string(out.join("flights/test1.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    assert!(header.starts_with("t,x1,x2") && header.ends_with("v_cert_bound"), "{header}");
+    assert!(
+        header.starts_with("t,x1,x2") && header.ends_with("v_cert_bound"),
+        "{header}"
+    );
     assert_eq!(csv.lines().count(), 1 + 201, "2 s at 0.01 s, both ends");
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("flights/test1.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("flights/test1.json")).unwrap())
+            .unwrap();
     assert_eq!(json["status"], "completed");
     assert_eq!(json["metrics"]["rmse"].as_array().unwrap().len(), 12);
-    assert!(json["conditions"]["control"].as_str().unwrap().starts_with("held"));
+    assert!(json["conditions"]["control"]
+        .as_str()
+        .unwrap()
+        .starts_with("held"));
 }
 
 #[test]
 fn reproduce_writes_both_tables() {
     let d = tmp("reproduce");
     let out = d.join("out");
-    let o = bin().arg("reproduce").arg("--out").arg(&out).output().unwrap();
+    let o = bin()
+        .arg("reproduce")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("Table II") && stdout.contains("Table III"));
@@ -74,19 +98,30 @@ fn assert_rejected(name: &str, text: &str, must_mention: &[&str]) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{name}: {err}");
     for m in must_mention {
-        assert!(err.contains(m), "{name}: message {err:?} should mention {m:?}");
+        assert!(
+            err.contains(m),
+            "{name}: message {err:?} should mention {m:?}"
+        );
     }
     assert!(!out.exists(), "{name}: nothing may be written");
 }
 
 #[test]
 fn missing_field_is_named() {
-    assert_rejected("missing", &good().replace("duration = 2.0", ""), &["duration"]);
+    assert_rejected(
+        "missing",
+        &good().replace("duration = 2.0", ""),
+        &["duration"],
+    );
 }
 
 #[test]
 fn wrong_type_is_named() {
-    assert_rejected("type", &good().replace("step = 0.001", "step = \"fast\""), &["step"]);
+    assert_rejected(
+        "type",
+        &good().replace("step = 0.001", "step = \"fast\""),
+        &["step"],
+    );
 }
 
 #[test]
@@ -109,7 +144,11 @@ fn non_positive_gain_is_named() {
 
 #[test]
 fn non_positive_step_is_named() {
-    assert_rejected("step", &good().replace("step = 0.001", "step = -0.001"), &["simulation.step", "> 0"]);
+    assert_rejected(
+        "step",
+        &good().replace("step = 0.001", "step = -0.001"),
+        &["simulation.step", "> 0"],
+    );
 }
 
 #[test]
@@ -123,7 +162,11 @@ fn nan_is_named() {
 
 #[test]
 fn unknown_field_is_named() {
-    assert_rejected("unknown", &good().replace("[gains]", "[gains]\nk3 = 1.0"), &["k3"]);
+    assert_rejected(
+        "unknown",
+        &good().replace("[gains]", "[gains]\nk3 = 1.0"),
+        &["k3"],
+    );
 }
 
 #[test]
@@ -146,7 +189,10 @@ fn singular_flight_stops_with_diagnostic_and_status_1() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("singular") && err.contains("t = "), "{err}");
     let csv = std::fs::read_to_string(out.join("flights/test1.csv")).unwrap();
-    assert!(!csv.to_lowercase().contains("nan") && !csv.contains("inf"), "no NaN/inf in the output");
+    assert!(
+        !csv.to_lowercase().contains("nan") && !csv.contains("inf"),
+        "no NaN/inf in the output"
+    );
     let json = std::fs::read_to_string(out.join("flights/test1.json")).unwrap();
     assert!(json.contains("stopped"));
 }

@@ -29,7 +29,12 @@ fn rk4_step_held_control(b: divan::Bencher) {
     let PaperSetup { flight, x, sp, .. } = paper_setup();
     b.bench(|| {
         let u = flight.controller.control(black_box(&x), &sp).unwrap().u;
-        rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, black_box(&x), 1e-3)
+        rk4_step(
+            &mut |_, s| flight.plant.derivative(s, &u),
+            0.0,
+            black_box(&x),
+            1e-3,
+        )
     });
 }
 
@@ -39,7 +44,11 @@ fn rk4_step_continuous_control(b: divan::Bencher) {
     b.bench(|| {
         rk4_step(
             &mut |t, s| {
-                let u = flight.controller.control(s, &flight.reference.setpoint(t)).unwrap().u;
+                let u = flight
+                    .controller
+                    .control(s, &flight.reference.setpoint(t))
+                    .unwrap()
+                    .u;
                 flight.plant.derivative(s, &u)
             },
             0.0,
@@ -52,7 +61,9 @@ fn rk4_step_continuous_control(b: divan::Bencher) {
 #[divan::bench(sample_count = 10)]
 fn flight_40s_1khz(b: divan::Bencher) {
     let PaperSetup { flight, .. } = paper_setup();
-    b.bench(|| flight.run(|s| {
-        black_box(s);
-    }));
+    b.bench(|| {
+        flight.run(|s| {
+            black_box(s);
+        })
+    });
 }

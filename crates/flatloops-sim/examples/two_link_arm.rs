@@ -10,10 +10,23 @@ use nalgebra::Vector2;
 
 fn main() {
     let arm = TwoLinkArm::uniform_rods();
-    let ctl = SuccessiveLoops::new(Vector2::new(3.0, 3.0), Vector2::new(6.0, 6.0)).expect("positive gains");
+    let ctl = SuccessiveLoops::new(Vector2::new(3.0, 3.0), Vector2::new(6.0, 6.0))
+        .expect("positive gains");
     let q0 = Vector2::new(0.3, -0.2); // start off the reference
-    let log = fly_arm(&arm, &ctl, &joint_reference, q0, Vector2::zeros(), 1e-3, 10.0).expect("arm flight");
-    println!("{:>6} {:>12} {:>12} {:>12} {:>12}", "t [s]", "q1 err", "q2 err", "tau1 [Nm]", "tau2 [Nm]");
+    let log = fly_arm(
+        &arm,
+        &ctl,
+        &joint_reference,
+        q0,
+        Vector2::zeros(),
+        1e-3,
+        10.0,
+    )
+    .expect("arm flight");
+    println!(
+        "{:>6} {:>12} {:>12} {:>12} {:>12}",
+        "t [s]", "q1 err", "q2 err", "tau1 [Nm]", "tau2 [Nm]"
+    );
     for s in log.iter().step_by(1000) {
         let sp: SetpointJet<2> = joint_reference(s.t);
         println!(

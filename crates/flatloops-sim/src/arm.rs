@@ -24,7 +24,10 @@ pub fn joint_reference(t: f64) -> SetpointJet<2> {
     SetpointJet {
         x: Vector2::new(0.5 * (w1 * t).sin(), 0.3 + 0.4 * (w2 * t).cos()),
         dx: Vector2::new(0.5 * w1 * (w1 * t).cos(), -0.4 * w2 * (w2 * t).sin()),
-        ddx: Vector2::new(-0.5 * w1 * w1 * (w1 * t).sin(), -0.4 * w2 * w2 * (w2 * t).cos()),
+        ddx: Vector2::new(
+            -0.5 * w1 * w1 * (w1 * t).sin(),
+            -0.4 * w2 * w2 * (w2 * t).cos(),
+        ),
     }
 }
 

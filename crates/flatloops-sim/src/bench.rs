@@ -28,7 +28,12 @@ pub struct PaperSetup {
 
 /// Builds the [`PaperSetup`].
 pub fn paper_setup() -> PaperSetup {
-    let vehicle = Vehicle { ixx: 8.0, iyy: 10.6, izz: 14.0, ..Vehicle::paper() };
+    let vehicle = Vehicle {
+        ixx: 8.0,
+        iyy: 10.6,
+        izz: 14.0,
+        ..Vehicle::paper()
+    };
     let model = PaperModel::new(vehicle, DragModel::Position);
     let controller = PaperController::new(model, Vector6::repeat(2.0), Vector6::repeat(2.0))
         .expect("positive gains");
@@ -56,7 +61,9 @@ pub fn paper_setup() -> PaperSetup {
         timing: Timing {
             steps: 40_000,
             step: 1e-3,
-            control: ControlMode::Held { steps_per_update: 1 },
+            control: ControlMode::Held {
+                steps_per_update: 1,
+            },
             steps_per_sample: 10,
         },
     };
@@ -95,34 +102,69 @@ pub fn measure() -> Figures {
     let best = |f: &mut dyn FnMut() -> f64| (0..3).map(|_| f()).fold(f64::INFINITY, f64::min);
     let n = 200_000;
     Figures {
-        model_ns: best(&mut || per_op(n, || {
-            black_box(flight.plant.derivative(black_box(&x), black_box(&u)).ok());
-        })),
-        control_ns: best(&mut || per_op(n, || {
-            black_box(flight.controller.control(black_box(&x), black_box(&sp)).ok());
-        })),
-        step_held_ns: best(&mut || per_op(n, || {
-            let u = flight.controller.control(black_box(&x), &sp).map(|o| o.u).unwrap_or(u);
-            black_box(rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, black_box(&x), 1e-3).ok());
-        })),
-        step_continuous_ns: best(&mut || per_op(n / 4, || {
-            black_box(
-                rk4_step(
-                    &mut |t, s| {
-                        let u = flight.controller.control(s, &flight.reference.setpoint(t)).map(|o| o.u).unwrap_or(u);
-                        flight.plant.derivative(s, &u)
-                    },
-                    0.0,
-                    black_box(&x),
-                    1e-3,
-                )
-                .ok(),
-            );
-        })),
-        flight_ms: best(&mut || per_op(5, || {
-            black_box(flight.run(|s| {
-                black_box(s);
-            }).ok());
-        })) / 1e6,
+        model_ns: best(&mut || {
+            per_op(n, || {
+                black_box(flight.plant.derivative(black_box(&x), black_box(&u)).ok());
+            })
+        }),
+        control_ns: best(&mut || {
+            per_op(n, || {
+                black_box(
+                    flight
+                        .controller
+                        .control(black_box(&x), black_box(&sp))
+                        .ok(),
+                );
+            })
+        }),
+        step_held_ns: best(&mut || {
+            per_op(n, || {
+                let u = flight
+                    .controller
+                    .control(black_box(&x), &sp)
+                    .map(|o| o.u)
+                    .unwrap_or(u);
+                black_box(
+                    rk4_step(
+                        &mut |_, s| flight.plant.derivative(s, &u),
+                        0.0,
+                        black_box(&x),
+                        1e-3,
+                    )
+                    .ok(),
+                );
+            })
+        }),
+        step_continuous_ns: best(&mut || {
+            per_op(n / 4, || {
+                black_box(
+                    rk4_step(
+                        &mut |t, s| {
+                            let u = flight
+                                .controller
+                                .control(s, &flight.reference.setpoint(t))
+                                .map(|o| o.u)
+                                .unwrap_or(u);
+                            flight.plant.derivative(s, &u)
+                        },
+                        0.0,
+                        black_box(&x),
+                        1e-3,
+                    )
+                    .ok(),
+                );
+            })
+        }),
+        flight_ms: best(&mut || {
+            per_op(5, || {
+                black_box(
+                    flight
+                        .run(|s| {
+                            black_box(s);
+                        })
+                        .ok(),
+                );
+            })
+        }) / 1e6,
     }
 }

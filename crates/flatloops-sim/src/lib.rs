@@ -4,17 +4,17 @@
 //! metrics, scenario files and outputs.
 
 pub mod arm;
-pub mod compare;
 pub mod bench;
+pub mod compare;
+pub mod estimate;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;
 pub mod output;
 pub mod plant;
 pub mod reproduce;
-pub mod scenario;
 pub mod rng;
-pub mod wind;
+pub mod scenario;
 pub mod sensors;
-pub mod estimate;
 pub mod sweep;
+pub mod wind;

@@ -22,7 +22,8 @@ fn arm_tracking_error_follows_the_closed_form() {
         let sp = joint_reference(s.t);
         for i in 0..2 {
             let (a, b) = (k1[i], k2[i]);
-            let e = e1_0[i] * (-a * s.t).exp() + e2_0[i] * ((-b * s.t).exp() - (-a * s.t).exp()) / (a - b);
+            let e = e1_0[i] * (-a * s.t).exp()
+                + e2_0[i] * ((-b * s.t).exp() - (-a * s.t).exp()) / (a - b);
             worst = worst.max((s.q[i] - sp.x[i] - e).abs());
         }
     }

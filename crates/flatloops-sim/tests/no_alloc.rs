@@ -26,7 +26,9 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn control_step_and_flight_allocate_nothing() {
-    let PaperSetup { flight, mut x, sp, .. } = paper_setup();
+    let PaperSetup {
+        flight, mut x, sp, ..
+    } = paper_setup();
     let before = ALLOCS.load(Ordering::SeqCst);
     for _ in 0..1000 {
         let u = flight.controller.control(&x, &sp).unwrap().u;
