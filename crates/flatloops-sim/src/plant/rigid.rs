@@ -249,13 +249,26 @@ impl TruthPlant {
     #[inline]
     pub fn derivative(&self, x: &PlantVector, cmd: &Wrench) -> (PlantVector, Actuated) {
         let act = self.actuate(x, cmd);
-        let mut dx = self.rigid_derivative(x, &act.wrench);
-        if let Some(tau) = self.lag() {
-            for i in 0..4 {
-                dx[13 + i] = (act.rotor_command[i] - x[13 + i]) / tau;
+        (self.derivative_actuated(x, &act), act)
+    }
+
+    /// `ẋ` with the rotor setpoints of `act` already mixed (for a command held
+    /// over a step: the mixer runs once, not at every stage). With motor lag
+    /// the wrench comes from the rotor states of `x`, otherwise it is
+    /// `act.wrench`.
+    #[inline]
+    pub fn derivative_actuated(&self, x: &PlantVector, act: &Actuated) -> PlantVector {
+        match (self.lag(), &self.mixer) {
+            (Some(tau), Some(m)) => {
+                let (thrust, torque) = m.allocate(&[x[13], x[14], x[15], x[16]]);
+                let mut dx = self.rigid_derivative(x, &Wrench { thrust, torque });
+                for i in 0..4 {
+                    dx[13 + i] = (act.rotor_command[i] - x[13 + i]) / tau;
+                }
+                dx
             }
+            _ => self.rigid_derivative(x, &act.wrench),
         }
-        (dx, act)
     }
 
     /// The rigid-body part of `ẋ` under the wrench `w` acting on the body
@@ -313,7 +326,7 @@ impl TruthPlant {
         let act = self.actuate(x, cmd);
         let next = crate::integrate::rk4_step(
             &mut |_t, s: &PlantVector| {
-                Ok::<_, core::convert::Infallible>(self.derivative(s, cmd).0)
+                Ok::<_, core::convert::Infallible>(self.derivative_actuated(s, &act))
             },
             t,
             x,

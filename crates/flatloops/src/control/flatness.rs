@@ -468,6 +468,41 @@ impl StrictFeedback<3> for Translational {
 pub struct EulerRotational {
     /// The vehicle whose inertias enter M and C.
     pub vehicle: Vehicle,
+    /// Trigonometric values of one η, reused when the chain asks at that η.
+    cached: Option<(Vector3<f64>, [f64; 6])>,
+}
+
+impl EulerRotational {
+    /// The rotational chain of `vehicle`.
+    pub const fn new(vehicle: Vehicle) -> Self {
+        Self {
+            vehicle,
+            cached: None,
+        }
+    }
+
+    /// The same chain with the sines and cosines of `eta` precomputed.
+    pub fn at(self, eta: &Vector3<f64>, t: &EulerTrig) -> Self {
+        Self {
+            cached: Some((*eta, [t.sphi, t.cphi, t.sth, t.cth, t.spsi, t.cpsi])),
+            ..self
+        }
+    }
+
+    #[inline]
+    fn trig(&self, eta: &Vector3<f64>) -> EulerTrig {
+        match self.cached {
+            Some((e, c)) if e == *eta => EulerTrig {
+                sphi: c[0],
+                cphi: c[1],
+                sth: c[2],
+                cth: c[3],
+                spsi: c[4],
+                cpsi: c[5],
+            },
+            _ => EulerTrig::new(eta),
+        }
+    }
 }
 
 impl StrictFeedback<3> for EulerRotational {
@@ -485,13 +520,13 @@ impl StrictFeedback<3> for EulerRotational {
     }
     #[inline]
     fn f2(&self, x1: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
-        let t = EulerTrig::new(x1);
+        let t = self.trig(x1);
         let c = coriolis_torque(&self.vehicle, &t, x2);
         solve_inertia(&self.vehicle, &t, &c).map_or(Vector3::repeat(f64::NAN), |v| -v)
     }
     #[inline]
     fn g2(&self, x1: &Vector3<f64>, _: &Vector3<f64>) -> Matrix3<f64> {
-        let t = EulerTrig::new(x1);
+        let t = self.trig(x1);
         inertia_matrix(&self.vehicle, &t)
             .try_inverse()
             .unwrap_or_else(|| Matrix3::repeat(f64::NAN))
@@ -508,7 +543,7 @@ impl StrictFeedback<3> for EulerRotational {
         rhs: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
         // g₂⁻¹ = M(η): a product, no inverse.
-        let t = EulerTrig::new(x1);
+        let t = self.trig(x1);
         if t.cth.is_nan() || t.cth.abs() < SINGULAR_COS {
             return None;
         }
@@ -726,7 +761,7 @@ impl FlatnessController {
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
-            rotational: EulerRotational { vehicle },
+            rotational: EulerRotational::new(vehicle),
             position_loops,
             attitude_loops,
             settings,
@@ -787,7 +822,7 @@ impl FlatnessController {
         let (v1, v2) = match self.settings.derivatives {
             DerivativeMode::Exact => {
                 let rot = x.attitude.to_rotation_matrix();
-                let re3 = rot * Vector3::z();
+                let re3 = rot.matrix().column(2).into_owned();
                 let (u1, b3, clamped) = thrust_value(&((v + ge3) * m), &self.limits);
                 let f2 = tr.drag_acceleration(&p, &vel);
                 let a = re3 * (u1 / m) - ge3 + f2;
@@ -828,8 +863,8 @@ impl FlatnessController {
         let u1 = target.thrust.v;
 
         // Stage 3: rotational chain on the measured Euler angles.
-        let eta = euler_zyx(&x.attitude);
-        let trig = EulerTrig::new(&eta);
+        let rot = x.attitude.to_rotation_matrix();
+        let (eta, trig) = euler_zyx_trig(rot.matrix());
         let w_inv = match w_inv_trig(&trig) {
             Some(w) if trig.cth.abs() >= SINGULAR_COS => w,
             _ => {
@@ -846,10 +881,12 @@ impl FlatnessController {
             dx: Vector3::new(e[0].d1, e[1].d1, e[2].d1),
             ddx: Vector3::new(e[0].d2, e[1].d2, e[2].d2),
         };
-        let out_att = match self
-            .attitude_loops
-            .control(&self.rotational, &eta, &eta_dot, &sp_att)
-        {
+        let out_att = match self.attitude_loops.control(
+            &self.rotational.at(&eta, &trig),
+            &eta,
+            &eta_dot,
+            &sp_att,
+        ) {
             Ok(o) => o,
             Err(_) => {
                 let mut out = self.fallback(x, u1);
@@ -944,6 +981,33 @@ pub fn euler_zyx(q: &UnitQuaternion<f64>) -> Vector3<f64> {
         asin(s),
         atan2(m[(1, 0)], m[(0, 0)]),
     )
+}
+
+/// ZYX Euler angles of a rotation matrix and their sines and cosines, the
+/// latter read off the matrix (no trigonometric calls): `sθ = −R₃₁`,
+/// `cθ = √(R₃₂² + R₃₃²)`, `(sφ, cφ) = (R₃₂, R₃₃)/cθ`, `(sψ, cψ) = (R₂₁, R₁₁)/cθ`.
+/// At cθ = 0 the angles of [`euler_zyx`] and trigonometric values from them.
+#[inline]
+pub fn euler_zyx_trig(m: &Matrix3<f64>) -> (Vector3<f64>, EulerTrig) {
+    let sth = (-m[(2, 0)]).clamp(-1.0, 1.0);
+    let eta = Vector3::new(
+        atan2(m[(2, 1)], m[(2, 2)]),
+        asin(sth),
+        atan2(m[(1, 0)], m[(0, 0)]),
+    );
+    let cth = sqrt(m[(2, 1)] * m[(2, 1)] + m[(2, 2)] * m[(2, 2)]);
+    if cth.is_nan() || cth <= SINGULAR_COS {
+        return (eta, EulerTrig::new(&eta));
+    }
+    let t = EulerTrig {
+        sphi: m[(2, 1)] / cth,
+        cphi: m[(2, 2)] / cth,
+        sth,
+        cth,
+        spsi: m[(1, 0)] / cth,
+        cpsi: m[(0, 0)] / cth,
+    };
+    (eta, t)
 }
 
 /// The attitude with ZYX Euler angles `eta`.
