@@ -11,9 +11,16 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only this test's thread is watched: the harness's own threads allocate.
+    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if WATCHED.with(|w| w.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -29,6 +36,7 @@ fn control_step_and_flight_allocate_nothing() {
     let PaperSetup {
         flight, mut x, sp, ..
     } = paper_setup();
+    WATCHED.with(|w| w.set(true));
     let before = ALLOCS.load(Ordering::SeqCst);
     for _ in 0..1000 {
         let u = flight.controller.control(&x, &sp).unwrap().u;
@@ -37,6 +45,7 @@ fn control_step_and_flight_allocate_nothing() {
     let mut n = 0usize;
     flight.run(|_| n += 1).unwrap();
     let after = ALLOCS.load(Ordering::SeqCst);
+    WATCHED.with(|w| w.set(false));
     assert!(n > 0);
     assert_eq!(after - before, 0, "allocations in the hot loop");
 }

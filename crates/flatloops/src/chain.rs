@@ -91,6 +91,17 @@ pub trait StrictFeedback<const N: usize> {
     ) -> Option<SVector<f64, N>> {
         solve(self.g2(x1, x2), *rhs)
     }
+    /// Solves `f₂(x₁, x₂) + g₂(x₁, x₂)·u = w` for the real input u: the last
+    /// block's inversion. Defaults to `g₂⁻¹(w − f₂)`; override where the
+    /// structure gives it cheaper (the quadrotor: `τ = M w + C η̇`, no solve).
+    fn invert_block2(
+        &self,
+        x1: &SVector<f64, N>,
+        x2: &SVector<f64, N>,
+        w: &SVector<f64, N>,
+    ) -> Option<SVector<f64, N>> {
+        self.g2_solve(x1, x2, &(w - self.f2(x1, x2)))
+    }
     /// Block 1's velocity `ẋ₁ = f₁ + g₁ x₂`.
     fn block1_velocity(&self, x1: &SVector<f64, N>, x2: &SVector<f64, N>) -> SVector<f64, N> {
         self.f1(x1) + self.g1(x1) * x2

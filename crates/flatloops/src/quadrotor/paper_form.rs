@@ -155,6 +155,28 @@ impl StrictFeedback<6> for PaperModel {
         Some(Vector6::new(rhs[0], rhs[1], rhs[2], tau[0], tau[1], tau[2]))
     }
     #[inline]
+    fn invert_block2(
+        &self,
+        x1: &Vector6<f64>,
+        x2: &Vector6<f64>,
+        w: &Vector6<f64>,
+    ) -> Option<Vector6<f64>> {
+        // [ξ̈; η̈] = w with ξ̈ = A/m + v and η̈ = M⁻¹(τ − Cη̇):
+        // v = w_ξ − A/m and τ = M w_η + C η̇ (no inverse, trig once).
+        let pos = x1.fixed_rows::<3>(0).into_owned();
+        let eta = x1.fixed_rows::<3>(3).into_owned();
+        let vel = x2.fixed_rows::<3>(0).into_owned();
+        let eta_dot = x2.fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::new(&eta);
+        if t.cth == 0.0 {
+            return None;
+        }
+        let v = w.fixed_rows::<3>(0) - self.drag_acceleration(&pos, &vel);
+        let tau = inertia_matrix(&self.vehicle, &t) * w.fixed_rows::<3>(3)
+            + coriolis_torque(&self.vehicle, &t, &eta_dot);
+        Some(Vector6::new(v[0], v[1], v[2], tau[0], tau[1], tau[2]))
+    }
+    #[inline]
     fn block1_velocity(&self, _x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
         *x2
     }
