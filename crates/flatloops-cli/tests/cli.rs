@@ -196,3 +196,60 @@ fn singular_flight_stops_with_diagnostic_and_status_1() {
     let json = std::fs::read_to_string(out.join("flights/test1.json")).unwrap();
     assert!(json.contains("stopped"));
 }
+
+#[test]
+fn compare_flies_the_default_spec_and_writes_the_table() {
+    let d = tmp("compare");
+    let out = d.join("out");
+    let o = bin()
+        .args(["compare", "--no-report", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let ok = header
+        .iter()
+        .position(|h| *h == "ok")
+        .expect("an `ok` column");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(
+        rows.len(),
+        4 * 8 * 4,
+        "flights x disturbances x controllers"
+    );
+    for r in rows {
+        let v = r.split(',').nth(ok).unwrap();
+        assert!(
+            v == "true" || v == "yes",
+            "a flight did not stay finite and within limits: {r}"
+        );
+    }
+}
+
+#[test]
+fn bad_compare_spec_exits_2_and_writes_nothing() {
+    let d = tmp("compare-bad");
+    let spec = d.join("c.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/compare.toml"
+    ))
+    .unwrap()
+    .replacen("duration = 20.0", "duration = -1.0", 1);
+    std::fs::write(&spec, text).unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .arg("compare")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("duration"), "{err}");
+    assert!(!out.exists());
+}

@@ -137,12 +137,3 @@ fn small_comparison_flies_renders_and_is_deterministic() {
     assert_eq!(std::fs::read_to_string(c).unwrap(), csv);
     let _ = std::fs::remove_dir_all(dir);
 }
-
-/// The shipped comparison, printed (`cargo test --release --test compare_spec -- --ignored --nocapture`).
-#[test]
-#[ignore = "flies the full default comparison"]
-fn default_comparison_table() {
-    let report = run_compare(&CompareSpec::default_spec()).unwrap();
-    println!("{}", report.markdown());
-    assert!(report.rows.iter().all(|r| r.finite));
-}
