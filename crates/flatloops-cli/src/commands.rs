@@ -204,3 +204,88 @@ pub fn bench() -> Result<(), Failure> {
     );
     Ok(())
 }
+
+/// `flatloops sweep`: flies the spec's runs (those of `shard`) into
+/// `out/results.jsonl`, skipping runs already there, then writes
+/// `out/summary.md` from everything in the file.
+pub fn sweep(
+    spec_path: &Path,
+    out: &Path,
+    shard: Option<flatloops_sim::sweep::Shard>,
+    threads: Option<usize>,
+    compare: Option<&Path>,
+) -> Result<(), Failure> {
+    use flatloops_sim::compare::CompareSpec;
+    use flatloops_sim::sweep::{
+        flights::FlightRunner, read_results, run_sweep, summarize, to_markdown, SweepError,
+        SweepOptions, SweepSpec, RESULTS_FILE,
+    };
+    let text = std::fs::read_to_string(spec_path)
+        .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
+    let usage = |e: String| Failure::Usage(format!("{}: {e}", spec_path.display()));
+    let spec = SweepSpec::from_toml(&text).map_err(|e| usage(e.to_string()))?;
+    let base = match compare {
+        Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
+        None => CompareSpec::default_spec(),
+    };
+    let runner = FlightRunner::new(base);
+    runner.check(&spec).map_err(usage)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::Usage(format!("--threads: {e}")))?;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let results = out.join(RESULTS_FILE);
+    let bar = progress_bar(0, "sweep");
+    let progress = |p: flatloops_sim::sweep::Progress| {
+        bar.set_length(p.total);
+        bar.set_position(p.done);
+    };
+    let options = SweepOptions {
+        shard,
+        cancel: None,
+        progress: Some(&progress),
+    };
+    let rep = pool
+        .install(|| run_sweep(&spec, &results, &options, |r, seed| runner.run(r, seed)))
+        .map_err(|e| match e {
+            SweepError::Mismatch { .. } | SweepError::Corrupt { .. } => {
+                Failure::Usage(e.to_string())
+            }
+            e => Failure::Run(e.to_string()),
+        })?;
+    bar.finish_and_clear();
+    let all = read_results(&results).map_err(|e| Failure::Run(e.to_string()))?;
+    let md = format!(
+        "# Sweep `{}`\n\n{} runs in {}.\n\n{}",
+        spec_path.display(),
+        all.len(),
+        RESULTS_FILE,
+        to_markdown(&summarize(&all, &spec.group_names(), &spec.limits))
+    );
+    let summary = out.join("summary.md");
+    write_atomic(&summary, md.as_bytes()).map_err(io(&summary))?;
+    let secs = rep.elapsed.as_secs_f64();
+    println!(
+        "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
+        rep.total,
+        shard.unwrap_or(flatloops_sim::sweep::Shard::ALL),
+        rep.skipped,
+        rep.ran,
+        secs,
+        rep.ran as f64 / secs.max(1e-9)
+    );
+    println!("wrote {} and {}", results.display(), summary.display());
+    Ok(())
+}
+
+/// `flatloops merge OUT IN...`.
+pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
+    use flatloops_sim::sweep::SweepError;
+    let n = flatloops_sim::sweep::merge(inputs, out).map_err(|e| match e {
+        SweepError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    })?;
+    println!("wrote {n} runs to {}", out.display());
+    Ok(())
+}

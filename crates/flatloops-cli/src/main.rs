@@ -54,6 +54,31 @@ enum Command {
     },
     /// Print timing figures of the paper form on this machine (release build recommended).
     Bench,
+    /// Run a sweep (grid or seeded random sample) of flights; resumable: run again to finish it.
+    Sweep {
+        /// The sweep spec (TOML; see crates/flatloops-sim/src/sweep).
+        spec: PathBuf,
+        /// Output folder: results.jsonl (one line per run) and summary.md.
+        #[arg(long)]
+        out: PathBuf,
+        /// Run only the K-th of N disjoint slices, e.g. 2/8 (join them with `merge`).
+        #[arg(long)]
+        shard: Option<flatloops_sim::sweep::Shard>,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// The comparison spec whose vehicle, timing and flights the runs use (default: the built-in scenarios/compare.toml).
+        #[arg(long)]
+        compare: Option<PathBuf>,
+    },
+    /// Join sweep results files (e.g. shards) into one, sorted by run index.
+    Merge {
+        /// The merged results file.
+        out: PathBuf,
+        /// The results files to join.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
     /// Fly one scenario file.
     Run {
         /// The scenario (TOML).
@@ -95,6 +120,14 @@ fn main() -> ExitCode {
         } => commands::compare(spec.as_deref(), &out, !no_report),
         Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
+        Command::Sweep {
+            spec,
+            out,
+            shard,
+            threads,
+            compare,
+        } => commands::sweep(&spec, &out, shard, threads, compare.as_deref()),
+        Command::Merge { out, inputs } => commands::merge(&out, &inputs),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -559,7 +559,22 @@ fn fly_one(
     d: &DisturbanceSpec,
     c: ControllerKind,
 ) -> Result<CompareRow, CompareError> {
-    let truth = d.apply(nominal);
+    fly_vehicle(spec, f, d.apply(nominal), &d.name, c)
+}
+
+/// Flies one flight `f` with controller `c` (built on the nominal model of
+/// `spec.vehicle`) on a plant whose vehicle is `truth`, with the timing,
+/// drag model and actuation of `spec`; `disturbance` labels the row. This is
+/// one cell of [`run_compare`], for callers that set the plant's parameters
+/// themselves (e.g. per-axis inertia in a sweep).
+pub fn fly_vehicle(
+    spec: &CompareSpec,
+    f: &FlightSpec,
+    truth: Vehicle,
+    disturbance: &str,
+    c: ControllerKind,
+) -> Result<CompareRow, CompareError> {
+    let nominal = &spec.vehicle.vehicle();
     let actuation = match spec.actuation {
         ActuationSpec::Wrench => Actuation::Wrench,
         ActuationSpec::Rotors => Actuation::Rotors {
@@ -608,7 +623,7 @@ fn fly_one(
     let finite = s.finite;
     Ok(CompareRow {
         flight: f.name.clone(),
-        disturbance: d.name.clone(),
+        disturbance: disturbance.to_string(),
         controller: c.name().to_string(),
         position_rmse: s.position_rmse,
         position_max: s.position_max_error,

@@ -41,6 +41,7 @@
 //! ```
 
 mod engine;
+pub mod flights;
 mod spec;
 mod summary;
 

@@ -1,0 +1,155 @@
+//! `flatloops sweep` and `flatloops merge` run as processes on a small spec:
+//! results are written one line per run, a second run resumes (adds
+//! nothing), shards merged equal the whole sweep, and a bad spec exits 2
+//! writing nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flatloops"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flatloops-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Four one-second flights.
+const SMALL: &str = r#"
+seed = 11
+[fixed]
+duration = 1.0
+[grid.parameters]
+controller = ["flatness", "pid"]
+ky = [0.0, 40.0]
+[limits]
+max_tilt = 50.0
+"#;
+
+fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Output {
+    bin()
+        .arg("sweep")
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// The results' lines as JSON, sorted by run index.
+fn lines(path: &Path) -> Vec<serde_json::Value> {
+    let mut v: Vec<serde_json::Value> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    v.sort_by_key(|r| r["index"].as_u64().unwrap());
+    v
+}
+
+#[test]
+fn sweep_writes_resumes_and_shards_merge_to_the_whole() {
+    let d = tmp("small");
+    let spec = d.join("small.toml");
+    std::fs::write(&spec, SMALL).unwrap();
+
+    let full = d.join("full");
+    let stdout = ok(&sweep(&spec, &full, &["--threads", "2"]));
+    assert!(stdout.contains("4 flown"), "{stdout}");
+    let results = full.join("results.jsonl");
+    let first = lines(&results);
+    assert_eq!(first.len(), 4);
+    for (i, r) in first.iter().enumerate() {
+        assert_eq!(r["index"].as_u64(), Some(i as u64));
+        assert_eq!(r["status"], "ok", "{r}");
+        for m in [
+            "pos_rmse",
+            "att_rmse",
+            "max_pos_err",
+            "peak_thrust",
+            "max_tilt",
+        ] {
+            assert!(
+                r["metrics"][m].as_f64().is_some_and(f64::is_finite),
+                "{m}: {r}"
+            );
+        }
+        assert!((r["metrics"]["flown"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    }
+    let summary = std::fs::read_to_string(full.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("controller=pid, ky=40") && summary.contains("pos_rmse"),
+        "{summary}"
+    );
+
+    // Again on the same folder: nothing left to fly, nothing added.
+    let stdout = ok(&sweep(&spec, &full, &[]));
+    assert!(stdout.contains("4 already done, 0 flown"), "{stdout}");
+    assert_eq!(
+        std::fs::read_to_string(&results).unwrap().lines().count(),
+        4
+    );
+    assert_eq!(lines(&results), first);
+
+    // Two shards on one thread each, merged: the same bits as the whole.
+    let (a, b) = (d.join("a"), d.join("b"));
+    ok(&sweep(&spec, &a, &["--shard", "1/2", "--threads", "1"]));
+    ok(&sweep(&spec, &b, &["--shard", "2/2", "--threads", "1"]));
+    assert_eq!(lines(&a.join("results.jsonl")).len(), 2);
+    let merged = d.join("merged.jsonl");
+    let o = bin()
+        .arg("merge")
+        .arg(&merged)
+        .arg(a.join("results.jsonl"))
+        .arg(b.join("results.jsonl"))
+        .output()
+        .unwrap();
+    ok(&o);
+    assert_eq!(lines(&merged), first);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_spec_exits_2_and_writes_nothing() {
+    let d = tmp("bad");
+    for (text, needle) in [
+        // Neither a grid nor a random sample: the sweep's own message.
+        ("seed = 1\n", "exactly one of [grid] or [random]"),
+        // A parameter no flight reads.
+        ("seed = 1\n[grid.parameters]\nmas = [10.0]\n", "`mas`"),
+        // A controller that does not exist.
+        (
+            "seed = 1\n[grid.parameters]\ncontroller = [\"lqr\"]\n",
+            "controller",
+        ),
+        // Out of range.
+        ("seed = 1\n[grid.parameters]\nmass = [0.0, 200.0]\n", "mass"),
+    ] {
+        let spec = d.join("bad.toml");
+        std::fs::write(&spec, text).unwrap();
+        let out = d.join("out");
+        let o = sweep(&spec, &out, &[]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
+        assert!(stderr.contains(needle), "{text}: {stderr}");
+        assert!(!out.exists(), "{text}: wrote {}", out.display());
+    }
+    let o = sweep(&d.join("missing.toml"), &d.join("out"), &["--shard", "3/2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!d.join("out").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
