@@ -113,6 +113,16 @@ pub struct PaperFlight {
     pub timing: Timing,
 }
 
+/// A flight that stopped early: why, and what it had measured until then.
+#[derive(Debug, Clone)]
+pub struct Stopped {
+    /// The diagnostic.
+    pub error: FlightError,
+    /// Metrics and Lyapunov log of the samples before the stop; the final
+    /// state is the last finite one.
+    pub summary: FlightSummary,
+}
+
 /// What a finished flight returns besides its samples.
 #[derive(Debug, Clone)]
 pub struct FlightSummary {
@@ -151,18 +161,37 @@ impl PaperFlight {
 
     /// Flies the whole flight, calling `sink` with each sample in time order,
     /// and returns the metrics. Allocates nothing per step.
-    pub fn run(&self, mut sink: impl FnMut(&Sample)) -> Result<FlightSummary, FlightError> {
-        let h = self.timing.step;
+    ///
+    /// A flight that stops early returns [`Stopped`]: the diagnostic and the
+    /// metrics of the samples logged until then.
+    pub fn run(&self, sink: impl FnMut(&Sample)) -> Result<FlightSummary, Box<Stopped>> {
         let cert = self.certificate();
-        let mut metrics = Metrics::new();
-        let mut lyap = Lyapunov::new(
-            flatloops::lyapunov::paper_claimed_rate(
-                self.controller.loops().k1(),
-                self.controller.loops().k2(),
+        let mut summary = FlightSummary {
+            metrics: Metrics::new(),
+            lyapunov: Lyapunov::new(
+                flatloops::lyapunov::paper_claimed_rate(
+                    self.controller.loops().k1(),
+                    self.controller.loops().k2(),
+                ),
+                cert.rate,
             ),
-            cert.rate,
-        );
-        let mut x = self.reference.state(0.0) + self.initial_error;
+            final_state: self.reference.state(0.0) + self.initial_error,
+        };
+        match self.integrate(&cert, &mut summary, sink) {
+            Ok(()) => Ok(summary),
+            Err(error) => Err(Box::new(Stopped { error, summary })),
+        }
+    }
+
+    /// The time loop; `summary.final_state` holds the current state.
+    fn integrate(
+        &self,
+        cert: &Certificate<6>,
+        summary: &mut FlightSummary,
+        mut sink: impl FnMut(&Sample),
+    ) -> Result<(), FlightError> {
+        let h = self.timing.step;
+        let mut x = summary.final_state;
         let mut held = Input::zeros();
         for i in 0..=self.timing.steps {
             let t = i as f64 * h;
@@ -177,9 +206,9 @@ impl PaperFlight {
                     held = out.u;
                 }
                 if sampled {
-                    let s = self.sample(t, &x, &out, &held, &cert)?;
-                    metrics.add(&s);
-                    lyap.add(&s);
+                    let s = self.sample(t, &x, &out, &held, cert)?;
+                    summary.metrics.add(&s);
+                    summary.lyapunov.add(&s);
                     sink(&s);
                 }
             }
@@ -211,12 +240,9 @@ impl PaperFlight {
                 });
             }
             x = next;
+            summary.final_state = x;
         }
-        Ok(FlightSummary {
-            metrics,
-            lyapunov: lyap,
-            final_state: x,
-        })
+        Ok(())
     }
 
     fn sample(

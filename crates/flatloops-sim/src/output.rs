@@ -49,29 +49,16 @@ pub fn fly(scenario: &Scenario) -> Result<FlightResult, crate::scenario::Scenari
 /// Flies a prepared flight of `scenario`.
 pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
     let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
-    let mut metrics = crate::metrics::Metrics::new();
-    let l = flight.controller.loops();
-    let cert = flatloops::lyapunov::Certificate::new(
-        l.k1(),
-        l.k2(),
-        flatloops::lyapunov::Certificate::<6>::DEFAULT_FRACTION,
-    )
-    .expect("validated gains");
-    let mut lyap = crate::metrics::Lyapunov::new(
-        flatloops::lyapunov::paper_claimed_rate(l.k1(), l.k2()),
-        cert.rate,
-    );
-    let res = flight.run(|s| {
-        samples.push(*s);
-        metrics.add(s);
-        lyap.add(s);
-    });
+    let (summary, error) = match flight.run(|s| samples.push(*s)) {
+        Ok(summary) => (summary, None),
+        Err(stopped) => (stopped.summary, Some(stopped.error)),
+    };
     FlightResult {
         scenario: scenario.clone(),
         samples,
-        metrics: metrics.report(),
-        lyapunov: lyap.report(),
-        error: res.err(),
+        metrics: summary.metrics.report(),
+        lyapunov: summary.lyapunov.report(),
+        error,
     }
 }
 
