@@ -55,6 +55,7 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
     .map_err(|e| Failure::Run(format!("figures: {e}")))?;
     bar.finish_and_clear();
     let ropts = flatloops_report::ReportOptions {
+        title: Some(format!("{command}: {}", dir.display())),
         command: Some(command.to_string()),
         version: Some(env!("CARGO_PKG_VERSION").to_string()),
         ..Default::default()
