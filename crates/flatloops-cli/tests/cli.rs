@@ -170,6 +170,39 @@ fn unknown_field_is_named() {
 }
 
 #[test]
+fn sample_interval_not_dividing_the_duration_is_named() {
+    // Samples at 0, 0.3, …, 1.8 and a last one at 2.0 would not be the
+    // uniform t = kΔ, k = 0..N, that the RMSE and the summary state.
+    assert_rejected(
+        "interval",
+        &good().replace("sample_interval = 0.01", "sample_interval = 0.3"),
+        &[
+            "simulation.sample_interval",
+            "0.3",
+            "whole fraction of the duration",
+        ],
+    );
+    assert_rejected(
+        "interval-long",
+        &good().replace("sample_interval = 0.01", "sample_interval = 100.0"),
+        &["simulation.sample_interval", "100"],
+    );
+}
+
+#[test]
+fn too_many_samples_are_refused_not_allocated() {
+    // 1e6 s sampled every step is 1e9 samples held in memory: the tool must
+    // refuse the file, not abort on a failed allocation.
+    assert_rejected(
+        "samples",
+        &good()
+            .replace("duration = 2.0", "duration = 1000000.0")
+            .replace("sample_interval = 0.01", "sample_interval = 0.001"),
+        &["simulation.sample_interval", "at most 1000000 samples"],
+    );
+}
+
+#[test]
 fn bad_flag_exits_2() {
     let o = bin().arg("run").arg("--no-such-flag").output().unwrap();
     assert_eq!(o.status.code(), Some(2));

@@ -34,6 +34,7 @@
 //! control = "held"          # "held" (digital, at control_rate) or "continuous"
 //! control_rate = 1000.0     # Hz; the period must be a whole number of steps
 //! sample_interval = 0.01    # s between metric samples; a whole number of steps
+//!                           # dividing the duration, at most 1e6 samples
 //!
 //! [mismatch]                # optional; the plant's parameters differ from the
 //! ky = 10.0                 # controller's by these percentages
@@ -264,6 +265,9 @@ pub struct Scenario {
 /// How close a ratio must be to a whole number.
 const WHOLE: f64 = 1e-6;
 
+/// Most metric samples per flight (each is held in memory and is one CSV row).
+pub const MAX_SAMPLES: usize = 1_000_000;
+
 fn whole_multiple(ratio: f64) -> Option<usize> {
     let r = ratio.round();
     ((ratio - r).abs() <= WHOLE * ratio.max(1.0) && r >= 1.0).then_some(r as usize)
@@ -430,6 +434,25 @@ impl Scenario {
                 s.sample_interval.to_string(),
                 "> 0 and a whole number of steps",
             ));
+        }
+        // The metrics are taken at t = kΔ, k = 0..N with NΔ the duration, and
+        // every sample is kept in memory and written to the CSV.
+        match whole_multiple(s.duration / s.sample_interval) {
+            None => {
+                return Err(bad(
+                    "simulation.sample_interval",
+                    s.sample_interval.to_string(),
+                    "a whole fraction of the duration (duration = N·sample_interval, N >= 1)",
+                ))
+            }
+            Some(n) if n > MAX_SAMPLES => {
+                return Err(bad(
+                    "simulation.sample_interval",
+                    s.sample_interval.to_string(),
+                    "at most 1000000 samples over the duration",
+                ))
+            }
+            Some(_) => {}
         }
         if s.control == ControlKind::Held {
             let rate = s.control_rate.ok_or_else(|| {
