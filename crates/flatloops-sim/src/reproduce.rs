@@ -119,18 +119,57 @@ impl Experiment {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        let load = |name: &str| {
+        let invalid = |field: String, value: String, allowed: &str| ScenarioError::Invalid {
+            path: path.clone(),
+            field,
+            value,
+            allowed: allowed.into(),
+        };
+        // A file name in the scenarios folder: no folders, so a spec cannot
+        // reach files elsewhere.
+        let load = |field: String, name: &str| {
+            let plain =
+                !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\']);
+            if !plain {
+                return Err(invalid(
+                    field,
+                    format!("{name:?}"),
+                    "a file name in the scenarios folder (no path)",
+                ));
+            }
             let (p, t) = read(dir, name)?;
             Scenario::from_toml(&t, &p)
         };
+        if spec.table2.is_empty() {
+            return Err(invalid(
+                "table2".into(),
+                "[]".into(),
+                "at least one scenario file",
+            ));
+        }
+        if spec.table3.percent.is_empty() {
+            return Err(invalid(
+                "table3.percent".into(),
+                "[]".into(),
+                "at least one percentage",
+            ));
+        }
         let table2 = spec
             .table2
             .iter()
-            .map(|n| load(n))
+            .enumerate()
+            .map(|(i, n)| load(format!("table2[{i}]"), n))
             .collect::<Result<Vec<_>, _>>()?;
-        let base = load(&spec.table3.base)?;
+        let base = load("table3.base".into(), &spec.table3.base)?;
         let mut table3 = Vec::new();
-        for &p in &spec.table3.percent {
+        for (i, &p) in spec.table3.percent.iter().enumerate() {
+            if spec.table3.percent[..i].contains(&p) {
+                return Err(invalid(
+                    format!("table3.percent[{i}]"),
+                    p.to_string(),
+                    "each percentage once",
+                ));
+            }
             let mut s = base.clone();
             if !s.mismatch.set(&spec.table3.parameter, p) {
                 return Err(ScenarioError::Invalid {
@@ -147,6 +186,19 @@ impl Experiment {
             );
             s.validate(&path)?;
             table3.push((p, s));
+        }
+        // Each flight writes flights/<name>.csv and .json: two flights of one
+        // name would overwrite each other's files.
+        for (i, sc) in table2.iter().enumerate() {
+            let again = table2[..i].iter().any(|o| o.name == sc.name)
+                || table3.iter().any(|(_, o)| o.name == sc.name);
+            if again {
+                return Err(invalid(
+                    format!("table2[{i}]"),
+                    format!("{} (name = {:?})", spec.table2[i], sc.name),
+                    "a scenario whose name no other flight of the experiment has",
+                ));
+            }
         }
         Ok(Self {
             table2,
@@ -174,7 +226,16 @@ impl Experiment {
                 .collect::<Vec<_>>()
         };
         let n2 = self.table2.len();
-        let first = &self.table2[0].simulation;
+        let first = &self
+            .table2
+            .first()
+            .ok_or_else(|| ScenarioError::Invalid {
+                path: "reproduce".into(),
+                field: "table2".into(),
+                value: "[]".into(),
+                allowed: "at least one scenario".into(),
+            })?
+            .simulation;
         let control = match first.control {
             crate::scenario::ControlKind::Continuous => "continuous-time control".to_string(),
             crate::scenario::ControlKind::Held => {
@@ -209,11 +270,13 @@ impl Experiment {
     }
 }
 
+/// A percentage as it appears in a flight name: `10`, `-20`, `12p5` for 12.5
+/// (names hold letters, digits, '-' and '_' only).
 fn format_percent(p: f64) -> String {
     if p.fract() == 0.0 {
         format!("{p:.0}")
     } else {
-        format!("{p}")
+        format!("{p}").replace('.', "p")
     }
 }
 
@@ -226,4 +289,83 @@ pub struct Reproduction {
     pub table3: RmseTable,
     /// Every flight, Table II rows first.
     pub flights: Vec<FlightResult>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A scenarios folder holding the built-in files and `reproduce.toml` = `spec`.
+    fn folder(tag: &str, spec: &str) -> std::path::PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("flatloops-reproduce-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        for (name, text) in BUILTIN {
+            std::fs::write(d.join(name), text).unwrap();
+        }
+        std::fs::write(d.join("reproduce.toml"), spec).unwrap();
+        d
+    }
+
+    fn rejected(tag: &str, spec: &str) -> (String, String) {
+        let d = folder(tag, spec);
+        let e = Experiment::load(Some(&d)).expect_err(tag);
+        let _ = std::fs::remove_dir_all(&d);
+        match e {
+            ScenarioError::Invalid { field, value, .. } => (field, value),
+            e => panic!("{tag}: {e}"),
+        }
+    }
+
+    const T3: &str = "[table3]\nbase = \"test6.toml\"\nparameter = \"ky\"\n";
+
+    #[test]
+    fn empty_tables_are_rejected_not_indexed() {
+        let (f, _) = rejected("t2", &format!("table2 = []\n{T3}percent = [0.0]\n"));
+        assert_eq!(f, "table2");
+        let (f, _) = rejected(
+            "t3",
+            &format!("table2 = [\"test1.toml\"]\n{T3}percent = []\n"),
+        );
+        assert_eq!(f, "table3.percent");
+    }
+
+    #[test]
+    fn flights_that_would_share_files_are_rejected() {
+        let (f, v) = rejected(
+            "dup2",
+            &format!(
+                "table2 = [\"test1.toml\", \"test2.toml\", \"test1.toml\"]\n{T3}percent = [0.0]\n"
+            ),
+        );
+        assert_eq!(f, "table2[2]");
+        assert!(v.contains("test1"), "{v}");
+        let (f, v) = rejected(
+            "dup3",
+            &format!("table2 = [\"test1.toml\"]\n{T3}percent = [0.0, 10.0, 10.0]\n"),
+        );
+        assert_eq!((f.as_str(), v.as_str()), ("table3.percent[2]", "10"));
+    }
+
+    #[test]
+    fn names_with_a_path_are_rejected() {
+        let (f, _) = rejected(
+            "path",
+            &format!("table2 = [\"../paper/test1.toml\"]\n{T3}percent = [0.0]\n"),
+        );
+        assert_eq!(f, "table2[0]");
+    }
+
+    #[test]
+    fn fractional_percentages_give_valid_flight_names() {
+        let d = folder(
+            "frac",
+            &format!("table2 = [\"test1.toml\"]\n{T3}percent = [12.5, -7.25]\n"),
+        );
+        let exp = Experiment::load(Some(&d)).unwrap();
+        let _ = std::fs::remove_dir_all(&d);
+        let names: Vec<&str> = exp.table3.iter().map(|(_, s)| s.name.as_str()).collect();
+        assert_eq!(names, ["table3_ky_12p5", "table3_ky_-7p25"]);
+    }
 }
