@@ -11,6 +11,18 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
     move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
 }
 
+/// `--out` must be a folder or not exist yet; checked before anything is
+/// flown, so a file given by mistake costs nothing and is left alone.
+fn out_folder(out: &Path) -> Result<(), Failure> {
+    if out.exists() && !out.is_dir() {
+        return Err(Failure::Usage(format!(
+            "--out {}: not a folder (allowed: a folder, created if missing)",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Writes a flight's files and reports how it ended.
 fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure> {
     write_flight(out, r).map_err(io(out))?;
@@ -73,6 +85,7 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
 /// `flatloops compare`.
 pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(), Failure> {
     use flatloops_sim::compare::{run_compare, write_report, CompareSpec};
+    out_folder(out)?;
     let spec = match spec {
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
@@ -93,6 +106,7 @@ pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(),
 
 /// `flatloops reproduce`.
 pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Result<(), Failure> {
+    out_folder(out)?;
     let exp = Experiment::load(scenarios).map_err(|e| Failure::Usage(e.to_string()))?;
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
     let mut stopped = Vec::new();
@@ -120,6 +134,7 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
 
 /// `flatloops run`.
 pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure> {
+    out_folder(out)?;
     let sc = Scenario::load(scenario).map_err(|e| Failure::Usage(e.to_string()))?;
     let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
     let stopped = finish_flight(out, &r)?;
@@ -231,6 +246,7 @@ pub fn sweep(
     };
     let runner = FlightRunner::new(base);
     runner.check(&spec).map_err(usage)?;
+    out_folder(out)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()

@@ -203,6 +203,29 @@ fn too_many_samples_are_refused_not_allocated() {
 }
 
 #[test]
+fn out_that_is_a_file_exits_2_before_flying() {
+    let d = tmp("outfile");
+    let file = d.join("s.toml");
+    std::fs::write(&file, good()).unwrap();
+    let out = d.join("taken");
+    std::fs::write(&out, "keep me").unwrap();
+    for args in [
+        vec!["run".as_ref(), file.as_os_str()],
+        vec!["reproduce".as_ref()],
+        vec!["compare".as_ref()],
+    ] {
+        let o = bin().args(&args).arg("--out").arg(&out).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--out") && err.contains("not a folder"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
+    }
+}
+
+#[test]
 fn bad_flag_exits_2() {
     let o = bin().arg("run").arg("--no-such-flag").output().unwrap();
     assert_eq!(o.status.code(), Some(2));
