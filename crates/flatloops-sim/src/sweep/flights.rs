@@ -8,7 +8,7 @@
 //! |---|---|---|---|
 //! | `controller` | text | `flatness`, `pid`, `se3` or `backstepping` | `flatness` |
 //! | `flight` | text | a flight name of the base spec | its first flight |
-//! | `duration` | number | flight duration \[s\], in (0, 3600] | the base spec's |
+//! | `duration` | number | flight duration \[s\], in (0, 3600], a whole number of steps | the base spec's |
 //! | `mass` | number | % change of the plant's mass, in \[−50, 100\] | 0 |
 //! | `ixx`, `iyy`, `izz` | number | % change of each inertia, in \[−50, 100\] | 0 |
 //! | `kx`, `ky`, `kz` | number | % change of each drag coefficient, in \[−100, 500\] | 0 |
@@ -150,7 +150,15 @@ impl FlightRunner {
         };
         let mut spec = self.base.clone();
         if run.get("duration").is_some() {
-            spec.duration = number("duration", f64::MIN_POSITIVE, 3600.0, "in (0, 3600] s")?;
+            let allowed = "in (0, 3600] s and a whole number (>= 1) of the base spec's steps";
+            let d = number("duration", f64::MIN_POSITIVE, 3600.0, allowed)?;
+            // The flight is integrated in whole steps: a duration between
+            // two of them would be flown as another and recorded as asked.
+            let n = (d / spec.step).round();
+            if !(n >= 1.0 && (n * spec.step - d).abs() <= 1e-9 * d) {
+                return Err(format!("parameter `duration` = {d}: allowed {allowed}"));
+            }
+            spec.duration = d;
         }
         let f = |p: f64| 1.0 + p / 100.0;
         let inertia = |n| number(n, -50.0, 100.0, "in [-50, 100] %").map(f);
@@ -287,5 +295,14 @@ mod tests {
             .check(&spec("seed = 0\n[grid.parameters]\nflight = [\"loop\"]\n"))
             .unwrap_err();
         assert!(e.contains("circle"), "{e}");
+        // 1 ms steps: 1e-300 s and 0.0105 s are not whole numbers of them.
+        for d in ["1e-300", "0.0105"] {
+            let e = r
+                .check(&spec(&format!(
+                    "seed = 0\n[grid.parameters]\nduration = [1.0, {d}]\n"
+                )))
+                .unwrap_err();
+            assert!(e.contains("run 1") && e.contains("duration"), "{e}");
+        }
     }
 }
