@@ -33,6 +33,38 @@
 //! ky = 20.0                      # % change of the plant's Ky; also kx, kz, mass, inertia
 //! ```
 //!
+//! ## Wind, faults, noise and estimate feedback (all optional)
+//!
+//! A disturbance may also change the rotors as built (`arm_length`,
+//! `thrust_coefficient`, `torque_coefficient`, in %, rotor actuation only)
+//! and add wind and a rotor fault ([`crate::disturb`]). Top-level fields add
+//! the feedback axis: every (flight, disturbance, controller) is flown once
+//! per feedback source and seed, with the same seeds (turbulence and sensor
+//! noise) for every feedback source and controller:
+//!
+//! ```toml
+//! feedback = ["true", "ekf", "hinf"]   # what the controller sees (default ["true"])
+//! seeds = [1, 2]                       # run seeds (default [0])
+//!
+//! [sensors]                            # crate::sensors::SensorSettings (default perfect)
+//! position_noise = [0.02, 0.02, 0.02]  # m, white, per axis; also attitude_noise, rate_noise
+//! rate_hz = 100.0                      # measurement rate, sample and hold
+//! delay_steps = 2                      # control delay, control steps
+//!
+//! [estimator]                          # crate::estimate::EstimatorSettings (kind from feedback)
+//! theta = 1.0                          # H-infinity attenuation parameter
+//!
+//! [[disturbances]]
+//! name = "wind+fault"
+//! arm_length = -5.0                    # % change of the rotors' arm length
+//! wind = { constant = [3.0, 0.0, 0.0], gusts = [{ start = 5.0, duration = 2.0, amplitude = [0.0, 3.0, 0.0] }], dryden = { altitude = 10.0, w20 = 7.7, airspeed = 3.0 } }
+//! rotor_fault = { rotor = 1, fraction = 0.2, time = 8.0 }
+//! ```
+//!
+//! With any of `feedback`, `seeds`, `sensors` or `estimator` given, the
+//! tables gain the columns feedback, seed and the RMS position error of the
+//! estimate; without them the comparison is exactly the plain one.
+//!
 //! ## Metrics (per flight, over every integration step)
 //!
 //! Position RMSE and maximum of |p − p_r|; attitude RMSE and maximum of the
@@ -45,9 +77,14 @@
 //! **ok** when it completed, stayed finite, and its tilt stayed within the
 //! controllers' tilt limit (45°) plus 5°.
 
+use crate::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
+use crate::estimate::EstimatorSettings;
 use crate::output::write_atomic;
-use crate::plant::realizable::{fly, ControlTiming, FlatTrajectory, Outcome, RunSettings};
+use crate::plant::realizable::{ControlTiming, FlatTrajectory, Outcome, RunSettings};
+use crate::plant::rigid::RotorTruth;
 use crate::plant::rigid::{Actuation, TruthPlant};
+use crate::sensors::SensorSettings;
+use crate::wind::WindSettings;
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
@@ -228,6 +265,25 @@ pub struct DisturbanceSpec {
     /// % change of Ixx, Iyy and Izz together, in [−50, 100].
     #[serde(default)]
     pub inertia: f64,
+    /// % change of the rotors' arm length, in [−50, 100] (rotor actuation).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub arm_length: f64,
+    /// % change of the rotors' thrust coefficient k_f, in [−50, 100].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub thrust_coefficient: f64,
+    /// % change of the rotors' torque coefficient k_m, in [−50, 100].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub torque_coefficient: f64,
+    /// Wind acting on the plant (default calm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindSettings>,
+    /// A rotor fault (rotor actuation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotor_fault: Option<RotorFault>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl DisturbanceSpec {
@@ -244,6 +300,27 @@ impl DisturbanceSpec {
             izz: nominal.izz * f(self.inertia),
             ..*nominal
         }
+    }
+
+    /// The rotors as built, if this disturbance changes them: `nominal` with
+    /// the arm-length and coefficient percentages applied, all healthy.
+    pub fn rotor_truth(&self, nominal: &Airframe) -> Option<RotorTruth> {
+        if self.arm_length == 0.0
+            && self.thrust_coefficient == 0.0
+            && self.torque_coefficient == 0.0
+        {
+            return None;
+        }
+        let f = |p: f64| 1.0 + p / 100.0;
+        Some(RotorTruth {
+            airframe: Airframe {
+                arm_length: nominal.arm_length * f(self.arm_length),
+                thrust_coefficient: nominal.thrust_coefficient * f(self.thrust_coefficient),
+                torque_coefficient: nominal.torque_coefficient * f(self.torque_coefficient),
+                ..*nominal
+            },
+            efficiency: [1.0; 4],
+        })
     }
 }
 
@@ -280,6 +357,19 @@ pub struct CompareSpec {
     pub flights: Vec<FlightSpec>,
     /// The disturbances, at least one.
     pub disturbances: Vec<DisturbanceSpec>,
+    /// What the controllers see, no repeats (default the true state only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feedback: Option<Vec<Feedback>>,
+    /// Run seeds, no repeats (default `[0]`): every cell is flown once per seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
+    /// Sensor noise, bias, rate and control delay (default perfect).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorSettings>,
+    /// Filter tuning for the `ekf` and `hinf` feedback (default
+    /// [`EstimatorSettings::default`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSettings>,
 }
 
 /// A comparison could not be read, is invalid, or could not be set up.
@@ -351,6 +441,46 @@ impl CompareSpec {
             message: e.to_string(),
         })?;
         Self::from_toml(&text, &label)
+    }
+
+    /// Whether the feedback axis is on (any of `feedback`, `seeds`,
+    /// `sensors`, `estimator` given): the tables then show feedback, seed and
+    /// the estimate's error.
+    pub fn extended(&self) -> bool {
+        self.feedback.is_some()
+            || self.seeds.is_some()
+            || self.sensors.is_some()
+            || self.estimator.is_some()
+    }
+
+    /// The feedback sources flown (default `[true]`).
+    pub fn feedback_axis(&self) -> Vec<Feedback> {
+        self.feedback
+            .clone()
+            .unwrap_or_else(|| vec![Feedback::True])
+    }
+
+    /// The seeds flown (default `[0]`).
+    pub fn seed_axis(&self) -> Vec<u64> {
+        self.seeds.clone().unwrap_or_else(|| vec![0])
+    }
+
+    /// The disturbance settings of one cell: the disturbance's wind and fault,
+    /// the spec's sensors and estimator, `feedback` and `seed`.
+    pub fn disturb_settings(
+        &self,
+        d: &DisturbanceSpec,
+        feedback: Feedback,
+        seed: u64,
+    ) -> DisturbSettings {
+        DisturbSettings {
+            seed,
+            wind: d.wind.clone().unwrap_or_default(),
+            sensors: self.sensors.unwrap_or_default(),
+            feedback,
+            estimator: self.estimator.unwrap_or_default(),
+            rotor_fault: d.rotor_fault,
+        }
     }
 
     /// The default comparison shipped as `scenarios/compare.toml`.
@@ -459,10 +589,108 @@ impl CompareSpec {
                 ("kz", d.kz, -100.0, 500.0, "in [-100, 500] %"),
                 ("mass", d.mass, -50.0, 100.0, "in [-50, 100] %"),
                 ("inertia", d.inertia, -50.0, 100.0, "in [-50, 100] %"),
+                ("arm_length", d.arm_length, -50.0, 100.0, "in [-50, 100] %"),
+                (
+                    "thrust_coefficient",
+                    d.thrust_coefficient,
+                    -50.0,
+                    100.0,
+                    "in [-50, 100] %",
+                ),
+                (
+                    "torque_coefficient",
+                    d.torque_coefficient,
+                    -50.0,
+                    100.0,
+                    "in [-50, 100] %",
+                ),
             ] {
                 if !(v.is_finite() && v >= lo && v <= hi) {
                     return Err(invalid(format!("disturbances[{i}].{field}"), v, allowed));
                 }
+            }
+            let rotors = self.actuation != ActuationSpec::Wrench;
+            if !rotors && d.rotor_truth(&self.vehicle.airframe()).is_some() {
+                return Err(invalid(
+                    format!("disturbances[{i}].arm_length"),
+                    d.arm_length,
+                    "0 unless actuation is through rotors (rotor parameters need rotors)",
+                ));
+            }
+            if let Some(w) = &d.wind {
+                w.validate().map_err(|e| CompareError::Invalid {
+                    field: format!("disturbances[{i}].wind.{}", e.field),
+                    value: e.value,
+                    allowed: e.allowed,
+                })?;
+            }
+            if let Some(f) = &d.rotor_fault {
+                if let Err(crate::disturb::DisturbError::Setting {
+                    field,
+                    value,
+                    allowed,
+                }) = f.validate()
+                {
+                    return Err(CompareError::Invalid {
+                        field: format!("disturbances[{i}].{field}"),
+                        value,
+                        allowed,
+                    });
+                }
+                if !rotors {
+                    return Err(invalid(
+                        format!("disturbances[{i}].rotor_fault"),
+                        "set",
+                        "only with actuation through rotors",
+                    ));
+                }
+            }
+        }
+        if let Some(fb) = &self.feedback {
+            if fb.is_empty() {
+                return Err(invalid("feedback", "[]", "at least one of true, ekf, hinf"));
+            }
+            for (i, f) in fb.iter().enumerate() {
+                if fb[..i].contains(f) {
+                    return Err(invalid(
+                        format!("feedback[{i}]"),
+                        f.name(),
+                        "each feedback source at most once",
+                    ));
+                }
+            }
+        }
+        if let Some(seeds) = &self.seeds {
+            if seeds.is_empty() || seeds.len() > 10_000 {
+                return Err(invalid("seeds", "[]", "1 to 10000 seeds"));
+            }
+            for (i, s) in seeds.iter().enumerate() {
+                if seeds[..i].contains(s) {
+                    return Err(invalid(format!("seeds[{i}]"), s, "each seed at most once"));
+                }
+            }
+        }
+        if let Some(sn) = &self.sensors {
+            let sensor = |e: crate::sensors::SensorError| CompareError::Invalid {
+                field: format!("sensors.{}", e.field),
+                value: e.value,
+                allowed: e.allowed,
+            };
+            sn.validate().map_err(sensor)?;
+            sn.period_steps(self.control_period).map_err(sensor)?;
+        }
+        if let Some(es) = &self.estimator {
+            if let Err(crate::estimate::EstimateError::Setting {
+                field,
+                value,
+                allowed,
+            }) = es.validate()
+            {
+                return Err(CompareError::Invalid {
+                    field: format!("estimator.{field}"),
+                    value,
+                    allowed,
+                });
             }
         }
         Ok(())
@@ -471,6 +699,10 @@ impl CompareSpec {
 
 /// The spec shipped as `scenarios/compare.toml`.
 pub const DEFAULT_SPEC: &str = include_str!("../../../scenarios/compare.toml");
+
+/// The spec shipped as `scenarios/compare_noise.toml`: true state vs EKF vs
+/// H∞ KF feedback under sensor noise, wind and a rotor fault.
+pub const NOISE_SPEC: &str = include_str!("../../../scenarios/compare_noise.toml");
 
 /// One flown (flight, disturbance, controller).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -513,6 +745,12 @@ pub struct CompareRow {
     pub finite: bool,
     /// Completed, finite and within the tilt limit plus margin.
     pub ok: bool,
+    /// What the controller saw (`true`, `ekf`, `hinf`).
+    pub feedback: String,
+    /// The run's seed (turbulence and sensor noise).
+    pub seed: u64,
+    /// RMS of |p̂ − p| of the estimate the controller saw \[m\] (0 on the true state).
+    pub estimate_rmse: f64,
 }
 
 /// The result of [`run_compare`]: one row per flight, in the order
@@ -534,17 +772,22 @@ pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
     for &c in &spec.controllers {
         c.build(spec.vehicle, nominal, spec.drag_model)?;
     }
+    let (feedback, seeds) = (spec.feedback_axis(), spec.seed_axis());
     let mut jobs = Vec::new();
     for f in &spec.flights {
         for d in &spec.disturbances {
             for &c in &spec.controllers {
-                jobs.push((f, d, c));
+                for &fb in &feedback {
+                    for &seed in &seeds {
+                        jobs.push((f, d, c, fb, seed));
+                    }
+                }
             }
         }
     }
     let rows: Result<Vec<CompareRow>, CompareError> = jobs
         .par_iter()
-        .map(|&(f, d, c)| fly_one(spec, &nominal, f, d, c))
+        .map(|&(f, d, c, fb, seed)| fly_one(spec, &nominal, f, d, c, fb, seed))
         .collect();
     Ok(CompareReport {
         spec: spec.clone(),
@@ -558,8 +801,18 @@ fn fly_one(
     f: &FlightSpec,
     d: &DisturbanceSpec,
     c: ControllerKind,
+    feedback: Feedback,
+    seed: u64,
 ) -> Result<CompareRow, CompareError> {
-    fly_vehicle(spec, f, d.apply(nominal), &d.name, c)
+    fly_cell(
+        spec,
+        f,
+        d.apply(nominal),
+        d.rotor_truth(&spec.vehicle.airframe()),
+        &d.name,
+        c,
+        &spec.disturb_settings(d, feedback, seed),
+    )
 }
 
 /// Flies one flight `f` with controller `c` (built on the nominal model of
@@ -574,6 +827,30 @@ pub fn fly_vehicle(
     disturbance: &str,
     c: ControllerKind,
 ) -> Result<CompareRow, CompareError> {
+    fly_cell(
+        spec,
+        f,
+        truth,
+        None,
+        disturbance,
+        c,
+        &DisturbSettings::default(),
+    )
+}
+
+/// One cell of [`run_compare`] with everything set by the caller: the plant's
+/// vehicle `truth`, its rotors as built `rotors` (if they differ from the
+/// preset airframe), and the wind, fault, sensors, feedback and seed of
+/// `disturb`; `disturbance` labels the row.
+pub fn fly_cell(
+    spec: &CompareSpec,
+    f: &FlightSpec,
+    truth: Vehicle,
+    rotors: Option<RotorTruth>,
+    disturbance: &str,
+    c: ControllerKind,
+    disturb: &DisturbSettings,
+) -> Result<CompareRow, CompareError> {
     let nominal = &spec.vehicle.vehicle();
     let actuation = match spec.actuation {
         ActuationSpec::Wrench => Actuation::Wrench,
@@ -586,8 +863,13 @@ pub fn fly_vehicle(
             motor_lag: true,
         },
     };
-    let plant = TruthPlant::new(truth, spec.drag_model, actuation)
+    let mut plant = TruthPlant::new(truth, spec.drag_model, actuation)
         .map_err(|e| CompareError::Setup(e.to_string()))?;
+    if let Some(r) = &rotors {
+        plant = plant
+            .with_rotor_truth(r)
+            .map_err(|e| CompareError::Setup(e.to_string()))?;
+    }
     let mut ctl = c.build(spec.vehicle, *nominal, spec.drag_model)?;
     let reference = FlatTrajectory {
         path: f.path,
@@ -604,8 +886,16 @@ pub fn fly_vehicle(
         log_every: ((spec.control_period / spec.step).round() as usize).max(1),
         divergence: 1e3,
     };
-    let flight = fly(&plant, ctl.as_mut(), &|t| reference.at(t), &x0, &settings)
-        .map_err(|e| CompareError::Setup(e.to_string()))?;
+    let flight = fly_disturbed(
+        &plant,
+        nominal,
+        ctl.as_mut(),
+        &|t| reference.at(t),
+        &x0,
+        &settings,
+        disturb,
+    )
+    .map_err(|e| CompareError::Setup(e.to_string()))?;
     let s = &flight.summary;
     let max_tilt = flight
         .samples
@@ -641,6 +931,9 @@ pub fn fly_vehicle(
         completed,
         finite,
         ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
+        feedback: disturb.feedback.name().to_string(),
+        seed: disturb.seed,
+        estimate_rmse: s.estimate_position_rmse,
     })
 }
 
@@ -661,16 +954,34 @@ fn csv_field(s: &str) -> String {
 
 impl CompareReport {
     /// The table as CSV (header, then one line per row; angles in degrees).
+    /// With the feedback axis ([`CompareSpec::extended`]) the columns
+    /// `feedback`, `seed` and `estimate_rmse_m` follow `controller`.
     pub fn csv(&self) -> String {
-        let mut out = String::from(CSV_HEADER);
+        let ext = self.spec.extended();
+        let mut out = if ext {
+            CSV_HEADER.replacen(
+                "controller,",
+                "controller,feedback,seed,estimate_rmse_m,",
+                1,
+            )
+        } else {
+            String::from(CSV_HEADER)
+        };
         out.push('\n');
         for r in &self.rows {
-            let _ = writeln!(
+            let _ = write!(
                 out,
-                "{},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
+                "{},{},{}",
                 csv_field(&r.flight),
                 csv_field(&r.disturbance),
-                r.controller,
+                r.controller
+            );
+            if ext {
+                let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, r.estimate_rmse);
+            }
+            let _ = writeln!(
+                out,
+                ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
                 r.position_rmse,
                 r.position_max,
                 r.attitude_rmse * DEG,
@@ -704,13 +1015,48 @@ impl CompareReport {
              {} s per flight, RK4 step {} s, control held over {} s.\n",
             s.vehicle, s.drag_model, s.actuation, s.duration, s.step, s.control_period
         );
-        out.push_str(
-            "| flight | disturbance | controller | pos RMSE [m] | pos max [m] | att RMSE [°] \
+        let ext = s.extended();
+        if ext {
+            let sn = s.sensors.unwrap_or_default();
+            let es = s.estimator.unwrap_or_default();
+            let names: Vec<&str> = s.feedback_axis().iter().map(|f| f.name()).collect();
+            let rate = sn
+                .rate_hz
+                .map_or("every control step".to_string(), |r| format!("{r} Hz"));
+            let _ = writeln!(
+                out,
+                "Feedback {}, seeds {:?}. Sensor noise σ: position {:?} m, attitude {:?} rad, \
+                 Euler rates {:?} rad/s; bias: position {:?} m, attitude {:?} rad, rates {:?} \
+                 rad/s; measurements {}; control delay {} steps. H∞ θ = {}. `est RMSE` is \
+                 the RMS of the estimate's position error.\n",
+                names.join(", "),
+                s.seed_axis(),
+                sn.position_noise,
+                sn.attitude_noise,
+                sn.rate_noise,
+                sn.position_bias,
+                sn.attitude_bias,
+                sn.rate_bias,
+                rate,
+                sn.delay_steps,
+                es.theta
+            );
+        }
+        let (head, rule) = if ext {
+            ("| feedback | seed | est RMSE [m] |", "---|---:|---:|")
+        } else {
+            ("", "")
+        };
+        let _ = writeln!(
+            out,
+            "| flight | disturbance | controller |{head} pos RMSE [m] | pos max [m] | att RMSE [°] \
              | att max [°] | peak U1 [N] | peak τ x/y/z [N·m] | ∫U1² [N²s] | ∫τ² [N²m²s] \
-             | rotor sat [s] | thrust lim [s] | tilt lim [s] | max tilt [°] | ok |\n",
+             | rotor sat [s] | thrust lim [s] | tilt lim [s] | max tilt [°] | ok |",
+            head = head.trim_start_matches('|'),
         );
-        out.push_str(
-            "|---|---|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|\n",
+        let _ = writeln!(
+            out,
+            "|---|---|---|{rule}---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"
         );
         for r in &self.rows {
             let ok = if r.ok {
@@ -722,12 +1068,21 @@ impl CompareReport {
             } else {
                 "no (tilt)".to_string()
             };
+            let _ = write!(
+                out,
+                "| {} | {} | {} |",
+                r.flight, r.disturbance, r.controller
+            );
+            if ext {
+                let _ = write!(
+                    out,
+                    " {} | {} | {:.3e} |",
+                    r.feedback, r.seed, r.estimate_rmse
+                );
+            }
             let _ = writeln!(
                 out,
-                "| {} | {} | {} | {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
-                r.flight,
-                r.disturbance,
-                r.controller,
+                " {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
                 r.position_rmse,
                 r.position_max,
                 r.attitude_rmse * DEG,

@@ -6,6 +6,7 @@
 pub mod arm;
 pub mod bench;
 pub mod compare;
+pub mod disturb;
 pub mod estimate;
 pub mod flight;
 pub mod integrate;

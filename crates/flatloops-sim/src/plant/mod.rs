@@ -42,4 +42,4 @@ pub mod realizable;
 pub mod rigid;
 
 pub use realizable::{fly, ControlTiming, FlatTrajectory, Flight, Outcome, RunSettings, Summary};
-pub use rigid::{Actuated, Actuation, PlantState, TruthPlant};
+pub use rigid::{Actuated, Actuation, PlantState, RotorTruth, TruthPlant};

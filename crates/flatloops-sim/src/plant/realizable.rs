@@ -19,8 +19,13 @@
 //! [`RunSettings::divergence`], stops it with a [`Diagnostic`] naming the time,
 //! the reason and the last finite state; the samples and summary up to then
 //! are kept.
+//!
+//! Wind, sensor noise, a control delay, rotor faults and flying on a state
+//! estimate are added by [`crate::disturb::fly_disturbed`], which runs this
+//! same loop.
 
 use super::rigid::{rigid_state, Actuated, PlantState, PlantVector, TruthPlant};
+use crate::disturb::Runtime;
 use flatloops::control::flatness::{euler_zyx, flat_state};
 use flatloops::control::{Command, FlatReference, FlightController, Limited, Wrench};
 use flatloops::trajectory::{Path, Reference, Signal};
@@ -153,6 +158,9 @@ pub struct Summary {
     pub tilt_limited_time: f64,
     /// Every state and command stayed finite and the flight was not stopped.
     pub finite: bool,
+    /// RMS of |p̂ − p| of the state estimate over the control updates \[m\]
+    /// (0 when the controller sees the true state).
+    pub estimate_position_rmse: f64,
 }
 
 /// Why a flight stopped early.
@@ -167,6 +175,8 @@ pub enum StopReason {
         /// The error \[m\].
         position_error: f64,
     },
+    /// The state estimator failed (singular model, H∞ condition, covariance).
+    Estimator,
 }
 
 /// A stopped flight: when, why, and the last finite state.
@@ -284,6 +294,18 @@ pub fn fly(
     initial: &PlantState,
     settings: &RunSettings,
 ) -> Result<Flight, RunError> {
+    fly_inner(plant, ctl, reference, initial, settings, None)
+}
+
+/// The loop of [`fly`], with the disturbances of `dist` if any.
+pub(crate) fn fly_inner(
+    plant: &TruthPlant,
+    ctl: &mut dyn FlightController,
+    reference: &dyn Fn(f64) -> FlatReference,
+    initial: &PlantState,
+    settings: &RunSettings,
+    mut dist: Option<&mut Runtime>,
+) -> Result<Flight, RunError> {
     let bad = |field, value, allowed| {
         Err(RunError {
             field,
@@ -340,6 +362,9 @@ pub fn fly(
         })
     };
 
+    // The plant with a rotor fault and its start time, if any.
+    let faulted = dist.as_deref().and_then(|d| d.faulted());
+
     for k in 0..=steps {
         let t = k as f64 * h;
         let before = PlantState::from_vector(&x);
@@ -354,20 +379,45 @@ pub fn fly(
             break;
         }
         let last = k == steps;
+        let active = match &faulted {
+            Some((tf, p)) if t >= *tf => p,
+            _ => plant,
+        };
         // The command in force over the coming step (also logged).
         let (step_cmd, act) = if last {
-            (cmd, plant.actuate(&x, &cmd.wrench))
+            (cmd, active.actuate(&x, &cmd.wrench))
         } else {
             match hold {
                 Some(n) => {
                     if k % n == 0 {
-                        cmd = ctl.control(t, n as f64 * h, &rs, &r);
+                        match dist.as_deref_mut() {
+                            None => cmd = ctl.control(t, n as f64 * h, &rs, &r),
+                            Some(d) => {
+                                let Ok(seen) = d.observe(&rs) else {
+                                    outcome = stop(t, StopReason::Estimator, &x);
+                                    break;
+                                };
+                                let c = ctl.control(t, n as f64 * h, &seen, &r);
+                                if !command_finite(&c) {
+                                    outcome = stop(t, StopReason::NonFiniteCommand, &x);
+                                    break;
+                                }
+                                let Ok(a) = d.apply(c) else {
+                                    outcome = stop(t, StopReason::Estimator, &x);
+                                    break;
+                                };
+                                cmd = a;
+                            }
+                        }
                     }
                     if !command_finite(&cmd) {
                         outcome = stop(t, StopReason::NonFiniteCommand, &x);
                         break;
                     }
-                    let act = plant.step(&mut x, &cmd.wrench, t, h);
+                    let act = match dist.as_deref() {
+                        None => plant.step(&mut x, &cmd.wrench, t, h),
+                        Some(d) => d.step(active, &mut x, &cmd.wrench, t, h),
+                    };
                     (cmd, act)
                 }
                 None => {
@@ -381,7 +431,13 @@ pub fn fly(
                             if !command_finite(&c) {
                                 return Err(ts);
                             }
-                            let (dx, a) = plant.derivative(s, &c.wrench);
+                            let (mut dx, a) = active.derivative(s, &c.wrench);
+                            if let Some(f) = dist.as_deref().and_then(|d| d.force(ts, active)) {
+                                let acc = f / active.vehicle().mass;
+                                for i in 0..3 {
+                                    dx[3 + i] += acc[i];
+                                }
+                            }
                             if stage == 0 {
                                 first = Some((c, a));
                             }
@@ -396,7 +452,7 @@ pub fn fly(
                         Ok(next) => {
                             let (c, a) = first.unwrap_or_default();
                             x = next;
-                            plant.finish_step(&mut x, &a);
+                            active.finish_step(&mut x, &a);
                             cmd = c;
                             (c, a)
                         }
@@ -421,6 +477,9 @@ pub fn fly(
             });
         }
         if !last {
+            if let Some(d) = dist.as_deref_mut() {
+                d.advance();
+            }
             acc.record_step(h, &step_cmd, &act);
             flown = (k + 1) as f64 * h;
             if !x.iter().all(|v| v.is_finite()) {

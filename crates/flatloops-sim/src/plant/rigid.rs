@@ -20,6 +20,26 @@
 //! limits (the clamped rotors are reported in [`Actuated::saturated`]) and, with
 //! motor lag, become the setpoints of the rotor states. The wrench that acts on
 //! the body is always `B·f` of the thrusts actually produced.
+//!
+//! # Rotors that differ from the mixer's model, and external forces
+//!
+//! The mixer is the flight computer's: it assumes the nominal airframe. The
+//! rotors as built may differ ([`TruthPlant::with_rotor_truth`]): another arm
+//! length `l'`, thrust coefficient `k_f'` and torque coefficient `k_m'`, and a
+//! per-rotor efficiency `eᵢ ∈ [0, 1]` (a rotor fault loses `1 − eᵢ` of its
+//! thrust). A thrust setpoint `fᵢ` is a rotor speed `ϖᵢ² = fᵢ/k_f` for the
+//! flight computer, so rotor i produces the thrust `eᵢ (k_f'/k_f) fᵢ` and the
+//! reaction torque `eᵢ (k_m'/k_f) fᵢ`, and the wrench acting is
+//!
+//! ```text
+//! w = B' · (g ⊙ f),    gᵢ = eᵢ k_f'/k_f,    B' = B(l', κ' = k_m'/k_f')
+//! ```
+//!
+//! (the rotor limits stay those of the setpoints: a stronger rotor reaches a
+//! higher thrust at the same top speed). Without rotor truth `w = B f`, bit
+//! for bit as before. An external force `F(t)` \[N\] (wind) enters through
+//! [`TruthPlant::step_forced`] and [`TruthPlant::derivative_forced`] as
+//! `v̇ += F/m`.
 
 use flatloops::control::flatness::flat_state;
 use flatloops::control::{FlatReference, RigidState, Wrench};
@@ -122,6 +142,25 @@ pub struct Actuated {
     pub saturated: [bool; 4],
 }
 
+/// The rotors as built, where they differ from the airframe the mixer
+/// assumes (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorTruth {
+    /// The true airframe: its arm length, thrust and torque coefficients are
+    /// used (layout and limits are the mixer's).
+    pub airframe: Airframe,
+    /// Fraction of its thrust each rotor produces, in \[0, 1\] (1 = healthy).
+    pub efficiency: [f64; 4],
+}
+
+/// The physical allocation: `B'` and the per-rotor gains `g`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Produce {
+    truth: RotorTruth,
+    allocation: Mixer,
+    gain: [f64; 4],
+}
+
 /// The truth plant: vehicle, drag model and actuation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthPlant {
@@ -129,6 +168,7 @@ pub struct TruthPlant {
     drag: DragModel,
     actuation: Actuation,
     mixer: Option<Mixer>,
+    produce: Option<Produce>,
 }
 
 impl TruthPlant {
@@ -164,7 +204,88 @@ impl TruthPlant {
             drag,
             actuation,
             mixer,
+            produce: None,
         })
+    }
+
+    /// The same plant with rotors as built `truth` (rotor actuation only; the
+    /// arm length and coefficients are checked, efficiencies must lie in
+    /// \[0, 1\]).
+    pub fn with_rotor_truth(mut self, truth: &RotorTruth) -> Result<Self, PlantError> {
+        let Actuation::Rotors { airframe, .. } = self.actuation else {
+            return Err(PlantError {
+                field: "rotor_truth (needs rotor actuation)",
+                value: f64::NAN,
+            });
+        };
+        let built = Airframe {
+            layout: airframe.layout,
+            thrust_min: airframe.thrust_min,
+            thrust_max: airframe.thrust_max,
+            motor_time_constant: airframe.motor_time_constant,
+            ..truth.airframe
+        };
+        built
+            .check()
+            .map_err(|(field, value)| PlantError { field, value })?;
+        for e in truth.efficiency {
+            if !(e.is_finite() && (0.0..=1.0).contains(&e)) {
+                return Err(PlantError {
+                    field: "efficiency",
+                    value: e,
+                });
+            }
+        }
+        let ratio = built.thrust_coefficient / airframe.thrust_coefficient;
+        self.produce = Some(Produce {
+            truth: RotorTruth {
+                airframe: built,
+                efficiency: truth.efficiency,
+            },
+            allocation: built.mixer(),
+            gain: core::array::from_fn(|i| truth.efficiency[i] * ratio),
+        });
+        Ok(self)
+    }
+
+    /// The same plant with rotor `rotor` (0-based) producing only `efficiency`
+    /// of its thrust, on top of any rotor truth already set.
+    pub fn with_rotor_efficiency(self, rotor: usize, efficiency: f64) -> Result<Self, PlantError> {
+        let Actuation::Rotors { airframe, .. } = self.actuation else {
+            return Err(PlantError {
+                field: "rotor_fault (needs rotor actuation)",
+                value: f64::NAN,
+            });
+        };
+        if rotor >= 4 {
+            return Err(PlantError {
+                field: "rotor",
+                value: rotor as f64,
+            });
+        }
+        let mut truth = self.rotor_truth().unwrap_or(RotorTruth {
+            airframe,
+            efficiency: [1.0; 4],
+        });
+        truth.efficiency[rotor] *= efficiency;
+        self.with_rotor_truth(&truth)
+    }
+
+    /// The rotors as built, if they differ from the mixer's airframe.
+    pub fn rotor_truth(&self) -> Option<RotorTruth> {
+        self.produce.map(|p| p.truth)
+    }
+
+    /// The wrench the rotor thrust setpoints `f` produce (the mixer's `B f`,
+    /// or `B'(g ⊙ f)` with rotor truth).
+    #[inline]
+    fn produced(&self, m: &Mixer, f: &[f64; 4]) -> (f64, Vector3<f64>) {
+        match &self.produce {
+            None => m.allocate(f),
+            Some(p) => p
+                .allocation
+                .allocate(&core::array::from_fn(|i| p.gain[i] * f[i])),
+        }
     }
 
     /// The vehicle.
@@ -235,7 +356,7 @@ impl TruthPlant {
                 } else {
                     mixed.thrust
                 };
-                let (thrust, torque) = m.allocate(&produced);
+                let (thrust, torque) = self.produced(m, &produced);
                 Actuated {
                     wrench: Wrench { thrust, torque },
                     rotor_command: mixed.thrust,
@@ -260,7 +381,7 @@ impl TruthPlant {
     pub fn derivative_actuated(&self, x: &PlantVector, act: &Actuated) -> PlantVector {
         match (self.lag(), &self.mixer) {
             (Some(tau), Some(m)) => {
-                let (thrust, torque) = m.allocate(&[x[13], x[14], x[15], x[16]]);
+                let (thrust, torque) = self.produced(m, &[x[13], x[14], x[15], x[16]]);
                 let mut dx = self.rigid_derivative(x, &Wrench { thrust, torque });
                 for i in 0..4 {
                     dx[13 + i] = (act.rotor_command[i] - x[13 + i]) / tau;
@@ -327,6 +448,51 @@ impl TruthPlant {
         let next = crate::integrate::rk4_step(
             &mut |_t, s: &PlantVector| {
                 Ok::<_, core::convert::Infallible>(self.derivative_actuated(s, &act))
+            },
+            t,
+            x,
+            h,
+        );
+        *x = match next {
+            Ok(n) => n,
+            Err(never) => match never {},
+        };
+        self.finish_step(x, &act);
+        act
+    }
+
+    /// `ẋ` as [`derivative_actuated`](Self::derivative_actuated) with an
+    /// external force `force` \[N\] (inertial frame) acting on the body.
+    #[inline]
+    pub fn derivative_forced(
+        &self,
+        x: &PlantVector,
+        act: &Actuated,
+        force: &Vector3<f64>,
+    ) -> PlantVector {
+        let mut dx = self.derivative_actuated(x, act);
+        let a = force / self.vehicle.mass;
+        for i in 0..3 {
+            dx[3 + i] += a[i];
+        }
+        dx
+    }
+
+    /// One RK4 step as [`step`](Self::step), with the external force
+    /// `force(t)` \[N\] evaluated at every stage.
+    #[inline]
+    pub fn step_forced(
+        &self,
+        x: &mut PlantVector,
+        cmd: &Wrench,
+        t: f64,
+        h: f64,
+        force: impl Fn(f64) -> Vector3<f64>,
+    ) -> Actuated {
+        let act = self.actuate(x, cmd);
+        let next = crate::integrate::rk4_step(
+            &mut |ts, s: &PlantVector| {
+                Ok::<_, core::convert::Infallible>(self.derivative_forced(s, &act, &force(ts)))
             },
             t,
             x,

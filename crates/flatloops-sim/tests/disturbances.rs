@@ -1,0 +1,581 @@
+//! Disturbances, faults and estimate feedback in realizable flights
+//! ([`flatloops_sim::disturb::fly_disturbed`]).
+//!
+//! * **Wind.** With the velocity drag model the wind adds the force `K w`, so
+//!   a body held at hover thrust (U1 = m g, no torque) in a constant wind
+//!   obeys `m v̇ = −K(v − w)`: from rest, `v(t) = w (1 − e^{−k t/m})` and
+//!   `p(t) = p₀ + w (t − (m/k)(1 − e^{−k t/m}))` per axis. RK4 at 1 ms
+//!   reproduces it to ~1e-12.
+//! * **Rotor fault.** With hover thrust split evenly (f = m g/4 per rotor)
+//!   and rotor i losing a fraction p, the produced collective thrust is
+//!   `m g (1 − p/4)`, exactly from the first step starting at `t ≥ t_f`.
+//! * **Delay.** An open-loop controller whose command depends only on time:
+//!   with a delay of N control steps, the command applied at step k is the
+//!   undelayed one of step k − N, bit for bit (the hover wrench before).
+//! * **Seeds.** Same seed, same bits; another seed, other bits.
+//! * **Estimates.** With no noise the EKF-fed flight is the true-state flight
+//!   to within a small bound; with noise the EKF- and H∞-fed flights stay
+//!   finite and their position error stays below a stated bound.
+
+use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
+use flatloops::control::pid::{PidController, PidSettings};
+use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
+use flatloops::quadrotor::mixer::Airframe;
+use flatloops::trajectory::{EllipseHelix, Hover, Path, Signal};
+use flatloops::{DragModel, Vehicle};
+use flatloops_sim::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
+use flatloops_sim::disturb::{
+    fly_disturbed, paper_state, rigid_from_paper, DisturbSettings, Feedback, RotorFault,
+};
+use flatloops_sim::estimate::EstimatorSettings;
+use flatloops_sim::plant::realizable::{fly, Flight, RunSettings};
+use flatloops_sim::plant::{Actuation, FlatTrajectory, TruthPlant};
+use flatloops_sim::sensors::SensorSettings;
+use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// A controller that ignores the state: thrust `m g + a sin(ω t)`, a small
+/// roll torque `b cos(ω t)`.
+struct OpenLoop {
+    hover: f64,
+    a: f64,
+    b: f64,
+}
+
+impl FlightController for OpenLoop {
+    fn name(&self) -> &'static str {
+        "open-loop"
+    }
+    fn reset(&mut self) {}
+    fn control(&mut self, t: f64, _dt: f64, _x: &RigidState, _r: &FlatReference) -> Command {
+        Command {
+            wrench: Wrench {
+                thrust: self.hover + self.a * (7.0 * t).sin(),
+                torque: Vector3::new(self.b * (7.0 * t).cos(), 0.0, 0.0),
+            },
+            ..Command::default()
+        }
+    }
+}
+
+fn hover_ref() -> FlatTrajectory {
+    FlatTrajectory {
+        path: Path::Hover(Hover {
+            position: [0.0, 0.0, 1.0],
+        }),
+        yaw: Signal::Constant { value: 0.0 },
+    }
+}
+
+fn circle() -> FlatTrajectory {
+    FlatTrajectory {
+        path: Path::Helix(EllipseHelix {
+            center: [0.0, 0.0],
+            semi_axes: [2.0, 2.0],
+            period: 20.0,
+            phase: 0.0,
+            climb_rate: 0.1,
+            start_height: 1.0,
+        }),
+        yaw: Signal::Constant { value: 0.0 },
+    }
+}
+
+fn rotors() -> Actuation {
+    Actuation::Rotors {
+        airframe: Airframe::paper(),
+        motor_lag: false,
+    }
+}
+
+fn run(
+    plant: &TruthPlant,
+    ctl: &mut dyn FlightController,
+    r: &FlatTrajectory,
+    duration: f64,
+    log_every: usize,
+    d: &DisturbSettings,
+) -> Flight {
+    let x0 = plant.initial_state(&r.at(0.0));
+    let settings = RunSettings {
+        duration,
+        log_every,
+        ..RunSettings::default()
+    };
+    fly_disturbed(
+        plant,
+        &Vehicle::paper(),
+        ctl,
+        &|t| r.at(t),
+        &x0,
+        &settings,
+        d,
+    )
+    .unwrap()
+}
+
+fn flatness(v: Vehicle) -> FlatnessController {
+    FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v)).unwrap()
+}
+
+fn noise() -> SensorSettings {
+    SensorSettings {
+        position_noise: [0.02; 3],
+        attitude_noise: [0.005; 3],
+        rate_noise: [0.01; 3],
+        ..SensorSettings::default()
+    }
+}
+
+#[test]
+fn default_settings_fly_the_plain_flight_bit_for_bit() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let r = circle();
+    let x0 = plant.initial_state(&r.at(0.0));
+    let s = RunSettings {
+        duration: 2.0,
+        ..RunSettings::default()
+    };
+    let plain = fly(&plant, &mut flatness(v), &|t| r.at(t), &x0, &s).unwrap();
+    let same = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        2.0,
+        10,
+        &DisturbSettings::default(),
+    );
+    assert_eq!(plain, same);
+}
+
+#[test]
+fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
+    let w = [3.0, -2.0, 0.5];
+    let d = DisturbSettings {
+        wind: WindSettings {
+            constant: w,
+            ..WindSettings::default()
+        },
+        ..DisturbSettings::default()
+    };
+    let mut ctl = OpenLoop {
+        hover: v.mass * v.gravity,
+        a: 0.0,
+        b: 0.0,
+    };
+    let f = run(&plant, &mut ctl, &hover_ref(), 5.0, 100, &d);
+    assert!(f.outcome.is_completed());
+    let k = v.drag();
+    let mut worst: f64 = 0.0;
+    for s in &f.samples {
+        for i in 0..3 {
+            let rate = k[i] / v.mass;
+            let e = (-rate * s.t).exp();
+            let vel = w[i] * (1.0 - e);
+            let pos = [0.0, 0.0, 1.0][i] + w[i] * (s.t - (1.0 - e) / rate);
+            worst = worst
+                .max((s.state.rigid.velocity[i] - vel).abs())
+                .max((s.state.rigid.position[i] - pos).abs());
+        }
+    }
+    assert!(worst < 1e-9, "wind response off the closed form by {worst}");
+}
+
+#[test]
+fn pid_holds_position_in_a_constant_wind() {
+    // The wind force K w is a constant disturbance: the PID's integrator
+    // removes the steady offset; the flatness controller (no integrator) is
+    // left with a bounded one. Both are reported.
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let d = DisturbSettings {
+        wind: WindSettings {
+            constant: [4.0, 0.0, 0.0],
+            ..WindSettings::default()
+        },
+        ..DisturbSettings::default()
+    };
+    let mut pid = PidController::new(v, PidSettings::paper()).unwrap();
+    let f = run(&plant, &mut pid, &hover_ref(), 30.0, 100, &d);
+    let last = f.samples.last().unwrap();
+    let offset = last.position_error.norm();
+    let mut fl = flatness(v);
+    let g = run(&plant, &mut fl, &hover_ref(), 30.0, 100, &d);
+    let fl_offset = g.samples.last().unwrap().position_error;
+    println!(
+        "steady offset in a 4 m/s wind: pid {offset:.3e} m, flatness {:?} m (force K w = {} N)",
+        fl_offset.as_slice(),
+        v.kx * 4.0
+    );
+    assert!(f.outcome.is_completed() && g.outcome.is_completed());
+    assert!(offset < 1e-3, "PID steady offset {offset}");
+}
+
+#[test]
+fn rotor_fault_removes_the_fraction_of_thrust_from_its_time() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let mg = v.mass * v.gravity;
+    let (p, tf) = (0.25, 0.5);
+    let d = DisturbSettings {
+        rotor_fault: Some(RotorFault {
+            rotor: 2,
+            fraction: p,
+            time: tf,
+        }),
+        ..DisturbSettings::default()
+    };
+    let mut ctl = OpenLoop {
+        hover: mg,
+        a: 0.0,
+        b: 0.0,
+    };
+    let f = run(&plant, &mut ctl, &hover_ref(), 1.0, 1, &d);
+    let mut before = 0;
+    let mut after = 0;
+    for s in &f.samples {
+        let thrust = s.actuated.wrench.thrust;
+        if s.t < tf - 1e-12 {
+            assert!((thrust - mg).abs() < 1e-9, "t = {}: {thrust}", s.t);
+            before += 1;
+        } else {
+            assert!(
+                (thrust - mg * (1.0 - p / 4.0)).abs() < 1e-9,
+                "t = {}: {thrust}",
+                s.t
+            );
+            after += 1;
+        }
+    }
+    assert!(before >= 400 && after >= 400);
+    // The lost thrust of rotor 2 (rear-left, y > 0) leaves a negative roll
+    // torque: the body rolls right after the fault.
+    let tau = f.samples.last().unwrap().actuated.wrench.torque;
+    assert!(tau[0] < 0.0, "roll torque after the fault {tau:?}");
+}
+
+#[test]
+fn delay_shifts_the_applied_command_by_n_steps() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
+    let mg = v.mass * v.gravity;
+    let mk = || OpenLoop {
+        hover: mg,
+        a: 5.0,
+        b: 0.5,
+    };
+    let n = 7;
+    let base = run(
+        &plant,
+        &mut mk(),
+        &hover_ref(),
+        0.5,
+        1,
+        &DisturbSettings::default(),
+    );
+    let d = DisturbSettings {
+        sensors: SensorSettings {
+            delay_steps: n,
+            ..SensorSettings::default()
+        },
+        ..DisturbSettings::default()
+    };
+    let late = run(&plant, &mut mk(), &hover_ref(), 0.5, 1, &d);
+    assert_eq!(base.samples.len(), late.samples.len());
+    let last = late.samples.len() - 1; // the final sample repeats the last command
+    for k in 0..last {
+        let got = late.samples[k].command.wrench;
+        if k < n {
+            assert_eq!(got.thrust, mg, "step {k}");
+            assert_eq!(got.torque, Vector3::zeros(), "step {k}");
+        } else {
+            assert_eq!(got, base.samples[k - n].command.wrench, "step {k}");
+        }
+    }
+}
+
+fn noisy(seed: u64, feedback: Feedback) -> DisturbSettings {
+    DisturbSettings {
+        seed,
+        feedback,
+        sensors: SensorSettings {
+            rate_hz: Some(100.0),
+            ..noise()
+        },
+        wind: WindSettings {
+            constant: [1.0, 0.0, 0.0],
+            gusts: vec![Gust {
+                start: 1.0,
+                duration: 1.0,
+                amplitude: [0.0, 2.0, 0.0],
+            }],
+            dryden: Some(DrydenSettings {
+                altitude: 10.0,
+                w20: 5.0,
+                airspeed: 1.0,
+                heading: 0.0,
+            }),
+        },
+        ..DisturbSettings::default()
+    }
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_other_bits() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let r = circle();
+    let a = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        3.0,
+        10,
+        &noisy(1, Feedback::Ekf),
+    );
+    let b = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        3.0,
+        10,
+        &noisy(1, Feedback::Ekf),
+    );
+    let c = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        3.0,
+        10,
+        &noisy(2, Feedback::Ekf),
+    );
+    assert!(a.outcome.is_completed());
+    assert_eq!(a, b);
+    assert_ne!(a.samples.last(), c.samples.last());
+    // Turbulence alone (true-state feedback) is seeded too.
+    let d = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        3.0,
+        10,
+        &noisy(1, Feedback::True),
+    );
+    let e = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        3.0,
+        10,
+        &noisy(3, Feedback::True),
+    );
+    assert_ne!(d.samples.last(), e.samples.last());
+}
+
+#[test]
+fn paper_state_round_trips() {
+    let s = RigidState {
+        position: Vector3::new(1.0, -2.0, 3.0),
+        velocity: Vector3::new(0.1, 0.2, -0.3),
+        attitude: UnitQuaternion::from_euler_angles(0.2, -0.3, 2.5),
+        omega: Vector3::new(0.4, -0.1, 0.7),
+    };
+    let x = paper_state(&s).unwrap();
+    assert!((x[3] - 0.2).abs() < 1e-12 && (x[4] + 0.3).abs() < 1e-12);
+    assert!((x[5] - 2.5).abs() < 1e-12);
+    let back = rigid_from_paper(&x);
+    assert!(back.attitude.angle_to(&s.attitude) < 1e-12);
+    assert!((back.omega - s.omega).norm() < 1e-12);
+    assert_eq!(back.position, s.position);
+    assert_eq!(back.velocity, s.velocity);
+}
+
+#[test]
+fn ekf_without_noise_flies_like_the_true_state() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let r = circle();
+    let truth = run(
+        &plant,
+        &mut flatness(v),
+        &r,
+        10.0,
+        10,
+        &DisturbSettings::default(),
+    );
+    for fb in [Feedback::Ekf, Feedback::Hinf] {
+        let d = DisturbSettings {
+            feedback: fb,
+            ..DisturbSettings::default()
+        };
+        let est = run(&plant, &mut flatness(v), &r, 10.0, 10, &d);
+        assert!(est.outcome.is_completed());
+        let dev = truth
+            .samples
+            .iter()
+            .zip(&est.samples)
+            .map(|(a, b)| (a.state.rigid.position - b.state.rigid.position).norm())
+            .fold(0.0, f64::max);
+        println!(
+            "{fb:?}, no noise: max |p_est - p_true| = {dev:.3e} m, estimate RMSE {:.3e} m, \
+             tracking RMSE {:.3e} vs {:.3e} m",
+            est.summary.estimate_position_rmse,
+            est.summary.position_rmse,
+            truth.summary.position_rmse
+        );
+        // Measured 2.8e-7 m: the filter holds the thrust acceleration
+        // constant in the inertial frame over a control period, the plant
+        // holds it in the body frame while the body turns.
+        assert!(dev < 1e-5, "{fb:?}: flights differ by {dev} m");
+    }
+}
+
+#[test]
+fn noisy_estimates_stay_finite_and_bounded() {
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let r = circle();
+    for fb in [Feedback::Ekf, Feedback::Hinf] {
+        for seed in [1, 2] {
+            let d = DisturbSettings {
+                seed,
+                feedback: fb,
+                sensors: noise(),
+                estimator: EstimatorSettings {
+                    theta: 0.3,
+                    ..EstimatorSettings::default()
+                },
+                ..DisturbSettings::default()
+            };
+            let f = run(&plant, &mut flatness(v), &r, 10.0, 10, &d);
+            println!(
+                "{fb:?} seed {seed}: pos RMSE {:.3e} m, max {:.3e} m, estimate RMSE {:.3e} m",
+                f.summary.position_rmse,
+                f.summary.position_max_error,
+                f.summary.estimate_position_rmse
+            );
+            assert!(f.outcome.is_completed() && f.summary.finite);
+            assert!(f.summary.position_max_error < 0.05);
+        }
+    }
+}
+
+#[test]
+fn noise_spec_validates_and_names_bad_fields() {
+    let spec = CompareSpec::from_toml(NOISE_SPEC, "scenarios/compare_noise.toml").unwrap();
+    assert_eq!(
+        spec.feedback.as_deref(),
+        Some(&[Feedback::True, Feedback::Ekf, Feedback::Hinf][..])
+    );
+    assert!(spec.extended() && !CompareSpec::default_spec().extended());
+    let field = |from: &str, to: &str| -> String {
+        assert!(NOISE_SPEC.contains(from), "{from}");
+        match CompareSpec::from_toml(&NOISE_SPEC.replacen(from, to, 1), "t.toml") {
+            Err(CompareError::Invalid { field, .. }) => field,
+            other => panic!("{to}: expected Invalid, got {other:?}"),
+        }
+    };
+    let cases = [
+        (
+            "rotor = 1",
+            "rotor = 5",
+            "disturbances[1].rotor_fault.rotor",
+        ),
+        (
+            "fraction = 0.2",
+            "fraction = 1.5",
+            "disturbances[1].rotor_fault.fraction",
+        ),
+        (
+            "time = 6.0",
+            "time = -1.0",
+            "disturbances[1].rotor_fault.time",
+        ),
+        (
+            "duration = 2.0,",
+            "duration = 0.0,",
+            "disturbances[1].wind.gusts[0].duration",
+        ),
+        ("w20 = 7.7", "w20 = -1.0", "disturbances[1].wind.dryden.w20"),
+        (
+            "arm_length = -5.0",
+            "arm_length = -80.0",
+            "disturbances[1].arm_length",
+        ),
+        (
+            "thrust_coefficient = -10.0",
+            "thrust_coefficient = 200.0",
+            "disturbances[1].thrust_coefficient",
+        ),
+        ("\"hinf\"]", "\"ekf\"]", "feedback[2]"),
+        ("seeds = [1, 2]", "seeds = [1, 1]", "seeds[1]"),
+        ("seeds = [1, 2]", "seeds = []", "seeds"),
+        (
+            "position_noise = [0.02, 0.02, 0.02]",
+            "position_noise = [0.02, -0.02, 0.02]",
+            "sensors.position_noise[1]",
+        ),
+        ("rate_hz = 100.0", "rate_hz = 300.0", "sensors.rate_hz"),
+        ("theta = 1.0", "theta = -1.0", "estimator.theta"),
+        (
+            "actuation = \"rotors\"",
+            "actuation = \"wrench\"",
+            "disturbances[1].arm_length",
+        ),
+    ];
+    for (from, to, want) in cases {
+        assert_eq!(field(from, to), want, "{to}");
+    }
+    // Unknown fields are parse errors naming the key.
+    for (from, to) in [
+        ("rate_hz = 100.0", "rate_hz = 100.0\ngps_noise = 1.0"),
+        ("rotor = 1,", "rotr = 1,"),
+        ("theta = 1.0", "theta = 1.0\ngamma = 2.0"),
+    ] {
+        match CompareSpec::from_toml(&NOISE_SPEC.replacen(from, to, 1), "t.toml") {
+            Err(CompareError::Parse { message, .. }) => {
+                assert!(message.contains("unknown field"), "{message}");
+            }
+            other => panic!("{to}: expected a parse error, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn compare_flies_the_feedback_axis() {
+    // A short version of the noise spec: rows in the order controllers ×
+    // feedback × seeds, the same seeds for every feedback source, the
+    // extra columns present, and the estimate error zero only on the truth.
+    let text = NOISE_SPEC
+        .replacen("duration = 10.0", "duration = 1.0", 1)
+        .replacen(
+            "controllers = [\"flatness\", \"pid\", \"se3\", \"backstepping\"]",
+            "controllers = [\"flatness\", \"pid\"]",
+            1,
+        );
+    let spec = CompareSpec::from_toml(&text, "short.toml").unwrap();
+    let report = run_compare(&spec).unwrap();
+    assert_eq!(report.rows.len(), 2 * 2 * 3 * 2);
+    let r = &report.rows;
+    assert_eq!(
+        (r[0].controller.as_str(), r[0].feedback.as_str(), r[0].seed),
+        ("flatness", "true", 1)
+    );
+    assert_eq!((r[1].feedback.as_str(), r[1].seed), ("true", 2));
+    assert_eq!((r[2].feedback.as_str(), r[2].seed), ("ekf", 1));
+    assert_eq!((r[5].feedback.as_str(), r[5].seed), ("hinf", 2));
+    for row in r {
+        assert!(row.ok, "{row:?}");
+        assert_eq!(row.estimate_rmse == 0.0, row.feedback == "true", "{row:?}");
+    }
+    assert!(report
+        .csv()
+        .starts_with("flight,disturbance,controller,feedback,seed,estimate_rmse_m,"));
+    assert!(report
+        .markdown()
+        .contains("| controller | feedback | seed | est RMSE [m] |"));
+    assert_eq!(run_compare(&spec).unwrap(), report);
+}

@@ -1,0 +1,115 @@
+//! A disturbed flight (Dryden wind, a gust, sensor noise at 100 Hz, a
+//! control delay, a rotor fault, the H∞ KF in the loop) allocates only
+//! while it is set up (the sample log, the delay line, the gust list): a 1 s
+//! and a 3 s flight allocate the same number of times, so the per-step loop
+//! allocates nothing.
+#![allow(unsafe_code)] // a counting allocator is the only way to observe allocations
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if WATCHED.with(|w| w.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn disturbed_flight_allocates_only_at_setup() {
+    use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
+    use flatloops::quadrotor::mixer::Airframe;
+    use flatloops::trajectory::{EllipseHelix, Path, Signal};
+    use flatloops::{DragModel, Vehicle};
+    use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
+    use flatloops_sim::plant::{Actuation, FlatTrajectory, RunSettings, TruthPlant};
+    use flatloops_sim::sensors::SensorSettings;
+    use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
+
+    let v = Vehicle::paper();
+    let actuation = Actuation::Rotors {
+        airframe: Airframe::paper(),
+        motor_lag: true,
+    };
+    let plant = TruthPlant::new(v, DragModel::Velocity, actuation).unwrap();
+    let r = FlatTrajectory {
+        path: Path::Helix(EllipseHelix {
+            center: [0.0, 0.0],
+            semi_axes: [2.0, 2.0],
+            period: 20.0,
+            phase: 0.0,
+            climb_rate: 0.1,
+            start_height: 1.0,
+        }),
+        yaw: Signal::Constant { value: 0.0 },
+    };
+    let d = DisturbSettings {
+        seed: 3,
+        feedback: Feedback::Hinf,
+        sensors: SensorSettings {
+            position_noise: [0.02; 3],
+            attitude_noise: [0.005; 3],
+            rate_noise: [0.01; 3],
+            rate_hz: Some(100.0),
+            delay_steps: 2,
+            ..SensorSettings::default()
+        },
+        wind: WindSettings {
+            constant: [2.0, 0.0, 0.0],
+            gusts: vec![Gust {
+                start: 0.5,
+                duration: 0.5,
+                amplitude: [0.0, 1.0, 0.0],
+            }],
+            dryden: Some(DrydenSettings {
+                altitude: 10.0,
+                w20: 5.0,
+                airspeed: 2.0,
+                heading: 0.0,
+            }),
+        },
+        rotor_fault: Some(RotorFault {
+            rotor: 3,
+            fraction: 0.1,
+            time: 0.5,
+        }),
+        ..DisturbSettings::default()
+    };
+    let x0 = plant.initial_state(&r.at(0.0));
+    let count = |duration: f64| {
+        let settings = RunSettings {
+            duration,
+            log_every: 1_000_000,
+            ..RunSettings::default()
+        };
+        let mut ctl =
+            FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v))
+                .unwrap();
+        WATCHED.with(|w| w.set(true));
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let f = fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, &settings, &d).unwrap();
+        let n = ALLOCS.load(Ordering::SeqCst) - before;
+        WATCHED.with(|w| w.set(false));
+        assert!(f.outcome.is_completed());
+        n
+    };
+    let short = count(1.0);
+    let long = count(3.0);
+    assert!(short > 0);
+    assert_eq!(short, long, "allocations grow with the flight's length");
+}
