@@ -579,3 +579,45 @@ fn compare_flies_the_feedback_axis() {
         .contains("| controller | feedback | seed | est RMSE [m] |"));
     assert_eq!(run_compare(&spec).unwrap(), report);
 }
+
+#[test]
+fn rotors_as_built_scale_the_produced_wrench() {
+    // Setpoints f from the nominal mixer; rotors with k_f' = 0.9 k_f,
+    // k_m' = 1.2 k_m and arms l' = 0.95 l produce U1' = 0.9 U1,
+    // τx' = 0.9·0.95 τx, τz' = (k_m'/k_f) Σ sᵢfᵢ = 1.2 τz.
+    use flatloops_sim::plant::RotorTruth;
+    let v = Vehicle::paper();
+    let af = Airframe::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let built = Airframe {
+        arm_length: 0.95 * af.arm_length,
+        thrust_coefficient: 0.9 * af.thrust_coefficient,
+        torque_coefficient: 1.2 * af.torque_coefficient,
+        ..af
+    };
+    let truth = plant
+        .with_rotor_truth(&RotorTruth {
+            airframe: built,
+            efficiency: [1.0; 4],
+        })
+        .unwrap();
+    let cmd = Wrench {
+        thrust: 400.0,
+        torque: Vector3::new(20.0, -10.0, 5.0),
+    };
+    let x = plant.initial_state(&hover_ref().at(0.0)).to_vector();
+    let a = plant.actuate(&x, &cmd).wrench;
+    let b = truth.actuate(&x, &cmd).wrench;
+    assert!((a.thrust - 400.0).abs() < 1e-9 && (a.torque - cmd.torque).norm() < 1e-9);
+    assert!((b.thrust - 0.9 * 400.0).abs() < 1e-9, "{}", b.thrust);
+    assert!((b.torque[0] - 0.9 * 0.95 * 20.0).abs() < 1e-9);
+    assert!((b.torque[1] + 0.9 * 0.95 * 10.0).abs() < 1e-9);
+    assert!((b.torque[2] - 1.2 * 5.0).abs() < 1e-9, "{}", b.torque[2]);
+    // A fault on top multiplies rotor 1's share.
+    let f = truth.with_rotor_efficiency(0, 0.5).unwrap();
+    assert_eq!(f.rotor_truth().unwrap().efficiency, [0.5, 1.0, 1.0, 1.0]);
+    assert!(TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench)
+        .unwrap()
+        .with_rotor_efficiency(0, 0.5)
+        .is_err());
+}
