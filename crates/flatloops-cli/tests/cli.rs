@@ -249,8 +249,16 @@ fn singular_flight_stops_with_diagnostic_and_status_1() {
         !csv.to_lowercase().contains("nan") && !csv.contains("inf"),
         "no NaN/inf in the output"
     );
-    let json = std::fs::read_to_string(out.join("flights/test1.json")).unwrap();
-    assert!(json.contains("stopped"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("flights/test1.json")).unwrap())
+            .unwrap();
+    assert!(json["status"].as_str().unwrap().starts_with("stopped"));
+    // The samples end at the stop, not at the scenario's duration.
+    let samples = json["conditions"]["rmse_samples"].as_str().unwrap();
+    assert!(
+        samples.contains("until the flight stopped") && !samples.contains("both ends"),
+        "{samples}"
+    );
 }
 
 #[test]

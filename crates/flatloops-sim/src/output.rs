@@ -169,10 +169,15 @@ pub fn summary_json(r: &FlightResult) -> String {
             sample_interval: sim.sample_interval,
             duration: sim.duration,
             rmse_samples: format!(
-                "{} samples at t = k·{} s, k = 0..{}, both ends included",
+                "{} samples at t = k·{} s, k = 0..{}, {}",
                 r.metrics.samples,
                 sim.sample_interval,
-                r.metrics.samples.saturating_sub(1)
+                r.metrics.samples.saturating_sub(1),
+                if r.error.is_some() {
+                    "until the flight stopped"
+                } else {
+                    "both ends included"
+                }
             ),
         },
         metrics: &r.metrics,
