@@ -220,7 +220,7 @@ impl<'a> Figure<'a> {
                     kind,
                     title: format!("{metric} by controller and disturbance"),
                     caption: format!(
-                        "{metric} from {}.csv: one group per disturbance, one bar per controller (mean over repeated rows).",
+                        "{metric} from {}.csv: one group per disturbance (and feedback source, if the table has them), one bar per controller (mean over repeated rows).",
                         table.name
                     ),
                     size: (1100, 560),
@@ -915,10 +915,11 @@ pub struct Grouping {
 }
 
 impl Grouping {
-    /// Finds the columns: `controller` and `disturbance` by name, otherwise
-    /// the first text column is the controller and the other text columns
-    /// form the group; every column whose cells all read as numbers (empty
-    /// cells allowed, at least one number) is a metric.
+    /// Finds the columns: `controller` and `disturbance` by name (with
+    /// `feedback`, if present, as a second group column), otherwise the
+    /// first text column is the controller and the other text columns form
+    /// the group; every column whose cells all read as numbers (empty cells
+    /// allowed, at least one number) is a metric.
     pub fn of(t: &crate::results::Table) -> Self {
         let numeric: Vec<bool> = (0..t.header.len())
             .map(|c| {
@@ -941,7 +942,9 @@ impl Grouping {
             .column("controller")
             .or_else(|| (0..t.header.len()).find(|&c| !numeric[c]));
         let group = match t.column("disturbance") {
-            Some(d) => vec![d],
+            Some(d) => core::iter::once(d)
+                .chain(t.column("feedback"))
+                .collect::<Vec<_>>(),
             None => (0..t.header.len())
                 .filter(|&c| !numeric[c] && Some(c) != controller)
                 .collect(),
@@ -1117,4 +1120,44 @@ where
         ))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Grouping;
+    use crate::results::Table;
+
+    #[test]
+    fn feedback_column_splits_the_groups() {
+        let t = Table {
+            header: [
+                "flight",
+                "disturbance",
+                "controller",
+                "feedback",
+                "seed",
+                "pos",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: vec![
+                ["c", "noise", "pid", "true", "1", "1.0"]
+                    .map(String::from)
+                    .to_vec(),
+                ["c", "noise", "pid", "true", "2", "3.0"]
+                    .map(String::from)
+                    .to_vec(),
+                ["c", "noise", "pid", "ekf", "1", "5.0"]
+                    .map(String::from)
+                    .to_vec(),
+            ],
+        };
+        let g = Grouping::of(&t);
+        assert_eq!(g.group, [1, 3]);
+        assert_eq!(g.metrics, [5]);
+        let (groups, ctrls, means) = g.means(&t, 5);
+        assert_eq!(groups, ["noise / true", "noise / ekf"]);
+        assert_eq!(ctrls, ["pid"]);
+        assert_eq!(means, [[Some(2.0)], [Some(5.0)]]);
+    }
 }
