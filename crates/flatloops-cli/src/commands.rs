@@ -299,6 +299,22 @@ pub fn sweep(
 /// `flatloops merge OUT IN...`.
 pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
     use flatloops_sim::sweep::SweepError;
+    // Arguments that cannot work are bad flags (status 2), found before
+    // anything is read or written.
+    for p in inputs {
+        if !p.is_file() {
+            return Err(Failure::Usage(format!(
+                "{}: not a results file (allowed: an existing results.jsonl)",
+                p.display()
+            )));
+        }
+    }
+    if out.is_dir() {
+        return Err(Failure::Usage(format!(
+            "{}: a folder (allowed: the merged results file's name)",
+            out.display()
+        )));
+    }
     let n = flatloops_sim::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),

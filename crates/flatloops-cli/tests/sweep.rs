@@ -153,3 +153,21 @@ fn bad_spec_exits_2_and_writes_nothing() {
     assert!(!d.join("out").exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn merge_of_a_missing_file_or_into_a_folder_exits_2() {
+    let d = tmp("merge-bad");
+    let good = d.join("good.jsonl");
+    std::fs::write(&good, "").unwrap();
+    for (out, input) in [
+        (d.join("m.jsonl"), d.join("missing.jsonl")),
+        (d.clone(), good.clone()),
+    ] {
+        let o = bin().arg("merge").arg(&out).arg(&input).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {stderr}", out.display());
+        assert!(stderr.contains("allowed"), "{stderr}");
+    }
+    assert!(!d.join("m.jsonl").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
