@@ -166,11 +166,20 @@ fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
         a: 0.0,
         b: 0.0,
     };
-    let f = run(&plant, &mut ctl, &hover_ref(), 5.0, 100, &d);
-    assert!(f.outcome.is_completed());
+    let held = run(&plant, &mut ctl, &hover_ref(), 5.0, 100, &d);
+    // The same with the controller evaluated at every RK4 stage.
+    let x0 = plant.initial_state(&hover_ref().at(0.0));
+    let continuous = RunSettings {
+        duration: 5.0,
+        log_every: 100,
+        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        ..RunSettings::default()
+    };
+    let r = hover_ref();
+    let cont = fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, &continuous, &d).unwrap();
     let k = v.drag();
     let mut worst: f64 = 0.0;
-    for s in &f.samples {
+    for s in held.samples.iter().chain(&cont.samples) {
         for i in 0..3 {
             let rate = k[i] / v.mass;
             let e = (-rate * s.t).exp();
@@ -181,6 +190,7 @@ fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
                 .max((s.state.rigid.position[i] - pos).abs());
         }
     }
+    assert!(held.outcome.is_completed() && cont.outcome.is_completed());
     assert!(worst < 1e-9, "wind response off the closed form by {worst}");
 }
 
@@ -620,4 +630,44 @@ fn rotors_as_built_scale_the_produced_wrench() {
         .unwrap()
         .with_rotor_efficiency(0, 0.5)
         .is_err());
+}
+
+#[test]
+fn bad_disturbance_settings_name_their_field() {
+    use flatloops_sim::disturb::DisturbError;
+    let v = Vehicle::paper();
+    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let r = hover_ref();
+    let x0 = plant.initial_state(&r.at(0.0));
+    let field = |settings: &RunSettings, d: &DisturbSettings| {
+        let mut ctl = flatness(v);
+        match fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, settings, d) {
+            Err(DisturbError::Setting { field, .. }) => field,
+            other => panic!("expected a setting error, got {other:?}"),
+        }
+    };
+    let held = RunSettings::default();
+    let mut d = noisy(1, Feedback::Ekf);
+    d.wind.gusts[0].duration = 0.0;
+    assert_eq!(field(&held, &d), "wind.gusts[0].duration");
+    let mut d = noisy(1, Feedback::Ekf);
+    d.sensors.rate_hz = Some(300.0);
+    assert_eq!(field(&held, &d), "sensors.rate_hz");
+    let mut d = noisy(1, Feedback::Hinf);
+    d.estimator.theta = -1.0;
+    assert_eq!(field(&held, &d), "estimator.theta");
+    let d = DisturbSettings {
+        rotor_fault: Some(RotorFault {
+            rotor: 0,
+            fraction: 0.1,
+            time: 0.0,
+        }),
+        ..DisturbSettings::default()
+    };
+    assert_eq!(field(&held, &d), "rotor_fault.rotor");
+    let continuous = RunSettings {
+        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        ..RunSettings::default()
+    };
+    assert_eq!(field(&continuous, &noisy(1, Feedback::Ekf)), "timing");
 }
