@@ -260,7 +260,7 @@ impl PaperFlight {
         // ė₁ = ẋ₁ − ẋ₁* = x₂ − ẋ₁*;  ė₂ = ẋ₂ − ẋ₂* along the applied input.
         let e1_dot = x2 - sp.dx;
         let e2_dot = x2dot - out.x2_star_dot;
-        Ok(Sample {
+        let s = Sample {
             t,
             x: *x,
             x_ref: self.reference.state(t),
@@ -270,7 +270,23 @@ impl PaperFlight {
             v_paper_dot: paper_v_dot(&out.e1, &out.e2, &e1_dot, &e2_dot),
             v_cert: cert.value(&out.e1, &out.e2),
             v_cert_dot: cert.rate_of_change(&out.e1, &out.e2, &e1_dot, &e2_dot),
-        })
+        };
+        // A finite state and input can still overflow V (errors beyond
+        // ~1e154): stop rather than log inf or NaN.
+        let finite = s
+            .x_ref
+            .iter()
+            .chain(s.x_virt.iter())
+            .chain([s.v_paper, s.v_paper_dot, s.v_cert, s.v_cert_dot].iter())
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(FlightError::Diverged {
+                t,
+                what: "non-finite reference, setpoint or Lyapunov value",
+                state: to_array(x),
+            });
+        }
+        Ok(s)
     }
 }
 

@@ -237,3 +237,36 @@ fn lyapunov_verdicts_match_the_closed_form() {
         r.certificate
     );
 }
+
+/// A gain of 1e308 passes validation (finite, > 0); the first sample's state
+/// and input are finite, but V = ½|e|² overflows. The flight must stop with
+/// a diagnostic, and no sample with inf or NaN may reach the log.
+#[test]
+fn overflowing_lyapunov_value_stops_the_flight_instead_of_logging_inf() {
+    let mut err = State::zeros();
+    err[0] = 0.05;
+    let mut f = flight(
+        2.0,
+        2.0,
+        err,
+        ControlMode::Held {
+            steps_per_update: 1,
+        },
+        1e-3,
+        1.0,
+    );
+    let mut k1 = Vector6::repeat(2.0);
+    k1[0] = 1e308;
+    f.controller = PaperController::new(f.plant, k1, Vector6::repeat(2.0)).unwrap();
+    let mut logged = Vec::new();
+    let stop = f.run(|s| logged.push(*s)).unwrap_err();
+    assert!(
+        matches!(stop.error, flatloops_sim::flight::FlightError::Diverged { t, .. } if t == 0.0),
+        "{}",
+        stop.error
+    );
+    for s in &logged {
+        let all = [s.v_paper, s.v_paper_dot, s.v_cert, s.v_cert_dot];
+        assert!(all.iter().all(|v| v.is_finite()), "logged {all:?}");
+    }
+}
