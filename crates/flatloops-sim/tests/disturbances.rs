@@ -587,7 +587,13 @@ fn compare_flies_the_feedback_axis() {
     assert!(report
         .markdown()
         .contains("| controller | feedback | seed | est RMSE [m] |"));
-    assert_eq!(run_compare(&spec).unwrap(), report);
+    assert!(report.csv().lines().all(|l| l.split(',').count() == 21 + 3));
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run_compare(&spec).unwrap());
+    assert_eq!(one, report, "same bits on one thread and many");
 }
 
 #[test]
