@@ -147,7 +147,13 @@ impl PaperFlight {
             .control(x, &self.reference.setpoint(t))
             .map_err(|_| singular(t, x))?;
         if !out.u.iter().all(|v| v.is_finite()) {
-            return Err(singular(t, x));
+            // Not the Euler-angle singularity (that is caught above and in
+            // `derivative`): the law overflowed.
+            return Err(FlightError::Diverged {
+                t,
+                what: "non-finite control",
+                state: to_array(x),
+            });
         }
         Ok(out)
     }

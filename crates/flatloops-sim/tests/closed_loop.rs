@@ -270,3 +270,30 @@ fn overflowing_lyapunov_value_stops_the_flight_instead_of_logging_inf() {
         assert!(all.iter().all(|v| v.is_finite()), "logged {all:?}");
     }
 }
+
+/// An initial error of 1e308 m is finite and accepted, but the control
+/// overflows at t = 0 with θ = 0: the diagnostic must say the flight
+/// diverged, not that the model met its θ = ±90° singularity.
+#[test]
+fn overflowing_control_is_reported_as_divergence_not_singularity() {
+    let mut err = State::zeros();
+    err[0] = 1e308;
+    let f = flight(
+        2.0,
+        2.0,
+        err,
+        ControlMode::Held {
+            steps_per_update: 1,
+        },
+        1e-3,
+        1.0,
+    );
+    let stop = f.run(|_| {}).unwrap_err();
+    match stop.error {
+        flatloops_sim::flight::FlightError::Diverged { t, what, .. } => {
+            assert_eq!(t, 0.0);
+            assert!(what.contains("control"), "{what}");
+        }
+        e => panic!("{e}"),
+    }
+}
