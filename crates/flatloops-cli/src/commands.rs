@@ -101,7 +101,24 @@ pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(),
         report(out, "flatloops compare")?;
     }
     println!("wrote {}", out.display());
-    Ok(())
+    // Every flight's row is written; those that stopped or went non-finite
+    // make the command fail (status 1), as a stopped flight of `run` does.
+    let stopped: Vec<String> = rep
+        .rows
+        .iter()
+        .filter(|r| !(r.completed && r.finite))
+        .map(|r| {
+            format!(
+                "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
+                r.flight, r.disturbance, r.controller, r.flown, r.finite
+            )
+        })
+        .collect();
+    if stopped.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Run(stopped.join("\n")))
+    }
 }
 
 /// `flatloops reproduce`.

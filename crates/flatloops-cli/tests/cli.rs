@@ -317,3 +317,39 @@ fn bad_compare_spec_exits_2_and_writes_nothing() {
     assert!(err.contains("duration"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn compare_with_a_flight_that_goes_non_finite_does_not_exit_0() {
+    // Semi-axes of 1e300 m are finite and accepted by the spec, but the
+    // flight's errors overflow at once. Its row is written (flown 1 ms, not
+    // finite); the command must not report success.
+    let d = tmp("compare-nonfinite");
+    let spec = d.join("c.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/compare.toml"
+    ))
+    .unwrap()
+    .replacen("duration = 20.0", "duration = 0.05", 1)
+    .replacen("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]", 1);
+    std::fs::write(&spec, text).unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .arg("compare")
+        .arg(&spec)
+        .args(["--no-report", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    match o.status.code() {
+        // Refused as a bad spec: nothing written.
+        Some(2) => assert!(!out.exists(), "{err}"),
+        // Flown: the stopped flights are named, and the table is kept.
+        Some(1) => {
+            assert!(err.contains("`circle`") && err.contains("stopped"), "{err}");
+            assert!(out.join("compare.csv").exists());
+        }
+        c => panic!("status {c:?}: {err}"),
+    }
+}
