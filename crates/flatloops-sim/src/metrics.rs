@@ -194,3 +194,52 @@ impl Lyapunov {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flatloops::quadrotor::{Input, State};
+    use nalgebra::Vector6;
+
+    fn sample(t: f64, e: f64, u: f64) -> Sample {
+        let mut x = State::zeros();
+        // x1 off its setpoint by e, x7 off the setpoint's rate by 2e and off
+        // the virtual setpoint by 3e.
+        x[0] = 1.0 + e;
+        x[6] = 0.5 + 2.0 * e;
+        let mut x_ref = State::zeros();
+        x_ref[0] = 1.0;
+        x_ref[6] = 0.5;
+        let mut x_virt = Vector6::zeros();
+        x_virt[0] = 0.5 - e;
+        Sample {
+            t,
+            x,
+            x_ref,
+            x_virt,
+            u: Input::repeat(u),
+            v_paper: 0.0,
+            v_paper_dot: 0.0,
+            v_cert: 0.0,
+            v_cert_dot: 0.0,
+        }
+    }
+
+    /// RMSE = sqrt(Σ_k e_k² / (N + 1)) over all N + 1 samples, both ends;
+    /// x7 against the setpoint's rate, and separately against x*₇.
+    #[test]
+    fn rmse_is_the_root_mean_square_over_every_sample() {
+        let mut m = Metrics::new();
+        for (k, (e, u)) in [(1.0, -4.0), (-2.0, 1.0), (2.0, 3.0)].iter().enumerate() {
+            m.add(&sample(k as f64, *e, *u));
+        }
+        let r = m.report();
+        assert_eq!(r.samples, 3);
+        let three = 3f64.sqrt(); // sqrt((1 + 4 + 4)/3)
+        assert!((r.rmse[0] - three).abs() < 1e-15, "{}", r.rmse[0]);
+        assert!((r.rmse[6] - 2.0 * three).abs() < 1e-15, "{}", r.rmse[6]);
+        assert!((r.rmse_virtual[0] - 3.0 * three).abs() < 1e-15);
+        assert!(r.rmse[1..6].iter().chain(&r.rmse[7..]).all(|&v| v == 0.0));
+        assert_eq!(r.peak_u, [4.0; 6]);
+    }
+}
