@@ -401,6 +401,38 @@ mod tests {
         assert!((w - 400.0).abs() < 1e-9);
     }
 
+    /// Each column of B is the wrench of one rotor's unit thrust, computed
+    /// here independently as `r × F` with `r = l(cos αᵢ, sin αᵢ, 0)` at the
+    /// angles of the module's table and `F = e₃`. The plant uses the same B
+    /// as the mixer, so a sign error in B would cancel in every flight.
+    #[test]
+    fn allocation_columns_are_r_cross_f_at_the_documented_angles() {
+        let af = Airframe::paper();
+        for (layout, deg) in [
+            (Layout::X, [45.0, 135.0, 225.0, 315.0]),
+            (Layout::Plus, [0.0, 90.0, 180.0, 270.0]),
+        ] {
+            let b = *Airframe { layout, ..af }.mixer().allocation();
+            let spin = [1.0, -1.0, 1.0, -1.0];
+            for i in 0..4 {
+                let a: f64 = deg[i] * core::f64::consts::PI / 180.0;
+                let (sa, ca) = crate::math::sin_cos(a);
+                let r = Vector3::new(ca, sa, 0.0) * af.arm_length;
+                let tau = r.cross(&Vector3::z());
+                let expected = [1.0, tau[0], tau[1], spin[i] * af.torque_ratio()];
+                for k in 0..4 {
+                    assert!(
+                        (b[(k, i)] - expected[k]).abs() < 1e-12,
+                        "{layout:?} rotor {}: row {k} = {}, r × F gives {}",
+                        i + 1,
+                        b[(k, i)],
+                        expected[k]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn yaw_torque_sign_follows_spin() {
         let m = Airframe::paper().mixer();
