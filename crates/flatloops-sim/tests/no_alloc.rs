@@ -6,20 +6,25 @@
 use flatloops_sim::bench::{paper_setup, PaperSetup};
 use flatloops_sim::integrate::rk4_step;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
-    // Only this test's thread is watched: the harness's own threads allocate.
-    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    // Only a test's own thread is watched and counted: the harness's threads,
+    // and the other test running in parallel, allocate.
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(|a| a.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if WATCHED.with(|w| w.get()) {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
+            ALLOCS.with(|a| a.set(a.get() + 1));
         }
         unsafe { System.alloc(l) }
     }
@@ -37,15 +42,80 @@ fn control_step_and_flight_allocate_nothing() {
         flight, mut x, sp, ..
     } = paper_setup();
     WATCHED.with(|w| w.set(true));
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     for _ in 0..1000 {
         let u = flight.controller.control(&x, &sp).unwrap().u;
         x = rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, &x, 1e-3).unwrap();
     }
     let mut n = 0usize;
     flight.run(|_| n += 1).unwrap();
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs();
     WATCHED.with(|w| w.set(false));
     assert!(n > 0);
     assert_eq!(after - before, 0, "allocations in the hot loop");
+}
+
+/// The four-input loop of `flatloops compare`: each controller's step, the
+/// mixer and an RK4 step of the rigid-body plant with rotor lag.
+#[test]
+fn realizable_step_with_mixer_allocates_nothing() {
+    use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
+    use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
+    use flatloops::control::pid::{PidController, PidSettings};
+    use flatloops::control::se3::{Se3Controller, Se3Settings};
+    use flatloops::control::{FlatReference, FlightController};
+    use flatloops::quadrotor::mixer::Airframe;
+    use flatloops::trajectory::{EllipseHelix, Reference};
+    use flatloops::{DragModel, Vehicle};
+    use flatloops_sim::plant::rigid::{rigid_state, Actuation, TruthPlant};
+
+    let v = Vehicle::paper();
+    let drag = DragModel::Velocity;
+    let helix = EllipseHelix {
+        center: [0.0, 0.0],
+        semi_axes: [2.0, 2.0],
+        period: 20.0,
+        phase: 0.0,
+        climb_rate: 0.1,
+        start_height: 1.0,
+    };
+    let reference = |t: f64| FlatReference {
+        position: helix.jet(t),
+        yaw: [0.0; 5],
+    };
+    let plant = TruthPlant::new(
+        v,
+        drag,
+        Actuation::Rotors {
+            airframe: Airframe::paper(),
+            motor_lag: true,
+        },
+    )
+    .unwrap();
+    let mut flatness = FlatnessController::new(v, drag, FlatnessSettings::for_vehicle(&v)).unwrap();
+    let mut pid = PidController::new(v, PidSettings::paper()).unwrap();
+    let mut se3 = Se3Controller::new(v, Se3Settings::paper()).unwrap();
+    let mut back = BacksteppingController::new(v, BacksteppingSettings::paper()).unwrap();
+    let controllers: [&mut dyn FlightController; 4] =
+        [&mut flatness, &mut pid, &mut se3, &mut back];
+    for ctl in controllers {
+        let mut x = plant.initial_state(&reference(0.0)).to_vector();
+        x[0] += 0.3; // off the reference, so every branch of the laws runs
+        WATCHED.with(|w| w.set(true));
+        let before = allocs();
+        for k in 0..2000 {
+            let t = k as f64 * 1e-3;
+            let cmd = ctl.control(t, 1e-3, &rigid_state(&x), &reference(t));
+            plant.step(&mut x, &cmd.wrench, t, 1e-3);
+        }
+        let after = allocs();
+        WATCHED.with(|w| w.set(false));
+        assert!(x.iter().all(|c| c.is_finite()), "{}", ctl.name());
+        assert_eq!(
+            after - before,
+            0,
+            "{}: allocations in the hot loop",
+            ctl.name()
+        );
+    }
 }
