@@ -851,6 +851,37 @@ pub fn fly_cell(
     c: ControllerKind,
     disturb: &DisturbSettings,
 ) -> Result<CompareRow, CompareError> {
+    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, true)
+}
+
+/// [`fly_cell`] without the per-step log: the flight keeps only its
+/// summary, and `max_tilt` is the largest tilt over every integration step
+/// (the same as [`fly_cell`]'s over its samples when the control period is
+/// one step; every other field is the same bits). For sweeps of thousands
+/// of flights.
+pub fn fly_cell_summary(
+    spec: &CompareSpec,
+    f: &FlightSpec,
+    truth: Vehicle,
+    rotors: Option<RotorTruth>,
+    disturbance: &str,
+    c: ControllerKind,
+    disturb: &DisturbSettings,
+) -> Result<CompareRow, CompareError> {
+    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, false)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fly_cell_logged(
+    spec: &CompareSpec,
+    f: &FlightSpec,
+    truth: Vehicle,
+    rotors: Option<RotorTruth>,
+    disturbance: &str,
+    c: ControllerKind,
+    disturb: &DisturbSettings,
+    log: bool,
+) -> Result<CompareRow, CompareError> {
     let nominal = &spec.vehicle.vehicle();
     let actuation = match spec.actuation {
         ActuationSpec::Wrench => Actuation::Wrench,
@@ -883,7 +914,12 @@ pub fn fly_cell(
         timing: ControlTiming::Held {
             period: spec.control_period,
         },
-        log_every: ((spec.control_period / spec.step).round() as usize).max(1),
+        // Without the log only the first and the final state are kept.
+        log_every: if log {
+            ((spec.control_period / spec.step).round() as usize).max(1)
+        } else {
+            usize::MAX
+        },
         divergence: 1e3,
     };
     let flight = fly_disturbed(
@@ -897,18 +933,22 @@ pub fn fly_cell(
     )
     .map_err(|e| CompareError::Setup(e.to_string()))?;
     let s = &flight.summary;
-    let max_tilt = flight
-        .samples
-        .iter()
-        .map(|smp| {
-            let b3 = smp
-                .state
-                .rigid
-                .attitude
-                .transform_vector(&nalgebra::Vector3::z());
-            b3[2].clamp(-1.0, 1.0).acos()
-        })
-        .fold(0.0, f64::max);
+    let max_tilt = if !log {
+        s.max_tilt
+    } else {
+        flight
+            .samples
+            .iter()
+            .map(|smp| {
+                let b3 = smp
+                    .state
+                    .rigid
+                    .attitude
+                    .transform_vector(&nalgebra::Vector3::z());
+                b3[2].clamp(-1.0, 1.0).acos()
+            })
+            .fold(0.0, f64::max)
+    };
     let completed = matches!(flight.outcome, Outcome::Completed);
     let finite = s.finite;
     Ok(CompareRow {

@@ -13,7 +13,7 @@
 //! Metrics are taken at the start of every integration step and at the end
 //! of the flight: the position error against the reference and the attitude
 //! error (geodesic angle) against the flat-output attitude of the reference
-//! ([`flat_state`] with the plant's parameters), so every controller is
+//! ([`flat_state`](flatloops::control::flatness::flat_state) with the plant's parameters), so every controller is
 //! measured against the same attitude. A flight never produces NaN: a
 //! non-finite command or state, or a position error above
 //! [`RunSettings::divergence`], stops it with a [`Diagnostic`] naming the time,
@@ -26,7 +26,7 @@
 
 use super::rigid::{rigid_state, Actuated, PlantState, PlantVector, TruthPlant};
 use crate::disturb::Runtime;
-use flatloops::control::flatness::{euler_zyx, flat_state};
+use flatloops::control::flatness::{euler_zyx, flat_attitude};
 use flatloops::control::{Command, FlatReference, FlightController, Limited, Wrench};
 use flatloops::trajectory::{Path, Reference, Signal};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -156,6 +156,9 @@ pub struct Summary {
     pub thrust_limited_time: f64,
     /// Time the controller clamped its tilt \[s\].
     pub tilt_limited_time: f64,
+    /// Largest tilt of the body z axis from vertical \[rad\], over every
+    /// step flown and the final state (the logged samples' states and more).
+    pub max_tilt: f64,
     /// Every state and command stayed finite and the flight was not stopped.
     pub finite: bool,
     /// RMS of |p̂ − p| of the state estimate over the control updates \[m\]
@@ -244,6 +247,11 @@ impl Accumulator {
         self.s.position_max_error = self.s.position_max_error.max(e);
         self.s.attitude_max_error = self.s.attitude_max_error.max(att);
         self.s.position_final_error = e;
+    }
+
+    fn record_tilt(&mut self, q: &UnitQuaternion<f64>) {
+        let b3 = q.transform_vector(&Vector3::z());
+        self.s.max_tilt = self.s.max_tilt.max(b3[2].clamp(-1.0, 1.0).acos());
     }
 
     fn record_step(&mut self, h: f64, cmd: &Command, act: &Actuated) {
@@ -341,10 +349,10 @@ pub(crate) fn fly_inner(
 
     let vehicle = *plant.vehicle();
     let drag = plant.drag();
-    let attitude_error = |t: f64, q: &UnitQuaternion<f64>| {
-        let r = flat_state(&vehicle, drag, &reference(t));
-        r.attitude.angle_to(q)
-    };
+    // The reference is evaluated once per step and shared with the
+    // controller; only the flat-output attitude is needed here.
+    let attitude_error =
+        |r: &FlatReference, q: &UnitQuaternion<f64>| flat_attitude(&vehicle, drag, r).angle_to(q);
 
     ctl.reset();
     let mut x = initial.to_vector();
@@ -372,7 +380,7 @@ pub(crate) fn fly_inner(
         let r = reference(t);
         let err = rs.position - r.position.d[0];
         let e = err.norm();
-        let att = attitude_error(t, &rs.attitude);
+        let att = attitude_error(&r, &rs.attitude);
         acc.record(e, att);
         if e > settings.divergence {
             outcome = stop(t, StopReason::Diverged { position_error: e }, &x);
@@ -464,6 +472,7 @@ pub(crate) fn fly_inner(
                 }
             }
         };
+        acc.record_tilt(&rs.attitude);
         if k % settings.log_every == 0 || last {
             samples.push(Sample {
                 t,

@@ -2,36 +2,61 @@
 //!
 //! [`FlightRunner`] maps a [`RunSpec`]'s named parameters onto one flight of
 //! a base [`CompareSpec`] (the built-in `scenarios/compare.toml` unless
-//! given), flown on the rigid-body truth plant by [`fly_vehicle`]:
+//! given), flown on the rigid-body truth plant by [`fly_cell_summary`]
+//! (summary only, no per-step log). Every parameter is optional:
 //!
 //! | parameter | kind | meaning | default |
 //! |---|---|---|---|
 //! | `controller` | text | `flatness`, `pid`, `se3` or `backstepping` | `flatness` |
 //! | `flight` | text | a flight name of the base spec | its first flight |
 //! | `duration` | number | flight duration \[s\], in (0, 3600], a whole number of steps | the base spec's |
+//! | `feedback` | text | what the controller sees: `true`, `ekf` or `hinf` | `true` |
 //! | `mass` | number | % change of the plant's mass, in \[−50, 100\] | 0 |
 //! | `ixx`, `iyy`, `izz` | number | % change of each inertia, in \[−50, 100\] | 0 |
 //! | `kx`, `ky`, `kz` | number | % change of each drag coefficient, in \[−100, 500\] | 0 |
+//! | `arm_length`, `thrust_coefficient`, `torque_coefficient` | number | % change of the rotors as built, in \[−50, 100\] (rotor actuation) | 0 |
+//! | `wind_speed` | number | mean wind \[m/s\], in \[0, 30\], horizontal along `wind_heading` | 0 |
+//! | `wind_heading` | number | direction the wind blows towards \[deg\] from +x to +y, in \[−360, 360\] | 0 |
+//! | `gust_amplitude` | number | peak of one `1 − cos` gust along `wind_heading` \[m/s\], in \[0, 30\] | 0 (none) |
+//! | `gust_start`, `gust_duration` | number | the gust's start in \[0, 3600\] s and length in (0, 60\] s | 5, 2 |
+//! | `w20` | number | Dryden turbulence, wind speed at 20 ft \[m/s\], in \[0, 50\]; swept at `max(wind_speed, 1)` m/s | 0 (none) |
+//! | `turbulence_altitude` | number | altitude of the Dryden model \[m\], in \[3.048, 304.8\] | 10 |
+//! | `pos_noise`, `att_noise`, `rate_noise` | number | sensor noise σ on every axis \[m\], \[rad\], \[rad/s\], in \[0, 10\] | the base spec's `[sensors]` (perfect if none) |
+//! | `noise_scale` | number | factor on every noise σ (after the three above), in \[0, 100\] | 1 |
+//! | `rate_hz` | number | measurement rate \[Hz\], in (0, 1e6\], a whole number of control periods | the base spec's |
+//! | `delay_steps` | number | control delay, whole control steps in \[0, 1000\] | the base spec's |
+//! | `fault_fraction` | number | thrust lost by one rotor, in \[0, 1\]; with it a rotor fault | none |
+//! | `fault_rotor`, `fault_time` | number | which rotor (1 to 4) and when \[s\], in \[0, 3600\] (need `fault_fraction`) | 1, 0 |
 //!
 //! Any other parameter name is an error ([`FlightRunner::check`]), so a typo
-//! does not silently fly the nominal vehicle.
+//! does not silently fly the nominal vehicle; so is a value out of range,
+//! named with its run, parameter, value and the allowed range. The base
+//! spec's `[estimator]` tunes the filters; its disturbances are not used.
+//! The engine's seed of each run drives the turbulence and the sensor noise,
+//! so results do not depend on the thread count.
 //!
 //! Metrics of each run (over every integration step): `pos_rmse` and
 //! `max_pos_err` \[m\], `att_rmse` and `max_att_err` \[deg\], `peak_thrust`
 //! \[N\], `max_tilt` \[deg\], `saturation_time` \[s\] (any rotor clamped)
-//! and `flown` \[s\]. A run is [`RunStatus::Ok`] when it flew to the end and
-//! stayed finite, [`RunStatus::Diverged`] otherwise; a spec's `[limits]`
-//! (e.g. `max_tilt = 50.0`) decide "within limits".
+//! and `flown` \[s\]; with a `feedback` parameter also `est_rmse` \[m\], the
+//! RMS position error of the estimate the controller saw (0 on the true
+//! state). A run is [`RunStatus::Ok`] when it flew to the end and stayed
+//! finite, [`RunStatus::Diverged`] otherwise; a spec's `[limits]` (e.g.
+//! `max_tilt = 50.0`) decide "within limits".
 
 use super::engine::{RunRecord, RunStatus};
 use super::spec::{RunSpec, SweepSpec};
-use crate::compare::{fly_vehicle, CompareSpec, ControllerKind};
+use crate::compare::{fly_cell_summary, ActuationSpec, CompareSpec, ControllerKind};
+use crate::disturb::{DisturbSettings, Feedback, RotorFault};
+use crate::plant::rigid::RotorTruth;
+use crate::wind::{DrydenSettings, Gust, WindSettings};
 
 /// The parameter names a [`FlightRunner`] reads.
-pub const FLIGHT_PARAMETERS: [&str; 10] = [
+pub const FLIGHT_PARAMETERS: [&str; 30] = [
     "controller",
     "flight",
     "duration",
+    "feedback",
     "mass",
     "ixx",
     "iyy",
@@ -39,6 +64,38 @@ pub const FLIGHT_PARAMETERS: [&str; 10] = [
     "kx",
     "ky",
     "kz",
+    "arm_length",
+    "thrust_coefficient",
+    "torque_coefficient",
+    "wind_speed",
+    "wind_heading",
+    "gust_amplitude",
+    "gust_start",
+    "gust_duration",
+    "w20",
+    "turbulence_altitude",
+    "pos_noise",
+    "att_noise",
+    "rate_noise",
+    "noise_scale",
+    "rate_hz",
+    "delay_steps",
+    "fault_fraction",
+    "fault_rotor",
+    "fault_time",
+];
+
+/// Names that are easy to reach for but are not parameters, with what to use.
+const HINTS: [(&str, &str); 3] = [
+    ("inertia", "use ixx, iyy and izz"),
+    (
+        "wind",
+        "use wind_speed, wind_heading, gust_amplitude or w20",
+    ),
+    (
+        "noise",
+        "use pos_noise, att_noise, rate_noise or noise_scale",
+    ),
 ];
 
 const DEG: f64 = 180.0 / core::f64::consts::PI;
@@ -62,11 +119,13 @@ struct Setup<'a> {
     flight: &'a crate::compare::FlightSpec,
     controller: ControllerKind,
     truth: flatloops::Vehicle,
+    rotors: Option<RotorTruth>,
+    disturb: DisturbSettings,
 }
 
 impl FlightRunner {
-    /// On `base`: its vehicle preset, drag model, timing, actuation and
-    /// flights.
+    /// On `base`: its vehicle preset, drag model, timing, actuation,
+    /// flights, sensors and estimator tuning.
     pub fn new(base: CompareSpec) -> Self {
         Self { base }
     }
@@ -78,7 +137,7 @@ impl FlightRunner {
 
     /// Checks that every parameter of `spec` is one this runner reads and,
     /// for the first 100 000 runs, that each run's values are valid. The
-    /// message names the run, the parameter and what is allowed.
+    /// message names the run, the parameter, its value and what is allowed.
     pub fn check(&self, spec: &SweepSpec) -> Result<(), String> {
         let mut names: Vec<&String> = spec.fixed.keys().collect();
         if let Some(g) = &spec.grid {
@@ -88,6 +147,11 @@ impl FlightRunner {
             names.extend(r.parameters.keys());
         }
         for n in names {
+            if let Some((_, hint)) = HINTS.iter().find(|(h, _)| h == n) {
+                return Err(format!(
+                    "sweep parameter `{n}` is not a flight parameter ({hint})"
+                ));
+            }
             if !FLIGHT_PARAMETERS.contains(&n.as_str()) {
                 return Err(format!(
                     "sweep parameter `{n}` is not a flight parameter (allowed: {})",
@@ -97,12 +161,12 @@ impl FlightRunner {
         }
         for i in 0..spec.len().min(100_000) {
             let run = spec.run(i);
-            self.setup(&run).map_err(|e| format!("run {i}: {e}"))?;
+            self.setup(&run, 0).map_err(|e| format!("run {i}: {e}"))?;
         }
         Ok(())
     }
 
-    fn setup(&self, run: &RunSpec) -> Result<Setup<'_>, String> {
+    fn setup(&self, run: &RunSpec, seed: u64) -> Result<Setup<'_>, String> {
         let text = |name: &str| -> Result<Option<&str>, String> {
             match run.get(name) {
                 None => Ok(None),
@@ -112,13 +176,24 @@ impl FlightRunner {
                     .ok_or_else(|| format!("parameter `{name}` = {v}: allowed a text value")),
             }
         };
-        let number = |name: &str, lo: f64, hi: f64, allowed: &str| -> Result<f64, String> {
+        let opt = |name: &str, lo: f64, hi: f64, allowed: &str| -> Result<Option<f64>, String> {
             match run.get(name) {
-                None => Ok(0.0),
+                None => Ok(None),
                 Some(v) => match v.as_f64() {
-                    Some(x) if x.is_finite() && x >= lo && x <= hi => Ok(x),
+                    Some(x) if x.is_finite() && x >= lo && x <= hi => Ok(Some(x)),
                     _ => Err(format!("parameter `{name}` = {v}: allowed {allowed}")),
                 },
+            }
+        };
+        let number = |name: &str, lo: f64, hi: f64, allowed: &str| -> Result<f64, String> {
+            Ok(opt(name, lo, hi, allowed)?.unwrap_or(0.0))
+        };
+        let whole = |name: &str, lo: f64, hi: f64, allowed: &str| -> Result<Option<f64>, String> {
+            match opt(name, lo, hi, allowed)? {
+                Some(x) if x.fract() != 0.0 => {
+                    Err(format!("parameter `{name}` = {x}: allowed {allowed}"))
+                }
+                x => Ok(x),
             }
         };
         let controller = match text("controller")? {
@@ -131,6 +206,13 @@ impl FlightRunner {
                         "parameter `controller` = {name}: allowed flatness, pid, se3, backstepping"
                     )
                 })?,
+        };
+        let feedback = match text("feedback")? {
+            None => Feedback::True,
+            Some(name) => [Feedback::True, Feedback::Ekf, Feedback::Hinf]
+                .into_iter()
+                .find(|f| f.name() == name)
+                .ok_or_else(|| format!("parameter `feedback` = {name}: allowed true, ekf, hinf"))?,
         };
         let flight = match text("flight")? {
             None => &self.base.flights[0],
@@ -174,25 +256,165 @@ impl FlightRunner {
             kz: nominal.kz * drag("kz")?,
             ..nominal
         };
+
+        // The rotors as built and a rotor fault need rotor actuation.
+        let pct = |n| number(n, -50.0, 100.0, "in [-50, 100] %");
+        let rotor_change = crate::compare::DisturbanceSpec {
+            arm_length: pct("arm_length")?,
+            thrust_coefficient: pct("thrust_coefficient")?,
+            torque_coefficient: pct("torque_coefficient")?,
+            ..Default::default()
+        };
+        let rotors = rotor_change.rotor_truth(&spec.vehicle.airframe());
+        let fraction = opt("fault_fraction", 0.0, 1.0, "in [0, 1]")?;
+        let rotor = whole("fault_rotor", 1.0, 4.0, "1, 2, 3 or 4")?;
+        let time = opt("fault_time", 0.0, 3600.0, "in [0, 3600] s")?;
+        let rotor_fault = match fraction {
+            Some(fraction) => Some(RotorFault {
+                rotor: rotor.unwrap_or(1.0) as usize,
+                fraction,
+                time: time.unwrap_or(0.0),
+            }),
+            None => {
+                for (name, v) in [("fault_rotor", rotor), ("fault_time", time)] {
+                    if let Some(v) = v {
+                        return Err(format!(
+                            "parameter `{name}` = {v}: allowed only with `fault_fraction`"
+                        ));
+                    }
+                }
+                None
+            }
+        };
+        if spec.actuation == ActuationSpec::Wrench {
+            for name in [
+                "arm_length",
+                "thrust_coefficient",
+                "torque_coefficient",
+                "fault_fraction",
+            ] {
+                if let Some(v) = run.get(name) {
+                    return Err(format!(
+                        "parameter `{name}` = {v}: allowed only when the base spec's actuation \
+                         is through rotors (it is `wrench`)"
+                    ));
+                }
+            }
+        }
+
+        // Wind: a mean along the heading, one gust along it, Dryden turbulence.
+        let speed = number("wind_speed", 0.0, 30.0, "in [0, 30] m/s")?;
+        let heading = number("wind_heading", -360.0, 360.0, "in [-360, 360] deg")? / DEG;
+        let along = [heading.cos(), heading.sin(), 0.0];
+        let mut wind = WindSettings {
+            constant: along.map(|c| c * speed),
+            ..WindSettings::default()
+        };
+        let gust = number("gust_amplitude", 0.0, 30.0, "in [0, 30] m/s")?;
+        let start = opt("gust_start", 0.0, 3600.0, "in [0, 3600] s")?;
+        let length = opt("gust_duration", f64::MIN_POSITIVE, 60.0, "in (0, 60] s")?;
+        if gust > 0.0 {
+            wind.gusts.push(Gust {
+                start: start.unwrap_or(5.0),
+                duration: length.unwrap_or(2.0),
+                amplitude: along.map(|c| c * gust),
+            });
+        }
+        let w20 = number("w20", 0.0, 50.0, "in [0, 50] m/s")?;
+        let altitude = opt(
+            "turbulence_altitude",
+            3.048,
+            304.8,
+            "in [3.048, 304.8] m (the low-altitude Dryden model)",
+        )?;
+        if w20 > 0.0 {
+            wind.dryden = Some(DrydenSettings {
+                altitude: altitude.unwrap_or(10.0),
+                w20,
+                airspeed: speed.max(1.0),
+                heading,
+            });
+        }
+        if wind.constant == [0.0; 3] && wind.gusts.is_empty() && wind.dryden.is_none() {
+            wind = WindSettings::default();
+        }
+
+        // Sensors: the base spec's, with noise levels, rate and delay set.
+        let mut sensors = spec.sensors.unwrap_or_default();
+        let noise = "in [0, 10] (m, rad or rad/s)";
+        if let Some(x) = opt("pos_noise", 0.0, 10.0, noise)? {
+            sensors.position_noise = [x; 3];
+        }
+        if let Some(x) = opt("att_noise", 0.0, 10.0, noise)? {
+            sensors.attitude_noise = [x; 3];
+        }
+        if let Some(x) = opt("rate_noise", 0.0, 10.0, noise)? {
+            sensors.rate_noise = [x; 3];
+        }
+        if let Some(k) = opt("noise_scale", 0.0, 100.0, "in [0, 100]")? {
+            for v in [
+                &mut sensors.position_noise,
+                &mut sensors.attitude_noise,
+                &mut sensors.rate_noise,
+            ] {
+                *v = v.map(|s| s * k);
+            }
+        }
+        let rate_allowed = "in (0, 1e6] Hz, its period a whole number of control periods";
+        if let Some(r) = opt("rate_hz", f64::MIN_POSITIVE, 1e6, rate_allowed)? {
+            sensors.rate_hz = Some(r);
+            if sensors.period_steps(spec.control_period).is_err() {
+                return Err(format!("parameter `rate_hz` = {r}: allowed {rate_allowed}"));
+            }
+        }
+        if let Some(n) = whole(
+            "delay_steps",
+            0.0,
+            1000.0,
+            "a whole number of steps in [0, 1000]",
+        )? {
+            sensors.delay_steps = n as usize;
+        }
+
+        let disturb = DisturbSettings {
+            seed,
+            wind,
+            sensors,
+            feedback,
+            estimator: spec.estimator.unwrap_or_default(),
+            rotor_fault,
+        };
+        // Everything above is in range; this catches combinations.
+        disturb.validate().map_err(|e| e.to_string())?;
         Ok(Setup {
             spec,
             flight,
             controller,
             truth,
+            rotors,
+            disturb,
         })
     }
 
-    /// Flies one run (the seed is unused: the flights are deterministic).
-    pub fn run(&self, run: &RunSpec, _seed: u64) -> RunRecord {
-        let s = match self.setup(run) {
+    /// Flies one run; `seed` drives its turbulence and sensor noise.
+    pub fn run(&self, run: &RunSpec, seed: u64) -> RunRecord {
+        let s = match self.setup(run, seed) {
             Ok(s) => s,
             Err(e) => return RunRecord::failed(e),
         };
-        let row = match fly_vehicle(&s.spec, s.flight, s.truth, "sweep", s.controller) {
+        let row = match fly_cell_summary(
+            &s.spec,
+            s.flight,
+            s.truth,
+            s.rotors,
+            "sweep",
+            s.controller,
+            &s.disturb,
+        ) {
             Ok(row) => row,
             Err(e) => return RunRecord::failed(e.to_string()),
         };
-        let mut rec = RunRecord::ok([
+        let mut metrics = vec![
             ("pos_rmse".to_string(), row.position_rmse),
             ("max_pos_err".to_string(), row.position_max),
             ("att_rmse".to_string(), row.attitude_rmse * DEG),
@@ -201,7 +423,11 @@ impl FlightRunner {
             ("max_tilt".to_string(), row.max_tilt * DEG),
             ("saturation_time".to_string(), row.saturation_time),
             ("flown".to_string(), row.flown),
-        ]);
+        ];
+        if run.get("feedback").is_some() {
+            metrics.push(("est_rmse".to_string(), row.estimate_rmse));
+        }
+        let mut rec = RunRecord::ok(metrics);
         if !(row.completed && row.finite) {
             rec.status = RunStatus::Diverged;
             rec.message = Some(format!(
@@ -256,22 +482,151 @@ mod tests {
     #[test]
     fn shipped_specs_validate() {
         let r = FlightRunner::default();
-        for (name, text, runs) in [
-            (
-                "table3_general",
-                include_str!("../../../../scenarios/sweeps/table3_general.toml"),
-                256,
-            ),
-            (
-                "robustness_10k",
-                include_str!("../../../../scenarios/sweeps/robustness_10k.toml"),
-                10_000,
-            ),
-        ] {
-            let s = SweepSpec::from_toml(text).unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert_eq!(s.len(), runs, "{name}");
+        let known = [
+            ("table3_general.toml", 256),
+            ("robustness_10k.toml", 10_000),
+            ("wind.toml", 288),
+            ("noise.toml", 180),
+        ];
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/sweeps");
+        let mut seen = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let name = path.file_name().unwrap().to_str().unwrap().to_string();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let s = SweepSpec::from_toml(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
             r.check(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
+            if let Some((_, runs)) = known.iter().find(|(n, _)| *n == name) {
+                assert_eq!(s.len(), *runs, "{name}");
+            }
+            seen.push(name);
         }
+        for (n, _) in known {
+            assert!(seen.iter().any(|s| s == n), "{n} is not shipped");
+        }
+    }
+
+    fn short(base_duration: f64) -> FlightRunner {
+        let mut base = CompareSpec::default_spec();
+        base.duration = base_duration;
+        FlightRunner::new(base)
+    }
+
+    #[test]
+    fn summary_flight_is_the_compare_cell() {
+        use crate::compare::fly_cell;
+        let mut base = CompareSpec::default_spec();
+        base.duration = 1.0;
+        let truth = flatloops::Vehicle {
+            mass: 0.6,
+            ..base.vehicle.vehicle()
+        };
+        for c in ControllerKind::ALL {
+            let d = DisturbSettings {
+                seed: 5,
+                wind: WindSettings {
+                    constant: [2.0, 0.0, 0.0],
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let a = fly_cell(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
+            let b = fly_cell_summary(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
+            assert_eq!(a, b, "{c:?}");
+            assert!(a.max_tilt > 0.0);
+        }
+    }
+
+    #[test]
+    fn every_disturbance_axis_reaches_the_flight() {
+        let r = short(1.0);
+        let base = r
+            .run(
+                &spec("seed = 0\n[grid.parameters]\nmass = [0.0]\n").run(0),
+                1,
+            )
+            .metrics["pos_rmse"];
+        for p in [
+            "wind_speed = [8.0]",
+            "gust_amplitude = [8.0]\ngust_start = 0.2",
+            "w20 = [15.0]",
+            "arm_length = [-20.0]",
+            "thrust_coefficient = [-20.0]",
+            "torque_coefficient = [50.0]",
+            "fault_fraction = [0.3]\nfault_rotor = 2\nfault_time = 0.5",
+            "delay_steps = [20.0]",
+            "feedback = [\"ekf\"]\npos_noise = 0.05\nrate_hz = 100.0",
+            "feedback = [\"hinf\"]\npos_noise = 0.05",
+            "feedback = [\"ekf\"]\npos_noise = 0.01\nnoise_scale = 5.0",
+        ] {
+            let (grid, fixed) = p.split_once('\n').unwrap_or((p, ""));
+            let s = spec(&format!(
+                "seed = 0\n[fixed]\n{fixed}\n[grid.parameters]\n{grid}\n"
+            ));
+            r.check(&s).unwrap_or_else(|e| panic!("{p}: {e}"));
+            let rec = r.run(&s.run(0), 1);
+            assert_eq!(rec.status, RunStatus::Ok, "{p}: {:?}", rec.message);
+            let e = rec.metrics["pos_rmse"];
+            assert!(e.is_finite() && e != base, "{p}: {e} vs {base}");
+            if p.starts_with("feedback") {
+                assert!(rec.metrics["est_rmse"] > 0.0, "{p}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_seed_drives_noise_and_turbulence() {
+        let r = short(1.0);
+        let s = spec(
+            "seed = 0\n[fixed]\npos_noise = 0.02\nw20 = 7.7\n\
+             [grid.parameters]\nfeedback = [\"ekf\"]\n",
+        );
+        let run = s.run(0);
+        let a = r.run(&run, 7);
+        assert_eq!(a, r.run(&run, 7));
+        assert_ne!(a.metrics["pos_rmse"], r.run(&run, 8).metrics["pos_rmse"]);
+        // Without noise or turbulence the seed does nothing.
+        let calm = spec("seed = 0\n[grid.parameters]\nwind_speed = [3.0]\n").run(0);
+        assert_eq!(r.run(&calm, 7), r.run(&calm, 8));
+    }
+
+    #[test]
+    fn noisy_sweeps_are_the_same_bits_on_one_thread_and_two() {
+        use crate::sweep::{read_results, run_sweep, SweepOptions};
+        let r = short(0.5);
+        let s = spec(
+            "seed = 9\n[fixed]\npos_noise = 0.03\natt_noise = 0.01\n\
+             [random]\nruns = 8\n\
+             [random.parameters.feedback]\ndist = \"choice\"\nvalues = [\"true\", \"ekf\", \"hinf\"]\n\
+             [random.parameters.w20]\ndist = \"uniform\"\nlow = 0.0\nhigh = 10.0\n",
+        );
+        r.check(&s).unwrap();
+        let dir = std::env::temp_dir().join(format!("flatloops-flights-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut outs = Vec::new();
+        for threads in [1, 2] {
+            let out = dir.join(format!("t{threads}.jsonl"));
+            let _ = std::fs::remove_file(&out);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                run_sweep(&s, &out, &SweepOptions::default(), |run, seed| {
+                    r.run(run, seed)
+                })
+            })
+            .unwrap();
+            let mut v = read_results(&out).unwrap();
+            v.sort_by_key(|x| x.index);
+            outs.push(v.iter().map(|x| x.to_line()).collect::<Vec<_>>());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(outs[0].len(), 8);
+        assert_eq!(outs[0], outs[1]);
     }
 
     #[test]
@@ -295,6 +650,54 @@ mod tests {
             .check(&spec("seed = 0\n[grid.parameters]\nflight = [\"loop\"]\n"))
             .unwrap_err();
         assert!(e.contains("circle"), "{e}");
+        for (grid, names) in [
+            (
+                "wind_speed = [0.0, 40.0]",
+                ["run 1", "wind_speed", "40", "[0, 30]"],
+            ),
+            (
+                "feedback = [\"kalman\"]",
+                ["run 0", "feedback", "kalman", "hinf"],
+            ),
+            (
+                "fault_fraction = [0.2]\nfault_rotor = [5.0]",
+                ["run 0", "fault_rotor", "5", "1, 2, 3 or 4"],
+            ),
+            (
+                "fault_time = [1.0]",
+                ["run 0", "fault_time", "1", "fault_fraction"],
+            ),
+            (
+                "delay_steps = [1.5]",
+                ["run 0", "delay_steps", "1.5", "whole"],
+            ),
+            (
+                "rate_hz = [300.0]",
+                ["run 0", "rate_hz", "300", "whole number"],
+            ),
+            (
+                "noise_scale = [-1.0]",
+                ["run 0", "noise_scale", "-1", "[0, 100]"],
+            ),
+            (
+                "pos_noise = [\"big\"]",
+                ["run 0", "pos_noise", "big", "[0, 10]"],
+            ),
+            ("inertia = [10.0]", ["inertia", "ixx", "iyy", "izz"]),
+        ] {
+            let e = r
+                .check(&spec(&format!("seed = 0\n[grid.parameters]\n{grid}\n")))
+                .unwrap_err();
+            for n in names {
+                assert!(e.contains(n), "{grid}: `{n}` not in {e}");
+            }
+        }
+        let mut wrench = CompareSpec::default_spec();
+        wrench.actuation = ActuationSpec::Wrench;
+        let e = FlightRunner::new(wrench)
+            .check(&spec("seed = 0\n[grid.parameters]\narm_length = [5.0]\n"))
+            .unwrap_err();
+        assert!(e.contains("arm_length") && e.contains("rotors"), "{e}");
         // 1 ms steps: 1e-300 s and 0.0105 s are not whole numbers of them.
         for d in ["1e-300", "0.0105"] {
             let e = r

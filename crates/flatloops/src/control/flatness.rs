@@ -1034,6 +1034,61 @@ pub fn wrap_pi(x: f64) -> f64 {
 /// `ω = W(η) η̇` from the jerk. No tilt or thrust limit is applied (a
 /// reference that asks for T_z ≤ 0 gets the attitude on the 89.9° cone).
 pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
+    let d = &r.position.d;
+    let e = flat_eta(vehicle, drag, r);
+    let eta = Vector3::new(e[0].v, e[1].v, e[2].v);
+    let eta_dot = Vector3::new(e[0].d1, e[1].d1, e[2].d1);
+    RigidState {
+        position: d[0],
+        velocity: d[1],
+        attitude: quaternion_zyx(&eta),
+        omega: w_trig(&EulerTrig::new(&eta)) * eta_dot,
+    }
+}
+
+/// The attitude of [`flat_state`] alone, the same bits, computed without
+/// its derivatives: the value parts of [`thrust_inversion`]'s jets, with the
+/// same operations in the same order (tested against [`flat_state`]).
+pub fn flat_attitude(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> UnitQuaternion<f64> {
+    let tr = Translational::new(vehicle, drag);
+    let d = &r.position.d;
+    let src = match drag {
+        DragModel::Position => d[0],
+        DragModel::Velocity => d[1],
+    };
+    let f0 = -tr.k.component_mul(&src) / tr.mass;
+    let m = vehicle.mass;
+    let t = (d[2] - f0 + Vector3::new(0.0, 0.0, vehicle.gravity)) * m;
+    let lim = InversionLimits {
+        tilt_max: FRAC_PI_2 * (1.0 - 1.0 / 900.0),
+        thrust_min: 0.0,
+        thrust_max: f64::MAX,
+        floor: 1e-9 * m * vehicle.gravity,
+    };
+    let (dir, _) = direction(&t, &lim);
+    let b = match dir {
+        Direction::Degenerate | Direction::Upright => [0.0, 0.0, 1.0],
+        Direction::Free => {
+            let n = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+            [t[0] / n, t[1] / n, t[2] / n]
+        }
+        Direction::Tilted => {
+            let (s, c) = sin_cos(lim.tilt_max);
+            let h = sqrt(t[0] * t[0] + t[1] * t[1]);
+            [t[0] / h * s, t[1] / h * s, c]
+        }
+    };
+    let yaw = r.yaw[0];
+    let (sy, cy) = sin_cos(yaw);
+    let a = cy * b[0] + sy * b[1];
+    let bb = cy * b[1] - sy * b[0];
+    let phi = atan2(-bb, sqrt(a * a + b[2] * b[2]));
+    let theta = atan2(a, b[2]);
+    quaternion_zyx(&Vector3::new(phi, theta, yaw))
+}
+
+/// The Euler angles of the flat-output attitude with two time derivatives.
+fn flat_eta(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> [Taylor2; 3] {
     let tr = Translational::new(vehicle, drag);
     let d = &r.position.d;
     let f = tr.drag_jet(&[d[0], d[1], d[2], d[3]]);
@@ -1050,16 +1105,7 @@ pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> Rigi
         thrust_max: f64::MAX,
         floor: 1e-9 * m * vehicle.gravity,
     };
-    let target = thrust_inversion(&tj, Taylor2::new(r.yaw[0], r.yaw[1], r.yaw[2]), &lim);
-    let e = &target.eta;
-    let eta = Vector3::new(e[0].v, e[1].v, e[2].v);
-    let eta_dot = Vector3::new(e[0].d1, e[1].d1, e[2].d1);
-    RigidState {
-        position: d[0],
-        velocity: d[1],
-        attitude: quaternion_zyx(&eta),
-        omega: w_trig(&EulerTrig::new(&eta)) * eta_dot,
-    }
+    thrust_inversion(&tj, Taylor2::new(r.yaw[0], r.yaw[1], r.yaw[2]), &lim).eta
 }
 
 #[cfg(test)]
@@ -1291,5 +1337,43 @@ mod tests {
         assert!((back - eta).norm() < 1e-12);
         assert!((wrap_pi(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
         assert_eq!(wrap_pi(PI), PI);
+    }
+
+    #[test]
+    fn flat_attitude_is_the_bits_of_flat_state() {
+        // Free, tilted (beyond 89.9 deg: a large horizontal acceleration),
+        // upright and degenerate (free fall) thrust directions, both drag
+        // models, many yaw angles.
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let veh = Vehicle::paper();
+        for i in 0..4000 {
+            let mut r = reference(0.37 * i as f64);
+            for k in 0..5 {
+                for j in 0..3 {
+                    r.position.d[k][j] += 5.0 * next();
+                }
+            }
+            match i % 4 {
+                1 => r.position.d[2] = Vector3::new(1e4 * next(), 1e4 * next(), -veh.gravity),
+                2 => r.position.d[2] = Vector3::new(0.0, 0.0, -veh.gravity),
+                3 => r.position.d[2] = Vector3::new(1e-14, 0.0, -veh.gravity),
+                _ => {}
+            }
+            r.yaw[0] = 4.0 * next();
+            r.yaw[1] = next();
+            for drag in [DragModel::Position, DragModel::Velocity] {
+                let a = flat_attitude(&veh, drag, &r);
+                let b = flat_state(&veh, drag, &r).attitude;
+                for (x, y) in a.coords.iter().zip(b.coords.iter()) {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{i} {drag:?}: {a:?} vs {b:?}");
+                }
+            }
+        }
     }
 }
