@@ -93,8 +93,12 @@ proptest! {
         };
         let y = Vector4::new(q[0], q[1], qd[0], qd[1]);
         let e = |y: &Vector4<f64>| a.energy(&Vector2::new(y[0], y[1]), &Vector2::new(y[2], y[3]));
+        // Five-point difference: error ≈ h⁴/30·|E⁽⁵⁾| (the three-point one's
+        // h²/6·|E⃛| reached 1.7e-6 at some sampled states, above the tolerance);
+        // each RK4 step of ±h, ±2h is accurate to O(h⁵).
         let h = 1e-4;
-        let de = (e(&rk4_step(&f, 0.0, &y, h)) - e(&rk4_step(&f, 0.0, &y, -h))) / (2.0 * h);
+        let at = |s: f64| e(&rk4_step(&f, 0.0, &y, s));
+        let de = (8.0 * (at(h) - at(-h)) - (at(2.0 * h) - at(-2.0 * h))) / (12.0 * h);
         assert_close_f(qd.dot(&tau), de, 1e-6, 1e-6, "Ė = q̇ᵀτ");
     }
 
