@@ -231,12 +231,24 @@ impl Flight {
     }
 }
 
-#[derive(Default)]
 struct Accumulator {
     s: Summary,
     n: usize,
     pos_sq: f64,
     att_sq: f64,
+    min_b3z: f64,
+}
+
+impl Default for Accumulator {
+    fn default() -> Self {
+        Self {
+            s: Summary::default(),
+            n: 0,
+            pos_sq: 0.0,
+            att_sq: 0.0,
+            min_b3z: 1.0,
+        }
+    }
 }
 
 impl Accumulator {
@@ -249,9 +261,11 @@ impl Accumulator {
         self.s.position_final_error = e;
     }
 
+    /// Keeps the smallest z component of the body z axis; the largest tilt
+    /// is its arc cosine (taken once, in [`Accumulator::finish`]).
     fn record_tilt(&mut self, q: &UnitQuaternion<f64>) {
         let b3 = q.transform_vector(&Vector3::z());
-        self.s.max_tilt = self.s.max_tilt.max(b3[2].clamp(-1.0, 1.0).acos());
+        self.min_b3z = self.min_b3z.min(b3[2].clamp(-1.0, 1.0));
     }
 
     fn record_step(&mut self, h: f64, cmd: &Command, act: &Actuated) {
@@ -282,6 +296,7 @@ impl Accumulator {
         let n = self.n.max(1) as f64;
         self.s.position_rmse = (self.pos_sq / n).sqrt();
         self.s.attitude_rmse = (self.att_sq / n).sqrt();
+        self.s.max_tilt = self.min_b3z.acos();
         self.s.duration = duration;
         self.s.finite = finite;
         self.s
