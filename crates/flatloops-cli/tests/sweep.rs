@@ -138,6 +138,19 @@ fn bad_spec_exits_2_and_writes_nothing() {
         ),
         // Out of range.
         ("seed = 1\n[grid.parameters]\nmass = [0.0, 200.0]\n", "mass"),
+        // Disturbance axes: out of range, a bad name, a missing partner.
+        (
+            "seed = 1\n[grid.parameters]\nwind_speed = [5.0, 45.0]\n",
+            "run 1: parameter `wind_speed` = 45: allowed in [0, 30] m/s",
+        ),
+        (
+            "seed = 1\n[grid.parameters]\nfeedback = [\"ukf\"]\n",
+            "allowed true, ekf, hinf",
+        ),
+        (
+            "seed = 1\n[grid.parameters]\nfault_rotor = [2.0]\n",
+            "`fault_rotor` = 2: allowed only with `fault_fraction`",
+        ),
     ] {
         let spec = d.join("bad.toml");
         std::fs::write(&spec, text).unwrap();
