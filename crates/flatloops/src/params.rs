@@ -69,15 +69,18 @@ impl Vehicle {
     /// Ixx = 1.395e-5, Iyy = 1.436e-5, Izz = 2.173e-5 kg·m².
     /// Linear drag for the `Velocity` drag model is the rotor-induced drag
     /// identified there, K_aero = diag(10.25, 10.25, 7.74)·10⁻⁷ kg/rad, times the
-    /// sum of the four rotor speeds at hover (≈ 6.06·10³ rad/s):
-    /// Kx = Ky ≈ 6.2·10⁻³, Kz ≈ 4.7·10⁻³ N·s/m.
+    /// sum of the four rotor speeds at hover. With the thrust coefficient of
+    /// [`Airframe::crazyflie`](crate::quadrotor::mixer::Airframe::crazyflie),
+    /// k_f = 1.714·10⁻⁸ N·s², a rotor gives m·g/4 at √(m g / 4 k_f) ≈ 1965 rad/s,
+    /// so the sum is ≈ 7.86·10³ rad/s and
+    /// Kx = Ky ≈ 8.06·10⁻³, Kz ≈ 6.08·10⁻³ N·s/m.
     pub const fn crazyflie() -> Self {
         Self {
             mass: 0.027,
             gravity: 9.81,
-            kx: 6.2e-3,
-            ky: 6.2e-3,
-            kz: 4.7e-3,
+            kx: 8.06e-3,
+            ky: 8.06e-3,
+            kz: 6.08e-3,
             ixx: 1.395e-5,
             iyy: 1.436e-5,
             izz: 2.173e-5,
