@@ -353,3 +353,12 @@ fn compare_with_a_flight_that_goes_non_finite_does_not_exit_0() {
         c => panic!("status {c:?}: {err}"),
     }
 }
+
+#[test]
+fn absurd_trajectory_size_is_named() {
+    assert_rejected(
+        "huge",
+        &good().replace("semi_axes = [5.0, 5.0]", "semi_axes = [1e300, 5.0]"),
+        &["trajectory.semi_axes[0]", "1e6"],
+    );
+}

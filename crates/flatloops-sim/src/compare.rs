@@ -507,8 +507,16 @@ impl CompareSpec {
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
             return Err(invalid("duration", self.duration, "in (0, 3600] s"));
         }
-        if !(self.step.is_finite() && self.step > 0.0 && self.step <= 0.01) {
-            return Err(invalid("step", self.step, "in (0, 0.01] s"));
+        if !(self.step.is_finite() && self.step >= 1e-6 && self.step <= 0.01) {
+            return Err(invalid("step", self.step, "in [1e-6, 0.01] s"));
+        }
+        let steps = (self.duration / self.step).round();
+        if (steps * self.step - self.duration).abs() > 1e-9 * self.duration || steps > 1e8 {
+            return Err(invalid(
+                "duration",
+                self.duration,
+                "a whole number of steps, at most 1e8 of them",
+            ));
         }
         let n = (self.control_period / self.step).round();
         if !(self.control_period.is_finite()
@@ -526,11 +534,11 @@ impl CompareSpec {
             return Err(invalid("flights", "[]", "at least one flight"));
         }
         for (i, f) in self.flights.iter().enumerate() {
-            if f.name.trim().is_empty() {
+            if f.name.trim().is_empty() || f.name.starts_with('.') || f.name.contains(['/', '\\']) {
                 return Err(invalid(
                     format!("flights[{i}].name"),
-                    "\"\"",
-                    "a non-empty name",
+                    format!("{:?}", f.name),
+                    "a non-empty name without '/' or '\\', not starting with '.'",
                 ));
             }
             if self.flights[..i].iter().any(|g| g.name == f.name) {
@@ -544,7 +552,7 @@ impl CompareSpec {
                 return Err(invalid(
                     format!("flights[{i}].path.{field}"),
                     value,
-                    "finite; period and duration > 0; semi-axes >= 0",
+                    flatloops::trajectory::Path::ALLOWED,
                 ));
             }
             if let Err((field, value)) = f.yaw.check() {

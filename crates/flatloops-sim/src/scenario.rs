@@ -357,7 +357,7 @@ impl Scenario {
             bad(
                 &format!("trajectory.{f}"),
                 v.to_string(),
-                "finite (periods, durations > 0; semi-axes >= 0)",
+                flatloops::trajectory::Path::ALLOWED,
             )
         })?;
         for (axis, sig) in [

@@ -137,3 +137,36 @@ fn small_comparison_flies_renders_and_is_deterministic() {
     assert_eq!(std::fs::read_to_string(c).unwrap(), csv);
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn hostile_timing_sizes_and_names_are_refused() {
+    let cases = [
+        (
+            SMALL.replace("duration = 1.0", "duration = 1.0\nstep = 1e-300"),
+            "step",
+        ),
+        (
+            SMALL.replace("duration = 1.0", "duration = 1.0005"),
+            "duration",
+        ),
+        (
+            SMALL.replace("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]"),
+            "flights[0].path.semi_axes[0]",
+        ),
+        (
+            SMALL.replace("period = 20.0", "period = 1e-9"),
+            "flights[0].path.period",
+        ),
+        (
+            SMALL.replace("name = \"circle\"", "name = \"../x\""),
+            "flights[0].name",
+        ),
+        (
+            SMALL.replace("name = \"circle\"", "name = \".hidden\""),
+            "flights[0].name",
+        ),
+    ];
+    for (text, field) in cases {
+        assert_eq!(field_of(&text), field, "{text}");
+    }
+}

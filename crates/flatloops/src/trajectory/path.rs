@@ -151,11 +151,24 @@ impl Reference<3> for Path {
 }
 
 impl Path {
-    /// Checks the parameters: all finite, periods and durations > 0,
-    /// semi-axes ≥ 0. Returns the field's name and value on failure.
+    /// What [`Path::check`] allows, for error messages.
+    pub const ALLOWED: &'static str = "finite; lengths within ±1e6 m, climb rate within ±1e3 m/s, \
+         periods and durations >= 1e-3 s, semi-axes >= 0";
+
+    /// Checks the parameters against [`Path::ALLOWED`]: all finite, lengths
+    /// within ±1e6 m, speeds within ±1e3 m/s, periods and durations at least
+    /// 1 ms, semi-axes ≥ 0. Returns the field's name and value on failure.
     pub fn check(&self) -> Result<(), (&'static str, f64)> {
-        let finite = |name: &'static str, v: f64| {
-            if v.is_finite() {
+        const LENGTH: f64 = 1e6;
+        let length = |name: &'static str, v: f64| {
+            if v.is_finite() && v.abs() <= LENGTH {
+                Ok(())
+            } else {
+                Err((name, v))
+            }
+        };
+        let time = |name: &'static str, v: f64| {
+            if v.is_finite() && v >= 1e-3 {
                 Ok(())
             } else {
                 Err((name, v))
@@ -163,41 +176,42 @@ impl Path {
         };
         match self {
             Path::Helix(h) => {
-                finite("center[0]", h.center[0])?;
-                finite("center[1]", h.center[1])?;
+                length("center[0]", h.center[0])?;
+                length("center[1]", h.center[1])?;
                 for (n, v) in [
                     ("semi_axes[0]", h.semi_axes[0]),
                     ("semi_axes[1]", h.semi_axes[1]),
                 ] {
-                    if !(v.is_finite() && v >= 0.0) {
+                    if !(v.is_finite() && (0.0..=LENGTH).contains(&v)) {
                         return Err((n, v));
                     }
                 }
-                if !(h.period.is_finite() && h.period > 0.0) {
-                    return Err(("period", h.period));
+                time("period", h.period)?;
+                if !(h.phase.is_finite() && h.phase.abs() <= LENGTH) {
+                    return Err(("phase", h.phase));
                 }
-                finite("phase", h.phase)?;
-                finite("climb_rate", h.climb_rate)?;
-                finite("start_height", h.start_height)
+                if !(h.climb_rate.is_finite() && h.climb_rate.abs() <= 1e3) {
+                    return Err(("climb_rate", h.climb_rate));
+                }
+                length("start_height", h.start_height)
             }
             Path::Hover(h) => {
                 for v in h.position {
-                    finite("position", v)?;
+                    length("position", v)?;
                 }
                 Ok(())
             }
             Path::Step(s) => {
                 for v in s.from {
-                    finite("from", v)?;
+                    length("from", v)?;
                 }
                 for v in s.to {
-                    finite("to", v)?;
+                    length("to", v)?;
                 }
-                finite("start", s.start)?;
-                if !(s.duration.is_finite() && s.duration > 0.0) {
-                    return Err(("duration", s.duration));
+                if !(s.start.is_finite() && s.start.abs() <= LENGTH) {
+                    return Err(("start", s.start));
                 }
-                Ok(())
+                time("duration", s.duration)
             }
         }
     }
