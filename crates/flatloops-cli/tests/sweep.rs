@@ -184,3 +184,61 @@ fn merge_of_a_missing_file_or_into_a_folder_exits_2() {
     assert!(!d.join("m.jsonl").exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Killed half-way (SIGKILL, no chance to clean up) and started again with
+/// the same command, a sweep completes the rest: its results equal those of
+/// an uninterrupted sweep, with no run lost or repeated.
+#[test]
+fn killed_sweep_resumes_to_the_uninterrupted_result() {
+    const MANY: &str = r#"
+seed = 5
+[fixed]
+duration = 5.0
+[random]
+runs = 100
+[random.parameters.controller]
+dist = "choice"
+values = ["flatness", "pid", "se3", "backstepping"]
+[random.parameters.mass]
+dist = "uniform"
+low = -20.0
+high = 20.0
+"#;
+    let d = tmp("kill");
+    let spec = d.join("spec.toml");
+    std::fs::write(&spec, MANY).unwrap();
+    let (killed, whole) = (d.join("killed"), d.join("whole"));
+    let results = killed.join("results.jsonl");
+
+    let mut child = bin()
+        .arg("sweep")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&killed)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&results).map_or(0, |t| t.lines().count());
+        if n >= 5 || start.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done_before = std::fs::read_to_string(&results).unwrap().lines().count();
+    assert!(
+        (1..100).contains(&done_before),
+        "the kill must land mid-sweep ({done_before} of 100 done)"
+    );
+
+    let out = ok(&sweep(&spec, &killed, &[]));
+    assert!(!out.is_empty());
+    ok(&sweep(&spec, &whole, &[]));
+    let (a, b) = (lines(&results), lines(&whole.join("results.jsonl")));
+    assert_eq!(a.len(), 100, "every run exactly once after the resume");
+    assert_eq!(a, b, "resumed results equal the uninterrupted ones");
+}
