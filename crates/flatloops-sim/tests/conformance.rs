@@ -18,7 +18,8 @@
 //! * **nothing non-finite** — every state and command of every flight is
 //!   finite, and the thrust lies in (0, 2.5 m g].
 //!
-//! The plant is the rigid body `ṗ = v`, `m v̇ = U1 R e3 − m g e3 + A`,
+//! The plant is the truth plant `flatloops_sim::plant::rigid::TruthPlant`
+//! with the wrench acting exactly: `ṗ = v`, `m v̇ = U1 R e3 − m g e3 + A`,
 //! `q̇ = ½ q ⊗ (0, ω)`, `J ω̇ = τ − ω × Jω`, with the paper's position drag
 //! `A = −K p` on the paper vehicle and velocity drag `A = −K v` on the
 //! Crazyflie; the quaternion is renormalised after every step.
@@ -28,65 +29,14 @@ use flatloops::control::baseline::attitude_feed_forward;
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
 use flatloops::control::se3::{Se3Controller, Se3Settings};
-use flatloops::control::{FlatReference, FlightController, RigidState, Wrench};
+use flatloops::control::{FlatReference, FlightController, RigidState};
 use flatloops::trajectory::{EllipseHelix, Hover, Reference};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::integrate::rk4_step;
-use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
-use std::convert::Infallible;
+use flatloops_sim::plant::rigid::{rigid_state, Actuation, PlantState, TruthPlant};
+use nalgebra::{UnitQuaternion, Vector3};
 
 const DT: f64 = 1e-3;
 const HELIX_BOUND: f64 = 0.02;
-
-type X = SVector<f64, 13>;
-
-fn pack(s: &RigidState) -> X {
-    let q = s.attitude.quaternion();
-    let mut x = X::zeros();
-    x.fixed_rows_mut::<3>(0).copy_from(&s.position);
-    x.fixed_rows_mut::<3>(3).copy_from(&s.velocity);
-    x[6] = q.w;
-    x[7] = q.i;
-    x[8] = q.j;
-    x[9] = q.k;
-    x.fixed_rows_mut::<3>(10).copy_from(&s.omega);
-    x
-}
-
-fn unpack(x: &X) -> RigidState {
-    RigidState {
-        position: x.fixed_rows::<3>(0).into_owned(),
-        velocity: x.fixed_rows::<3>(3).into_owned(),
-        attitude: UnitQuaternion::from_quaternion(Quaternion::new(x[6], x[7], x[8], x[9])),
-        omega: x.fixed_rows::<3>(10).into_owned(),
-    }
-}
-
-fn rigid_body(v: &Vehicle, drag: DragModel, x: &X, u: &Wrench) -> X {
-    let p = x.fixed_rows::<3>(0).into_owned();
-    let vel = x.fixed_rows::<3>(3).into_owned();
-    let q = Quaternion::new(x[6], x[7], x[8], x[9]);
-    let w = x.fixed_rows::<3>(10).into_owned();
-    let k = Vector3::from(v.drag());
-    let a_drag = match drag {
-        DragModel::Position => -k.component_mul(&p),
-        DragModel::Velocity => -k.component_mul(&vel),
-    } / v.mass;
-    let b3 = UnitQuaternion::from_quaternion(q).transform_vector(&Vector3::z());
-    let acc = b3 * (u.thrust / v.mass) - Vector3::new(0.0, 0.0, v.gravity) + a_drag;
-    let qd = q * Quaternion::new(0.0, w[0], w[1], w[2]) * 0.5;
-    let j = Vector3::from(v.inertia());
-    let wd = (u.torque - w.cross(&j.component_mul(&w))).component_div(&j);
-    let mut dx = X::zeros();
-    dx.fixed_rows_mut::<3>(0).copy_from(&vel);
-    dx.fixed_rows_mut::<3>(3).copy_from(&acc);
-    dx[6] = qd.w;
-    dx[7] = qd.i;
-    dx[8] = qd.j;
-    dx[9] = qd.k;
-    dx.fixed_rows_mut::<3>(10).copy_from(&wd);
-    dx
-}
 
 /// The state that flies `r` exactly: R from the reference's thrust
 /// direction and yaw (Lee's heading construction), ω its body rate.
@@ -166,7 +116,12 @@ fn fly(
 ) -> Flown {
     ctl.reset();
     let v = c.vehicle;
-    let mut x = pack(&x0);
+    let plant = TruthPlant::new(v, c.drag, Actuation::Wrench).expect("valid vehicle");
+    let mut x = PlantState {
+        rigid: x0,
+        rotors: [0.0; 4],
+    }
+    .to_vector();
     let n = (t_end / DT).round() as usize;
     let mut out = Flown {
         max_err: 0.0,
@@ -176,7 +131,7 @@ fn fly(
     };
     for i in 0..n {
         let t = i as f64 * DT;
-        let s = unpack(&x);
+        let s = rigid_state(&x);
         let r = reference(t);
         let cmd = ctl.control(t, DT, &s, &r);
         let w = cmd.wrench;
@@ -201,8 +156,7 @@ fn fly(
             .column(2)
             .into_owned();
         out.max_tilt_err = out.max_tilt_err.max(b3.dot(&b3r).clamp(-1.0, 1.0).acos());
-        let mut f = |_t: f64, x: &X| -> Result<X, Infallible> { Ok(rigid_body(&v, c.drag, x, &w)) };
-        x = rk4_step(&mut f, t, &x, DT).unwrap();
+        plant.step(&mut x, &w, t, DT);
         let qn = x.fixed_rows::<4>(6).norm();
         for k in 6..10 {
             x[k] /= qn;
