@@ -213,11 +213,7 @@ impl<const N: usize> SuccessiveLoops<N> {
             .ok_or(ChainError::Singular { block: 1 })?;
         let e2 = x2 - x2_star;
         let u = sys
-            .g2_solve(
-                x1,
-                x2,
-                &(x2_star_dot - sys.f2(x1, x2) - self.k2.component_mul(&e2)),
-            )
+            .invert_block2(x1, x2, &(x2_star_dot - self.k2.component_mul(&e2)))
             .ok_or(ChainError::Singular { block: 2 })?;
         Ok(LoopOutput {
             u,
