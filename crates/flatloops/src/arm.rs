@@ -14,7 +14,7 @@
 //! As a chain: block 1 `q̇ = ω` (f₁ = 0, g₁ = I), block 2
 //! `ω̇ = −M⁻¹(Cω + G) + M⁻¹τ`.
 
-use crate::chain::StrictFeedback;
+use crate::chain::SecondOrder;
 use crate::math::sin_cos;
 use nalgebra::{Matrix2, Vector2};
 
@@ -113,26 +113,17 @@ impl TwoLinkArm {
     }
 }
 
-impl StrictFeedback<2> for TwoLinkArm {
-    fn f1(&self, _: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::zeros()
-    }
-    fn g1(&self, _: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::identity()
-    }
-    fn block1_rate(&self, _: &Vector2<f64>, _: &Vector2<f64>, _: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::zeros()
-    }
-    fn f2(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Vector2<f64> {
+impl SecondOrder<2> for TwoLinkArm {
+    fn drift(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Vector2<f64> {
         self.acceleration(q, qd, &Vector2::zeros())
             .unwrap_or(Vector2::repeat(f64::NAN))
     }
-    fn g2(&self, q: &Vector2<f64>, _: &Vector2<f64>) -> Matrix2<f64> {
+    fn input_matrix(&self, q: &Vector2<f64>, _: &Vector2<f64>) -> Matrix2<f64> {
         self.inertia_matrix(q)
             .try_inverse()
             .unwrap_or(Matrix2::repeat(f64::NAN))
     }
-    fn g2_solve(
+    fn input_solve(
         &self,
         q: &Vector2<f64>,
         _: &Vector2<f64>,

@@ -117,6 +117,90 @@ pub trait StrictFeedback<const N: usize> {
     }
 }
 
+/// A second-order (mechanical) system `q̈ = f(q, q̇) + g(q, q̇)·u`: the chain
+/// with x₁ = q, x₂ = q̇, f₁ = 0 and g₁ = I. Every `SecondOrder` is a
+/// [`StrictFeedback`] through the blanket implementation below, so such a
+/// system only states its dynamics (the quadrotor's paper form, the two-link
+/// arm, and the realizable loop's translational and rotational chains).
+pub trait SecondOrder<const N: usize> {
+    /// The drift `f(q, q̇)`: q̈ with zero input.
+    fn drift(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SVector<f64, N>;
+    /// The input matrix `g(q, q̇)`.
+    fn input_matrix(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+    /// Solves `g(q, q̇)·u = rhs`; defaults to Gaussian elimination.
+    fn input_solve(
+        &self,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        rhs: &SVector<f64, N>,
+    ) -> Option<SVector<f64, N>> {
+        solve(self.input_matrix(q, qd), *rhs)
+    }
+    /// Solves `f + g·u = w` for u; defaults to `g⁻¹(w − f)`.
+    fn invert(
+        &self,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        w: &SVector<f64, N>,
+    ) -> Option<SVector<f64, N>> {
+        self.input_solve(q, qd, &(w - self.drift(q, qd)))
+    }
+}
+
+impl<const N: usize, T: SecondOrder<N> + ?Sized> StrictFeedback<N> for T {
+    #[inline]
+    fn f1(&self, _: &SVector<f64, N>) -> SVector<f64, N> {
+        SVector::zeros()
+    }
+    #[inline]
+    fn g1(&self, _: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        SMatrix::identity()
+    }
+    #[inline]
+    fn block1_rate(
+        &self,
+        _: &SVector<f64, N>,
+        _: &SVector<f64, N>,
+        _: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        SVector::zeros()
+    }
+    #[inline]
+    fn f2(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SVector<f64, N> {
+        self.drift(q, qd)
+    }
+    #[inline]
+    fn g2(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.input_matrix(q, qd)
+    }
+    #[inline]
+    fn g1_solve(&self, _: &SVector<f64, N>, rhs: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+        Some(*rhs)
+    }
+    #[inline]
+    fn g2_solve(
+        &self,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        rhs: &SVector<f64, N>,
+    ) -> Option<SVector<f64, N>> {
+        self.input_solve(q, qd, rhs)
+    }
+    #[inline]
+    fn invert_block2(
+        &self,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        w: &SVector<f64, N>,
+    ) -> Option<SVector<f64, N>> {
+        self.invert(q, qd, w)
+    }
+    #[inline]
+    fn block1_velocity(&self, _: &SVector<f64, N>, qd: &SVector<f64, N>) -> SVector<f64, N> {
+        *qd
+    }
+}
+
 /// A setpoint for block 1 with its first two time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetpointJet<const N: usize> {

@@ -96,7 +96,7 @@
 //! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited.tilt);
 //! ```
 
-use crate::chain::{SetpointJet, StrictFeedback, SuccessiveLoops};
+use crate::chain::{SecondOrder, SetpointJet, SuccessiveLoops};
 use crate::control::flight::{
     Command, FlatReference, FlightController, Limited, RigidState, Wrench,
 };
@@ -422,43 +422,23 @@ impl Translational {
     }
 }
 
-impl StrictFeedback<3> for Translational {
+impl SecondOrder<3> for Translational {
     #[inline]
-    fn f1(&self, _: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::zeros()
-    }
-    #[inline]
-    fn g1(&self, _: &Vector3<f64>) -> Matrix3<f64> {
-        Matrix3::identity()
-    }
-    #[inline]
-    fn block1_rate(&self, _: &Vector3<f64>, _: &Vector3<f64>, _: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::zeros()
-    }
-    #[inline]
-    fn f2(&self, x1: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
+    fn drift(&self, x1: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
         self.drag_acceleration(x1, x2)
     }
     #[inline]
-    fn g2(&self, _: &Vector3<f64>, _: &Vector3<f64>) -> Matrix3<f64> {
+    fn input_matrix(&self, _: &Vector3<f64>, _: &Vector3<f64>) -> Matrix3<f64> {
         Matrix3::identity()
     }
     #[inline]
-    fn g1_solve(&self, _: &Vector3<f64>, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
-        Some(*rhs)
-    }
-    #[inline]
-    fn g2_solve(
+    fn input_solve(
         &self,
         _: &Vector3<f64>,
         _: &Vector3<f64>,
         rhs: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
         Some(*rhs)
-    }
-    #[inline]
-    fn block1_velocity(&self, _: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
-        *x2
     }
 }
 
@@ -505,38 +485,22 @@ impl EulerRotational {
     }
 }
 
-impl StrictFeedback<3> for EulerRotational {
+impl SecondOrder<3> for EulerRotational {
     #[inline]
-    fn f1(&self, _: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::zeros()
-    }
-    #[inline]
-    fn g1(&self, _: &Vector3<f64>) -> Matrix3<f64> {
-        Matrix3::identity()
-    }
-    #[inline]
-    fn block1_rate(&self, _: &Vector3<f64>, _: &Vector3<f64>, _: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::zeros()
-    }
-    #[inline]
-    fn f2(&self, x1: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
+    fn drift(&self, x1: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
         let t = self.trig(x1);
         let c = coriolis_torque(&self.vehicle, &t, x2);
         solve_inertia(&self.vehicle, &t, &c).map_or(Vector3::repeat(f64::NAN), |v| -v)
     }
     #[inline]
-    fn g2(&self, x1: &Vector3<f64>, _: &Vector3<f64>) -> Matrix3<f64> {
+    fn input_matrix(&self, x1: &Vector3<f64>, _: &Vector3<f64>) -> Matrix3<f64> {
         let t = self.trig(x1);
         inertia_matrix(&self.vehicle, &t)
             .try_inverse()
             .unwrap_or_else(|| Matrix3::repeat(f64::NAN))
     }
     #[inline]
-    fn g1_solve(&self, _: &Vector3<f64>, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
-        Some(*rhs)
-    }
-    #[inline]
-    fn g2_solve(
+    fn input_solve(
         &self,
         x1: &Vector3<f64>,
         _: &Vector3<f64>,
@@ -548,10 +512,6 @@ impl StrictFeedback<3> for EulerRotational {
             return None;
         }
         Some(inertia_matrix(&self.vehicle, &t) * rhs)
-    }
-    #[inline]
-    fn block1_velocity(&self, _: &Vector3<f64>, x2: &Vector3<f64>) -> Vector3<f64> {
-        *x2
     }
 }
 

@@ -14,7 +14,7 @@
 
 use super::attitude::EulerTrig;
 use super::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
-use crate::chain::StrictFeedback;
+use crate::chain::SecondOrder;
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{Matrix6, SVector, Vector3, Vector6};
 
@@ -96,21 +96,9 @@ impl PaperModel {
     }
 }
 
-impl StrictFeedback<6> for PaperModel {
+impl SecondOrder<6> for PaperModel {
     #[inline]
-    fn f1(&self, _x1: &Vector6<f64>) -> Vector6<f64> {
-        Vector6::zeros()
-    }
-    #[inline]
-    fn g1(&self, _x1: &Vector6<f64>) -> Matrix6<f64> {
-        Matrix6::identity()
-    }
-    #[inline]
-    fn block1_rate(&self, _: &Vector6<f64>, _: &Vector6<f64>, _: &Vector6<f64>) -> Vector6<f64> {
-        Vector6::zeros()
-    }
-    #[inline]
-    fn f2(&self, x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
+    fn drift(&self, x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
         let pos = x1.fixed_rows::<3>(0).into_owned();
         let eta = x1.fixed_rows::<3>(3).into_owned();
         let vel = x2.fixed_rows::<3>(0).into_owned();
@@ -124,7 +112,7 @@ impl StrictFeedback<6> for PaperModel {
         Vector6::new(tr[0], tr[1], tr[2], rot[0], rot[1], rot[2])
     }
     #[inline]
-    fn g2(&self, x1: &Vector6<f64>, _x2: &Vector6<f64>) -> Matrix6<f64> {
+    fn input_matrix(&self, x1: &Vector6<f64>, _x2: &Vector6<f64>) -> Matrix6<f64> {
         let eta = x1.fixed_rows::<3>(3).into_owned();
         let t = EulerTrig::new(&eta);
         let mut g = Matrix6::identity();
@@ -135,11 +123,7 @@ impl StrictFeedback<6> for PaperModel {
         g
     }
     #[inline]
-    fn g1_solve(&self, _x1: &Vector6<f64>, rhs: &Vector6<f64>) -> Option<Vector6<f64>> {
-        Some(*rhs)
-    }
-    #[inline]
-    fn g2_solve(
+    fn input_solve(
         &self,
         x1: &Vector6<f64>,
         _x2: &Vector6<f64>,
@@ -155,7 +139,7 @@ impl StrictFeedback<6> for PaperModel {
         Some(Vector6::new(rhs[0], rhs[1], rhs[2], tau[0], tau[1], tau[2]))
     }
     #[inline]
-    fn invert_block2(
+    fn invert(
         &self,
         x1: &Vector6<f64>,
         x2: &Vector6<f64>,
@@ -175,9 +159,5 @@ impl StrictFeedback<6> for PaperModel {
         let tau = inertia_matrix(&self.vehicle, &t) * w.fixed_rows::<3>(3)
             + coriolis_torque(&self.vehicle, &t, &eta_dot);
         Some(Vector6::new(v[0], v[1], v[2], tau[0], tau[1], tau[2]))
-    }
-    #[inline]
-    fn block1_velocity(&self, _x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
-        *x2
     }
 }
