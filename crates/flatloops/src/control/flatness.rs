@@ -8,7 +8,7 @@
 //!  └─ translational chain ─┘                          └─ rotational chain ─┘
 //! ```
 //!
-//! 1. **Translational chain** ([`Translational`], a [`StrictFeedback<3>`]
+//! 1. **Translational chain** ([`Translational`], a [`StrictFeedback<3>`](crate::chain::StrictFeedback)
 //!    run by a [`SuccessiveLoops<3>`]): `ṗ = v_el`, `v̇_el = A/m + v`, with
 //!    the aerodynamic force `A = −K·p` or `A = −K·v_el` ([`DragModel`]) and the
 //!    virtual input `v = (U1/m)·R(η)e₃ − g e₃`, the thrust acceleration of the
