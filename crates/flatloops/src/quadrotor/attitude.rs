@@ -96,16 +96,31 @@ pub fn w_trig(t: &EulerTrig) -> Matrix3<f64> {
     )
 }
 
-/// `W⁻¹(η)` of eq. (4), with `η̇ = W⁻¹ ω`. Returns `None` where cos θ = 0.
+/// Below this |cos θ| the Euler-angle model is treated as singular: W⁻¹ and
+/// M⁻¹ have entries of order 1/cos θ and 1/cos²θ, so at 1e-6 they reach 1e6
+/// and 1e12, where a gain-sized error already costs six digits of the
+/// command. Every check of the θ = ±90° singularity (controllers, plants, the
+/// flight loop's stop rule) uses this one value.
+pub const SINGULAR_COS: f64 = 1e-6;
+
+/// Whether the pitch with cosine `cth` is at the Euler-angle singularity
+/// (|cos θ| < [`SINGULAR_COS`], or not a number).
+#[inline]
+pub fn is_singular(cth: f64) -> bool {
+    !(cth.abs() >= SINGULAR_COS)
+}
+
+/// `W⁻¹(η)` of eq. (4), with `η̇ = W⁻¹ ω`. Returns `None` at the singularity
+/// ([`is_singular`]).
 #[inline]
 pub fn body_to_euler_rate(eta: &Vector3<f64>) -> Option<Matrix3<f64>> {
     w_inv_trig(&EulerTrig::new(eta))
 }
 
-/// `W⁻¹(η)` from precomputed trigonometric values; `None` where cos θ = 0.
+/// `W⁻¹(η)` from precomputed trigonometric values; `None` at the singularity.
 #[inline]
 pub fn w_inv_trig(t: &EulerTrig) -> Option<Matrix3<f64>> {
-    if t.cth == 0.0 || !t.cth.is_finite() {
+    if is_singular(t.cth) {
         return None;
     }
     let sec = 1.0 / t.cth;

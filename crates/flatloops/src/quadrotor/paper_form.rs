@@ -12,7 +12,7 @@
 //! with `A = −K·ξ` (drag on position, as printed) or `A = −K·ξ̇` (on velocity).
 //! The paper writes the translational drift as `K_E x_E`, i.e. `A/m`.
 
-use super::attitude::EulerTrig;
+use super::attitude::{is_singular, EulerTrig};
 use super::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
 use crate::chain::SecondOrder;
 use crate::params::{DragModel, Vehicle};
@@ -132,7 +132,7 @@ impl SecondOrder<6> for PaperModel {
         // g₂⁻¹ = diag(I, M(η)): no inverse needed.
         let eta = x1.fixed_rows::<3>(3).into_owned();
         let t = EulerTrig::new(&eta);
-        if t.cth == 0.0 {
+        if is_singular(t.cth) {
             return None;
         }
         let tau = inertia_matrix(&self.vehicle, &t) * rhs.fixed_rows::<3>(3);
@@ -152,7 +152,7 @@ impl SecondOrder<6> for PaperModel {
         let vel = x2.fixed_rows::<3>(0).into_owned();
         let eta_dot = x2.fixed_rows::<3>(3).into_owned();
         let t = EulerTrig::new(&eta);
-        if t.cth == 0.0 {
+        if is_singular(t.cth) {
             return None;
         }
         let v = w.fixed_rows::<3>(0) - self.drag_acceleration(&pos, &vel);
