@@ -85,11 +85,7 @@ use crate::plant::rigid::RotorTruth;
 use crate::plant::rigid::{Actuation, TruthPlant};
 use crate::sensors::SensorSettings;
 use crate::wind::WindSettings;
-use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
-use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
-use flatloops::control::pid::{PidController, PidSettings};
-use flatloops::control::se3::{Se3Controller, Se3Settings};
-use flatloops::control::FlightController;
+use flatloops::control::{ControllerSettings, FlightController};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
@@ -134,13 +130,13 @@ impl VehiclePreset {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
-    /// Successive loops ([`FlatnessController`]).
+    /// Successive loops ([`FlatnessController`](flatloops::control::flatness::FlatnessController)).
     Flatness,
-    /// PX4-style cascaded PID ([`PidController`]).
+    /// PX4-style cascaded PID ([`PidController`](flatloops::control::pid::PidController)).
     Pid,
-    /// Lee–Leok–McClamroch geometric control ([`Se3Controller`]).
+    /// Lee–Leok–McClamroch geometric control ([`Se3Controller`](flatloops::control::se3::Se3Controller)).
     Se3,
-    /// Recursive backstepping ([`BacksteppingController`]).
+    /// Recursive backstepping ([`BacksteppingController`](flatloops::control::backstepping::BacksteppingController)).
     Backstepping,
 }
 
@@ -153,54 +149,26 @@ impl ControllerKind {
         ControllerKind::Backstepping,
     ];
 
-    /// The controller with its preset gains for `preset`, the nominal model
-    /// `vehicle` and (for the model-based ones) the drag model `drag`.
+    /// The controller with its default gains for the nominal model
+    /// `vehicle` (those of the preset nearest to it, so `_preset`'s when
+    /// `vehicle` is the preset's) and (for the model-based ones) the drag
+    /// model `drag`.
     pub fn build(
         self,
-        preset: VehiclePreset,
+        _preset: VehiclePreset,
         vehicle: Vehicle,
         drag: DragModel,
     ) -> Result<Box<dyn FlightController + Send>, CompareError> {
-        let small = preset == VehiclePreset::Crazyflie;
-        let err = |e: flatloops::control::baseline::SettingsError| CompareError::Controller {
+        let err = |message: String| CompareError::Controller {
             controller: self,
-            message: e.to_string(),
+            message,
         };
-        Ok(match self {
-            Self::Flatness => Box::new(
-                FlatnessController::new(vehicle, drag, FlatnessSettings::for_vehicle(&vehicle))
-                    .map_err(|e| CompareError::Controller {
-                        controller: self,
-                        message: e.to_string(),
-                    })?,
-            ),
-            Self::Pid => {
-                let s = if small {
-                    PidSettings::crazyflie()
-                } else {
-                    PidSettings::paper()
-                };
-                Box::new(PidController::new(vehicle, s).map_err(err)?)
-            }
-            Self::Se3 => {
-                let mut s = if small {
-                    Se3Settings::crazyflie()
-                } else {
-                    Se3Settings::paper()
-                };
-                s.drag = Some(drag);
-                Box::new(Se3Controller::new(vehicle, s).map_err(err)?)
-            }
-            Self::Backstepping => {
-                let mut s = if small {
-                    BacksteppingSettings::crazyflie()
-                } else {
-                    BacksteppingSettings::paper()
-                };
-                s.drag = Some(drag);
-                Box::new(BacksteppingController::new(vehicle, s).map_err(err)?)
-            }
-        })
+        let settings = ControllerSettings::for_vehicle(self.name(), &vehicle)
+            .ok_or_else(|| err("not in the controller registry".into()))?;
+        let ctl = settings
+            .build(vehicle, drag)
+            .map_err(|e| err(e.to_string()))?;
+        Ok(Box::new(ctl))
     }
 
     /// The name used in tables.

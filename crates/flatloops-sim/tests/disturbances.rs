@@ -208,7 +208,7 @@ fn pid_holds_position_in_a_constant_wind() {
         },
         ..DisturbSettings::default()
     };
-    let mut pid = PidController::new(v, PidSettings::paper()).unwrap();
+    let mut pid = PidController::new(v, PidSettings::default()).unwrap();
     let f = run(&plant, &mut pid, &hover_ref(), 30.0, 100, &d);
     let last = f.samples.last().unwrap();
     let offset = last.position_error.norm();

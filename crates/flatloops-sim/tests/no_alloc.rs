@@ -93,9 +93,9 @@ fn realizable_step_with_mixer_allocates_nothing() {
     )
     .unwrap();
     let mut flatness = FlatnessController::new(v, drag, FlatnessSettings::for_vehicle(&v)).unwrap();
-    let mut pid = PidController::new(v, PidSettings::paper()).unwrap();
-    let mut se3 = Se3Controller::new(v, Se3Settings::paper()).unwrap();
-    let mut back = BacksteppingController::new(v, BacksteppingSettings::paper()).unwrap();
+    let mut pid = PidController::new(v, PidSettings::default()).unwrap();
+    let mut se3 = Se3Controller::new(v, drag, Se3Settings::default()).unwrap();
+    let mut back = BacksteppingController::new(v, drag, BacksteppingSettings::default()).unwrap();
     let controllers: [&mut dyn FlightController; 4] =
         [&mut flatness, &mut pid, &mut se3, &mut back];
     for ctl in controllers {

@@ -206,8 +206,8 @@ fn rotor_limits_keep_the_flight_finite_and_report_saturation() {
     // The controller's limits leave the rotors a torque margin: 90 % of the
     // rotors' total thrust, and a tilt at which that still lifts 1.05 m g.
     let mut st = FlatnessSettings::for_vehicle(&v);
-    st.thrust_max = 0.9 * 4.0 * airframe.thrust_max;
-    st.tilt_max = (1.05 * v.mass * v.gravity / st.thrust_max).acos();
+    st.limits.thrust_max_ratio = 0.9 * 4.0 * airframe.thrust_max / (v.mass * v.gravity);
+    st.limits.tilt_max = (1.05 / st.limits.thrust_max_ratio).acos();
     let mut ctl = FlatnessController::new(v, drag, st).unwrap();
     let r = FlatTrajectory {
         path: Path::Step(SmoothStep {

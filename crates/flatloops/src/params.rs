@@ -1,6 +1,12 @@
 //! Vehicle parameters and the drag model.
 //!
 //! All quantities are SI: kilograms, metres, seconds, kg·m² for inertia.
+//!
+//! The named vehicles are listed once, in [`Preset`]; every controller's
+//! default gains are tabled per preset and chosen for a vehicle by
+//! [`Preset::nearest`].
+
+use nalgebra::Vector3;
 
 /// How the aerodynamic force `A` of the translational dynamics is modelled.
 ///
@@ -15,6 +21,18 @@ pub enum DragModel {
     Position,
     /// `A = −diag(Kx, Ky, Kz)·[ẋ, ẏ, ż]`, linear drag on inertial velocity.
     Velocity,
+}
+
+impl DragModel {
+    /// Which derivative of the position the force depends on: 0 for
+    /// [`Position`](Self::Position), 1 for [`Velocity`](Self::Velocity).
+    #[inline]
+    pub const fn order(self) -> usize {
+        match self {
+            Self::Position => 0,
+            Self::Velocity => 1,
+        }
+    }
 }
 
 /// Rigid-body and aerodynamic parameters of a quadrotor.
@@ -92,6 +110,22 @@ impl Vehicle {
         [self.kx, self.ky, self.kz]
     }
 
+    /// The aerodynamic acceleration `A/m` at position `p` \[m\] and velocity
+    /// `v` \[m/s\]: `−(K/m)∘p` or `−(K/m)∘v` by drag model \[m/s²\].
+    #[inline]
+    pub fn drag_acceleration(
+        &self,
+        model: DragModel,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let k = Vector3::from(self.drag()) / self.mass;
+        match model {
+            DragModel::Position => -k.component_mul(p),
+            DragModel::Velocity => -k.component_mul(v),
+        }
+    }
+
     /// The principal inertias as `[Ixx, Iyy, Izz]`.
     pub const fn inertia(&self) -> [f64; 3] {
         [self.ixx, self.iyy, self.izz]
@@ -125,5 +159,54 @@ impl Vehicle {
 impl Default for Vehicle {
     fn default() -> Self {
         Self::paper()
+    }
+}
+
+/// The named vehicles: the parameter sets [`Vehicle::paper`] and
+/// [`Vehicle::crazyflie`], and the key under which every controller tables
+/// its default gains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Preset {
+    /// The paper's 40 kg vehicle, [`Vehicle::paper`].
+    Paper,
+    /// A Crazyflie 2.x class nano quadrotor, [`Vehicle::crazyflie`].
+    Crazyflie,
+}
+
+impl Preset {
+    /// Every preset, lightest last.
+    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Crazyflie];
+
+    /// The preset's parameters.
+    pub const fn vehicle(self) -> Vehicle {
+        match self {
+            Self::Paper => Vehicle::paper(),
+            Self::Crazyflie => Vehicle::crazyflie(),
+        }
+    }
+
+    /// The name in files and tables (`"paper"`, `"crazyflie"`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Crazyflie => "crazyflie",
+        }
+    }
+
+    /// The preset nearest to `vehicle` in mass on a log scale: a vehicle
+    /// of a preset's mass, or within a factor of √(40 / 0.027) ≈ 38 of it
+    /// (the boundary is √(40 · 0.027) ≈ 1.04 kg), gets that preset's
+    /// gains. A non-finite or non-positive mass gets [`Preset::Paper`].
+    pub fn nearest(vehicle: &Vehicle) -> Self {
+        let boundary = Vehicle::paper().mass * Vehicle::crazyflie().mass;
+        // m < √(m_paper · m_cf)  ⇔  m² < m_paper · m_cf (both > 0).
+        let m = vehicle.mass;
+        if m > 0.0 && m * m < boundary {
+            Self::Crazyflie
+        } else {
+            Self::Paper
+        }
     }
 }

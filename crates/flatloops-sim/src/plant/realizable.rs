@@ -284,10 +284,10 @@ impl Accumulator {
         if act.saturated.iter().any(|&s| s) {
             self.s.any_saturation_time += h;
         }
-        if cmd.limited.thrust {
+        if cmd.limited().thrust {
             self.s.thrust_limited_time += h;
         }
-        if cmd.limited.tilt {
+        if cmd.limited().tilt {
             self.s.tilt_limited_time += h;
         }
     }
@@ -539,7 +539,7 @@ pub fn any_limited(flight: &Flight) -> Limited {
         .samples
         .iter()
         .fold(Limited::default(), |a, s| Limited {
-            thrust: a.thrust || s.command.limited.thrust,
-            tilt: a.tilt || s.command.limited.tilt,
+            thrust: a.thrust || s.command.limited().thrust,
+            tilt: a.tilt || s.command.limited().tilt,
         })
 }

@@ -48,21 +48,30 @@
 //!
 //! | vehicle | K1 | K2 | K3 | K4 |
 //! |---|---|---|---|---|
-//! | paper 40 kg ([`BacksteppingSettings::paper`]) | 1.5, 1.5, 2 | 2.5, 2.5, 3 | 16 | 10 |
-//! | Crazyflie ([`BacksteppingSettings::crazyflie`]) | 2, 2, 3 | 2.5, 2.5, 4 | 40 | 25 |
+//! | paper 40 kg ([`Preset::Paper`]) | 1.5, 1.5, 2 | 2.5, 2.5, 3 | 16 | 10 |
+//! | Crazyflie ([`Preset::Crazyflie`]) | 2, 2, 3 | 2.5, 2.5, 4 | 40 | 25 |
 //!
 //! Units 1/s. Linearised, the translational error obeys
 //! `s² + (k1 + k2)s + k1k2 + 1` and the attitude error
 //! `s² + (k3/2 + k4)s + (k3k4 + 1)/2`, so these match the natural
 //! frequencies of the SE(3) defaults (≈ 2 and ≈ 9 rad/s on the paper
 //! vehicle, ≈ 2.5 and ≈ 22 rad/s on the Crazyflie).
+//! [`BacksteppingSettings::for_vehicle`] picks the row of the preset nearest
+//! to the vehicle ([`Preset::nearest`]); the drag model is the controller's
+//! model of the vehicle, given to [`BacksteppingController::new`] with it.
+//!
+//! A non-finite state or reference gives the clamped thrust with zero torque,
+//! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
 use super::baseline::{
-    attitude_feed_forward, attitude_from_thrust, check3, drag_accel, positive, rotation,
-    vehicle_ok, FlightLimits, SettingsError,
+    attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation,
 };
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
-use crate::params::{DragModel, Vehicle};
+use super::registry::Controller;
+use super::settings::{
+    each3, field3, inherent_settings, positive, vehicle_ok, FlightLimits, SettingsError,
+};
+use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Gains and limits of [`BacksteppingController`].
@@ -78,49 +87,46 @@ pub struct BacksteppingSettings {
     pub k3: [f64; 3],
     /// Body-rate gain K4 \[1/s\], > 0.
     pub k4: [f64; 3],
-    /// Nominal drag compensated in the translational part (`None`: none).
-    pub drag: Option<DragModel>,
-    /// Thrust and tilt limits.
+    /// Whether the translational part compensates the nominal drag of the
+    /// controller's model \[–\]. Default true.
+    pub compensate_drag: bool,
+    /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
 
 impl Default for BacksteppingSettings {
+    /// The gains for the paper's vehicle.
     fn default() -> Self {
-        Self::paper()
+        Self::for_vehicle(&Vehicle::paper())
     }
 }
 
-impl BacksteppingSettings {
-    /// Gains for the paper's 40 kg vehicle (table in the module doc).
-    pub fn paper() -> Self {
-        Self {
-            k1: [1.5, 1.5, 2.0],
-            k2: [2.5, 2.5, 3.0],
-            k3: [16.0; 3],
-            k4: [10.0; 3],
-            drag: Some(DragModel::Position),
-            limits: FlightLimits::default(),
-        }
-    }
+inherent_settings!(BacksteppingSettings);
 
-    /// Gains for a Crazyflie-class vehicle (table in the module doc).
-    pub fn crazyflie() -> Self {
+impl BacksteppingSettings {
+    /// The gains of the module doc's table for the preset nearest to
+    /// `vehicle` ([`Preset::nearest`]).
+    pub fn for_vehicle(vehicle: &Vehicle) -> Self {
+        let (k1, k2, k3, k4) = match Preset::nearest(vehicle) {
+            Preset::Paper => ([1.5, 1.5, 2.0], [2.5, 2.5, 3.0], 16.0, 10.0),
+            Preset::Crazyflie => ([2.0, 2.0, 3.0], [2.5, 2.5, 4.0], 40.0, 25.0),
+        };
         Self {
-            k1: [2.0, 2.0, 3.0],
-            k2: [2.5, 2.5, 4.0],
-            k3: [40.0; 3],
-            k4: [25.0; 3],
-            drag: Some(DragModel::Velocity),
-            limits: FlightLimits::default(),
+            k1,
+            k2,
+            k3: [k3; 3],
+            k4: [k4; 3],
+            compensate_drag: true,
+            limits: FlightLimits::DEFAULT,
         }
     }
 
     /// Checks every gain (finite, > 0) and the limits.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        check3(["k1[0]", "k1[1]", "k1[2]"], self.k1, positive)?;
-        check3(["k2[0]", "k2[1]", "k2[2]"], self.k2, positive)?;
-        check3(["k3[0]", "k3[1]", "k3[2]"], self.k3, positive)?;
-        check3(["k4[0]", "k4[1]", "k4[2]"], self.k4, positive)?;
+        each3(field3!(k1), self.k1, positive)?;
+        each3(field3!(k2), self.k2, positive)?;
+        each3(field3!(k3), self.k3, positive)?;
+        each3(field3!(k4), self.k4, positive)?;
         self.limits.validate()
     }
 }
@@ -129,17 +135,24 @@ impl BacksteppingSettings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BacksteppingController {
     vehicle: Vehicle,
+    /// The drag compensated: the model's, or none.
+    drag: Option<DragModel>,
     s: BacksteppingSettings,
     j: Matrix3<f64>,
 }
 
 impl BacksteppingController {
-    /// A controller with the nominal model `vehicle` and `settings`.
-    pub fn new(vehicle: Vehicle, settings: BacksteppingSettings) -> Result<Self, SettingsError> {
+    /// A controller whose model is `vehicle` with drag model `drag`.
+    pub fn new(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: BacksteppingSettings,
+    ) -> Result<Self, SettingsError> {
         settings.validate()?;
         vehicle_ok(&vehicle)?;
         Ok(Self {
             vehicle,
+            drag: settings.compensate_drag.then_some(drag),
             s: settings,
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
         })
@@ -173,9 +186,10 @@ impl BacksteppingController {
         let e2 = x.velocity - alpha1;
         let alpha1_dot = p[2] - k1.component_mul(&(x.velocity - p[1]));
         let mut a = Vector3::new(0.0, 0.0, g) + alpha1_dot - e1 - k2.component_mul(&e2);
-        if let Some(model) = self.s.drag {
-            a -= drag_accel(v, model, &x.position, &x.velocity);
+        if let Some(model) = self.drag {
+            a -= v.drag_acceleration(model, &x.position, &x.velocity);
         }
+        let request_finite = finite_request(&a, r.yaw[0]);
         let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
         let rot = rotation(x);
         let thrust =
@@ -186,7 +200,7 @@ impl BacksteppingController {
         // Attitude setpoint and its feed-forward motion.
         let rd = attitude_from_thrust(&(a / a.norm()), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
-        let ff = attitude_feed_forward(r, v, self.s.drag);
+        let ff = attitude_feed_forward(r, v, self.drag);
         let rtrd = rot.transpose() * rd;
         let w_d = rtrd * ff.omega;
 
@@ -203,10 +217,7 @@ impl BacksteppingController {
         let jw = self.j * x.omega;
         let torque = x.omega.cross(&jw) + self.j * (alpha3_dot - eps - k4.component_mul(&e4));
         Eval {
-            command: Command {
-                wrench: Wrench { thrust, torque },
-                limited,
-            },
+            command: command(Wrench { thrust, torque }, limited, request_finite),
             e1,
             e2,
             eps,
@@ -227,9 +238,26 @@ struct Eval {
     e4: Vector3<f64>,
 }
 
+impl Controller for BacksteppingController {
+    const NAME: &'static str = "backstepping";
+    type Settings = BacksteppingSettings;
+
+    fn from_settings(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: BacksteppingSettings,
+    ) -> Result<Self, SettingsError> {
+        Self::new(vehicle, drag, settings)
+    }
+
+    fn settings(&self) -> &BacksteppingSettings {
+        &self.s
+    }
+}
+
 impl FlightController for BacksteppingController {
     fn name(&self) -> &'static str {
-        "backstepping"
+        Self::NAME
     }
 
     fn reset(&mut self) {}

@@ -2,7 +2,7 @@
 //! [`se3`](super::se3), [`backstepping`](super::backstepping)): thrust and
 //! tilt limits, the desired attitude from a thrust direction and a yaw, the
 //! feed-forward body rate and angular acceleration of a flat reference, and
-//! the typed settings error.
+//! the command with its status.
 //!
 //! Frames: inertial z up, gravity along −z; `R` rotates body vectors into
 //! the inertial frame; body rates are in the body frame.
@@ -22,132 +22,17 @@
 //!
 //! Step 2 sets [`Limited::tilt`], steps 1 and 3 set [`Limited::thrust`]. The
 //! collective thrust finally sent is clamped to
-//! `[thrust_min_ratio, thrust_max_ratio]·m·g` as well. Nothing is ever NaN.
+//! `[thrust_min_ratio, thrust_max_ratio]·m·g` as well. Nothing is ever NaN:
+//! a non-finite request (from a non-finite state or reference) becomes hover
+//! and the command is reported as a [`Fallback::NonFinite`].
 
-use super::flight::{FlatReference, Limited, RigidState};
+use super::flight::{Command, Fallback, FlatReference, Limited, RigidState, Status, Wrench};
+use super::settings::FlightLimits;
 use crate::math::{sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
-/// A setting outside its allowed range.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("setting `{field}` = {value} is out of range: allowed {allowed}")]
-pub struct SettingsError {
-    /// The setting's name, as in the settings struct (`"kp_pos[2]"`).
-    pub field: &'static str,
-    /// The offending value.
-    pub value: f64,
-    /// The allowed range, in words.
-    pub allowed: &'static str,
-}
-
-/// `Ok` if `v` is finite and > 0, else a [`SettingsError`] naming `field`.
-pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), SettingsError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(SettingsError {
-            field,
-            value: v,
-            allowed: "finite and > 0",
-        })
-    }
-}
-
-/// `Ok` if `v` is finite and ≥ 0, else a [`SettingsError`] naming `field`.
-pub(crate) fn non_negative(field: &'static str, v: f64) -> Result<(), SettingsError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(SettingsError {
-            field,
-            value: v,
-            allowed: "finite and >= 0",
-        })
-    }
-}
-
-/// Rejects a nominal vehicle that fails [`Vehicle::check`].
-pub(crate) fn vehicle_ok(v: &Vehicle) -> Result<(), SettingsError> {
-    v.check().map_err(|(field, value)| SettingsError {
-        field,
-        value,
-        allowed: "finite; mass, gravity, inertia > 0; drag >= 0",
-    })
-}
-
-/// Checks each of three gains with `check`, naming them `names[i]`.
-pub(crate) fn check3(
-    names: [&'static str; 3],
-    v: [f64; 3],
-    check: fn(&'static str, f64) -> Result<(), SettingsError>,
-) -> Result<(), SettingsError> {
-    for i in 0..3 {
-        check(names[i], v[i])?;
-    }
-    Ok(())
-}
-
-/// Thrust and tilt limits of a flight controller, relative to the nominal
-/// weight `m·g` so one setting fits every vehicle size.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct FlightLimits {
-    /// Largest tilt of the commanded thrust from the vertical \[rad\],
-    /// in (0, π/2). Default 45° (PX4's `MPC_TILTMAX_AIR`).
-    pub tilt_max: f64,
-    /// Smallest collective thrust as a fraction of m·g, in (0, 1).
-    /// Default 0.1.
-    pub thrust_min_ratio: f64,
-    /// Largest collective thrust as a multiple of m·g, > 1. Default 2
-    /// (thrust-to-weight 2).
-    pub thrust_max_ratio: f64,
-}
-
-impl Default for FlightLimits {
-    fn default() -> Self {
-        Self {
-            tilt_max: core::f64::consts::FRAC_PI_4,
-            thrust_min_ratio: 0.1,
-            thrust_max_ratio: 2.0,
-        }
-    }
-}
-
 impl FlightLimits {
-    /// Checks the ranges stated on each field.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        if !(self.tilt_max.is_finite()
-            && self.tilt_max > 0.0
-            && self.tilt_max < core::f64::consts::FRAC_PI_2)
-        {
-            return Err(SettingsError {
-                field: "limits.tilt_max",
-                value: self.tilt_max,
-                allowed: "in (0, pi/2) rad",
-            });
-        }
-        if !(self.thrust_min_ratio.is_finite()
-            && self.thrust_min_ratio > 0.0
-            && self.thrust_min_ratio < 1.0)
-        {
-            return Err(SettingsError {
-                field: "limits.thrust_min_ratio",
-                value: self.thrust_min_ratio,
-                allowed: "in (0, 1)",
-            });
-        }
-        if !(self.thrust_max_ratio.is_finite() && self.thrust_max_ratio > 1.0) {
-            return Err(SettingsError {
-                field: "limits.thrust_max_ratio",
-                value: self.thrust_max_ratio,
-                allowed: "finite and > 1",
-            });
-        }
-        Ok(())
-    }
-
     /// Applies the limiting rule of the module doc to a thrust acceleration
     /// `a` \[m/s²\] for gravity `g`; returns the limited vector and which limits
     /// were active.
@@ -206,18 +91,36 @@ impl FlightLimits {
     }
 }
 
-/// The aerodynamic acceleration `A/m` the controller's model predicts at a
-/// position `p` and velocity `v`: `−K·p/m` or `−K·v/m` by drag model.
-pub fn drag_accel(
-    vehicle: &Vehicle,
-    drag: DragModel,
-    p: &Vector3<f64>,
-    v: &Vector3<f64>,
-) -> Vector3<f64> {
-    let k = Vector3::from(vehicle.drag()) / vehicle.mass;
-    match drag {
-        DragModel::Position => -k.component_mul(p),
-        DragModel::Velocity => -k.component_mul(v),
+/// Whether a thrust-acceleration request `a` and the desired yaw `psi` are
+/// finite (a non-finite yaw would otherwise pass [`attitude_from_thrust`]'s
+/// degenerate-heading rule unnoticed).
+#[inline]
+pub(crate) fn finite_request(a: &Vector3<f64>, psi: f64) -> bool {
+    a.iter().all(|v| v.is_finite()) && psi.is_finite()
+}
+
+/// The command of a baseline controller with its status: the law's
+/// wrench with the active limits, or, if the request ([`finite_request`])
+/// or the torque was not finite (a non-finite state or reference), the clamped thrust with
+/// zero torque, reported as a [`Fallback::NonFinite`].
+#[inline]
+pub(crate) fn command(mut wrench: Wrench, limited: Limited, request_finite: bool) -> Command {
+    let torque_finite = wrench.torque.iter().all(|v| v.is_finite());
+    if request_finite && torque_finite && wrench.thrust.is_finite() {
+        return Command {
+            wrench,
+            status: Status::from_limits(limited),
+        };
+    }
+    if !torque_finite {
+        wrench.torque = Vector3::zeros();
+    }
+    Command {
+        wrench,
+        status: Status::Fallback {
+            reason: Fallback::NonFinite,
+            limited,
+        },
     }
 }
 
@@ -310,10 +213,7 @@ pub fn attitude_feed_forward(
     };
     if let Some(model) = drag {
         let k = Vector3::from(vehicle.drag()) / vehicle.mass;
-        let o = match model {
-            DragModel::Position => 0,
-            DragModel::Velocity => 1,
-        };
+        let o = model.order();
         a.v += k.component_mul(&p[o]);
         a.d1 += k.component_mul(&p[o + 1]);
         a.d2 += k.component_mul(&p[o + 2]);
@@ -423,14 +323,5 @@ mod tests {
         let (a, lim) = l.limit_thrust_accel(Vector3::new(f64::NAN, 0.0, 10.0), g);
         assert_eq!(a, Vector3::new(0.0, 0.0, g));
         assert!(lim.thrust);
-    }
-
-    #[test]
-    fn limits_validate_names_field() {
-        let bad = FlightLimits {
-            tilt_max: 2.0,
-            ..Default::default()
-        };
-        assert_eq!(bad.validate().unwrap_err().field, "limits.tilt_max");
     }
 }

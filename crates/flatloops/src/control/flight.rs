@@ -6,6 +6,8 @@
 //! velocities in m/s, body rates in rad/s (body frame), thrust in N along the
 //! body z axis, torques in N·m about the body axes.
 
+use crate::math::sqrt;
+use crate::quadrotor::attitude::SINGULAR_COS;
 use crate::trajectory::Jet;
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -22,6 +24,17 @@ pub struct RigidState {
     pub omega: Vector3<f64>,
 }
 
+impl RigidState {
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        let q = &self.attitude.coords;
+        self.position.iter().all(|v| v.is_finite())
+            && self.velocity.iter().all(|v| v.is_finite())
+            && q.iter().all(|v| v.is_finite())
+            && self.omega.iter().all(|v| v.is_finite())
+    }
+}
+
 /// The flat-output reference of a quadrotor: position and yaw with their
 /// derivatives up to the 4th order.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +43,18 @@ pub struct FlatReference {
     pub position: Jet<3>,
     /// Yaw ψ and its first four derivatives \[rad, rad/s, …\].
     pub yaw: [f64; 5],
+}
+
+impl FlatReference {
+    /// Whether every derivative is finite.
+    pub fn is_finite(&self) -> bool {
+        self.position
+            .d
+            .iter()
+            .flat_map(|d| d.iter())
+            .all(|v| v.is_finite())
+            && self.yaw.iter().all(|v| v.is_finite())
+    }
 }
 
 /// What a controller asks of the vehicle: collective thrust and body torques.
@@ -50,19 +75,124 @@ pub struct Limited {
     pub tilt: bool,
 }
 
+impl Limited {
+    /// Whether any limit was active.
+    #[inline]
+    pub const fn any(self) -> bool {
+        self.thrust || self.tilt
+    }
+}
+
+/// Why a controller gave up its law for a safe command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fallback {
+    /// The measured attitude is at a singularity of the controller's
+    /// attitude parametrisation (the Euler-angle pitch within
+    /// [`SINGULAR_COS`] of ±90°).
+    SingularAttitude,
+    /// The law produced a non-finite value (from a non-finite state or
+    /// reference, or an overflow).
+    NonFinite,
+}
+
+impl Fallback {
+    /// The reason for a fallback at state `x` of a controller on Euler
+    /// angles: [`SingularAttitude`](Self::SingularAttitude) if the measured
+    /// pitch is singular, [`NonFinite`](Self::NonFinite) otherwise.
+    pub fn at(x: &RigidState) -> Self {
+        let r = x.attitude.to_rotation_matrix();
+        let m = r.matrix();
+        let cth = sqrt(m[(2, 1)] * m[(2, 1)] + m[(2, 2)] * m[(2, 2)]);
+        // NaN compares false: a non-finite attitude is `NonFinite`.
+        if cth < SINGULAR_COS {
+            Self::SingularAttitude
+        } else {
+            Self::NonFinite
+        }
+    }
+}
+
+/// How a command came about: the one command status every controller
+/// reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Status {
+    /// The control law as designed, no limit active.
+    #[default]
+    Nominal,
+    /// The law, with the named limits clamping it.
+    Limited(Limited),
+    /// The law could not be evaluated; the command is a safe one (finite
+    /// thrust inside the limits, a damping or zero torque).
+    Fallback {
+        /// Why.
+        reason: Fallback,
+        /// Which limits the safe command itself ran into.
+        limited: Limited,
+    },
+}
+
+impl Status {
+    /// [`Nominal`](Self::Nominal) if no limit was active, else
+    /// [`Limited`](Self::Limited).
+    #[inline]
+    pub const fn from_limits(limited: Limited) -> Self {
+        if limited.any() {
+            Self::Limited(limited)
+        } else {
+            Self::Nominal
+        }
+    }
+
+    /// Which limits were active (in a fallback too).
+    #[inline]
+    pub const fn limited(&self) -> Limited {
+        match *self {
+            Self::Nominal => Limited {
+                thrust: false,
+                tilt: false,
+            },
+            Self::Limited(l) | Self::Fallback { limited: l, .. } => l,
+        }
+    }
+
+    /// The reason of a fallback, `None` when the law ran.
+    #[inline]
+    pub const fn fallback(&self) -> Option<Fallback> {
+        match *self {
+            Self::Fallback { reason, .. } => Some(reason),
+            _ => None,
+        }
+    }
+}
+
 /// The output of one controller step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Command {
     /// The wrench to apply.
     pub wrench: Wrench,
-    /// Which limits were active.
-    pub limited: Limited,
+    /// Nominal, limited (which limits) or fallback (why).
+    pub status: Status,
+}
+
+impl Command {
+    /// Which limits were active (shorthand for `status.limited()`).
+    #[inline]
+    pub const fn limited(&self) -> Limited {
+        self.status.limited()
+    }
 }
 
 /// A flight controller for the four-input quadrotor.
 ///
 /// `control` takes `&mut self` (integrators, filters) and fixed-size values,
-/// and allocates nothing.
+/// and allocates nothing. Its command is finite for every finite state and
+/// reference; when the law cannot give one it says so in
+/// [`Command::status`] ([`Status::Fallback`]).
+///
+/// Continuous-time rule: a flight loop that evaluates the control at every
+/// integrator stage passes the control period as `dt` at the first stage of
+/// a step and `dt = 0` at the others. A call with `dt = 0` leaves the
+/// controller's memory (integrators, filters, previous samples) as it was.
 pub trait FlightController {
     /// A short name for tables ("flatness", "pid", "se3", "backstepping").
     fn name(&self) -> &'static str;

@@ -1,13 +1,29 @@
-//! Controllers built on the successive-loops chain, and the interface that
-//! every four-input flight controller implements.
+//! Controllers built on the successive-loops chain, the interface that
+//! every four-input flight controller implements, and the registry that
+//! lists them (see [`registry`] for how to add one).
 
-pub mod backstepping;
 pub mod baseline;
-pub mod flatness;
 pub mod flight;
 pub mod paper;
-pub mod pid;
-pub mod se3;
+pub mod registry;
+pub mod settings;
 
-pub use flight::{Command, FlatReference, FlightController, Limited, RigidState, Wrench};
+use crate::params::{DragModel, Vehicle};
+use settings::SettingsError;
+
+pub use flight::{
+    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
+};
 pub use paper::{PaperController, PaperReference};
+pub use settings::FlightLimits;
+
+registry::controllers! {
+    /// Successive loops on the four-input quadrotor ([`flatness::FlatnessController`]).
+    flatness => Flatness(FlatnessController, FlatnessSettings),
+    /// PX4-style cascaded PID ([`pid::PidController`]).
+    pid => Pid(PidController, PidSettings),
+    /// Lee–Leok–McClamroch geometric control on SE(3) ([`se3::Se3Controller`]).
+    se3 => Se3(Se3Controller, Se3Settings),
+    /// Recursive backstepping ([`backstepping::BacksteppingController`]).
+    backstepping => Backstepping(BacksteppingController, BacksteppingSettings),
+}

@@ -36,22 +36,36 @@
 //!
 //! | vehicle | K_pp | K_vp | K_vi | K_vd | K_att | K_ωp | K_ωi | K_ωd |
 //! |---|---|---|---|---|---|---|---|---|
-//! | paper 40 kg ([`PidSettings::paper`]) | 1.5 | 3, 3, 4 | 1, 1, 2 | 0.2, 0.2, 0 | 8, 8, 4 | 30, 30, 15 | 5, 5, 3 | 0.3, 0.3, 0 |
-//! | Crazyflie ([`PidSettings::crazyflie`]) | 2 | 4, 4, 5 | 2, 2, 3 | 0.2, 0.2, 0 | 10, 10, 5 | 50, 50, 25 | 10, 10, 5 | 0.5, 0.5, 0 |
+//! | paper 40 kg ([`Preset::Paper`]) | 1.5 | 3, 3, 4 | 1, 1, 2 | 0.2, 0.2, 0 | 8, 8, 4 | 30, 30, 15 | 5, 5, 3 | 0.3, 0.3, 0 |
+//! | Crazyflie ([`Preset::Crazyflie`]) | 2 | 4, 4, 5 | 2, 2, 3 | 0.2, 0.2, 0 | 10, 10, 5 | 50, 50, 25 | 10, 10, 5 | 0.5, 0.5, 0 |
 //!
 //! Units: K_pp 1/s, K_vp 1/s, K_vi 1/s², K_vd –, K_att 1/s, K_ωp 1/s,
 //! K_ωi 1/s², K_ωd –. The ratios follow PX4's defaults (position ≈ ½
 //! velocity bandwidth, attitude ≈ ¼ rate bandwidth); the velocity limits
 //! are PX4's `MPC_XY_VEL_MAX` = 12 m/s and 3 m/s vertically; `rate_max`
 //! is PX4's 220°/s (roll, pitch) and 200°/s (yaw) on the paper vehicle and
-//! 600/300°/s on the Crazyflie.
+//! 600/300°/s on the Crazyflie. [`PidSettings::for_vehicle`] picks the row
+//! of the preset nearest to the vehicle ([`Preset::nearest`]).
+//!
+//! Continuous-time rule: a call with `dt = 0` (the inner stages of a
+//! continuous-time flight) integrates nothing and keeps the previous sample
+//! of the derivative filters and the anti-windup flag, so the memory
+//! advances once per control period.
+//!
+//! A non-finite state or reference gives the clamped thrust with zero torque,
+//! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite),
+//! and clears the memory so that one bad sample does not poison the
+//! integrators.
 
-use super::baseline::{
-    attitude_from_thrust, check3, non_negative, positive, vehicle_ok, FlightLimits, SettingsError,
-};
+use super::baseline::{attitude_from_thrust, command, finite_request};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::registry::Controller;
+use super::settings::{
+    each3, field3, inherent_settings, non_negative, positive, vehicle_ok, FlightLimits,
+    SettingsError,
+};
 use crate::math::{exp, sqrt};
-use crate::params::Vehicle;
+use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Gains and limits of [`PidController`] (units in the module doc).
@@ -87,20 +101,30 @@ pub struct PidSettings {
     pub rate_i_max: f64,
     /// Cut-off of the derivative low-pass filters \[Hz\], > 0.
     pub d_cutoff_hz: f64,
-    /// Thrust and tilt limits.
+    /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
 
 impl Default for PidSettings {
+    /// The gains for the paper's vehicle.
     fn default() -> Self {
-        Self::paper()
+        Self::for_vehicle(&Vehicle::paper())
     }
 }
 
+inherent_settings!(PidSettings);
+
 impl PidSettings {
-    /// Gains for the paper's 40 kg vehicle (table in the module doc).
-    pub fn paper() -> Self {
-        Self {
+    /// The gains of the module doc's table for the preset nearest to
+    /// `vehicle` ([`Preset::nearest`]).
+    pub fn for_vehicle(vehicle: &Vehicle) -> Self {
+        match Preset::nearest(vehicle) {
+            Preset::Paper => Self::PAPER,
+            Preset::Crazyflie => Self::CRAZYFLIE,
+        }
+    }
+
+    const PAPER: Self = Self {
             pos_p: [1.5; 3],
             vel_p: [3.0, 3.0, 4.0],
             vel_i: [1.0, 1.0, 2.0],
@@ -115,13 +139,10 @@ impl PidSettings {
             rate_d: [0.3, 0.3, 0.0],
             rate_i_max: 5.0,
             d_cutoff_hz: 30.0,
-            limits: FlightLimits::default(),
-        }
-    }
+            limits: FlightLimits::DEFAULT,
+    };
 
-    /// Gains for a Crazyflie-class vehicle (table in the module doc).
-    pub fn crazyflie() -> Self {
-        Self {
+    const CRAZYFLIE: Self = Self {
             pos_p: [2.0; 3],
             vel_p: [4.0, 4.0, 5.0],
             vel_i: [2.0, 2.0, 3.0],
@@ -136,48 +157,23 @@ impl PidSettings {
             rate_d: [0.5, 0.5, 0.0],
             rate_i_max: 20.0,
             d_cutoff_hz: 50.0,
-            limits: FlightLimits::default(),
-        }
-    }
+            limits: FlightLimits::DEFAULT,
+    };
 
     /// Checks every gain and bound (ranges on the fields) and the limits.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        check3(["pos_p[0]", "pos_p[1]", "pos_p[2]"], self.pos_p, positive)?;
-        check3(["vel_p[0]", "vel_p[1]", "vel_p[2]"], self.vel_p, positive)?;
-        check3(
-            ["vel_i[0]", "vel_i[1]", "vel_i[2]"],
-            self.vel_i,
-            non_negative,
-        )?;
-        check3(
-            ["vel_d[0]", "vel_d[1]", "vel_d[2]"],
-            self.vel_d,
-            non_negative,
-        )?;
+        each3(field3!(pos_p), self.pos_p, positive)?;
+        each3(field3!(vel_p), self.vel_p, positive)?;
+        each3(field3!(vel_i), self.vel_i, non_negative)?;
+        each3(field3!(vel_d), self.vel_d, non_negative)?;
         non_negative("vel_i_max", self.vel_i_max)?;
         positive("vel_max_xy", self.vel_max_xy)?;
         positive("vel_max_z", self.vel_max_z)?;
-        check3(["att_p[0]", "att_p[1]", "att_p[2]"], self.att_p, positive)?;
-        check3(
-            ["rate_max[0]", "rate_max[1]", "rate_max[2]"],
-            self.rate_max,
-            positive,
-        )?;
-        check3(
-            ["rate_p[0]", "rate_p[1]", "rate_p[2]"],
-            self.rate_p,
-            positive,
-        )?;
-        check3(
-            ["rate_i[0]", "rate_i[1]", "rate_i[2]"],
-            self.rate_i,
-            non_negative,
-        )?;
-        check3(
-            ["rate_d[0]", "rate_d[1]", "rate_d[2]"],
-            self.rate_d,
-            non_negative,
-        )?;
+        each3(field3!(att_p), self.att_p, positive)?;
+        each3(field3!(rate_max), self.rate_max, positive)?;
+        each3(field3!(rate_p), self.rate_p, positive)?;
+        each3(field3!(rate_i), self.rate_i, non_negative)?;
+        each3(field3!(rate_d), self.rate_d, non_negative)?;
         non_negative("rate_i_max", self.rate_i_max)?;
         positive("d_cutoff_hz", self.d_cutoff_hz)?;
         self.limits.validate()
@@ -232,9 +228,28 @@ fn clamp_abs(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     v.map(|c| c.clamp(-max, max))
 }
 
+impl Controller for PidController {
+    const NAME: &'static str = "pid";
+    type Settings = PidSettings;
+
+    /// The loops know the hover thrust and the inertia but no drag, so
+    /// `drag` is not used.
+    fn from_settings(
+        vehicle: Vehicle,
+        _drag: DragModel,
+        settings: PidSettings,
+    ) -> Result<Self, SettingsError> {
+        Self::new(vehicle, settings)
+    }
+
+    fn settings(&self) -> &PidSettings {
+        &self.s
+    }
+}
+
 impl FlightController for PidController {
     fn name(&self) -> &'static str {
-        "pid"
+        Self::NAME
     }
 
     fn reset(&mut self) {
@@ -247,17 +262,19 @@ impl FlightController for PidController {
         let p = &r.position.d;
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
 
-        // Derivative estimates (zero on the first step).
-        let alpha = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
-        if let Some((v_prev, w_prev)) = self.mem.prev {
-            if dt > 0.0 {
+        // Derivative estimates (zero on the first step); a call with dt = 0
+        // keeps the previous sample.
+        let advance = dt > 0.0;
+        if advance {
+            let alpha = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+            if let Some((v_prev, w_prev)) = self.mem.prev {
                 let acc = (x.velocity - v_prev) / dt;
                 let wd = (x.omega - w_prev) / dt;
                 self.mem.acc_filt += (acc - self.mem.acc_filt) * alpha;
                 self.mem.omega_dot_filt += (wd - self.mem.omega_dot_filt) * alpha;
             }
+            self.mem.prev = Some((x.velocity, x.omega));
         }
-        self.mem.prev = Some((x.velocity, x.omega));
 
         // Position P with velocity feed-forward, speed-limited.
         let mut v_sp = p[1] + Vector3::from(s.pos_p).component_mul(&(p[0] - x.position));
@@ -280,14 +297,16 @@ impl FlightController for PidController {
             + Vector3::from(s.vel_d).component_mul(&(p[2] - self.mem.acc_filt));
 
         // Thrust vector → thrust and attitude setpoint.
-        let (a, mut limited) = s
-            .limits
-            .limit_thrust_accel(a_sp + Vector3::new(0.0, 0.0, g), g);
+        let a_req = a_sp + Vector3::new(0.0, 0.0, g);
+        let request_finite = finite_request(&a_req, r.yaw[0]);
+        let (a, mut limited) = s.limits.limit_thrust_accel(a_req, g);
         let an = a.norm();
         let thrust = s.limits.clamp_thrust(m * an, m, g, &mut limited);
         let rd = attitude_from_thrust(&(a / an), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
-        self.mem.limited = limited.thrust || limited.tilt;
+        if advance {
+            self.mem.limited = limited.any();
+        }
 
         // Attitude P on the quaternion error, yaw-rate feed-forward.
         let qe = x.attitude.inverse() * qd;
@@ -306,9 +325,10 @@ impl FlightController for PidController {
         let alpha_cmd = Vector3::from(s.rate_p).component_mul(&e_w) + self.mem.rate_int
             - Vector3::from(s.rate_d).component_mul(&self.mem.omega_dot_filt);
         let torque = self.j * alpha_cmd;
-        Command {
-            wrench: Wrench { thrust, torque },
-            limited,
+        let cmd = command(Wrench { thrust, torque }, limited, request_finite);
+        if cmd.status.fallback().is_some() {
+            self.mem = PidMemory::default();
         }
+        cmd
     }
 }

@@ -30,18 +30,27 @@
 //!
 //! | vehicle | k_p (x, y, z) | k_v (x, y, z) | k_R | k_Ω | source |
 //! |---|---|---|---|---|---|
-//! | Crazyflie ([`Se3Settings::crazyflie`]) | 6.5, 6.5, 15 | 4, 4, 9 | 544 | 46.64 | RotorPy's Crazyflie defaults |
-//! | paper 40 kg ([`Se3Settings::paper`]) | 4, 4, 6 | 4, 4, 5 | 100 | 20 | chosen here: attitude ω_n = 10 rad/s, ζ = 1, keeping torques inside a thrust-to-weight-2 vehicle's authority |
+//! | Crazyflie ([`Preset::Crazyflie`]) | 6.5, 6.5, 15 | 4, 4, 9 | 544 | 46.64 | RotorPy's Crazyflie defaults |
+//! | paper 40 kg ([`Preset::Paper`]) | 4, 4, 6 | 4, 4, 5 | 100 | 20 | chosen here: attitude ω_n = 10 rad/s, ζ = 1, keeping torques inside a thrust-to-weight-2 vehicle's authority |
 //!
-//! Drag compensation uses the model named in the settings (`None` turns it
-//! off, as in Lee et al.).
+//! [`Se3Settings::for_vehicle`] picks the row of the preset nearest to the
+//! vehicle ([`Preset::nearest`]). The drag model is the controller's model
+//! of the vehicle, given to [`Se3Controller::new`] with it;
+//! [`Se3Settings::compensate_drag`] `= false` turns the compensation off, as
+//! in Lee et al.
+//!
+//! A non-finite state or reference gives the clamped thrust with zero torque,
+//! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
 use super::baseline::{
-    attitude_feed_forward, attitude_from_thrust, check3, drag_accel, positive, rotation, vee,
-    vehicle_ok, FlightLimits, SettingsError,
+    attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation, vee,
 };
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
-use crate::params::{DragModel, Vehicle};
+use super::registry::Controller;
+use super::settings::{
+    each3, field3, inherent_settings, positive, vehicle_ok, FlightLimits, SettingsError,
+};
+use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
 /// Gains and limits of [`Se3Controller`].
@@ -57,49 +66,53 @@ pub struct Se3Settings {
     pub kr: [f64; 3],
     /// Rate gain k_Ω per body axis \[1/s\], > 0.
     pub kw: [f64; 3],
-    /// Nominal drag compensated in the position loop (`None`: none).
-    pub drag: Option<DragModel>,
-    /// Thrust and tilt limits.
+    /// Whether the position loop compensates the nominal drag of the
+    /// controller's model \[–\]. Default true.
+    pub compensate_drag: bool,
+    /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
 
 impl Default for Se3Settings {
+    /// The gains for the paper's vehicle.
     fn default() -> Self {
-        Self::paper()
+        Self::for_vehicle(&Vehicle::paper())
     }
 }
 
-impl Se3Settings {
-    /// Gains for the paper's 40 kg vehicle (table in the module doc).
-    pub fn paper() -> Self {
-        Self {
-            kp: [4.0, 4.0, 6.0],
-            kv: [4.0, 4.0, 5.0],
-            kr: [100.0; 3],
-            kw: [20.0; 3],
-            drag: Some(DragModel::Position),
-            limits: FlightLimits::default(),
-        }
-    }
+inherent_settings!(Se3Settings);
 
-    /// RotorPy's gains for the Crazyflie (table in the module doc).
-    pub fn crazyflie() -> Self {
-        Self {
-            kp: [6.5, 6.5, 15.0],
-            kv: [4.0, 4.0, 9.0],
-            kr: [544.0; 3],
-            kw: [46.64; 3],
-            drag: Some(DragModel::Velocity),
-            limits: FlightLimits::default(),
+impl Se3Settings {
+    /// The gains of the module doc's table for the preset nearest to
+    /// `vehicle` ([`Preset::nearest`]).
+    pub fn for_vehicle(vehicle: &Vehicle) -> Self {
+        match Preset::nearest(vehicle) {
+            Preset::Paper => Self {
+                kp: [4.0, 4.0, 6.0],
+                kv: [4.0, 4.0, 5.0],
+                kr: [100.0; 3],
+                kw: [20.0; 3],
+                compensate_drag: true,
+                limits: FlightLimits::DEFAULT,
+            },
+            // RotorPy's Crazyflie gains.
+            Preset::Crazyflie => Self {
+                kp: [6.5, 6.5, 15.0],
+                kv: [4.0, 4.0, 9.0],
+                kr: [544.0; 3],
+                kw: [46.64; 3],
+                compensate_drag: true,
+                limits: FlightLimits::DEFAULT,
+            },
         }
     }
 
     /// Checks every gain (finite, > 0) and the limits.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        check3(["kp[0]", "kp[1]", "kp[2]"], self.kp, positive)?;
-        check3(["kv[0]", "kv[1]", "kv[2]"], self.kv, positive)?;
-        check3(["kr[0]", "kr[1]", "kr[2]"], self.kr, positive)?;
-        check3(["kw[0]", "kw[1]", "kw[2]"], self.kw, positive)?;
+        each3(field3!(kp), self.kp, positive)?;
+        each3(field3!(kv), self.kv, positive)?;
+        each3(field3!(kr), self.kr, positive)?;
+        each3(field3!(kw), self.kw, positive)?;
         self.limits.validate()
     }
 }
@@ -108,17 +121,24 @@ impl Se3Settings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Se3Controller {
     vehicle: Vehicle,
+    /// The drag compensated: the model's, or none.
+    drag: Option<DragModel>,
     s: Se3Settings,
     j: Matrix3<f64>,
 }
 
 impl Se3Controller {
-    /// A controller with the nominal model `vehicle` and `settings`.
-    pub fn new(vehicle: Vehicle, settings: Se3Settings) -> Result<Self, SettingsError> {
+    /// A controller whose model is `vehicle` with drag model `drag`.
+    pub fn new(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: Se3Settings,
+    ) -> Result<Self, SettingsError> {
         settings.validate()?;
         vehicle_ok(&vehicle)?;
         Ok(Self {
             vehicle,
+            drag: settings.compensate_drag.then_some(drag),
             s: settings,
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
         })
@@ -130,9 +150,26 @@ impl Se3Controller {
     }
 }
 
+impl Controller for Se3Controller {
+    const NAME: &'static str = "se3";
+    type Settings = Se3Settings;
+
+    fn from_settings(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: Se3Settings,
+    ) -> Result<Self, SettingsError> {
+        Self::new(vehicle, drag, settings)
+    }
+
+    fn settings(&self) -> &Se3Settings {
+        &self.s
+    }
+}
+
 impl FlightController for Se3Controller {
     fn name(&self) -> &'static str {
-        "se3"
+        Self::NAME
     }
 
     fn reset(&mut self) {}
@@ -147,9 +184,10 @@ impl FlightController for Se3Controller {
         let kv = Vector3::from(self.s.kv);
         let mut a =
             -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
-        if let Some(model) = self.s.drag {
-            a -= drag_accel(v, model, &x.position, &x.velocity);
+        if let Some(model) = self.drag {
+            a -= v.drag_acceleration(model, &x.position, &x.velocity);
         }
+        let request_finite = finite_request(&a, r.yaw[0]);
         let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
         let rot = rotation(x);
         let thrust =
@@ -159,7 +197,7 @@ impl FlightController for Se3Controller {
 
         let b3c = a / a.norm();
         let rc = attitude_from_thrust(&b3c, r.yaw[0]);
-        let ff = attitude_feed_forward(r, v, self.s.drag);
+        let ff = attitude_feed_forward(r, v, self.drag);
         let e_r = vee(&(rc.transpose() * rot - rot.transpose() * rc)) * 0.5;
         let rtrc = rot.transpose() * rc;
         let w_d = rtrc * ff.omega;
@@ -171,9 +209,6 @@ impl FlightController for Se3Controller {
         let torque = self.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
             + x.omega.cross(&jw)
             - self.j * (x.omega.cross(&w_d) - wd_dot);
-        Command {
-            wrench: Wrench { thrust, torque },
-            limited,
-        }
+        command(Wrench { thrust, torque }, limited, request_finite)
     }
 }

@@ -93,13 +93,15 @@
 //! let x = flat_state(&vehicle, DragModel::Position, &r); // on the reference
 //! let cmd = ctl.control(0.0, 1e-3, &x, &r);
 //! assert!(ctl.last().e_position.norm() < 1e-12);
-//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited.tilt);
+//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited().tilt);
 //! ```
 
 use crate::chain::{SecondOrder, SetpointJet, SuccessiveLoops};
 use crate::control::flight::{
-    Command, FlatReference, FlightController, Limited, RigidState, Wrench,
+    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
+use crate::control::registry::Controller;
+use crate::control::settings::vehicle_ok;
 use crate::math::{asin, atan2, sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::{rotation_trig, w_inv_trig, w_trig, EulerTrig, SINGULAR_COS};
@@ -571,9 +573,7 @@ impl FlatnessController {
         drag: DragModel,
         settings: FlatnessSettings,
     ) -> Result<Self, SettingsError> {
-        vehicle.check().map_err(|(field, value)| {
-            SettingsError::new(field, value, "vehicle: finite, > 0 (drag >= 0)")
-        })?;
+        vehicle_ok(&vehicle)?;
         settings.validate()?;
         let v3 = Vector3::from;
         // Gains were validated above, so the chains cannot refuse them.
@@ -581,6 +581,8 @@ impl FlatnessController {
             .map_err(|_| SettingsError::new("k_position", f64::NAN, "finite and > 0"))?;
         let attitude_loops = SuccessiveLoops::new(v3(settings.k_attitude), v3(settings.k_rate))
             .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
+        let weight = vehicle.mass * vehicle.gravity;
+        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(weight);
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -589,10 +591,10 @@ impl FlatnessController {
             attitude_loops,
             settings,
             limits: InversionLimits {
-                tilt_max: settings.tilt_max,
-                thrust_min: settings.thrust_min,
-                thrust_max: settings.thrust_max,
-                floor: 1e-9 * vehicle.mass * vehicle.gravity,
+                tilt_max: settings.limits.tilt_max,
+                thrust_min,
+                thrust_max,
+                floor: 1e-9 * weight,
             },
             last: FlatnessOutput::default(),
         })
@@ -772,7 +774,7 @@ impl FlatnessController {
 
 impl FlightController for FlatnessController {
     fn name(&self) -> &'static str {
-        "flatness"
+        <Self as Controller>::NAME
     }
 
     fn reset(&mut self) {
@@ -781,9 +783,26 @@ impl FlightController for FlatnessController {
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.last = self.evaluate(x, r);
+        let limited = self.last.limited;
+        // A non-finite position, velocity or reference position surfaces as
+        // a degenerate, thrust-limited thrust vector: only then are the
+        // inputs checked.
+        let status = if self.last.singular {
+            Status::Fallback {
+                reason: Fallback::at(x),
+                limited,
+            }
+        } else if limited.thrust && !(x.is_finite() && r.is_finite()) {
+            Status::Fallback {
+                reason: Fallback::NonFinite,
+                limited,
+            }
+        } else {
+            Status::from_limits(limited)
+        };
         Command {
             wrench: self.last.wrench,
-            limited: self.last.limited,
+            status,
         }
     }
 }
@@ -1123,34 +1142,6 @@ mod tests {
         assert!(cmd.wrench.thrust.is_finite());
         assert!(cmd.wrench.torque.iter().all(|v| v.is_finite()));
         assert!(cmd.wrench.torque.dot(&x.omega) < 0.0);
-    }
-
-    #[test]
-    fn settings_are_validated() {
-        let ok = FlatnessSettings::default();
-        assert!(ok.validate().is_ok());
-        let bad = [
-            FlatnessSettings {
-                k_rate: [1.0, 0.0, 1.0],
-                ..ok
-            },
-            FlatnessSettings {
-                tilt_max: FRAC_PI_2,
-                ..ok
-            },
-            FlatnessSettings {
-                thrust_min: -1.0,
-                ..ok
-            },
-            FlatnessSettings {
-                thrust_max: ok.thrust_min,
-                ..ok
-            },
-        ];
-        let fields = ["k_rate[1]", "tilt_max", "thrust_min", "thrust_max"];
-        for (s, f) in bad.iter().zip(fields) {
-            assert_eq!(s.validate().unwrap_err().field, f);
-        }
     }
 
     #[test]

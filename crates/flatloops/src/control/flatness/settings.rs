@@ -1,7 +1,12 @@
-//! Settings of the realizable successive-loops controller.
+//! Settings of the realizable successive-loops controller, and its entry in
+//! the controller registry.
 
-use crate::params::Vehicle;
-use core::f64::consts::FRAC_PI_2;
+use super::FlatnessController;
+use crate::control::registry::Controller;
+use crate::control::settings::{each3, field3, inherent_settings, positive, FlightLimits};
+use crate::params::{DragModel, Vehicle};
+
+pub use crate::control::settings::SettingsError;
 
 /// Where the attitude chain's η̇_d, η̈_d come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -29,81 +34,36 @@ pub struct FlatnessSettings {
     pub k_attitude: [f64; 3],
     /// K₂ of the rotational chain (Euler-angle rates) \[1/s\], each > 0.
     pub k_rate: [f64; 3],
-    /// Largest tilt of the body z axis from vertical \[rad\], in (0, π/2).
-    pub tilt_max: f64,
-    /// Least collective thrust \[N\], ≥ 0.
-    pub thrust_min: f64,
-    /// Most collective thrust \[N\], > `thrust_min`.
-    pub thrust_max: f64,
     /// How η̇_d and η̈_d are obtained.
     pub derivatives: DerivativeMode,
+    /// Largest tilt of the body z axis from vertical \[rad\] and the thrust
+    /// bounds as multiples of the controller's nominal weight m·g \[–\].
+    pub limits: FlightLimits,
 }
 
 impl FlatnessSettings {
     /// Defaults for `vehicle`: K_position = 2, K_velocity = 4, K_attitude = 10,
-    /// K_rate = 20 (all 1/s, every axis), tilt_max = 45°, thrust in
-    /// `[0.1, 2]·m·g`, exact derivatives.
-    pub fn for_vehicle(vehicle: &Vehicle) -> Self {
-        let w = vehicle.mass * vehicle.gravity;
+    /// K_rate = 20 (all 1/s, every axis), exact derivatives, tilt_max = 45°,
+    /// thrust in `[0.1, 2]·m·g` ([`FlightLimits::DEFAULT`]). Being relative
+    /// to the weight, they are the same for every vehicle.
+    pub fn for_vehicle(_vehicle: &Vehicle) -> Self {
         Self {
             k_position: [2.0; 3],
             k_velocity: [4.0; 3],
             k_attitude: [10.0; 3],
             k_rate: [20.0; 3],
-            tilt_max: core::f64::consts::FRAC_PI_4,
-            thrust_min: 0.1 * w,
-            thrust_max: 2.0 * w,
             derivatives: DerivativeMode::Exact,
+            limits: FlightLimits::DEFAULT,
         }
     }
 
     /// Checks every field against its allowed range.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        const GAIN: &str = "finite and > 0";
-        let names: [(&[f64; 3], [&'static str; 3]); 4] = [
-            (
-                &self.k_position,
-                ["k_position[0]", "k_position[1]", "k_position[2]"],
-            ),
-            (
-                &self.k_velocity,
-                ["k_velocity[0]", "k_velocity[1]", "k_velocity[2]"],
-            ),
-            (
-                &self.k_attitude,
-                ["k_attitude[0]", "k_attitude[1]", "k_attitude[2]"],
-            ),
-            (&self.k_rate, ["k_rate[0]", "k_rate[1]", "k_rate[2]"]),
-        ];
-        for (k, n) in names {
-            for i in 0..3 {
-                if !(k[i].is_finite() && k[i] > 0.0) {
-                    return Err(SettingsError::new(n[i], k[i], GAIN));
-                }
-            }
-        }
-        if !(self.tilt_max > 0.0 && self.tilt_max < FRAC_PI_2) {
-            return Err(SettingsError::new(
-                "tilt_max",
-                self.tilt_max,
-                "in (0, pi/2) rad",
-            ));
-        }
-        if !(self.thrust_min.is_finite() && self.thrust_min >= 0.0) {
-            return Err(SettingsError::new(
-                "thrust_min",
-                self.thrust_min,
-                "finite and >= 0",
-            ));
-        }
-        if !(self.thrust_max.is_finite() && self.thrust_max > self.thrust_min) {
-            return Err(SettingsError::new(
-                "thrust_max",
-                self.thrust_max,
-                "finite and > thrust_min",
-            ));
-        }
-        Ok(())
+        each3(field3!(k_position), self.k_position, positive)?;
+        each3(field3!(k_velocity), self.k_velocity, positive)?;
+        each3(field3!(k_attitude), self.k_attitude, positive)?;
+        each3(field3!(k_rate), self.k_rate, positive)?;
+        self.limits.validate()
     }
 }
 
@@ -113,24 +73,61 @@ impl Default for FlatnessSettings {
     }
 }
 
-/// A setting (or vehicle parameter) outside its allowed range.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("`{field}` = {value} is out of range (allowed: {allowed})")]
-pub struct SettingsError {
-    /// The field's name.
-    pub field: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The allowed range, in words.
-    pub allowed: &'static str,
+inherent_settings!(FlatnessSettings);
+
+impl Controller for FlatnessController {
+    const NAME: &'static str = "flatness";
+    type Settings = FlatnessSettings;
+
+    fn from_settings(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: FlatnessSettings,
+    ) -> Result<Self, SettingsError> {
+        Self::new(vehicle, drag, settings)
+    }
+
+    fn settings(&self) -> &FlatnessSettings {
+        self.settings()
+    }
 }
 
-impl SettingsError {
-    pub(crate) const fn new(field: &'static str, value: f64, allowed: &'static str) -> Self {
-        Self {
-            field,
-            value,
-            allowed,
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::FRAC_PI_2;
+
+    #[test]
+    fn settings_are_validated() {
+        let ok = FlatnessSettings::default();
+        assert!(ok.validate().is_ok());
+        let limits = |l: FlightLimits| FlatnessSettings { limits: l, ..ok };
+        let bad = [
+            FlatnessSettings {
+                k_rate: [1.0, 0.0, 1.0],
+                ..ok
+            },
+            limits(FlightLimits {
+                tilt_max: FRAC_PI_2,
+                ..ok.limits
+            }),
+            limits(FlightLimits {
+                thrust_min_ratio: -1.0,
+                ..ok.limits
+            }),
+            limits(FlightLimits {
+                thrust_max_ratio: 1.0,
+                ..ok.limits
+            }),
+        ];
+        let fields = [
+            "k_rate[1]",
+            "limits.tilt_max",
+            "limits.thrust_min_ratio",
+            "limits.thrust_max_ratio",
+        ];
+        for (s, f) in bad.iter().zip(fields) {
+            assert_eq!(s.validate().unwrap_err().field, f);
         }
     }
 }

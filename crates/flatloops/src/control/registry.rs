@@ -1,0 +1,320 @@
+//! The controller registry: every four-input flight controller, listed
+//! once, so that every flight, comparison, sweep, file format and the
+//! conformance test can run any of them.
+//!
+//! A controller is one file in `control/` plus one line in the
+//! `controllers!` list of `control/mod.rs`. From that list come, without
+//! allocation and with static dispatch:
+//!
+//! * [`ControllerSettings`](super::ControllerSettings): one variant per
+//!   controller holding its settings; with the `serde` feature it is
+//!   externally tagged by the controller's name (`{"pid": {…}}`);
+//! * [`ControllerTable`](super::ControllerTable): one optional settings
+//!   table per controller, the form a file holds
+//!   (`[controllers.flatness] k_position = [2.0, 2.0, 2.0]`);
+//! * [`AnyController`](super::AnyController): one variant per controller,
+//!   implementing [`FlightController`] by a `match`;
+//! * [`CONTROLLER_NAMES`](super::CONTROLLER_NAMES),
+//!   [`ControllerSettings::for_vehicle`](super::ControllerSettings::for_vehicle)
+//!   (defaults by name for a vehicle),
+//!   [`ControllerSettings::all_for_vehicle`](super::ControllerSettings::all_for_vehicle)
+//!   (every controller's defaults, in table order) and
+//!   [`ControllerSettings::build`](super::ControllerSettings::build).
+//!
+//! The name of a controller is its module's name; it is its serde tag, its
+//! key in a [`ControllerTable`](super::ControllerTable), and its
+//! [`Controller::NAME`] (checked when the crate compiles).
+//!
+//! # How to add a controller
+//!
+//! 1. Write `control/hover.rs`: a settings struct (serde behind the
+//!    `serde` feature, `deny_unknown_fields`, `default`, a unit on every
+//!    field) implementing [`Settings`], and the controller implementing
+//!    [`FlightController`] and [`Controller`]:
+//!
+//! ```
+//! use flatloops::control::registry::Controller;
+//! use flatloops::control::settings::{
+//!     each3, positive, vehicle_ok, FlightLimits, Settings, SettingsError,
+//! };
+//! use flatloops::control::{Command, FlatReference, FlightController, RigidState, Status, Wrench};
+//! use flatloops::{DragModel, Vehicle};
+//! use nalgebra::Vector3;
+//!
+//! /// Settings of [`HoverController`].
+//! #[derive(Debug, Clone, Copy, PartialEq)]
+//! #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+//! #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+//! pub struct HoverSettings {
+//!     /// Rate damping gain per body axis \[1/s\], > 0.
+//!     pub k_rate: [f64; 3],
+//!     /// Thrust (multiples of m·g) and tilt (rad) limits.
+//!     pub limits: FlightLimits,
+//! }
+//!
+//! impl Default for HoverSettings {
+//!     fn default() -> Self {
+//!         Self::for_vehicle(&Vehicle::paper())
+//!     }
+//! }
+//!
+//! impl Settings for HoverSettings {
+//!     fn for_vehicle(_: &Vehicle) -> Self {
+//!         Self { k_rate: [5.0; 3], limits: FlightLimits::DEFAULT }
+//!     }
+//!     fn validate(&self) -> Result<(), SettingsError> {
+//!         each3(["k_rate[0]", "k_rate[1]", "k_rate[2]"], self.k_rate, positive)?;
+//!         self.limits.validate()
+//!     }
+//! }
+//!
+//! /// Holds the weight and damps the body rates.
+//! #[derive(Debug, Clone, Copy, PartialEq)]
+//! pub struct HoverController {
+//!     vehicle: Vehicle,
+//!     s: HoverSettings,
+//! }
+//!
+//! impl Controller for HoverController {
+//!     const NAME: &'static str = "hover"; // the module's name
+//!     type Settings = HoverSettings;
+//!     fn from_settings(
+//!         vehicle: Vehicle,
+//!         _drag: DragModel,
+//!         s: HoverSettings,
+//!     ) -> Result<Self, SettingsError> {
+//!         s.validate()?;
+//!         vehicle_ok(&vehicle)?;
+//!         Ok(Self { vehicle, s })
+//!     }
+//!     fn settings(&self) -> &HoverSettings {
+//!         &self.s
+//!     }
+//! }
+//!
+//! impl FlightController for HoverController {
+//!     fn name(&self) -> &'static str {
+//!         Self::NAME
+//!     }
+//!     fn reset(&mut self) {}
+//!     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, _r: &FlatReference) -> Command {
+//!         let j = Vector3::from(self.vehicle.inertia());
+//!         let torque = -j.component_mul(&Vector3::from(self.s.k_rate).component_mul(&x.omega));
+//!         let thrust = self.vehicle.mass * self.vehicle.gravity;
+//!         Command { wrench: Wrench { thrust, torque }, status: Status::Nominal }
+//!     }
+//! }
+//!
+//! // What the registry does with it:
+//! let v = Vehicle::crazyflie();
+//! let mut c = HoverController::from_settings(v, DragModel::Velocity, HoverSettings::for_vehicle(&v))?;
+//! let bad = HoverSettings { k_rate: [1.0, -1.0, 1.0], ..Default::default() };
+//! assert_eq!(bad.validate().unwrap_err().field, "k_rate[1]");
+//! # let r = FlatReference { position: flatloops::trajectory::Jet::constant(Vector3::zeros()), yaw: [0.0; 5] };
+//! # let x = RigidState { position: Vector3::zeros(), velocity: Vector3::zeros(),
+//! #     attitude: nalgebra::UnitQuaternion::identity(), omega: Vector3::new(0.1, 0.0, 0.0) };
+//! assert!(c.control(0.0, 1e-3, &x, &r).wrench.torque[0] < 0.0);
+//! # Ok::<(), SettingsError>(())
+//! ```
+//!
+//! 2. Add its line to the list in `control/mod.rs`:
+//!
+//! ```text
+//! controllers! {
+//!     …
+//!     /// Holds the weight and damps the body rates.
+//!     hover => Hover(HoverController, HoverSettings),
+//! }
+//! ```
+//!
+//! That line declares the module, and `ControllerSettings::Hover`,
+//! `AnyController::Hover`, `ControllerTable::hover`, the name `"hover"` in
+//! [`CONTROLLER_NAMES`](super::CONTROLLER_NAMES) and the conformance test's
+//! checks follow from it.
+
+use super::flight::FlightController;
+use super::settings::{Settings, SettingsError};
+use crate::params::{DragModel, Vehicle};
+
+/// A controller in the registry: a name, a settings type, and a constructor
+/// from the nominal model and the settings.
+pub trait Controller: FlightController + Sized {
+    /// The name in files and tables: the module's name (snake case).
+    const NAME: &'static str;
+    /// Its settings.
+    type Settings: Settings;
+    /// A controller whose nominal model is `vehicle` with drag model `drag`
+    /// (a controller whose law has no drag term ignores it), after checking
+    /// `settings` and the vehicle.
+    fn from_settings(
+        vehicle: Vehicle,
+        drag: DragModel,
+        settings: Self::Settings,
+    ) -> Result<Self, SettingsError>;
+    /// The settings in use.
+    fn settings(&self) -> &Self::Settings;
+}
+
+/// `a == b`, in a constant.
+#[doc(hidden)]
+pub const fn same_name(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// Generates the registry from the list of controllers; see the module doc.
+/// Each entry is `module => Variant(ControllerType, SettingsType)`, the
+/// types named inside `module`.
+macro_rules! controllers {
+    ($( $(#[$doc:meta])* $m:ident => $v:ident($c:ident, $s:ident) ),+ $(,)?) => {
+        $( pub mod $m; )+
+
+        $(const _: () = assert!(
+            $crate::control::registry::same_name(
+                stringify!($m),
+                <$m::$c as $crate::control::registry::Controller>::NAME,
+            ),
+            concat!("the registry name of `", stringify!($c), "` must be `", stringify!($m), "`"),
+        );)+
+
+        /// The names of every controller in the registry, in table order.
+        pub const CONTROLLER_NAMES: [&str; [$(stringify!($m)),+].len()] = [$(stringify!($m)),+];
+
+        /// The settings of one controller of the registry.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "serde", serde(rename_all = "snake_case", deny_unknown_fields))]
+        pub enum ControllerSettings {
+            $( $(#[$doc])* $v($m::$s), )+
+        }
+
+        /// One controller of the registry, with static dispatch.
+        // Held by value: the core does not allocate, so no variant is boxed.
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub enum AnyController {
+            $( $(#[$doc])* $v($m::$c), )+
+        }
+
+        /// Settings a file gives, per controller (a table each, all
+        /// optional): `[controllers.<name>]`. A controller without a table
+        /// flies with its defaults for the vehicle.
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+        pub struct ControllerTable {
+            $(
+                $(#[$doc])*
+                #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+                pub $m: Option<$m::$s>,
+            )+
+        }
+
+        impl ControllerSettings {
+            /// The controller's name.
+            pub const fn name(&self) -> &'static str {
+                match self { $( Self::$v(_) => stringify!($m), )+ }
+            }
+
+            /// The defaults of controller `name` for `vehicle`; `None` if no
+            /// controller has that name.
+            pub fn for_vehicle(name: &str, vehicle: &Vehicle) -> Option<Self> {
+                use $crate::control::settings::Settings;
+                match name {
+                    $( stringify!($m) => Some(Self::$v(<$m::$s as Settings>::for_vehicle(vehicle))), )+
+                    _ => None,
+                }
+            }
+
+            /// Every controller's defaults for `vehicle`, in the order of
+            /// [`CONTROLLER_NAMES`].
+            pub fn all_for_vehicle(vehicle: &Vehicle) -> [Self; CONTROLLER_NAMES.len()] {
+                use $crate::control::settings::Settings;
+                [$( Self::$v(<$m::$s as Settings>::for_vehicle(vehicle)), )+]
+            }
+
+            /// Checks every field; the error names the field, the value and
+            /// the allowed range.
+            pub fn validate(&self) -> Result<(), SettingsError> {
+                use $crate::control::settings::Settings;
+                match self { $( Self::$v(s) => Settings::validate(s), )+ }
+            }
+
+            /// The controller with these settings, whose nominal model is
+            /// `vehicle` with drag model `drag`.
+            pub fn build(&self, vehicle: Vehicle, drag: DragModel) -> Result<AnyController, SettingsError> {
+                use $crate::control::registry::Controller;
+                Ok(match *self {
+                    $( Self::$v(s) => AnyController::$v(<$m::$c as Controller>::from_settings(vehicle, drag, s)?), )+
+                })
+            }
+        }
+
+        $(impl From<$m::$s> for ControllerSettings {
+            fn from(s: $m::$s) -> Self {
+                Self::$v(s)
+            }
+        })+
+
+        impl AnyController {
+            /// The settings in use.
+            pub fn settings(&self) -> ControllerSettings {
+                use $crate::control::registry::Controller;
+                match self { $( Self::$v(c) => ControllerSettings::$v(*Controller::settings(c)), )+ }
+            }
+        }
+
+        impl FlightController for AnyController {
+            #[inline]
+            fn name(&self) -> &'static str {
+                match self { $( Self::$v(c) => c.name(), )+ }
+            }
+            #[inline]
+            fn reset(&mut self) {
+                match self { $( Self::$v(c) => c.reset(), )+ }
+            }
+            #[inline]
+            fn control(&mut self, t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+                match self { $( Self::$v(c) => c.control(t, dt, x, r), )+ }
+            }
+        }
+
+        impl ControllerTable {
+            /// The settings of controller `name`: the table's if it has them,
+            /// else the defaults for `vehicle`; `None` if no controller has
+            /// that name.
+            pub fn get(&self, name: &str, vehicle: &Vehicle) -> Option<ControllerSettings> {
+                use $crate::control::settings::Settings;
+                match name {
+                    $( stringify!($m) => Some(ControllerSettings::$v(
+                        self.$m.unwrap_or_else(|| <$m::$s as Settings>::for_vehicle(vehicle)),
+                    )), )+
+                    _ => None,
+                }
+            }
+
+            /// Sets the table of `settings`' controller.
+            pub fn set(&mut self, settings: ControllerSettings) {
+                match settings { $( ControllerSettings::$v(s) => self.$m = Some(s), )+ }
+            }
+
+            /// Checks every table that is set.
+            pub fn validate(&self) -> Result<(), SettingsError> {
+                use $crate::control::settings::Settings;
+                $( if let Some(s) = &self.$m { Settings::validate(s)?; } )+
+                Ok(())
+            }
+        }
+    };
+}
+pub(crate) use controllers;

@@ -1,0 +1,255 @@
+//! What every controller's settings share: the one error type, the range
+//! checks that produce it, the thrust and tilt limits, and the [`Settings`]
+//! trait (defaults for a vehicle, one `validate`).
+//!
+//! Units agree across controllers: thrust limits are multiples of the
+//! nominal weight m·g, angles are in rad, rates in rad/s.
+
+use crate::params::Vehicle;
+use core::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+
+/// A setting (or a vehicle parameter) outside its allowed range.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("setting `{field}` = {value} is out of range: allowed {allowed}")]
+pub struct SettingsError {
+    /// The setting's name as in the settings struct, with the index of an
+    /// array element (`"vel_p[2]"`) and the path of a nested one
+    /// (`"limits.tilt_max"`); a vehicle parameter by its [`Vehicle`] field
+    /// (`"mass"`), with `allowed` saying it is the vehicle's.
+    pub field: &'static str,
+    /// The offending value.
+    pub value: f64,
+    /// The allowed range, in words.
+    pub allowed: &'static str,
+}
+
+impl SettingsError {
+    /// `field` = `value` is not `allowed`.
+    pub const fn new(field: &'static str, value: f64, allowed: &'static str) -> Self {
+        Self {
+            field,
+            value,
+            allowed,
+        }
+    }
+}
+
+/// `Ok` if `v` is finite and > 0, else a [`SettingsError`] naming `field`.
+pub fn positive(field: &'static str, v: f64) -> Result<(), SettingsError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SettingsError::new(field, v, "finite and > 0"))
+    }
+}
+
+/// `Ok` if `v` is finite and ≥ 0, else a [`SettingsError`] naming `field`.
+pub fn non_negative(field: &'static str, v: f64) -> Result<(), SettingsError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SettingsError::new(field, v, "finite and >= 0"))
+    }
+}
+
+/// `Ok` if `lo < v < hi` (so `v` is finite), else a [`SettingsError`]
+/// naming `field` with `allowed` as the range in words.
+pub fn open_interval(
+    field: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    allowed: &'static str,
+) -> Result<(), SettingsError> {
+    if v > lo && v < hi {
+        Ok(())
+    } else {
+        Err(SettingsError::new(field, v, allowed))
+    }
+}
+
+/// Checks each element of `v` with `check`, naming them `names[i]`.
+pub fn each3(
+    names: [&'static str; 3],
+    v: [f64; 3],
+    check: fn(&'static str, f64) -> Result<(), SettingsError>,
+) -> Result<(), SettingsError> {
+    for i in 0..3 {
+        check(names[i], v[i])?;
+    }
+    Ok(())
+}
+
+/// The names `["f[0]", "f[1]", "f[2]"]` of a three-element field `f`, as
+/// `&'static str` for [`each3`]: `field3!(vel_p)`.
+macro_rules! field3 {
+    ($f:ident) => {
+        [
+            concat!(stringify!($f), "[0]"),
+            concat!(stringify!($f), "[1]"),
+            concat!(stringify!($f), "[2]"),
+        ]
+    };
+}
+pub(crate) use field3;
+
+/// Rejects a nominal vehicle that fails [`Vehicle::check`].
+pub fn vehicle_ok(v: &Vehicle) -> Result<(), SettingsError> {
+    v.check().map_err(|(field, value)| {
+        SettingsError::new(
+            field,
+            value,
+            "vehicle parameter: finite; mass, gravity, inertia > 0; drag >= 0",
+        )
+    })
+}
+
+/// The settings of a controller in the registry: defaults for a vehicle
+/// and one check of every field.
+pub trait Settings: Copy + PartialEq + core::fmt::Debug + Default {
+    /// The documented defaults for `vehicle` (the gains of the preset
+    /// vehicle nearest to it, [`Preset::nearest`](crate::params::Preset::nearest)).
+    fn for_vehicle(vehicle: &Vehicle) -> Self;
+    /// Checks every field against its allowed range; the error names the
+    /// field, the value and the range.
+    fn validate(&self) -> Result<(), SettingsError>;
+}
+
+/// Implements [`Settings`] for settings types by their inherent
+/// `for_vehicle` and `validate`, so both can be called without the trait in
+/// scope.
+macro_rules! inherent_settings {
+    ($($t:ty),+ $(,)?) => {
+        $(impl $crate::control::settings::Settings for $t {
+            fn for_vehicle(vehicle: &$crate::params::Vehicle) -> Self {
+                <$t>::for_vehicle(vehicle)
+            }
+            fn validate(&self) -> Result<(), $crate::control::settings::SettingsError> {
+                <$t>::validate(self)
+            }
+        })+
+    };
+}
+pub(crate) use inherent_settings;
+
+/// Thrust and tilt limits of a flight controller, relative to the nominal
+/// weight m·g so one setting fits every vehicle size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct FlightLimits {
+    /// Largest tilt of the commanded thrust (body z axis) from the vertical
+    /// \[rad\], in (0, π/2). Default π/4 = 45° (PX4's `MPC_TILTMAX_AIR`).
+    pub tilt_max: f64,
+    /// Smallest collective thrust as a fraction of m·g \[–\], in (0, 1).
+    /// Default 0.1.
+    pub thrust_min_ratio: f64,
+    /// Largest collective thrust as a multiple of m·g \[–\], finite and > 1.
+    /// Default 2 (thrust-to-weight 2).
+    pub thrust_max_ratio: f64,
+}
+
+impl Default for FlightLimits {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+impl FlightLimits {
+    /// The defaults stated on the fields: 45°, `[0.1, 2]·m·g`.
+    pub const DEFAULT: Self = Self {
+        tilt_max: FRAC_PI_4,
+        thrust_min_ratio: 0.1,
+        thrust_max_ratio: 2.0,
+    };
+
+    /// Checks the ranges stated on each field (named `limits.<field>`).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        open_interval(
+            "limits.tilt_max",
+            self.tilt_max,
+            0.0,
+            FRAC_PI_2,
+            "in (0, pi/2) rad",
+        )?;
+        open_interval(
+            "limits.thrust_min_ratio",
+            self.thrust_min_ratio,
+            0.0,
+            1.0,
+            "in (0, 1) (a fraction of m g)",
+        )?;
+        open_interval(
+            "limits.thrust_max_ratio",
+            self.thrust_max_ratio,
+            1.0,
+            f64::INFINITY,
+            "finite and > 1 (a multiple of m g)",
+        )
+    }
+
+    /// The thrust bounds `[min, max]` \[N\] for the weight `weight` = m·g \[N\].
+    #[inline]
+    pub fn thrust_bounds(&self, weight: f64) -> (f64, f64) {
+        (
+            self.thrust_min_ratio * weight,
+            self.thrust_max_ratio * weight,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_validate_names_field() {
+        let ok = FlightLimits::default();
+        assert!(ok.validate().is_ok());
+        let cases = [
+            (
+                FlightLimits {
+                    tilt_max: 2.0,
+                    ..ok
+                },
+                "limits.tilt_max",
+            ),
+            (
+                FlightLimits {
+                    tilt_max: f64::NAN,
+                    ..ok
+                },
+                "limits.tilt_max",
+            ),
+            (
+                FlightLimits {
+                    thrust_min_ratio: 0.0,
+                    ..ok
+                },
+                "limits.thrust_min_ratio",
+            ),
+            (
+                FlightLimits {
+                    thrust_max_ratio: f64::INFINITY,
+                    ..ok
+                },
+                "limits.thrust_max_ratio",
+            ),
+        ];
+        for (l, field) in cases {
+            let e = l.validate().unwrap_err();
+            assert_eq!(e.field, field);
+        }
+    }
+
+    #[test]
+    fn error_names_field_value_and_range() {
+        let e = each3(field3!(k_rate), [1.0, -2.0, 1.0], positive).unwrap_err();
+        assert_eq!(e, SettingsError::new("k_rate[1]", -2.0, "finite and > 0"));
+        #[cfg(feature = "std")]
+        assert_eq!(
+            std::string::ToString::to_string(&e),
+            "setting `k_rate[1]` = -2 is out of range: allowed finite and > 0"
+        );
+    }
+}
