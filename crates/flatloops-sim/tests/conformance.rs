@@ -206,24 +206,19 @@ fn hover_ref(p: [f64; 3]) -> impl Fn(f64) -> FlatReference {
 }
 
 fn helix(c: &Case) -> EllipseHelix {
-    if c.small {
-        EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [0.5, 0.5],
-            period: 5.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 0.5,
-        }
+    // Radius, period and start height.
+    let (a, period, z0) = if c.small {
+        (0.5, 5.0, 0.5)
     } else {
-        EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 2.0],
-            period: 20.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }
+        (2.0, 20.0, 1.0)
+    };
+    EllipseHelix {
+        center: [0.0, 0.0],
+        semi_axes: [a, a],
+        period,
+        phase: 0.0,
+        climb_rate: 0.1,
+        start_height: z0,
     }
 }
 

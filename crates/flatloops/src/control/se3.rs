@@ -86,24 +86,18 @@ impl Se3Settings {
     /// The gains of the module doc's table for the preset nearest to
     /// `vehicle` ([`Preset::nearest`]).
     pub fn for_vehicle(vehicle: &Vehicle) -> Self {
-        match Preset::nearest(vehicle) {
-            Preset::Paper => Self {
-                kp: [4.0, 4.0, 6.0],
-                kv: [4.0, 4.0, 5.0],
-                kr: [100.0; 3],
-                kw: [20.0; 3],
-                compensate_drag: true,
-                limits: FlightLimits::DEFAULT,
-            },
+        let (kp, kv, kr, kw) = match Preset::nearest(vehicle) {
+            Preset::Paper => ([4.0, 4.0, 6.0], [4.0, 4.0, 5.0], 100.0, 20.0),
             // RotorPy's Crazyflie gains.
-            Preset::Crazyflie => Self {
-                kp: [6.5, 6.5, 15.0],
-                kv: [4.0, 4.0, 9.0],
-                kr: [544.0; 3],
-                kw: [46.64; 3],
-                compensate_drag: true,
-                limits: FlightLimits::DEFAULT,
-            },
+            Preset::Crazyflie => ([6.5, 6.5, 15.0], [4.0, 4.0, 9.0], 544.0, 46.64),
+        };
+        Self {
+            kp,
+            kv,
+            kr: [kr; 3],
+            kw: [kw; 3],
+            compensate_drag: true,
+            limits: FlightLimits::DEFAULT,
         }
     }
 

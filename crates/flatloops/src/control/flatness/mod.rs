@@ -581,8 +581,7 @@ impl FlatnessController {
             .map_err(|_| SettingsError::new("k_position", f64::NAN, "finite and > 0"))?;
         let attitude_loops = SuccessiveLoops::new(v3(settings.k_attitude), v3(settings.k_rate))
             .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
-        let weight = vehicle.mass * vehicle.gravity;
-        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(weight);
+        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(vehicle.mass * vehicle.gravity);
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -594,7 +593,7 @@ impl FlatnessController {
                 tilt_max: settings.limits.tilt_max,
                 thrust_min,
                 thrust_max,
-                floor: 1e-9 * weight,
+                floor: 1e-9 * vehicle.mass * vehicle.gravity,
             },
             last: FlatnessOutput::default(),
         })
