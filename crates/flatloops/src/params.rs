@@ -210,3 +210,22 @@ impl Preset {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_their_vehicles_and_the_nearest_by_mass() {
+        for p in Preset::ALL {
+            assert_eq!(Preset::nearest(&p.vehicle()), p, "{}", p.name());
+        }
+        let with_mass = |mass| Vehicle {
+            mass,
+            ..Vehicle::paper()
+        };
+        assert_eq!(Preset::nearest(&with_mass(0.5)), Preset::Crazyflie);
+        assert_eq!(Preset::nearest(&with_mass(2.0)), Preset::Paper);
+        assert_eq!(Preset::nearest(&with_mass(f64::NAN)), Preset::Paper);
+    }
+}

@@ -208,7 +208,11 @@ macro_rules! controllers {
 
         /// Settings a file gives, per controller (a table each, all
         /// optional): `[controllers.<name>]`. A controller without a table
-        /// flies with its defaults for the vehicle.
+        /// flies with its defaults for the vehicle ([`ControllerTable::get`]).
+        /// Within a table, a field left out takes the settings type's
+        /// `Default`, the paper vehicle's value; a reader that knows the
+        /// vehicle first and wants its defaults instead merges the file's
+        /// table over the serialized `ControllerSettings::for_vehicle`.
         #[derive(Debug, Clone, Copy, PartialEq, Default)]
         #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
