@@ -65,6 +65,7 @@
 
 use super::baseline::{
     attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation,
+    ThrustLimiter,
 };
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
@@ -138,6 +139,7 @@ pub struct BacksteppingController {
     /// The drag compensated: the model's, or none.
     drag: Option<DragModel>,
     s: BacksteppingSettings,
+    limiter: ThrustLimiter,
     j: Matrix3<f64>,
 }
 
@@ -154,6 +156,7 @@ impl BacksteppingController {
             vehicle,
             drag: settings.compensate_drag.then_some(drag),
             s: settings,
+            limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
         })
     }
@@ -190,11 +193,10 @@ impl BacksteppingController {
             a -= v.drag_acceleration(model, &x.position, &x.velocity);
         }
         let request_finite = finite_request(&a, r.yaw[0]);
-        let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
+        let (a, mut limited) = self.limiter.limit_thrust_accel(a, g);
         let rot = rotation(x);
         let thrust =
-            self.s
-                .limits
+            self.limiter
                 .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
 
         // Attitude setpoint and its feed-forward motion.

@@ -32,14 +32,33 @@ use crate::math::{sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
-impl FlightLimits {
+/// The limiting rule of the module doc for a controller's [`FlightLimits`],
+/// with the tilt limit's sine and cosine computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustLimiter {
+    limits: FlightLimits,
+    sin_tilt: f64,
+    cos_tilt: f64,
+}
+
+impl ThrustLimiter {
+    /// The rule for `limits`.
+    pub fn new(limits: FlightLimits) -> Self {
+        let (sin_tilt, cos_tilt) = sin_cos(limits.tilt_max);
+        Self {
+            limits,
+            sin_tilt,
+            cos_tilt,
+        }
+    }
+
     /// Applies the limiting rule of the module doc to a thrust acceleration
     /// `a` \[m/s²\] for gravity `g`; returns the limited vector and which limits
     /// were active.
     pub fn limit_thrust_accel(&self, a: Vector3<f64>, g: f64) -> (Vector3<f64>, Limited) {
         let mut lim = Limited::default();
-        let a_min = self.thrust_min_ratio * g;
-        let a_max = self.thrust_max_ratio * g;
+        let a_min = self.limits.thrust_min_ratio * g;
+        let a_max = self.limits.thrust_max_ratio * g;
         let mut out = a;
         // Non-finite requests (they cannot come from finite states) become hover.
         if !(out[0].is_finite() && out[1].is_finite() && out[2].is_finite()) {
@@ -54,8 +73,7 @@ impl FlightLimits {
             lim.thrust = true;
         }
         let h = sqrt(out[0] * out[0] + out[1] * out[1]);
-        let (s, c) = sin_cos(self.tilt_max);
-        let h_tilt = out[2] * s / c;
+        let h_tilt = out[2] * self.sin_tilt / self.cos_tilt;
         let mut h_new = h;
         if h > h_tilt {
             h_new = h_tilt;
@@ -77,8 +95,8 @@ impl FlightLimits {
     /// Clamps a collective thrust \[N\] to the limits for mass `m` and
     /// gravity `g`, setting `lim.thrust` when it clamps.
     pub fn clamp_thrust(&self, thrust: f64, m: f64, g: f64, lim: &mut Limited) -> f64 {
-        let lo = self.thrust_min_ratio * m * g;
-        let hi = self.thrust_max_ratio * m * g;
+        let lo = self.limits.thrust_min_ratio * m * g;
+        let hi = self.limits.thrust_max_ratio * m * g;
         if !thrust.is_finite() || thrust < lo {
             lim.thrust = true;
             lo
@@ -306,7 +324,7 @@ mod tests {
 
     #[test]
     fn limiting_rule() {
-        let l = FlightLimits::default();
+        let l = ThrustLimiter::new(FlightLimits::default());
         let g = 10.0;
         // Inside: untouched.
         let (a, lim) = l.limit_thrust_accel(Vector3::new(1.0, 2.0, 10.0), g);

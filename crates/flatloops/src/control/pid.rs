@@ -57,7 +57,7 @@
 //! and clears the memory so that one bad sample does not poison the
 //! integrators.
 
-use super::baseline::{attitude_from_thrust, command, finite_request};
+use super::baseline::{attitude_from_thrust, command, finite_request, ThrustLimiter};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
@@ -193,6 +193,7 @@ struct PidMemory {
 pub struct PidController {
     vehicle: Vehicle,
     s: PidSettings,
+    limiter: ThrustLimiter,
     j: Matrix3<f64>,
     mem: PidMemory,
 }
@@ -205,6 +206,7 @@ impl PidController {
         Ok(Self {
             vehicle,
             s: settings,
+            limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
             mem: PidMemory::default(),
         })
@@ -296,9 +298,9 @@ impl FlightController for PidController {
         // Thrust vector → thrust and attitude setpoint.
         let a_req = a_sp + Vector3::new(0.0, 0.0, g);
         let request_finite = finite_request(&a_req, r.yaw[0]);
-        let (a, mut limited) = s.limits.limit_thrust_accel(a_req, g);
+        let (a, mut limited) = self.limiter.limit_thrust_accel(a_req, g);
         let an = a.norm();
-        let thrust = s.limits.clamp_thrust(m * an, m, g, &mut limited);
+        let thrust = self.limiter.clamp_thrust(m * an, m, g, &mut limited);
         let rd = attitude_from_thrust(&(a / an), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
         if advance {

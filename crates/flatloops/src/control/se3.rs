@@ -44,6 +44,7 @@
 
 use super::baseline::{
     attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation, vee,
+    ThrustLimiter,
 };
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
@@ -118,6 +119,7 @@ pub struct Se3Controller {
     /// The drag compensated: the model's, or none.
     drag: Option<DragModel>,
     s: Se3Settings,
+    limiter: ThrustLimiter,
     j: Matrix3<f64>,
 }
 
@@ -134,6 +136,7 @@ impl Se3Controller {
             vehicle,
             drag: settings.compensate_drag.then_some(drag),
             s: settings,
+            limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
         })
     }
@@ -182,11 +185,10 @@ impl FlightController for Se3Controller {
             a -= v.drag_acceleration(model, &x.position, &x.velocity);
         }
         let request_finite = finite_request(&a, r.yaw[0]);
-        let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
+        let (a, mut limited) = self.limiter.limit_thrust_accel(a, g);
         let rot = rotation(x);
         let thrust =
-            self.s
-                .limits
+            self.limiter
                 .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
 
         let b3c = a / a.norm();
