@@ -196,6 +196,9 @@ pub struct PidController {
     limiter: ThrustLimiter,
     j: Matrix3<f64>,
     mem: PidMemory,
+    /// `(dt, α(dt))` of the derivative filters for the last period: a
+    /// digital controller's period does not change, and `exp` is dear.
+    alpha: (f64, f64),
 }
 
 impl PidController {
@@ -209,6 +212,7 @@ impl PidController {
             limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
             mem: PidMemory::default(),
+            alpha: (f64::NAN, 0.0),
         })
     }
 
@@ -265,7 +269,11 @@ impl FlightController for PidController {
         // keeps the previous sample.
         let advance = dt > 0.0;
         if advance {
-            let alpha = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+            if self.alpha.0 != dt {
+                let a = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+                self.alpha = (dt, a);
+            }
+            let alpha = self.alpha.1;
             if let Some((v_prev, w_prev)) = self.mem.prev {
                 let acc = (x.velocity - v_prev) / dt;
                 let wd = (x.omega - w_prev) / dt;
