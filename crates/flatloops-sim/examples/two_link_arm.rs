@@ -4,13 +4,13 @@
 //! Run with `cargo run -p flatloops-sim --example two_link_arm`.
 
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{SetpointJet, SuccessiveLoops};
+use flatloops::chain::{values, SuccessiveLoops};
 use flatloops_sim::arm::{fly_arm, joint_reference};
 use nalgebra::Vector2;
 
 fn main() {
     let arm = TwoLinkArm::uniform_rods();
-    let ctl = SuccessiveLoops::new(Vector2::new(3.0, 3.0), Vector2::new(6.0, 6.0))
+    let ctl = SuccessiveLoops::new([Vector2::new(3.0, 3.0), Vector2::new(6.0, 6.0)])
         .expect("positive gains");
     let q0 = Vector2::new(0.3, -0.2); // start off the reference
     let log = fly_arm(
@@ -28,12 +28,12 @@ fn main() {
         "t [s]", "q1 err", "q2 err", "tau1 [Nm]", "tau2 [Nm]"
     );
     for s in log.iter().step_by(1000) {
-        let sp: SetpointJet<2> = joint_reference(s.t);
+        let sp = values(&joint_reference(s.t));
         println!(
             "{:6.2} {:12.3e} {:12.3e} {:12.4} {:12.4}",
             s.t,
-            s.q[0] - sp.x[0],
-            s.q[1] - sp.x[1],
+            s.q[0] - sp[0],
+            s.q[1] - sp[1],
             s.tau[0],
             s.tau[1]
         );

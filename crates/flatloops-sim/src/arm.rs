@@ -2,7 +2,7 @@
 
 use crate::integrate::rk4_step;
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{ChainError, SetpointJet, StrictFeedback, SuccessiveLoops};
+use flatloops::chain::{block_rate, vector_jet, ChainError, SuccessiveLoops, Taylor};
 use nalgebra::{SVector, Vector2};
 
 /// One logged instant of an arm flight.
@@ -19,24 +19,27 @@ pub struct ArmSample {
 }
 
 /// A smooth joint reference: q₁* = 0.5 sin(0.8t), q₂* = 0.3 + 0.4 cos(1.1t).
-pub fn joint_reference(t: f64) -> SetpointJet<2> {
+pub fn joint_reference(t: f64) -> JointSetpoint {
     let (w1, w2) = (0.8, 1.1);
-    SetpointJet {
-        x: Vector2::new(0.5 * (w1 * t).sin(), 0.3 + 0.4 * (w2 * t).cos()),
-        dx: Vector2::new(0.5 * w1 * (w1 * t).cos(), -0.4 * w2 * (w2 * t).sin()),
-        ddx: Vector2::new(
+    vector_jet(&[
+        Vector2::new(0.5 * (w1 * t).sin(), 0.3 + 0.4 * (w2 * t).cos()),
+        Vector2::new(0.5 * w1 * (w1 * t).cos(), -0.4 * w2 * (w2 * t).sin()),
+        Vector2::new(
             -0.5 * w1 * w1 * (w1 * t).sin(),
             -0.4 * w2 * w2 * (w2 * t).cos(),
         ),
-    }
+    ])
 }
+
+/// A joint setpoint with two derivatives.
+pub type JointSetpoint = SVector<Taylor<3>, 2>;
 
 /// Flies the arm from (q0, qd0) with the control evaluated at every RK4
 /// stage, logging every step.
 pub fn fly_arm(
     arm: &TwoLinkArm,
-    ctl: &SuccessiveLoops<2>,
-    reference: &dyn Fn(f64) -> SetpointJet<2>,
+    ctl: &SuccessiveLoops<2, 2>,
+    reference: &dyn Fn(f64) -> JointSetpoint,
     q0: Vector2<f64>,
     qd0: Vector2<f64>,
     h: f64,
@@ -49,7 +52,7 @@ pub fn fly_arm(
     for i in 0..=n {
         let t = i as f64 * h;
         let (q, qd) = split(&x);
-        let tau = ctl.control(arm, &q, &qd, &reference(t))?.u;
+        let tau = ctl.control(arm, &[q, qd], &reference(t))?.u;
         log.push(ArmSample { t, q, qd, tau });
         if i == n {
             break;
@@ -57,8 +60,8 @@ pub fn fly_arm(
         x = rk4_step(
             &mut |tt, xx: &SVector<f64, 4>| {
                 let (q, qd) = split(xx);
-                let u = ctl.control(arm, &q, &qd, &reference(tt))?.u;
-                let qdd = arm.block2_velocity(&q, &qd, &u);
+                let u = ctl.control(arm, &[q, qd], &reference(tt))?.u;
+                let qdd = block_rate(arm, 1, &[q, qd], &u);
                 Ok(SVector::<f64, 4>::new(qd[0], qd[1], qdd[0], qdd[1]))
             },
             t,

@@ -5,7 +5,7 @@
 
 use crate::flight::{ControlMode, PaperFlight, Timing};
 use crate::integrate::rk4_step;
-use flatloops::chain::SetpointJet;
+use flatloops::control::paper::Setpoint;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::quadrotor::{Input, PaperModel, State};
 use flatloops::trajectory::{Attitude, EllipseHelix, Path};
@@ -23,7 +23,7 @@ pub struct PaperSetup {
     /// The input at that state.
     pub u: Input,
     /// The setpoint at t = 0.
-    pub sp: SetpointJet<6>,
+    pub sp: Setpoint,
 }
 
 /// Builds the [`PaperSetup`].

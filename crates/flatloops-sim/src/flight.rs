@@ -7,7 +7,7 @@
 
 use crate::integrate::rk4_step;
 use crate::metrics::{Lyapunov, Metrics};
-use flatloops::chain::LoopOutput;
+use flatloops::control::paper::PaperOutput;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_v, paper_v_dot, Certificate};
 use flatloops::quadrotor::paper_form::split;
@@ -137,11 +137,11 @@ pub struct FlightSummary {
 impl PaperFlight {
     fn certificate(&self) -> Certificate<6> {
         let l = self.controller.loops();
-        Certificate::new(l.k1(), l.k2(), Certificate::<6>::DEFAULT_FRACTION)
+        Certificate::new(&l.gains()[0], &l.gains()[1], Certificate::<6>::DEFAULT_FRACTION)
             .expect("gains are validated positive by SuccessiveLoops::new")
     }
 
-    fn control_at(&self, t: f64, x: &State) -> Result<LoopOutput<6>, FlightError> {
+    fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, FlightError> {
         let out = self
             .controller
             .control(x, &self.reference.setpoint(t))
@@ -176,8 +176,8 @@ impl PaperFlight {
             metrics: Metrics::new(),
             lyapunov: Lyapunov::new(
                 flatloops::lyapunov::paper_claimed_rate(
-                    self.controller.loops().k1(),
-                    self.controller.loops().k2(),
+                    &self.controller.loops().gains()[0],
+                    &self.controller.loops().gains()[1],
                 ),
                 cert.rate,
             ),
@@ -255,7 +255,7 @@ impl PaperFlight {
         &self,
         t: f64,
         x: &State,
-        out: &LoopOutput<6>,
+        out: &PaperOutput,
         u: &Input,
         cert: &Certificate<6>,
     ) -> Result<Sample, FlightError> {
@@ -264,18 +264,18 @@ impl PaperFlight {
         let (_, x2) = split(x);
         let (_, x2dot) = split(&xdot);
         // ė₁ = ẋ₁ − ẋ₁* = x₂ − ẋ₁*;  ė₂ = ẋ₂ − ẋ₂* along the applied input.
-        let e1_dot = x2 - sp.dx;
-        let e2_dot = x2dot - out.x2_star_dot;
+        let e1_dot = x2 - sp.map(|s| s.derivative(1));
+        let e2_dot = x2dot - out.setpoint_derivative(1, 1);
         let s = Sample {
             t,
             x: *x,
             x_ref: self.reference.state(t),
-            x_virt: out.x2_star,
+            x_virt: out.setpoint(1),
             u: *u,
-            v_paper: paper_v(&out.e1, &out.e2),
-            v_paper_dot: paper_v_dot(&out.e1, &out.e2, &e1_dot, &e2_dot),
-            v_cert: cert.value(&out.e1, &out.e2),
-            v_cert_dot: cert.rate_of_change(&out.e1, &out.e2, &e1_dot, &e2_dot),
+            v_paper: paper_v(&out.errors[0], &out.errors[1]),
+            v_paper_dot: paper_v_dot(&out.errors[0], &out.errors[1], &e1_dot, &e2_dot),
+            v_cert: cert.value(&out.errors[0], &out.errors[1]),
+            v_cert_dot: cert.rate_of_change(&out.errors[0], &out.errors[1], &e1_dot, &e2_dot),
         };
         // A finite state and input can still overflow V (errors beyond
         // ~1e154): stop rather than log inf or NaN.

@@ -102,8 +102,8 @@ fn initial_error_follows_closed_form() {
     err.fixed_rows_mut::<6>(6)
         .copy_from(&Vector6::new(0.1, 0.0, -0.2, 0.02, 0.01, -0.03));
     let f = flight(1.5, 3.0, err, ControlMode::Continuous, 1e-3, 10.0);
-    let k1 = f.controller.loops().k1();
-    let k2 = f.controller.loops().k2();
+    let k1 = f.controller.loops().gain(0);
+    let k2 = f.controller.loops().gain(1);
     let e1_0 = err.fixed_rows::<6>(0).into_owned();
     let e2_0 = err.fixed_rows::<6>(6).into_owned() + k1.component_mul(&e1_0);
     let mut worst: f64 = 0.0;
@@ -165,8 +165,8 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
     f.plant = plant;
     f.controller = PaperController::new(
         model,
-        *f.controller.loops().k1(),
-        *f.controller.loops().k2(),
+        *f.controller.loops().gain(0),
+        *f.controller.loops().gain(1),
     )
     .unwrap();
     let samples = run(&f);

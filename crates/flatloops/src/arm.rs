@@ -14,7 +14,7 @@
 //! As a chain: block 1 `q̇ = ω` (f₁ = 0, g₁ = I), block 2
 //! `ω̇ = −M⁻¹(Cω + G) + M⁻¹τ`.
 
-use crate::chain::SecondOrder;
+use crate::chain::{solve, Blocks, Gain, Scalar};
 use crate::math::sin_cos;
 use nalgebra::{Matrix2, Vector2};
 
@@ -58,35 +58,36 @@ impl TwoLinkArm {
     }
 
     /// Inertia matrix M(q).
-    pub fn inertia_matrix(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+    pub fn inertia_matrix<S: Scalar>(&self, q: &Vector2<S>) -> Matrix2<S> {
         let (a, b, d) = self.abd();
-        let (_, c2) = sin_cos(q[1]);
-        Matrix2::new(a + 2.0 * b * c2, d + b * c2, d + b * c2, d)
+        let (_, c2) = q[1].sin_cos();
+        let off = c2 * b + d;
+        Matrix2::new(c2 * (2.0 * b) + a, off, off, S::constant(d))
     }
 
     /// Coriolis matrix C(q, q̇) (Christoffel form: Ṁ − 2C is skew-symmetric).
-    pub fn coriolis_matrix(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Matrix2<f64> {
+    pub fn coriolis_matrix<S: Scalar>(&self, q: &Vector2<S>, qd: &Vector2<S>) -> Matrix2<S> {
         let (_, b, _) = self.abd();
-        let (s2, _) = sin_cos(q[1]);
+        let (s2, _) = q[1].sin_cos();
         Matrix2::new(
-            -b * s2 * qd[1],
-            -b * s2 * (qd[0] + qd[1]),
-            b * s2 * qd[0],
-            0.0,
+            s2 * (-b) * qd[1],
+            s2 * (-b) * (qd[0] + qd[1]),
+            s2 * b * qd[0],
+            S::zero(),
         )
     }
 
     /// Gravity torque G(q).
-    pub fn gravity_torque(&self, q: &Vector2<f64>) -> Vector2<f64> {
+    pub fn gravity_torque<S: Scalar>(&self, q: &Vector2<S>) -> Vector2<S> {
         let [m1, m2] = self.mass;
         let [l1, _] = self.length;
         let [c1, c2] = self.com;
         let g = self.gravity;
-        let (_, cq1) = sin_cos(q[0]);
-        let (_, cq12) = sin_cos(q[0] + q[1]);
+        let (_, cq1) = q[0].sin_cos();
+        let (_, cq12) = (q[0] + q[1]).sin_cos();
         Vector2::new(
-            (m1 * c1 + m2 * l1) * g * cq1 + m2 * c2 * g * cq12,
-            m2 * c2 * g * cq12,
+            cq1 * ((m1 * c1 + m2 * l1) * g) + cq12 * (m2 * c2 * g),
+            cq12 * (m2 * c2 * g),
         )
     }
 
@@ -102,34 +103,41 @@ impl TwoLinkArm {
     }
 
     /// Joint acceleration `q̈ = M⁻¹(τ − Cq̇ − G)`; `None` if M is singular.
-    pub fn acceleration(
+    pub fn acceleration<S: Scalar>(
         &self,
-        q: &Vector2<f64>,
-        qd: &Vector2<f64>,
-        tau: &Vector2<f64>,
-    ) -> Option<Vector2<f64>> {
+        q: &Vector2<S>,
+        qd: &Vector2<S>,
+        tau: &Vector2<S>,
+    ) -> Option<Vector2<S>> {
         let rhs = tau - self.coriolis_matrix(q, qd) * qd - self.gravity_torque(q);
-        self.inertia_matrix(q).try_inverse().map(|mi| mi * rhs)
+        solve(self.inertia_matrix(q), rhs)
     }
 }
 
-impl SecondOrder<2> for TwoLinkArm {
-    fn drift(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Vector2<f64> {
-        self.acceleration(q, qd, &Vector2::zeros())
-            .unwrap_or(Vector2::repeat(f64::NAN))
+/// Block 0 is kinematic (`q̇ = ω`), block 1 `ω̇ = −M⁻¹(Cω + G) + M⁻¹τ`.
+impl Blocks<2, 2> for TwoLinkArm {
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Vector2<S> {
+        if i == 0 {
+            return Vector2::zeros();
+        }
+        self.acceleration(&x[0], &x[1], &Vector2::zeros())
+            .unwrap_or(Vector2::repeat(S::constant(f64::NAN)))
     }
-    fn input_matrix(&self, q: &Vector2<f64>, _: &Vector2<f64>) -> Matrix2<f64> {
-        self.inertia_matrix(q)
-            .try_inverse()
-            .unwrap_or(Matrix2::repeat(f64::NAN))
+    fn gain<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Gain<S, 2> {
+        if i == 0 {
+            return Gain::Identity;
+        }
+        // M⁻¹ of the symmetric 2×2 M in closed form.
+        let m = self.inertia_matrix(&x[0]);
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        Gain::Full(Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]).map(|v| v / det))
     }
-    fn input_solve(
-        &self,
-        q: &Vector2<f64>,
-        _: &Vector2<f64>,
-        rhs: &Vector2<f64>,
-    ) -> Option<Vector2<f64>> {
-        // g₂⁻¹ = M(q).
-        Some(self.inertia_matrix(q) * rhs)
+    fn invert<S: Scalar>(&self, i: usize, x: &[Vector2<S>], w: &Vector2<S>) -> Option<Vector2<S>> {
+        if i == 0 {
+            return Some(*w);
+        }
+        // g₁⁻¹ = M(q): τ = M w + C q̇ + G, no inverse.
+        let (q, qd) = (&x[0], &x[1]);
+        Some(self.inertia_matrix(q) * w + self.coriolis_matrix(q, qd) * qd + self.gravity_torque(q))
     }
 }

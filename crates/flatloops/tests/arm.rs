@@ -107,7 +107,7 @@ proptest! {
         let (a, ctl) = (arm(), loops());
         let sp = setpoint(t);
         let out = ctl.control(&a, &q, &qd, &sp).unwrap();
-        let (k1, k2) = (ctl.k1(), ctl.k2());
+        let (k1, k2) = (ctl.gain(0), ctl.gain(1));
         let x2_star = sp.dx - k1.component_mul(&(q - sp.x));
         let designed = sp.ddx - k1.component_mul(&(qd - sp.dx)) - k2.component_mul(&(qd - x2_star));
         assert_close(&x2_star, &out.x2_star, 1e-14, 1e-14, "x₂* = q̇* − K₁e₁");
@@ -124,7 +124,7 @@ proptest! {
 #[test]
 fn flight_follows_the_closed_form_errors() {
     let (a, ctl) = (arm(), loops());
-    let (k1, k2) = (*ctl.k1(), *ctl.k2());
+    let (k1, k2) = (*ctl.gain(0), *ctl.gain(1));
     let y0 = Vector4::new(1.0, -1.5, 0.0, 2.0);
     let out0 = ctl
         .control(

@@ -264,7 +264,7 @@ proptest! {
         let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
         let sp = setpoint(t);
         let out = ctl.control(&Coupled, &x1, &x2, &sp).unwrap();
-        let (k1, k2) = (ctl.k1(), ctl.k2());
+        let (k1, k2) = (ctl.gain(0), ctl.gain(1));
         prop_assert_eq!(out.e1, x1 - sp.x);
         prop_assert_eq!(out.e2, x2 - out.x2_star);
 
@@ -295,7 +295,7 @@ fn a_wrong_block1_rate_is_caught() {
     let (_, fd_e2, fd_x2s) = rates_along_flight(&ForgetfulRate, t, &y);
     let gap = (fd_x2s - out.x2_star_dot).norm();
     assert!(gap > 0.1, "a wrong ẋ₂* should be visible, gap {gap:e}");
-    let gap2 = (fd_e2 + ctl.k2().component_mul(&out.e2)).norm();
+    let gap2 = (fd_e2 + ctl.gain(1).component_mul(&out.e2)).norm();
     assert!(gap2 > 0.1, "ė₂ should miss −K₂e₂, gap {gap2:e}");
 }
 
@@ -304,7 +304,7 @@ fn generic_chain_flight_matches_the_error_ode() {
     // Fly Coupled for 6 s and integrate the designed error ODE
     // ė₁ = −K₁e₁ + g₁(x₁(t))e₂, ė₂ = −K₂e₂ alongside: they must agree.
     let ctl = loops();
-    let (k1, k2) = (*ctl.k1(), *ctl.k2());
+    let (k1, k2) = (*ctl.gain(0), *ctl.gain(1));
     let y0 = Vector4::new(0.6, -0.8, 1.2, 0.4);
     let out0 = ctl
         .control(

@@ -346,7 +346,7 @@ fn printed_eq28_law(
     move |t, x| {
         let sp: SetpointJet<6> = reference().setpoint(t);
         let (x1, x2) = split(x);
-        let (k1, k2) = (ctl.loops().k1(), ctl.loops().k2());
+        let (k1, k2) = (ctl.loops().gain(0), ctl.loops().gain(1));
         let m = ctl.model();
         let e1 = x1 - sp.x;
         let x2_star = sp.x - k1.component_mul(&e1);
@@ -365,7 +365,7 @@ fn printed_eq29_law(
         let out = ctl.control(x, &reference().setpoint(t)).unwrap();
         let (x1, x2) = split(x);
         let m = ctl.model();
-        let rhs = out.x2_star - m.f2(&x1, &x2) - ctl.loops().k2().component_mul(&out.e2);
+        let rhs = out.x2_star - m.f2(&x1, &x2) - ctl.loops().gain(1).component_mul(&out.e2);
         (m.g2_solve(&x1, &x2, &rhs).unwrap(), out.e1, out.e2)
     }
 }
@@ -391,7 +391,7 @@ fn error_rates(
 #[test]
 fn eq28_29_corrected_law_gives_the_designed_error_dynamics() {
     let ctl = controller();
-    let (k1, k2) = (*ctl.loops().k1(), *ctl.loops().k2());
+    let (k1, k2) = (*ctl.loops().gain(0), *ctl.loops().gain(1));
     let law = corrected_law(&ctl);
     for t in [0.0, 1.3, 4.7] {
         let x = perturbed(t);
@@ -417,7 +417,7 @@ fn eq28_29_corrected_law_gives_the_designed_error_dynamics() {
 #[test]
 fn eq28_printed_setpoint_instead_of_derivative_breaks_e1_dynamics() {
     let ctl = controller();
-    let k1 = *ctl.loops().k1();
+    let k1 = *ctl.loops().gain(0);
     let law = printed_eq28_law(&ctl);
     for t in [0.0, 1.3, 4.7] {
         let x = perturbed(t);
@@ -444,7 +444,7 @@ fn eq28_printed_setpoint_instead_of_derivative_breaks_e1_dynamics() {
 #[test]
 fn eq29_printed_setpoint_instead_of_derivative_breaks_e2_dynamics() {
     let ctl = controller();
-    let k2 = *ctl.loops().k2();
+    let k2 = *ctl.loops().gain(1);
     let law = printed_eq29_law(&ctl);
     for t in [0.0, 1.3, 4.7] {
         let x = perturbed(t);
@@ -482,7 +482,7 @@ fn fly(
 #[test]
 fn eq28_29_closed_loop_flight_corrected_converges_printed_does_not() {
     let ctl = controller();
-    let (k1, k2) = (*ctl.loops().k1(), *ctl.loops().k2());
+    let (k1, k2) = (*ctl.loops().gain(0), *ctl.loops().gain(1));
     let corrected = corrected_law(&ctl);
     let (_, e10, e20) = corrected(0.0, &perturbed(0.0));
     let closed =
@@ -510,7 +510,7 @@ fn eq28_29_closed_loop_flight_corrected_converges_printed_does_not() {
 #[test]
 fn eq34_vdot_has_the_cross_term_the_paper_drops() {
     let ctl = controller();
-    let (k1, k2) = (*ctl.loops().k1(), *ctl.loops().k2());
+    let (k1, k2) = (*ctl.loops().gain(0), *ctl.loops().gain(1));
     let law = corrected_law(&ctl);
     let mut largest_cross: f64 = 0.0;
     for t in [0.0, 1.3, 4.7] {

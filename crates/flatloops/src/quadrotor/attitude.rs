@@ -5,33 +5,61 @@
 //!   (whose left side should read (φ̇, θ̇, ψ̇), see ERRATA). det W = cos θ, so
 //!   both are singular at θ = ±π/2.
 
-use crate::math::sin_cos;
-use nalgebra::{Matrix3, Vector3};
+use crate::chain::Scalar;
+use crate::math::{asin, atan2, sqrt};
+use core::f64::consts::{PI, TAU};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-/// Sines and cosines of the three Euler angles, computed once and shared.
-#[derive(Debug, Clone, Copy)]
-pub struct EulerTrig {
+/// Sines and cosines of the three Euler angles, computed once and shared;
+/// over any [`Scalar`], so jets of η give jets of the trigonometric values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EulerTrig<S = f64> {
     /// sin φ
-    pub sphi: f64,
+    pub sphi: S,
     /// cos φ
-    pub cphi: f64,
+    pub cphi: S,
     /// sin θ
-    pub sth: f64,
+    pub sth: S,
     /// cos θ
-    pub cth: f64,
+    pub cth: S,
     /// sin ψ
-    pub spsi: f64,
+    pub spsi: S,
     /// cos ψ
-    pub cpsi: f64,
+    pub cpsi: S,
 }
 
-impl EulerTrig {
+impl EulerTrig<f64> {
     /// Evaluates the trigonometric functions of `eta = [φ, θ, ψ]`.
     #[inline]
     pub fn new(eta: &Vector3<f64>) -> Self {
-        let (sphi, cphi) = sin_cos(eta[0]);
-        let (sth, cth) = sin_cos(eta[1]);
-        let (spsi, cpsi) = sin_cos(eta[2]);
+        Self::of(eta)
+    }
+}
+
+impl<S: Scalar> EulerTrig<S> {
+    /// The trigonometric values of `eta` (values and, on jets, derivatives).
+    #[inline]
+    pub fn of(eta: &Vector3<S>) -> Self {
+        let (sphi, cphi) = eta[0].sin_cos();
+        let (sth, cth) = eta[1].sin_cos();
+        let (spsi, cpsi) = eta[2].sin_cos();
+        Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+            spsi,
+            cpsi,
+        }
+    }
+
+    /// The trigonometric values of `eta` whose value parts are already known
+    /// as `at` (read off a rotation matrix): no trigonometric call.
+    #[inline]
+    pub fn lifted(eta: &Vector3<S>, at: &EulerTrig<f64>) -> Self {
+        let (sphi, cphi) = eta[0].sin_cos_from(at.sphi, at.cphi);
+        let (sth, cth) = eta[1].sin_cos_from(at.sth, at.cth);
+        let (spsi, cpsi) = eta[2].sin_cos_from(at.spsi, at.cpsi);
         Self {
             sphi,
             cphi,
@@ -51,7 +79,7 @@ pub fn rotation(eta: &Vector3<f64>) -> Matrix3<f64> {
 
 /// `R(η)` from precomputed trigonometric values.
 #[inline]
-pub fn rotation_trig(t: &EulerTrig) -> Matrix3<f64> {
+pub fn rotation_trig<S: Scalar>(t: &EulerTrig<S>) -> Matrix3<S> {
     let EulerTrig {
         sphi,
         cphi,
@@ -82,15 +110,16 @@ pub fn euler_rate_to_body(eta: &Vector3<f64>) -> Matrix3<f64> {
 
 /// `W(η)` from precomputed trigonometric values.
 #[inline]
-pub fn w_trig(t: &EulerTrig) -> Matrix3<f64> {
+pub fn w_trig<S: Scalar>(t: &EulerTrig<S>) -> Matrix3<S> {
+    let (o, z) = (S::one(), S::zero());
     Matrix3::new(
-        1.0,
-        0.0,
+        o,
+        z,
         -t.sth,
-        0.0,
+        z,
         t.cphi,
         t.sphi * t.cth,
-        0.0,
+        z,
         -t.sphi,
         t.cphi * t.cth,
     )
@@ -119,20 +148,21 @@ pub fn body_to_euler_rate(eta: &Vector3<f64>) -> Option<Matrix3<f64>> {
 
 /// `W⁻¹(η)` from precomputed trigonometric values; `None` at the singularity.
 #[inline]
-pub fn w_inv_trig(t: &EulerTrig) -> Option<Matrix3<f64>> {
-    if is_singular(t.cth) {
+pub fn w_inv_trig<S: Scalar>(t: &EulerTrig<S>) -> Option<Matrix3<S>> {
+    if is_singular(t.cth.value()) {
         return None;
     }
-    let sec = 1.0 / t.cth;
+    let (o, z) = (S::one(), S::zero());
+    let sec = o / t.cth;
     let tan = t.sth * sec;
     Some(Matrix3::new(
-        1.0,
+        o,
         t.sphi * tan,
         t.cphi * tan,
-        0.0,
+        z,
         t.cphi,
         -t.sphi,
-        0.0,
+        z,
         t.sphi * sec,
         t.cphi * sec,
     ))
@@ -159,4 +189,63 @@ pub fn w_dot_trig(t: &EulerTrig, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
 #[inline]
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
+}
+
+/// ZYX Euler angles `[φ, θ, ψ]` of an attitude, with `R = Rz(ψ)Ry(θ)Rx(φ)`;
+/// θ ∈ [−π/2, π/2], φ, ψ ∈ (−π, π].
+#[inline]
+pub fn euler_zyx(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let r = q.to_rotation_matrix();
+    let m = r.matrix();
+    let s = (-m[(2, 0)]).clamp(-1.0, 1.0);
+    Vector3::new(
+        atan2(m[(2, 1)], m[(2, 2)]),
+        asin(s),
+        atan2(m[(1, 0)], m[(0, 0)]),
+    )
+}
+
+/// ZYX Euler angles of a rotation matrix and their sines and cosines, the
+/// latter read off the matrix (no trigonometric calls): `sθ = −R₃₁`,
+/// `cθ = √(R₃₂² + R₃₃²)`, `(sφ, cφ) = (R₃₂, R₃₃)/cθ`, `(sψ, cψ) = (R₂₁, R₁₁)/cθ`.
+/// At cθ = 0 the angles of [`euler_zyx`] and trigonometric values from them.
+#[inline]
+pub fn euler_zyx_trig(m: &Matrix3<f64>) -> (Vector3<f64>, EulerTrig) {
+    let sth = (-m[(2, 0)]).clamp(-1.0, 1.0);
+    let eta = Vector3::new(
+        atan2(m[(2, 1)], m[(2, 2)]),
+        asin(sth),
+        atan2(m[(1, 0)], m[(0, 0)]),
+    );
+    let cth = sqrt(m[(2, 1)] * m[(2, 1)] + m[(2, 2)] * m[(2, 2)]);
+    if cth.is_nan() || cth <= SINGULAR_COS {
+        return (eta, EulerTrig::new(&eta));
+    }
+    let t = EulerTrig {
+        sphi: m[(2, 1)] / cth,
+        cphi: m[(2, 2)] / cth,
+        sth,
+        cth,
+        spsi: m[(1, 0)] / cth,
+        cpsi: m[(0, 0)] / cth,
+    };
+    (eta, t)
+}
+
+/// The attitude with ZYX Euler angles `eta`.
+#[inline]
+pub fn quaternion_zyx(eta: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let r = rotation_trig(&EulerTrig::new(eta));
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
+}
+
+/// `x` wrapped to (−π, π].
+#[inline]
+pub fn wrap_pi(x: f64) -> f64 {
+    let y = x - TAU * libm::floor((x + PI) / TAU);
+    if y <= -PI {
+        y + TAU
+    } else {
+        y
+    }
 }

@@ -12,11 +12,12 @@
 //! with `A = −K·ξ` (drag on position, as printed) or `A = −K·ξ̇` (on velocity).
 //! The paper writes the translational drift as `K_E x_E`, i.e. `A/m`.
 
-use super::attitude::{is_singular, EulerTrig};
+use super::attitude::{is_singular, w_inv_trig, EulerTrig};
+use super::drag::drag_acceleration;
 use super::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
-use crate::chain::SecondOrder;
+use crate::chain::{Blocks, Gain, Scalar};
 use crate::params::{DragModel, Vehicle};
-use nalgebra::{Matrix6, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
 
 /// The 12-dimensional state of eq. (20).
 pub type State = SVector<f64, 12>;
@@ -67,12 +68,7 @@ impl PaperModel {
     /// Aerodynamic acceleration `A/m`.
     #[inline]
     pub fn drag_acceleration(&self, pos: &Vector3<f64>, vel: &Vector3<f64>) -> Vector3<f64> {
-        let src = match self.drag {
-            DragModel::Position => pos,
-            DragModel::Velocity => vel,
-        };
-        let v = &self.vehicle;
-        Vector3::new(-v.kx * src[0], -v.ky * src[1], -v.kz * src[2]) / v.mass
+        drag_acceleration(&self.vehicle, self.drag, pos, vel)
     }
 
     /// The state derivative `ẋ = F(x, u)` of eq. (19), with η̈ = M⁻¹(τ − Cη̇)
@@ -96,68 +92,73 @@ impl PaperModel {
     }
 }
 
-impl SecondOrder<6> for PaperModel {
+/// `[a; b]` of two 3-vectors.
+#[inline]
+fn stack<S: Scalar>(a: &Vector3<S>, b: &Vector3<S>) -> Vector6<S> {
+    Vector6::new(a[0], a[1], a[2], b[0], b[1], b[2])
+}
+
+/// Block 0 is kinematic (f₀ = 0, g₀ = I); block 1 is eq. (23).
+impl Blocks<6, 2> for PaperModel {
     #[inline]
-    fn drift(&self, x1: &Vector6<f64>, x2: &Vector6<f64>) -> Vector6<f64> {
-        let pos = x1.fixed_rows::<3>(0).into_owned();
-        let eta = x1.fixed_rows::<3>(3).into_owned();
-        let vel = x2.fixed_rows::<3>(0).into_owned();
-        let eta_dot = x2.fixed_rows::<3>(3).into_owned();
-        let t = EulerTrig::new(&eta);
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector6<S>]) -> Vector6<S> {
+        if i == 0 {
+            return Vector6::zeros();
+        }
+        let pos = x[0].fixed_rows::<3>(0).into_owned();
+        let eta = x[0].fixed_rows::<3>(3).into_owned();
+        let vel = x[1].fixed_rows::<3>(0).into_owned();
+        let eta_dot = x[1].fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::of(&eta);
         let c = coriolis_torque(&self.vehicle, &t, &eta_dot);
         // A NaN here makes the controller's output non-finite, which the
         // simulator reports as a singularity; the exact solve needs cos θ ≠ 0.
-        let rot = solve_inertia(&self.vehicle, &t, &c).map_or(Vector3::repeat(f64::NAN), |v| -v);
-        let tr = self.drag_acceleration(&pos, &vel);
-        Vector6::new(tr[0], tr[1], tr[2], rot[0], rot[1], rot[2])
+        let rot = solve_inertia(&self.vehicle, &t, &c)
+            .map_or(Vector3::repeat(S::constant(f64::NAN)), |v| -v);
+        stack(&drag_acceleration(&self.vehicle, self.drag, &pos, &vel), &rot)
     }
+
     #[inline]
-    fn input_matrix(&self, x1: &Vector6<f64>, _x2: &Vector6<f64>) -> Matrix6<f64> {
-        let eta = x1.fixed_rows::<3>(3).into_owned();
-        let t = EulerTrig::new(&eta);
-        let mut g = Matrix6::identity();
-        let m_inv = inertia_matrix(&self.vehicle, &t)
-            .try_inverse()
-            .unwrap_or_else(|| nalgebra::Matrix3::repeat(f64::NAN));
-        g.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_inv);
-        g
-    }
-    #[inline]
-    fn input_solve(
-        &self,
-        x1: &Vector6<f64>,
-        _x2: &Vector6<f64>,
-        rhs: &Vector6<f64>,
-    ) -> Option<Vector6<f64>> {
-        // g₂⁻¹ = diag(I, M(η)): no inverse needed.
-        let eta = x1.fixed_rows::<3>(3).into_owned();
-        let t = EulerTrig::new(&eta);
-        if is_singular(t.cth) {
-            return None;
+    fn gain<S: Scalar>(&self, i: usize, x: &[Vector6<S>]) -> Gain<S, 6> {
+        if i == 0 {
+            return Gain::Identity;
         }
-        let tau = inertia_matrix(&self.vehicle, &t) * rhs.fixed_rows::<3>(3);
-        Some(Vector6::new(rhs[0], rhs[1], rhs[2], tau[0], tau[1], tau[2]))
+        // g₁ = diag(I, M⁻¹), M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ.
+        let eta = x[0].fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::of(&eta);
+        let m_inv = w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
+            let j_inv = Vector3::new(1.0 / self.vehicle.ixx, 1.0 / self.vehicle.iyy, 1.0 / self.vehicle.izz);
+            let mut wj = w;
+            for c in 0..3 {
+                for r in 0..3 {
+                    wj[(r, c)] *= S::constant(j_inv[c]);
+                }
+            }
+            wj * w.transpose()
+        });
+        let mut g = Matrix6::identity();
+        g.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_inv);
+        Gain::Full(g)
     }
+
     #[inline]
-    fn invert(
-        &self,
-        x1: &Vector6<f64>,
-        x2: &Vector6<f64>,
-        w: &Vector6<f64>,
-    ) -> Option<Vector6<f64>> {
+    fn invert<S: Scalar>(&self, i: usize, x: &[Vector6<S>], w: &Vector6<S>) -> Option<Vector6<S>> {
+        if i == 0 {
+            return Some(*w);
+        }
         // [ξ̈; η̈] = w with ξ̈ = A/m + v and η̈ = M⁻¹(τ − Cη̇):
         // v = w_ξ − A/m and τ = M w_η + C η̇ (no inverse, trig once).
-        let pos = x1.fixed_rows::<3>(0).into_owned();
-        let eta = x1.fixed_rows::<3>(3).into_owned();
-        let vel = x2.fixed_rows::<3>(0).into_owned();
-        let eta_dot = x2.fixed_rows::<3>(3).into_owned();
-        let t = EulerTrig::new(&eta);
-        if is_singular(t.cth) {
+        let pos = x[0].fixed_rows::<3>(0).into_owned();
+        let eta = x[0].fixed_rows::<3>(3).into_owned();
+        let vel = x[1].fixed_rows::<3>(0).into_owned();
+        let eta_dot = x[1].fixed_rows::<3>(3).into_owned();
+        let t = EulerTrig::of(&eta);
+        if is_singular(t.cth.value()) {
             return None;
         }
-        let v = w.fixed_rows::<3>(0) - self.drag_acceleration(&pos, &vel);
+        let v = w.fixed_rows::<3>(0) - drag_acceleration(&self.vehicle, self.drag, &pos, &vel);
         let tau = inertia_matrix(&self.vehicle, &t) * w.fixed_rows::<3>(3)
             + coriolis_torque(&self.vehicle, &t, &eta_dot);
-        Some(Vector6::new(v[0], v[1], v[2], tau[0], tau[1], tau[2]))
+        Some(stack(&v, &tau))
     }
 }

@@ -7,12 +7,13 @@
 //! `τ_η = Wᵀ τ_body` is the generalized torque (ERRATA, eq. 8).
 
 use super::attitude::{w_dot_trig, w_inv_trig, w_trig, EulerTrig};
+use crate::chain::Scalar;
 use crate::params::Vehicle;
 use nalgebra::{Matrix3, Vector3};
 
 /// Inertia matrix `M(η)` of eq. (9).
 #[inline]
-pub fn inertia_matrix(v: &Vehicle, t: &EulerTrig) -> Matrix3<f64> {
+pub fn inertia_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>) -> Matrix3<S> {
     let (ixx, iyy, izz) = (v.ixx, v.iyy, v.izz);
     let EulerTrig {
         sphi,
@@ -21,24 +22,27 @@ pub fn inertia_matrix(v: &Vehicle, t: &EulerTrig) -> Matrix3<f64> {
         cth,
         ..
     } = *t;
-    let m13 = -ixx * sth;
-    let m23 = (iyy - izz) * cphi * sphi * cth;
+    // Written scalar-first (x·k rather than k·x) so that it is generic over
+    // the scalar; the products are the same bits for f64.
+    let m13 = sth * (-ixx);
+    let m23 = cphi * (iyy - izz) * sphi * cth;
+    let z = S::zero();
     Matrix3::new(
-        ixx,
-        0.0,
+        S::constant(ixx),
+        z,
         m13,
-        0.0,
-        iyy * cphi * cphi + izz * sphi * sphi,
+        z,
+        cphi * iyy * cphi + sphi * izz * sphi,
         m23,
         m13,
         m23,
-        ixx * sth * sth + iyy * sphi * sphi * cth * cth + izz * cphi * cphi * cth * cth,
+        sth * ixx * sth + sphi * iyy * sphi * cth * cth + cphi * izz * cphi * cth * cth,
     )
 }
 
 /// Coriolis matrix `C(η, η̇)` of eq. (11), corrected per ERRATA.
 #[inline]
-pub fn coriolis_matrix(v: &Vehicle, t: &EulerTrig, eta_dot: &Vector3<f64>) -> Matrix3<f64> {
+pub fn coriolis_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vector3<S>) -> Matrix3<S> {
     let (ixx, iyy, izz) = (v.ixx, v.iyy, v.izz);
     let EulerTrig {
         sphi,
@@ -51,33 +55,33 @@ pub fn coriolis_matrix(v: &Vehicle, t: &EulerTrig, eta_dot: &Vector3<f64>) -> Ma
     let (s2phi, c2phi, c2th) = (sphi * sphi, cphi * cphi, cth * cth);
     let a = iyy - izz;
 
-    let c11 = 0.0;
+    let c11 = S::zero();
     // ERRATA: the printed c12 lacks the final − Ixx ψ̇ cθ.
-    let c12 =
-        a * (dth * cphi * sphi + dpsi * s2phi * cth) - a * dpsi * c2phi * cth - ixx * dpsi * cth;
-    let c13 = -a * dpsi * cphi * sphi * c2th;
-    let c21 =
-        -a * (dth * cphi * sphi + dpsi * s2phi * cth) + a * dpsi * c2phi * cth + ixx * dpsi * cth;
-    let c22 = -a * dphi * cphi * sphi;
-    let c23 =
-        -ixx * dpsi * sth * cth + iyy * dpsi * s2phi * cth * sth + izz * dpsi * c2phi * sth * cth;
-    let c31 = a * dpsi * c2th * sphi * cphi - ixx * dth * cth;
+    let c12 = (dth * cphi * sphi + dpsi * s2phi * cth) * a - dpsi * a * c2phi * cth
+        - dpsi * ixx * cth;
+    let c13 = dpsi * (-a) * cphi * sphi * c2th;
+    let c21 = (dth * cphi * sphi + dpsi * s2phi * cth) * (-a) + dpsi * a * c2phi * cth
+        + dpsi * ixx * cth;
+    let c22 = dphi * (-a) * cphi * sphi;
+    let c23 = dpsi * (-ixx) * sth * cth + dpsi * iyy * s2phi * cth * sth
+        + dpsi * izz * c2phi * sth * cth;
+    let c31 = dpsi * a * c2th * sphi * cphi - dth * ixx * cth;
     // ERRATA: "− −" in c32 and c33 is a single minus.
-    let c32 = -a * (dth * cphi * sphi * sth + dphi * s2phi * cth)
-        + a * dphi * c2phi * cth
-        + ixx * dpsi * sth * cth
-        - iyy * dpsi * s2phi * sth * cth
-        - izz * dpsi * c2phi * sth * cth;
-    let c33 = a * dphi * cphi * sphi * c2th
-        - iyy * dth * s2phi * cth * sth
-        - izz * dth * c2phi * cth * sth
-        + ixx * dth * cth * sth;
+    let c32 = (dth * cphi * sphi * sth + dphi * s2phi * cth) * (-a)
+        + dphi * a * c2phi * cth
+        + dpsi * ixx * sth * cth
+        - dpsi * iyy * s2phi * sth * cth
+        - dpsi * izz * c2phi * sth * cth;
+    let c33 = dphi * a * cphi * sphi * c2th
+        - dth * iyy * s2phi * cth * sth
+        - dth * izz * c2phi * cth * sth
+        + dth * ixx * cth * sth;
     Matrix3::new(c11, c12, c13, c21, c22, c23, c31, c32, c33)
 }
 
 /// The Coriolis/centrifugal torque `C(η, η̇) η̇`, by eq. (11).
 #[inline]
-pub fn coriolis_torque(v: &Vehicle, t: &EulerTrig, eta_dot: &Vector3<f64>) -> Vector3<f64> {
+pub fn coriolis_torque<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vector3<S>) -> Vector3<S> {
     coriolis_matrix(v, t, eta_dot) * eta_dot
 }
 
@@ -100,7 +104,7 @@ pub fn coriolis_torque_newton_euler(
 /// Solves `M(η) x = b` through `M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ` (no matrix factorisation).
 /// Returns `None` where cos θ = 0, where M is singular.
 #[inline]
-pub fn solve_inertia(v: &Vehicle, t: &EulerTrig, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub fn solve_inertia<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, b: &Vector3<S>) -> Option<Vector3<S>> {
     let w_inv = w_inv_trig(t)?;
     let y = w_inv.transpose() * b;
     let y = Vector3::new(y[0] / v.ixx, y[1] / v.iyy, y[2] / v.izz);

@@ -1,0 +1,303 @@
+//! The successive-loops law for B blocks, with exact derivatives of every
+//! virtual control from Taylor jets.
+
+use super::blocks::{block_rate, Blocks};
+use super::scalar::Scalar;
+use super::taylor::Taylor;
+use nalgebra::SVector;
+
+/// Why a control step could not be computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ChainError {
+    /// A gain was not a finite positive number.
+    #[error("gain K{block}[{index}] must be finite and > 0")]
+    BadGain {
+        /// The block, numbered from 1 as in the paper.
+        block: u8,
+        /// Index on the diagonal.
+        index: usize,
+    },
+    /// A block's input matrix could not be inverted at the current state.
+    #[error("input matrix g{block} is singular at this state")]
+    Singular {
+        /// The block, numbered from 1 as in the paper.
+        block: u8,
+    },
+}
+
+/// A vector of jets from the value and time derivatives `d[k]` of each
+/// component (missing derivatives are zero).
+#[inline]
+pub fn vector_jet<const N: usize, const L: usize>(d: &[SVector<f64, N>]) -> SVector<Taylor<L>, N> {
+    SVector::from_fn(|i, _| {
+        let mut c = [0.0; L];
+        for k in 0..L.min(d.len()) {
+            c[k] = d[k][i];
+        }
+        Taylor::from_derivatives(&c)
+    })
+}
+
+/// The values of a vector of jets.
+#[inline]
+pub fn values<S: Scalar, const N: usize>(v: &SVector<S, N>) -> SVector<f64, N> {
+    v.map(|s| s.value())
+}
+
+/// The k-th time derivative of a vector of jets.
+#[inline]
+pub fn derivatives<const N: usize, const L: usize>(
+    v: &SVector<Taylor<L>, N>,
+    k: usize,
+) -> SVector<f64, N> {
+    v.map(|s| s.derivative(k))
+}
+
+/// The time derivative of a vector of jets (its last coefficient unknown,
+/// set to zero).
+#[inline]
+fn rate_of<const N: usize, const L: usize>(v: &SVector<Taylor<L>, N>) -> SVector<Taylor<L>, N> {
+    v.map(|s| s.dot())
+}
+
+/// Everything one step of the successive loops computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainOutput<const N: usize, const B: usize> {
+    /// The real input u of the last block.
+    pub u: SVector<f64, N>,
+    /// `setpoints[i]` = xᵢ*, block i's setpoint with its time derivatives up
+    /// to the order the blocks after it need: `setpoints[0]` is the
+    /// reference, `setpoints[i + 1]` block i's virtual control.
+    pub setpoints: [SVector<Taylor<B>, N>; B],
+    /// `errors[i]` = eᵢ = xᵢ − xᵢ*.
+    pub errors: [SVector<f64, N>; B],
+}
+
+impl<const N: usize, const B: usize> ChainOutput<N, B> {
+    /// The value of block i's setpoint xᵢ*.
+    #[inline]
+    pub fn setpoint(&self, i: usize) -> SVector<f64, N> {
+        values(&self.setpoints[i])
+    }
+    /// The k-th time derivative of block i's setpoint.
+    #[inline]
+    pub fn setpoint_derivative(&self, i: usize, k: usize) -> SVector<f64, N> {
+        derivatives(&self.setpoints[i], k)
+    }
+}
+
+/// The virtual control of the last block of a chain that feeds an explicit
+/// stage, with the upper chain's setpoints and errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpperOutput<const N: usize, const B: usize, const L: usize> {
+    /// The last block's virtual control with its derivatives.
+    pub virtual_input: SVector<Taylor<L>, N>,
+    /// `setpoints[i]` = xᵢ* (see [`ChainOutput::setpoints`]).
+    pub setpoints: [SVector<Taylor<L>, N>; B],
+    /// `errors[i]` = xᵢ − xᵢ*.
+    pub errors: [SVector<f64, N>; B],
+}
+
+/// The successive-loops controller of a B-block chain with positive
+/// diagonal gains K₀ … K_{B−1} (see the [module documentation](super)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SuccessiveLoops<const N: usize, const B: usize> {
+    k: [SVector<f64, N>; B],
+}
+
+impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
+    /// Builds the controller from the diagonals of the gains, each of which
+    /// must be finite and strictly positive.
+    pub fn new(k: [SVector<f64, N>; B]) -> Result<Self, ChainError> {
+        for (block, ki) in k.iter().enumerate() {
+            if let Some(index) = ki.iter().position(|&v| !(v.is_finite() && v > 0.0)) {
+                return Err(ChainError::BadGain {
+                    block: block as u8 + 1,
+                    index,
+                });
+            }
+        }
+        Ok(Self { k })
+    }
+
+    /// The gains' diagonals.
+    #[inline]
+    pub fn gains(&self) -> &[SVector<f64, N>; B] {
+        &self.k
+    }
+
+    /// The diagonal of block i's gain Kᵢ (blocks numbered from 0).
+    #[inline]
+    pub fn gain(&self, i: usize) -> &SVector<f64, N> {
+        &self.k[i]
+    }
+
+    /// One evaluation of the law at state `x` (`x[i]` = block i's state) for
+    /// the reference `reference` = x₀* with at least B derivatives
+    /// (`R ≥ B + 1` coefficients).
+    ///
+    /// xᵢ₊₁* = gᵢ⁻¹[ẋᵢ* − fᵢ − Kᵢ(xᵢ − xᵢ*)] for every block; the time
+    /// derivatives of each xᵢ₊₁* come from evaluating the same expression on
+    /// Taylor jets of the states along the model's motion, and u comes out
+    /// of the last block's inversion on values.
+    pub fn control<Sys, const R: usize>(
+        &self,
+        sys: &Sys,
+        x: &[SVector<f64, N>; B],
+        reference: &SVector<Taylor<R>, N>,
+    ) -> Result<ChainOutput<N, B>, ChainError>
+    where
+        Sys: Blocks<N, B> + ?Sized,
+    {
+        const { assert!(R > B, "the reference needs B derivatives") };
+        // xᵢ is needed to order B−1−i.
+        let mut xs: [SVector<Taylor<B>, N>; B] = core::array::from_fn(|i| x[i].map(Taylor::constant));
+        let mut known = [0usize; B];
+        let target: [usize; B] = core::array::from_fn(|i| B - 1 - i);
+        fill_states(sys, &mut xs, &mut known, &target, None);
+
+        let r: SVector<Taylor<B>, N> = reference.map(|s| s.resize());
+        let r_dot: SVector<Taylor<B>, N> = reference.map(|s| s.dot().resize());
+        let mut setpoints = [SVector::<Taylor<B>, N>::zeros(); B];
+        let mut errors = [SVector::<f64, N>::zeros(); B];
+        setpoints[0] = r;
+        let mut valid = B - 1; // highest exact order of setpoints[i]
+        for i in 0..B - 1 {
+            let (rate, rate_valid) = if i == 0 {
+                (r_dot, B - 1)
+            } else {
+                (rate_of(&setpoints[i]), valid - 1)
+            };
+            let e = xs[i] - setpoints[i];
+            errors[i] = values(&e);
+            let w = rate - e.zip_map(&self.k[i], |a, k| a * k);
+            let next = sys
+                .invert(i, &xs[..=i], &w)
+                .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
+            valid = rate_valid.min(known[i]);
+            setpoints[i + 1] = next.map(|s| s.truncated(valid + 1));
+        }
+        let last = B - 1;
+        let rate = if last == 0 { r_dot } else { rate_of(&setpoints[last]) };
+        let e = x[last] - values(&setpoints[last]);
+        errors[last] = e;
+        let w = values(&rate) - e.component_mul(&self.k[last]);
+        let u = sys
+            .invert(last, &x[..], &w)
+            .ok_or(ChainError::Singular { block: B as u8 })?;
+        Ok(ChainOutput {
+            u,
+            setpoints,
+            errors,
+        })
+    }
+
+    /// The upper part of a chain whose last block's input goes through an
+    /// explicit stage (see [`Stage`](super::Stage)): the virtual control of
+    /// the last block, `z* = g⁻¹[ż_ref − f − K e]`, with its first `L − B`
+    /// derivatives, exact along the motion in which the stage turns z* into
+    /// its real input and the next chain's state `y` carries it.
+    ///
+    /// `y` is the next chain's first state with its derivatives along the
+    /// motion up to order `L − B − 1`; `free` is the part of the next
+    /// chain's setpoint the stage takes from outside (the yaw).
+    pub fn through_stage<Sys, St, const P: usize, const L: usize, const R: usize>(
+        &self,
+        sys: &Sys,
+        stage: &St,
+        x: &[SVector<f64, N>; B],
+        y: &SVector<Taylor<L>, N>,
+        free: &SVector<Taylor<L>, N>,
+        reference: &SVector<Taylor<R>, N>,
+    ) -> Result<UpperOutput<N, B, L>, ChainError>
+    where
+        Sys: Blocks<N, B> + ?Sized,
+        St: super::Stage<N, P> + ?Sized,
+    {
+        const { assert!(R > L && L > B, "reference and jets too short") };
+        let orders = L - B; // z* is needed to this order
+        let mut xs: [SVector<Taylor<L>, N>; B] = core::array::from_fn(|i| x[i].map(Taylor::constant));
+        let mut known = [0usize; B];
+        let r: SVector<Taylor<L>, N> = reference.map(|s| s.resize());
+        let r_dot: SVector<Taylor<L>, N> = reference.map(|s| s.dot().resize());
+        let mut z = SVector::<Taylor<L>, N>::zeros();
+        let mut out = UpperOutput {
+            virtual_input: SVector::zeros(),
+            setpoints: [SVector::zeros(); B],
+            errors: [SVector::zeros(); B],
+        };
+        // Order by order: z* to order k needs the states to order k + B−1−i,
+        // i.e. z (the stage's output along the motion) to order k − 1, which
+        // needs the stage's input, that is z*, to order k − 1.
+        for k in 0..=orders {
+            let target: [usize; B] = core::array::from_fn(|i| k + B - 1 - i);
+            fill_states(sys, &mut xs, &mut known, &target, Some(&z));
+            out.setpoints[0] = r;
+            let mut valid = L - 1;
+            for i in 0..B {
+                let (rate, rate_valid) = if i == 0 {
+                    (r_dot, L - 1)
+                } else {
+                    (rate_of(&out.setpoints[i]), valid - 1)
+                };
+                let e = xs[i] - out.setpoints[i];
+                out.errors[i] = values(&e);
+                let w = rate - e.zip_map(&self.k[i], |a, k| a * k);
+                let next = sys
+                    .invert(i, &xs[..=i], &w)
+                    .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
+                valid = rate_valid.min(known[i]);
+                let next = next.map(|s| s.truncated(valid + 1));
+                if i + 1 < B {
+                    out.setpoints[i + 1] = next;
+                } else {
+                    out.virtual_input = next;
+                }
+            }
+            if k < orders {
+                let w = stage.input(&out.virtual_input, free);
+                z = stage.forward(&w, y).map(|s| s.truncated(k + 1));
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Fills the Taylor coefficients of the states along the model's motion:
+/// coefficient m of xᵢ is coefficient m − 1 of ẋᵢ = fᵢ + gᵢ xᵢ₊₁ over m,
+/// up to order `target[i]`; `tail` is the last block's input where it is
+/// known (through a stage), to order `target[B−1] − 1`.
+fn fill_states<Sys, const N: usize, const B: usize, const L: usize>(
+    sys: &Sys,
+    xs: &mut [SVector<Taylor<L>, N>; B],
+    known: &mut [usize; B],
+    target: &[usize; B],
+    tail: Option<&SVector<Taylor<L>, N>>,
+) where
+    Sys: Blocks<N, B> + ?Sized,
+{
+    let top = target.iter().copied().max().unwrap_or(0).min(L - 1);
+    for m in 1..=top {
+        for i in 0..B {
+            if known[i] >= m || target[i] < m {
+                continue;
+            }
+            let next = match (i + 1 < B, tail) {
+                (true, _) => xs[i + 1],
+                (false, Some(z)) => *z,
+                (false, None) => continue,
+            };
+            let rate = if m == 1 {
+                // Values only: evaluate on f64.
+                let xv: [SVector<f64, N>; B] = core::array::from_fn(|j| values(&xs[j]));
+                block_rate(sys, i, &xv[..=i], &values(&next)).map(Taylor::<L>::constant)
+            } else {
+                block_rate(sys, i, &xs[..=i], &next)
+            };
+            for c in 0..N {
+                xs[i][c].c[m] = rate[c].c[m - 1] / m as f64;
+            }
+            known[i] = m;
+        }
+    }
+}

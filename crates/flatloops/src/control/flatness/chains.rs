@@ -1,0 +1,136 @@
+//! The two chains of the realizable quadrotor, each a two-block instance of
+//! [`Blocks`]: the translational chain (position → velocity, whose input is
+//! the thrust acceleration of the [`ThrustInversion`](super::ThrustInversion)
+//! stage) and the rotational chain in Euler angles (angles → rates →
+//! generalized torque).
+
+use crate::chain::{values, Blocks, Gain, Scalar};
+use crate::params::{DragModel, Vehicle};
+use crate::quadrotor::attitude::{is_singular, w_inv_trig, EulerTrig};
+use crate::quadrotor::drag::drag_acceleration;
+use crate::quadrotor::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
+use nalgebra::{Matrix3, Vector3};
+
+/// The translational chain `ṗ = v_el`, `v̇_el = A/m + z`, with z the thrust
+/// acceleration `(U1/m)·R(η)e₃ − g e₃` of eq. (13): f₀ = 0, g₀ = g₁ = I,
+/// f₁ = A/m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Translational {
+    /// The vehicle whose mass and drag coefficients enter A/m.
+    pub vehicle: Vehicle,
+    /// What the aerodynamic force depends on.
+    pub drag: DragModel,
+}
+
+impl Translational {
+    /// The chain of `vehicle` with drag model `drag`.
+    pub fn new(vehicle: &Vehicle, drag: DragModel) -> Self {
+        Self {
+            vehicle: *vehicle,
+            drag,
+        }
+    }
+
+    /// `A/m` at position `pos` and velocity `vel`.
+    #[inline]
+    pub fn drag_acceleration<S: Scalar>(&self, pos: &Vector3<S>, vel: &Vector3<S>) -> Vector3<S> {
+        drag_acceleration(&self.vehicle, self.drag, pos, vel)
+    }
+}
+
+impl Blocks<3, 2> for Translational {
+    #[inline]
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector3<S>]) -> Vector3<S> {
+        if i == 0 {
+            Vector3::zeros()
+        } else {
+            self.drag_acceleration(&x[0], &x[1])
+        }
+    }
+    #[inline]
+    fn gain<S: Scalar>(&self, _: usize, _: &[Vector3<S>]) -> Gain<S, 3> {
+        Gain::Identity
+    }
+}
+
+/// The rotational chain in Euler angles, `η̇ = η̇`, `η̈ = M⁻¹(τ_η − Cη̇)`
+/// (eq. 12 as corrected): f₀ = 0, g₀ = I, f₁ = −M⁻¹Cη̇, g₁ = M⁻¹, input τ_η.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EulerRotational {
+    /// The vehicle whose inertias enter M and C.
+    pub vehicle: Vehicle,
+    /// Trigonometric values of one η, reused when the chain asks at that η.
+    cached: Option<(Vector3<f64>, EulerTrig<f64>)>,
+}
+
+impl EulerRotational {
+    /// The rotational chain of `vehicle`.
+    pub const fn new(vehicle: Vehicle) -> Self {
+        Self {
+            vehicle,
+            cached: None,
+        }
+    }
+
+    /// The same chain with the sines and cosines of `eta` known (read off
+    /// the rotation matrix), so that no trigonometric call is made at it.
+    pub fn at(self, eta: &Vector3<f64>, t: &EulerTrig) -> Self {
+        Self {
+            cached: Some((*eta, *t)),
+            ..self
+        }
+    }
+
+    #[inline]
+    fn trig<S: Scalar>(&self, eta: &Vector3<S>) -> EulerTrig<S> {
+        match &self.cached {
+            Some((e, t)) if *e == values(eta) => EulerTrig::lifted(eta, t),
+            _ => EulerTrig::of(eta),
+        }
+    }
+}
+
+impl Blocks<3, 2> for EulerRotational {
+    #[inline]
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector3<S>]) -> Vector3<S> {
+        if i == 0 {
+            return Vector3::zeros();
+        }
+        let t = self.trig(&x[0]);
+        let c = coriolis_torque(&self.vehicle, &t, &x[1]);
+        solve_inertia(&self.vehicle, &t, &c).map_or(Vector3::repeat(S::constant(f64::NAN)), |v| -v)
+    }
+
+    #[inline]
+    fn gain<S: Scalar>(&self, i: usize, x: &[Vector3<S>]) -> Gain<S, 3> {
+        if i == 0 {
+            return Gain::Identity;
+        }
+        // M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ.
+        let t = self.trig(&x[0]);
+        let v = &self.vehicle;
+        Gain::Full(w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
+            let j_inv = [1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz];
+            let mut wj = w;
+            for c in 0..3 {
+                for r in 0..3 {
+                    wj[(r, c)] *= S::constant(j_inv[c]);
+                }
+            }
+            wj * w.transpose()
+        }))
+    }
+
+    /// Block 1: `τ_η = M(η) w + C(η, η̇) η̇`, a product and no inverse.
+    #[inline]
+    fn invert<S: Scalar>(&self, i: usize, x: &[Vector3<S>], w: &Vector3<S>) -> Option<Vector3<S>> {
+        if i == 0 {
+            return Some(*w);
+        }
+        let t = self.trig(&x[0]);
+        if is_singular(t.cth.value()) {
+            return None;
+        }
+        Some(inertia_matrix(&self.vehicle, &t) * w + coriolis_torque(&self.vehicle, &t, &x[1]))
+    }
+}

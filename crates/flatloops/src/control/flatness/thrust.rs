@@ -1,0 +1,211 @@
+//! The thrust inversion (eq. 14) as an explicit [`Stage`] between the
+//! translational and the rotational chain, with the clamp-and-report rule;
+//! written once over the scalar, so that values (the flat-output attitude)
+//! and jets (the controller) go through the same code.
+
+use crate::chain::{values, Scalar, Stage};
+use crate::control::flight::Limited;
+use crate::math::{atan2, sin_cos, sqrt};
+use crate::quadrotor::attitude::EulerTrig;
+use core::f64::consts::PI;
+use nalgebra::{SVector, Vector3};
+
+/// Thrust and tilt limits of the inversion stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InversionLimits {
+    /// Largest angle between body z and e₃ \[rad\], in (0, π/2).
+    pub tilt_max: f64,
+    /// Least collective thrust \[N\].
+    pub thrust_min: f64,
+    /// Most collective thrust \[N\].
+    pub thrust_max: f64,
+    /// Below this |T| \[N\] the thrust direction is undefined (see the
+    /// controller's documentation).
+    pub floor: f64,
+}
+
+/// What the inversion reports besides U1 and the attitude setpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct InversionReport {
+    /// Desired body z axis b₃ (value).
+    pub b3: Vector3<f64>,
+    /// Thrust requested before clamping, `b₃·T` \[N\] (|T| when the tilt is free).
+    pub thrust_requested: f64,
+    /// Angle between T and e₃ requested \[rad\] (π when T is degenerate).
+    pub tilt_requested: f64,
+    /// Which limits were applied.
+    pub limited: Limited,
+}
+
+/// How b₃ is chosen, decided on values.
+#[derive(Clone, Copy)]
+enum Direction {
+    /// |T| below the floor or not finite: b₃ = e₃.
+    Degenerate,
+    /// b₃ = T/|T|.
+    Free,
+    /// b₃ on the tilt cone at T's azimuth.
+    Tilted,
+    /// Tilt clamped and T vertical (downwards): b₃ = e₃.
+    Upright,
+}
+
+/// The thrust inversion of a vehicle of mass `mass` under gravity `gravity`:
+/// `z = (U1/m)·R(η)e₃ − g e₃` forward; `T = m(z + g e₃)`, `U1 = b₃·T`,
+/// `b₃ = T/|T|` (within the limits) and the ZYX angles with
+/// `Rz(−ψ_d)·b₃ = [cφ sθ, −sφ, cφ cθ]` backward:
+/// `φ_d = atan2(−(−sψ b₃ₓ + cψ b₃ᵧ), √(a² + b₃z²))`, `θ_d = atan2(a, b₃z)`,
+/// `a = cψ b₃ₓ + sψ b₃ᵧ`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustInversion {
+    /// Mass m \[kg\].
+    pub mass: f64,
+    /// Gravity g \[m/s²\].
+    pub gravity: f64,
+    /// The limits.
+    pub limits: InversionLimits,
+    /// The trigonometric values of the measured attitude, when known: the
+    /// forward map then makes no trigonometric call.
+    pub at: Option<(Vector3<f64>, EulerTrig<f64>)>,
+}
+
+/// b₃, U1 and the report for the thrust vector `t`, on any scalar.
+struct Thrust<S> {
+    b3: Vector3<S>,
+    u1: S,
+    report: InversionReport,
+}
+
+impl ThrustInversion {
+    #[inline]
+    fn direction(&self, t: &Vector3<f64>) -> (Direction, f64) {
+        let lim = &self.limits;
+        let h = sqrt(t[0] * t[0] + t[1] * t[1]);
+        let norm = sqrt(h * h + t[2] * t[2]);
+        if !(norm.is_finite() && norm > lim.floor) {
+            return (Direction::Degenerate, PI);
+        }
+        let tilt = atan2(h, t[2]);
+        if tilt <= lim.tilt_max {
+            (Direction::Free, tilt)
+        } else if h > lim.floor {
+            (Direction::Tilted, tilt)
+        } else {
+            (Direction::Upright, tilt)
+        }
+    }
+
+    /// Clamps a collective thrust to the limits; `true` if it was clamped.
+    #[inline]
+    pub fn clamp(&self, raw: f64) -> (f64, bool) {
+        let lim = &self.limits;
+        if raw.is_nan() || raw < lim.thrust_min {
+            (lim.thrust_min, true)
+        } else if raw > lim.thrust_max {
+            (lim.thrust_max, true)
+        } else {
+            (raw, false)
+        }
+    }
+
+    /// The thrust part of the inversion: b₃ and U1 from `T`, clamped and
+    /// reported. A clamped thrust, or a clamped direction, has zero
+    /// derivatives.
+    #[inline]
+    fn thrust<S: Scalar>(&self, t: &Vector3<S>) -> Thrust<S> {
+        let tv = t.map(|s| s.value());
+        let (dir, tilt_requested) = self.direction(&tv);
+        let (one, zero) = (S::one(), S::zero());
+        let b3 = match dir {
+            Direction::Degenerate | Direction::Upright => Vector3::new(zero, zero, one),
+            Direction::Free => {
+                let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+                Vector3::new(t[0] / n, t[1] / n, t[2] / n)
+            }
+            Direction::Tilted => {
+                let (s, c) = sin_cos(self.limits.tilt_max);
+                let h = (t[0] * t[0] + t[1] * t[1]).sqrt();
+                Vector3::new(t[0] / h * s, t[1] / h * s, S::constant(c))
+            }
+        };
+        let mut limited = Limited {
+            tilt: matches!(dir, Direction::Tilted | Direction::Upright),
+            thrust: false,
+        };
+        let (u1, thrust_requested) = if let Direction::Degenerate = dir {
+            limited.thrust = true;
+            (S::constant(self.limits.thrust_min), 0.0)
+        } else {
+            let raw = b3[0] * t[0] + b3[1] * t[1] + b3[2] * t[2];
+            let (u1, clamped) = self.clamp(raw.value());
+            limited.thrust = clamped;
+            (if clamped { S::constant(u1) } else { raw }, raw.value())
+        };
+        Thrust {
+            report: InversionReport {
+                b3: b3.map(|s| s.value()),
+                thrust_requested,
+                tilt_requested,
+                limited,
+            },
+            b3,
+            u1,
+        }
+    }
+
+    /// `T = m(z + g e₃)`.
+    #[inline]
+    fn thrust_vector<S: Scalar>(&self, z: &Vector3<S>) -> Vector3<S> {
+        let mut t = *z;
+        t[2] += S::constant(self.gravity);
+        t * S::constant(self.mass)
+    }
+}
+
+impl Stage<3, 1> for ThrustInversion {
+    type Report = InversionReport;
+
+    /// `z = (U1/m)·R(η)e₃ − g e₃`.
+    #[inline]
+    fn forward<S: Scalar>(&self, w: &SVector<S, 1>, eta: &Vector3<S>) -> Vector3<S> {
+        let t = match &self.at {
+            Some((e, trig)) if *e == values(eta) => EulerTrig::lifted(eta, trig),
+            _ => EulerTrig::of(eta),
+        };
+        let re3 = Vector3::new(
+            t.cpsi * t.sth * t.cphi + t.spsi * t.sphi,
+            t.spsi * t.sth * t.cphi - t.cpsi * t.sphi,
+            t.cth * t.cphi,
+        );
+        let mut z = re3 * (w[0] / self.mass);
+        z[2] -= S::constant(self.gravity);
+        z
+    }
+
+    /// U1 and `[φ_d, θ_d, ψ_d]` with ψ_d = `free[2]`.
+    #[inline]
+    fn invert<S: Scalar>(
+        &self,
+        z: &Vector3<S>,
+        free: &Vector3<S>,
+    ) -> (SVector<S, 1>, Vector3<S>, InversionReport) {
+        let th = self.thrust(&self.thrust_vector(z));
+        let b = th.b3;
+        let yaw = free[2];
+        let (sy, cy) = yaw.sin_cos();
+        let a = cy * b[0] + sy * b[1];
+        let bb = cy * b[1] - sy * b[0];
+        let phi = (-bb).atan2((a * a + b[2] * b[2]).sqrt());
+        let theta = a.atan2(b[2]);
+        (
+            SVector::from([th.u1]),
+            Vector3::new(phi, theta, yaw),
+            th.report,
+        )
+    }
+
+    #[inline]
+    fn input<S: Scalar>(&self, z: &Vector3<S>, _free: &Vector3<S>) -> SVector<S, 1> {
+        SVector::from([self.thrust(&self.thrust_vector(z)).u1])
+    }
+}
