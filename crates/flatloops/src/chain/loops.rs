@@ -255,8 +255,14 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
                 }
             }
             if k < orders {
-                let w = stage.input(&out.virtual_input, free);
-                z = stage.forward(&w, y).map(|s| s.truncated(k + 1));
+                // z to order k: jets of k + 1 coefficients suffice.
+                z = match k {
+                    0 => stage_output::<St, N, P, 1, L>(stage, &out.virtual_input, free, y),
+                    1 => stage_output::<St, N, P, 2, L>(stage, &out.virtual_input, free, y),
+                    2 => stage_output::<St, N, P, 3, L>(stage, &out.virtual_input, free, y),
+                    _ => stage_output::<St, N, P, L, L>(stage, &out.virtual_input, free, y),
+                }
+                .map(|s| s.truncated(k + 1));
             }
         }
         Ok(out)
@@ -287,17 +293,50 @@ fn fill_states<Sys, const N: usize, const B: usize, const L: usize>(
                 (false, Some(z)) => *z,
                 (false, None) => continue,
             };
-            let rate = if m == 1 {
-                // Values only: evaluate on f64.
-                let xv: [SVector<f64, N>; B] = core::array::from_fn(|j| values(&xs[j]));
-                block_rate(sys, i, &xv[..=i], &values(&next)).map(Taylor::<L>::constant)
-            } else {
-                block_rate(sys, i, &xs[..=i], &next)
+            // Coefficient m − 1 of the rate needs jets of m coefficients.
+            let rate = match m {
+                1 => rate_coefficient::<Sys, N, B, 1, L>(sys, i, xs, &next),
+                2 => rate_coefficient::<Sys, N, B, 2, L>(sys, i, xs, &next),
+                3 => rate_coefficient::<Sys, N, B, 3, L>(sys, i, xs, &next),
+                _ => rate_coefficient::<Sys, N, B, L, L>(sys, i, xs, &next),
             };
             for c in 0..N {
-                xs[i][c].c[m] = rate[c].c[m - 1] / m as f64;
+                xs[i][c].c[m] = rate[c] / m as f64;
             }
             known[i] = m;
         }
     }
+}
+
+/// The top coefficient (order M − 1) of block i's rate, evaluated on jets of
+/// M coefficients.
+#[inline]
+fn rate_coefficient<Sys, const N: usize, const B: usize, const M: usize, const L: usize>(
+    sys: &Sys,
+    i: usize,
+    xs: &[SVector<Taylor<L>, N>; B],
+    next: &SVector<Taylor<L>, N>,
+) -> SVector<f64, N>
+where
+    Sys: Blocks<N, B> + ?Sized,
+{
+    let xm: [SVector<Taylor<M>, N>; B] = core::array::from_fn(|j| xs[j].map(|s| s.resize()));
+    let rate = block_rate(sys, i, &xm[..=i], &next.map(|s| s.resize::<M>()));
+    rate.map(|s| s.c[M - 1])
+}
+
+/// The stage's output `z = Φ(w(z*), y)` evaluated on jets of M coefficients.
+#[inline]
+fn stage_output<St, const N: usize, const P: usize, const M: usize, const L: usize>(
+    stage: &St,
+    z_star: &SVector<Taylor<L>, N>,
+    free: &SVector<Taylor<L>, N>,
+    y: &SVector<Taylor<L>, N>,
+) -> SVector<Taylor<L>, N>
+where
+    St: super::Stage<N, P> + ?Sized,
+{
+    let r = |v: &SVector<Taylor<L>, N>| v.map(|s| s.resize::<M>());
+    let w = stage.input(&r(z_star), &r(free));
+    stage.forward(&w, &r(y)).map(|s| s.resize())
 }

@@ -183,12 +183,18 @@ impl<const L: usize> Div for Taylor<L> {
     #[inline(always)]
     fn div(self, o: Self) -> Self {
         let mut q = [0.0; L];
-        for k in 0..L {
-            let mut s = self.c[k];
-            for i in 1..=k {
-                s -= o.c[i] * q[k - i];
+        // The value is divided exactly (the same bits as f64); the higher
+        // coefficients multiply by the reciprocal, one division in all.
+        q[0] = self.c[0] / o.c[0];
+        if L > 1 {
+            let inv = 1.0 / o.c[0];
+            for k in 1..L {
+                let mut s = self.c[k];
+                for i in 1..=k {
+                    s -= o.c[i] * q[k - i];
+                }
+                q[k] = s * inv;
             }
-            q[k] = s / o.c[0];
         }
         Self { c: q }
     }
@@ -287,12 +293,15 @@ impl<const L: usize> Scalar for Taylor<L> {
     fn sqrt(self) -> Self {
         let mut r = [0.0; L];
         r[0] = math::sqrt(self.c[0]);
-        for k in 1..L {
-            let mut s = self.c[k];
-            for i in 1..k {
-                s -= r[i] * r[k - i];
+        if L > 1 {
+            let inv = 0.5 / r[0];
+            for k in 1..L {
+                let mut s = self.c[k];
+                for i in 1..k {
+                    s -= r[i] * r[k - i];
+                }
+                r[k] = s * inv;
             }
-            r[k] = s / (2.0 * r[0]);
         }
         Self { c: r }
     }

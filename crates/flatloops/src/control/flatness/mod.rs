@@ -256,8 +256,9 @@ impl FlatnessController {
             }
         }
 
-        // Stage 2: thrust inversion.
-        let (w, mut eta_d, report) = stage.invert(&v, &free);
+        // Stage 2: thrust inversion; η_d is needed to the second derivative.
+        let to3 = |v: &Vector3<Jet>| v.map(|s| s.resize::<3>());
+        let (w, mut eta_d, report) = stage.invert(&to3(&v), &to3(&free));
         let u1 = w[0].value();
         if w_inv.is_none() {
             let mut out = self.fallback(x, u1);
