@@ -137,8 +137,12 @@ pub struct FlightSummary {
 impl PaperFlight {
     fn certificate(&self) -> Certificate<6> {
         let l = self.controller.loops();
-        Certificate::new(&l.gains()[0], &l.gains()[1], Certificate::<6>::DEFAULT_FRACTION)
-            .expect("gains are validated positive by SuccessiveLoops::new")
+        Certificate::new(
+            &l.gains()[0],
+            &l.gains()[1],
+            Certificate::<6>::DEFAULT_FRACTION,
+        )
+        .expect("gains are validated positive by SuccessiveLoops::new")
     }
 
     fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, FlightError> {

@@ -9,8 +9,8 @@
 //! This crate is the core: `#![no_std]` without the default `std` feature,
 //! and nothing in it allocates. It holds
 //!
-//! * [`chain`] — the successive-loops law, written once for any two-block
-//!   strict-feedback system;
+//! * [`chain`] — the successive-loops law, written once for any number of
+//!   blocks, with exact derivatives of every virtual control from Taylor jets;
 //! * [`quadrotor`] — the 6-DOF model of the paper (R(η), W(η), M(η), C(η, η̇),
 //!   eq. 19) with the errata applied;
 //! * [`control`] — the paper's two-loop quadrotor controller;
@@ -40,7 +40,7 @@
 //! };
 //! let x = reference.state(0.0); // start on the reference
 //! let out = ctl.control(&x, &reference.setpoint(0.0)).unwrap();
-//! assert!(out.e1.norm() == 0.0 && out.e2.norm() == 0.0);
+//! assert!(out.errors.iter().all(|e| e.norm() == 0.0));
 //! ```
 
 #![cfg_attr(not(feature = "std"), no_std)]

@@ -15,7 +15,10 @@ mod common;
 
 use common::*;
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{SetpointJet, StrictFeedback, SuccessiveLoops};
+use flatloops::chain::{
+    block_rate, derivatives, generic_inverse, values, vector_jet, Blocks, SuccessiveLoops, Taylor,
+};
+use nalgebra::SVector;
 use nalgebra::{Matrix2, Vector2, Vector4};
 use proptest::prelude::*;
 
@@ -39,18 +42,18 @@ fn v2() -> impl Strategy<Value = Vector2<f64>> {
 }
 
 /// q*(t) = [0.8 sin 0.9t, −0.5 + 0.6 cos 1.7t] with exact derivatives.
-fn setpoint(t: f64) -> SetpointJet<2> {
+fn setpoint(t: f64) -> SVector<Taylor<3>, 2> {
     let (s1, c1) = (0.9 * t).sin_cos();
     let (s2, c2) = (1.7 * t).sin_cos();
-    SetpointJet {
-        x: Vector2::new(0.8 * s1, -0.5 + 0.6 * c2),
-        dx: Vector2::new(0.72 * c1, -1.02 * s2),
-        ddx: Vector2::new(-0.648 * s1, -1.734 * c2),
-    }
+    vector_jet(&[
+        Vector2::new(0.8 * s1, -0.5 + 0.6 * c2),
+        Vector2::new(0.72 * c1, -1.02 * s2),
+        Vector2::new(-0.648 * s1, -1.734 * c2),
+    ])
 }
 
-fn loops() -> SuccessiveLoops<2> {
-    SuccessiveLoops::new(Vector2::new(2.0, 3.0), Vector2::new(5.0, 1.5)).unwrap()
+fn loops() -> SuccessiveLoops<2, 2> {
+    SuccessiveLoops::new([Vector2::new(2.0, 3.0), Vector2::new(5.0, 1.5)]).unwrap()
 }
 
 proptest! {
@@ -106,18 +109,23 @@ proptest! {
     fn control_makes_q_ddot_the_designed_closed_loop(t in 0.0..10.0f64, q in v2(), qd in v2()) {
         let (a, ctl) = (arm(), loops());
         let sp = setpoint(t);
-        let out = ctl.control(&a, &q, &qd, &sp).unwrap();
+        let out = ctl.control(&a, &[q, qd], &sp).unwrap();
         let (k1, k2) = (ctl.gain(0), ctl.gain(1));
-        let x2_star = sp.dx - k1.component_mul(&(q - sp.x));
-        let designed = sp.ddx - k1.component_mul(&(qd - sp.dx)) - k2.component_mul(&(qd - x2_star));
-        assert_close(&x2_star, &out.x2_star, 1e-14, 1e-14, "x₂* = q̇* − K₁e₁");
+        let (spx, spdx, spddx) = (values(&sp), derivatives(&sp, 1), derivatives(&sp, 2));
+        let x2_star = spdx - k1.component_mul(&(q - spx));
+        let designed = spddx - k1.component_mul(&(qd - spdx)) - k2.component_mul(&(qd - x2_star));
+        assert_close(&x2_star, &out.setpoint(1), 1e-14, 1e-14, "x₂* = q̇* − K₁e₁");
         let qdd = a.acceleration(&q, &qd, &out.u).unwrap();
         assert_close(&designed, &qdd, 1e-9, 1e-9, "q̈ under u");
         // And u is the computed torque M·(designed) + Cq̇ + G.
         let tau = a.inertia_matrix(&q) * designed + a.coriolis_matrix(&q, &qd) * qd + a.gravity_torque(&q);
         assert_close(&tau, &out.u, 1e-9, 1e-9, "u = M q̈_d + Cq̇ + G");
-        // The chain's default block-2 velocity agrees with the arm's own dynamics.
-        assert_close(&qdd, &a.block2_velocity(&q, &qd, &out.u), 1e-9, 1e-9, "f₂ + g₂u");
+        // The chain's block rate agrees with the arm's own dynamics, and the
+        // inversion override with the generic solve.
+        assert_close(&qdd, &block_rate(&a, 1, &[q, qd], &out.u), 1e-9, 1e-9, "f₁ + g₁u");
+        let w = Vector2::new(0.3, -0.7);
+        let generic = generic_inverse(&a, 1, &[q, qd], &w).unwrap();
+        assert_close(&generic, &a.invert(1, &[q, qd], &w).unwrap(), 1e-9, 1e-9, "override vs generic");
     }
 }
 
@@ -129,23 +137,23 @@ fn flight_follows_the_closed_form_errors() {
     let out0 = ctl
         .control(
             &a,
-            &Vector2::new(y0[0], y0[1]),
-            &Vector2::new(y0[2], y0[3]),
+            &[Vector2::new(y0[0], y0[1]), Vector2::new(y0[2], y0[3])],
             &setpoint(0.0),
         )
         .unwrap();
     let f = |t: f64, y: &Vector4<f64>| {
         let (q, qd) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
-        let u = ctl.control(&a, &q, &qd, &setpoint(t)).unwrap().u;
+        let u = ctl.control(&a, &[q, qd], &setpoint(t)).unwrap().u;
         let qdd = a.acceleration(&q, &qd, &u).unwrap();
         Vector4::new(qd[0], qd[1], qdd[0], qdd[1])
     };
     let y = rk4(f, 0.0, y0, 2e-3, 4000, |t, y| {
-        let e1 = Vector2::new(y[0], y[1]) - setpoint(t).x;
-        let expected =
-            Vector2::from_fn(|i, _| closed_form(k1[i], k2[i], out0.e1[i], out0.e2[i], t).0);
+        let e1 = Vector2::new(y[0], y[1]) - values(&setpoint(t));
+        let expected = Vector2::from_fn(|i, _| {
+            closed_form(k1[i], k2[i], out0.errors[0][i], out0.errors[1][i], t).0
+        });
         assert_close(&expected, &e1, 1e-6, 1e-8, "arm e₁(t)");
     });
-    let e = Vector2::new(y[0], y[1]) - setpoint(8.0).x;
+    let e = Vector2::new(y[0], y[1]) - values(&setpoint(8.0));
     assert!(e.norm() < 1e-4, "tracking error after 8 s: {e}");
 }

@@ -20,7 +20,10 @@
 mod common;
 
 use common::*;
-use flatloops::chain::{solve, ChainError, SetpointJet, StrictFeedback, SuccessiveLoops};
+use flatloops::chain::{
+    block_rate, derivatives, generic_inverse, solve, values, vector_jet, Blocks, ChainError, Gain,
+    Scalar, SuccessiveLoops, Taylor,
+};
 use flatloops::control::PaperController;
 use flatloops::lyapunov::{
     paper_claimed_rate, paper_v, paper_v_dot, paper_valid_rate, Certificate,
@@ -112,105 +115,86 @@ proptest! {
 /// ```
 struct Coupled;
 
-impl StrictFeedback<2> for Coupled {
-    fn f1(&self, x1: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::new(x1[0].sin(), x1[0] * x1[1])
+impl Blocks<2, 2> for Coupled {
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Vector2<S> {
+        let (a, b) = (x[0][0], x[0][1]);
+        if i == 0 {
+            return Vector2::new(a.sin_cos().0, a * b);
+        }
+        let (p, q) = (x[1][0], x[1][1]);
+        Vector2::new(p * p * 0.1 - b.sin_cos().0, a * q)
     }
-    fn g1(&self, x1: &Vector2<f64>) -> Matrix2<f64> {
-        let (a, b) = (x1[0], x1[1]);
-        Matrix2::new(
-            2.0 + b.cos(),
-            0.5 * a,
-            0.3 * a.sin(),
-            2.0 + b * b / (1.0 + b * b),
-        )
-    }
-    fn block1_rate(
-        &self,
-        x1: &Vector2<f64>,
-        x1_dot: &Vector2<f64>,
-        v: &Vector2<f64>,
-    ) -> Vector2<f64> {
-        let (a, b) = (x1[0], x1[1]);
-        let (da, db) = (x1_dot[0], x1_dot[1]);
-        let f1_dot = Vector2::new(a.cos() * da, da * b + a * db);
-        let g1_dot = Matrix2::new(
-            -b.sin() * db,
-            0.5 * da,
-            0.3 * a.cos() * da,
-            2.0 * b * db / (1.0 + b * b).powi(2),
-        );
-        f1_dot + g1_dot * v
-    }
-    fn f2(&self, x1: &Vector2<f64>, x2: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::new(0.1 * x2[0] * x2[0] - x1[1].sin(), x1[0] * x2[1])
-    }
-    fn g2(&self, x1: &Vector2<f64>, x2: &Vector2<f64>) -> Matrix2<f64> {
-        Matrix2::new(
-            1.5 + 0.2 * x2[0].cos(),
-            0.1,
-            0.2 * x1[0],
-            1.0 + 0.5 * x1[1].cos().powi(2),
-        )
+    fn gain<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Gain<S, 2> {
+        let (a, b) = (x[0][0], x[0][1]);
+        if i == 0 {
+            return Gain::Full(Matrix2::new(
+                b.sin_cos().1 + 2.0,
+                a * 0.5,
+                a.sin_cos().0 * 0.3,
+                b * b / (b * b + 1.0) + 2.0,
+            ));
+        }
+        let p = x[1][0];
+        let cb = b.sin_cos().1;
+        Gain::Full(Matrix2::new(
+            p.sin_cos().1 * 0.2 + 1.5,
+            S::constant(0.1),
+            a * 0.2,
+            cb * cb * 0.5 + 1.0,
+        ))
     }
 }
 
-/// The same system with a block-1 rate that forgets ḟ₁ and ġ₁: a wrong
-/// ẋ₂* that the finite-difference check below must catch.
-struct ForgetfulRate;
+/// The same system evaluated on values only, its derivatives dropped: the
+/// chain then misses ḟ₁ and ġ₁ in ẋ₂*, which the finite-difference check
+/// below must catch.
+struct Frozen;
 
-impl StrictFeedback<2> for ForgetfulRate {
-    fn f1(&self, x1: &Vector2<f64>) -> Vector2<f64> {
-        Coupled.f1(x1)
+impl Blocks<2, 2> for Frozen {
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Vector2<S> {
+        let xv: Vec<Vector2<f64>> = x.iter().map(values).collect();
+        Coupled.drift::<f64>(i, &xv).map(S::constant)
     }
-    fn g1(&self, x1: &Vector2<f64>) -> Matrix2<f64> {
-        Coupled.g1(x1)
-    }
-    fn block1_rate(&self, _: &Vector2<f64>, _: &Vector2<f64>, _: &Vector2<f64>) -> Vector2<f64> {
-        Vector2::zeros()
-    }
-    fn f2(&self, x1: &Vector2<f64>, x2: &Vector2<f64>) -> Vector2<f64> {
-        Coupled.f2(x1, x2)
-    }
-    fn g2(&self, x1: &Vector2<f64>, x2: &Vector2<f64>) -> Matrix2<f64> {
-        Coupled.g2(x1, x2)
+    fn gain<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Gain<S, 2> {
+        let xv: Vec<Vector2<f64>> = x.iter().map(values).collect();
+        Gain::Full(Coupled.gain::<f64>(i, &xv).matrix().map(S::constant))
     }
 }
 
 /// x₁*(t) = [0.5 sin 0.7t, 0.3 cos 1.3t + 0.2t] with exact derivatives.
-fn setpoint(t: f64) -> SetpointJet<2> {
+fn setpoint(t: f64) -> SVector<Taylor<3>, 2> {
     let (s1, c1) = (0.7 * t).sin_cos();
     let (s2, c2) = (1.3 * t).sin_cos();
-    SetpointJet {
-        x: Vector2::new(0.5 * s1, 0.3 * c2 + 0.2 * t),
-        dx: Vector2::new(0.35 * c1, -0.39 * s2 + 0.2),
-        ddx: Vector2::new(-0.245 * s1, -0.507 * c2),
-    }
+    vector_jet(&[
+        Vector2::new(0.5 * s1, 0.3 * c2 + 0.2 * t),
+        Vector2::new(0.35 * c1, -0.39 * s2 + 0.2),
+        Vector2::new(-0.245 * s1, -0.507 * c2),
+    ])
 }
 
-fn loops() -> SuccessiveLoops<2> {
-    SuccessiveLoops::new(Vector2::new(1.5, 2.5), Vector2::new(3.0, 4.0)).unwrap()
+fn loops() -> SuccessiveLoops<2, 2> {
+    SuccessiveLoops::new([Vector2::new(1.5, 2.5), Vector2::new(3.0, 4.0)]).unwrap()
 }
 
 /// The closed-loop vector field on y = [x₁; x₂].
-fn closed_loop<S: StrictFeedback<2>>(
+fn closed_loop<S: Blocks<2, 2>>(
     sys: &S,
-    ctl: &SuccessiveLoops<2>,
+    ctl: &SuccessiveLoops<2, 2>,
     t: f64,
     y: &Vector4<f64>,
 ) -> Vector4<f64> {
     let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
-    let u = ctl.control(sys, &x1, &x2, &setpoint(t)).unwrap().u;
+    let u = ctl.control(sys, &[x1, x2], &setpoint(t)).unwrap().u;
     let (d1, d2) = (
-        sys.block1_velocity(&x1, &x2),
-        sys.block2_velocity(&x1, &x2, &u),
+        block_rate(sys, 0, &[x1], &x2),
+        block_rate(sys, 1, &[x1, x2], &u),
     );
     Vector4::new(d1[0], d1[1], d2[0], d2[1])
 }
 
 /// Time derivatives of (e₁, e₂, x₂*) by finite differences along the closed-loop flight of the
 /// *true* plant `Coupled`, controlled through the model `sys`.
-fn rates_along_flight<S: StrictFeedback<2>>(
+fn rates_along_flight<S: Blocks<2, 2>>(
     sys: &S,
     t: f64,
     y: &Vector4<f64>,
@@ -218,10 +202,10 @@ fn rates_along_flight<S: StrictFeedback<2>>(
     let ctl = loops();
     let f = |t: f64, y: &Vector4<f64>| {
         let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
-        let u = ctl.control(sys, &x1, &x2, &setpoint(t)).unwrap().u;
+        let u = ctl.control(sys, &[x1, x2], &setpoint(t)).unwrap().u;
         let (d1, d2) = (
-            Coupled.block1_velocity(&x1, &x2),
-            Coupled.block2_velocity(&x1, &x2, &u),
+            block_rate(&Coupled, 0, &[x1], &x2),
+            block_rate(&Coupled, 1, &[x1, x2], &u),
         );
         Vector4::new(d1[0], d1[1], d2[0], d2[1])
     };
@@ -232,12 +216,11 @@ fn rates_along_flight<S: StrictFeedback<2>>(
         let o = ctl
             .control(
                 sys,
-                &Vector2::new(y[0], y[1]),
-                &Vector2::new(y[2], y[3]),
+                &[Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3])],
                 &setpoint(t + dt),
             )
             .unwrap();
-        [o.e1, o.e2, o.x2_star]
+        [o.errors[0], o.errors[1], o.setpoint(1)]
     };
     let (p1, m1, p2, m2) = (out(h), out(-h), out(2.0 * h), out(-2.0 * h));
     let d = |k: usize| ((p1[k] - m1[k]) * 8.0 - (p2[k] - m2[k])) / (12.0 * h);
@@ -263,39 +246,40 @@ proptest! {
         let ctl = loops();
         let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
         let sp = setpoint(t);
-        let out = ctl.control(&Coupled, &x1, &x2, &sp).unwrap();
+        let out = ctl.control(&Coupled, &[x1, x2], &sp).unwrap();
         let (k1, k2) = (ctl.gain(0), ctl.gain(1));
-        prop_assert_eq!(out.e1, x1 - sp.x);
-        prop_assert_eq!(out.e2, x2 - out.x2_star);
+        prop_assert_eq!(out.errors[0], x1 - values(&sp));
+        prop_assert_eq!(out.errors[1], x2 - out.setpoint(1));
 
         // Exact, from the system's own dynamics at this state.
         let dy = closed_loop(&Coupled, &ctl, t, &y);
-        let e1_dot = Vector2::new(dy[0], dy[1]) - sp.dx;
-        let designed1 = -k1.component_mul(&out.e1) + Coupled.g1(&x1) * out.e2;
+        let e1_dot = Vector2::new(dy[0], dy[1]) - derivatives(&sp, 1);
+        let designed1 = -k1.component_mul(&out.errors[0]) + Coupled.gain(0, &[x1]).apply(&out.errors[1]);
         assert_close(&designed1, &e1_dot, 1e-12, 1e-12, "ė₁ = −K₁e₁ + g₁e₂");
-        let e2_dot = Vector2::new(dy[2], dy[3]) - out.x2_star_dot;
-        assert_close(&(-k2.component_mul(&out.e2)), &e2_dot, 1e-12, 1e-12, "ė₂ = −K₂e₂ with the crate's ẋ₂*");
+        let e2_dot = Vector2::new(dy[2], dy[3]) - out.setpoint_derivative(1, 1);
+        assert_close(&(-k2.component_mul(&out.errors[1])), &e2_dot, 1e-12, 1e-12, "ė₂ = −K₂e₂ with the crate's ẋ₂*");
 
         // Along the flight, by finite differences: ẋ₂* is the true derivative.
         let (fd_e1, fd_e2, fd_x2s) = rates_along_flight(&Coupled, t, &y);
-        assert_close(&fd_x2s, &out.x2_star_dot, 1e-6, 1e-7, "ẋ₂* vs finite difference of x₂*");
+        assert_close(&fd_x2s, &out.setpoint_derivative(1, 1), 1e-6, 1e-7, "ẋ₂* vs finite difference of x₂*");
         assert_close(&designed1, &fd_e1, 1e-6, 1e-7, "ė₁ along the flight");
-        assert_close(&(-k2.component_mul(&out.e2)), &fd_e2, 1e-6, 1e-7, "ė₂ along the flight");
+        assert_close(&(-k2.component_mul(&out.errors[1])), &fd_e2, 1e-6, 1e-7, "ė₂ along the flight");
     }
 }
 
 #[test]
-fn a_wrong_block1_rate_is_caught() {
-    // Negative control for the test above: with ḟ₁ and ġ₁ left out, the
-    // claimed ẋ₂* no longer matches the finite difference, and ė₂ ≠ −K₂e₂.
+fn dropped_derivatives_are_caught() {
+    // Negative control for the test above: with ḟ₁ and ġ₁ left out (the
+    // blocks evaluated on values only), the claimed ẋ₂* no longer matches
+    // the finite difference, and ė₂ ≠ −K₂e₂.
     let ctl = loops();
     let (t, y) = (1.0, Vector4::new(0.6, -0.8, 1.2, 0.4));
     let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
-    let out = ctl.control(&ForgetfulRate, &x1, &x2, &setpoint(t)).unwrap();
-    let (_, fd_e2, fd_x2s) = rates_along_flight(&ForgetfulRate, t, &y);
-    let gap = (fd_x2s - out.x2_star_dot).norm();
+    let out = ctl.control(&Frozen, &[x1, x2], &setpoint(t)).unwrap();
+    let (_, fd_e2, fd_x2s) = rates_along_flight(&Frozen, t, &y);
+    let gap = (fd_x2s - out.setpoint_derivative(1, 1)).norm();
     assert!(gap > 0.1, "a wrong ẋ₂* should be visible, gap {gap:e}");
-    let gap2 = (fd_e2 + ctl.gain(1).component_mul(&out.e2)).norm();
+    let gap2 = (fd_e2 + ctl.gain(1).component_mul(&out.errors[1])).norm();
     assert!(gap2 > 0.1, "ė₂ should miss −K₂e₂, gap {gap2:e}");
 }
 
@@ -309,8 +293,7 @@ fn generic_chain_flight_matches_the_error_ode() {
     let out0 = ctl
         .control(
             &Coupled,
-            &Vector2::new(y0[0], y0[1]),
-            &Vector2::new(y0[2], y0[3]),
+            &[Vector2::new(y0[0], y0[1]), Vector2::new(y0[2], y0[3])],
             &setpoint(0.0),
         )
         .unwrap();
@@ -319,33 +302,32 @@ fn generic_chain_flight_matches_the_error_ode() {
         let y = Vector4::new(z[0], z[1], z[2], z[3]);
         let dy = closed_loop(&Coupled, &ctl, t, &y);
         let (e1, e2) = (Vector2::new(z[4], z[5]), Vector2::new(z[6], z[7]));
-        let de1 = -k1.component_mul(&e1) + Coupled.g1(&Vector2::new(z[0], z[1])) * e2;
+        let de1 = -k1.component_mul(&e1) + Coupled.gain(0, &[Vector2::new(z[0], z[1])]).apply(&e2);
         let de2 = -k2.component_mul(&e2);
         SVector::<f64, 8>::from([dy[0], dy[1], dy[2], dy[3], de1[0], de1[1], de2[0], de2[1]])
     };
     let mut z0 = SVector::<f64, 8>::zeros();
     z0.fixed_rows_mut::<4>(0).copy_from(&y0);
-    z0.fixed_rows_mut::<2>(4).copy_from(&out0.e1);
-    z0.fixed_rows_mut::<2>(6).copy_from(&out0.e2);
+    z0.fixed_rows_mut::<2>(4).copy_from(&out0.errors[0]);
+    z0.fixed_rows_mut::<2>(6).copy_from(&out0.errors[1]);
     rk4(f, 0.0, z0, 1e-3, 6000, |t, z| {
         let out = ctl
             .control(
                 &Coupled,
-                &Vector2::new(z[0], z[1]),
-                &Vector2::new(z[2], z[3]),
+                &[Vector2::new(z[0], z[1]), Vector2::new(z[2], z[3])],
                 &setpoint(t),
             )
             .unwrap();
         assert_close(
             &Vector2::new(z[4], z[5]),
-            &out.e1,
+            &out.errors[0],
             1e-7,
             1e-9,
             "flown e₁ vs error ODE",
         );
         assert_close(
             &Vector2::new(z[6], z[7]),
-            &out.e2,
+            &out.errors[1],
             1e-7,
             1e-9,
             "flown e₂ vs error ODE",
@@ -359,11 +341,11 @@ fn bad_gains_are_rejected() {
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, -0.0] {
         let k = Vector2::new(1.0, bad);
         assert_eq!(
-            SuccessiveLoops::new(k, good),
+            SuccessiveLoops::new([k, good]),
             Err(ChainError::BadGain { block: 1, index: 1 })
         );
         assert_eq!(
-            SuccessiveLoops::new(good, k),
+            SuccessiveLoops::new([good, k]),
             Err(ChainError::BadGain { block: 2, index: 1 })
         );
     }
@@ -374,71 +356,67 @@ fn bad_gains_are_rejected() {
         PaperController::new(model, Vector6::repeat(2.0), k).err(),
         Some(ChainError::BadGain { block: 2, index: 3 })
     );
-    assert!(SuccessiveLoops::new(Vector2::new(1e-9, 1e9), good).is_ok());
+    assert!(SuccessiveLoops::new([Vector2::new(1e-9, 1e9), good]).is_ok());
 }
 
 #[test]
 fn singular_input_matrix_is_reported() {
     struct Degenerate;
-    impl StrictFeedback<2> for Degenerate {
-        fn f1(&self, _: &Vector2<f64>) -> Vector2<f64> {
+    impl Blocks<2, 2> for Degenerate {
+        fn drift<S: Scalar>(&self, _: usize, _: &[Vector2<S>]) -> Vector2<S> {
             Vector2::zeros()
         }
-        fn g1(&self, x1: &Vector2<f64>) -> Matrix2<f64> {
-            Matrix2::new(x1[0], 0.0, 0.0, 1.0)
-        }
-        fn block1_rate(
-            &self,
-            _: &Vector2<f64>,
-            _: &Vector2<f64>,
-            _: &Vector2<f64>,
-        ) -> Vector2<f64> {
-            Vector2::zeros()
-        }
-        fn f2(&self, _: &Vector2<f64>, _: &Vector2<f64>) -> Vector2<f64> {
-            Vector2::zeros()
-        }
-        fn g2(&self, _: &Vector2<f64>, x2: &Vector2<f64>) -> Matrix2<f64> {
-            Matrix2::new(1.0, 0.0, 0.0, x2[1])
+        fn gain<S: Scalar>(&self, i: usize, x: &[Vector2<S>]) -> Gain<S, 2> {
+            let (o, z) = (S::one(), S::zero());
+            if i == 0 {
+                Gain::Full(Matrix2::new(x[0][0], z, z, o))
+            } else {
+                Gain::Full(Matrix2::new(o, z, z, x[1][1]))
+            }
         }
     }
     let ctl = loops();
     let sp = setpoint(0.0);
     let r = ctl.control(
         &Degenerate,
-        &Vector2::new(0.0, 1.0),
-        &Vector2::new(1.0, 1.0),
+        &[Vector2::new(0.0, 1.0), Vector2::new(1.0, 1.0)],
         &sp,
     );
     assert_eq!(r.err(), Some(ChainError::Singular { block: 1 }));
     let r = ctl.control(
         &Degenerate,
-        &Vector2::new(1.0, 1.0),
-        &Vector2::new(1.0, 0.0),
+        &[Vector2::new(1.0, 1.0), Vector2::new(1.0, 0.0)],
         &sp,
     );
     assert_eq!(r.err(), Some(ChainError::Singular { block: 2 }));
 }
 
 #[test]
-fn paper_model_structured_solve_matches_gaussian() {
-    // PaperModel overrides g₂_solve with g₂⁻¹ = diag(I, M); it must agree
-    // with the default Gaussian elimination on g₂.
+fn paper_model_inversion_override_matches_the_generic_solve() {
+    // PaperModel inverts block 1 as v = w_ξ − A/m, τ = M w_η + Cη̇; it must
+    // agree with the default g₁⁻¹(w − f₁) by Gaussian elimination.
     let model = PaperModel::new(unequal(), DragModel::Velocity);
     let x1 = Vector6::new(0.1, 0.2, 0.3, 0.4, -0.5, 0.6);
     let x2 = Vector6::new(0.7, -0.8, 0.9, 1.0, -1.1, 1.2);
-    let rhs = Vector6::new(1.0, -2.0, 3.0, -0.5, 0.25, 0.75);
-    let structured = model.g2_solve(&x1, &x2, &rhs).unwrap();
-    let gaussian = solve(model.g2(&x1, &x2), rhs).unwrap();
-    assert_close(&gaussian, &structured, 1e-12, 1e-12, "PaperModel g₂ solve");
+    let w = Vector6::new(1.0, -2.0, 3.0, -0.5, 0.25, 0.75);
+    let x = [x1, x2];
+    let structured = model.invert(1, &x, &w).unwrap();
+    let generic = generic_inverse(&model, 1, &x, &w).unwrap();
     assert_close(
-        &rhs,
-        &(model.g2(&x1, &x2) * structured),
+        &generic,
+        &structured,
         1e-12,
         1e-12,
-        "g₂·u = rhs",
+        "PaperModel block-1 inversion",
     );
-    assert_eq!(model.block1_velocity(&x1, &x2), x2);
+    assert_close(
+        &w,
+        &block_rate(&model, 1, &x, &structured),
+        1e-12,
+        1e-12,
+        "f₁ + g₁u = w",
+    );
+    assert_eq!(block_rate(&model, 0, &x[..1], &x2), x2);
 }
 
 // ------------------------------------------------------------- Lyapunov

@@ -26,7 +26,7 @@
 mod common;
 
 use common::*;
-use flatloops::chain::{SetpointJet, StrictFeedback};
+use flatloops::chain::{derivatives, values, Blocks};
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_claimed_rate, paper_v, paper_v_dot};
 use flatloops::quadrotor::attitude::{body_to_euler_rate, euler_rate_to_body};
@@ -334,7 +334,7 @@ fn corrected_law(
 ) -> impl Fn(f64, &State) -> (Input, Vector6<f64>, Vector6<f64>) + '_ {
     move |t, x| {
         let out = ctl.control(x, &reference().setpoint(t)).unwrap();
-        (out.u, out.e1, out.e2)
+        (out.u, out.errors[0], out.errors[1])
     }
 }
 
@@ -344,16 +344,17 @@ fn printed_eq28_law(
     ctl: &PaperController,
 ) -> impl Fn(f64, &State) -> (Input, Vector6<f64>, Vector6<f64>) + '_ {
     move |t, x| {
-        let sp: SetpointJet<6> = reference().setpoint(t);
+        let sp = reference().setpoint(t);
+        let (sp_x, sp_dx) = (values(&sp), derivatives(&sp, 1));
         let (x1, x2) = split(x);
         let (k1, k2) = (ctl.loops().gain(0), ctl.loops().gain(1));
         let m = ctl.model();
-        let e1 = x1 - sp.x;
-        let x2_star = sp.x - k1.component_mul(&e1);
-        let x2_star_dot = sp.dx - k1.component_mul(&(x2 - sp.dx));
+        let e1 = x1 - sp_x;
+        let x2_star = sp_x - k1.component_mul(&e1);
+        let x2_star_dot = sp_dx - k1.component_mul(&(x2 - sp_dx));
         let e2 = x2 - x2_star;
-        let rhs = x2_star_dot - m.f2(&x1, &x2) - k2.component_mul(&e2);
-        (m.g2_solve(&x1, &x2, &rhs).unwrap(), e1, e2)
+        let rhs = x2_star_dot - m.drift(1, &[x1, x2]) - k2.component_mul(&e2);
+        (m.gain(1, &[x1, x2]).solve(&rhs).unwrap(), e1, e2)
     }
 }
 
@@ -365,8 +366,14 @@ fn printed_eq29_law(
         let out = ctl.control(x, &reference().setpoint(t)).unwrap();
         let (x1, x2) = split(x);
         let m = ctl.model();
-        let rhs = out.x2_star - m.f2(&x1, &x2) - ctl.loops().gain(1).component_mul(&out.e2);
-        (m.g2_solve(&x1, &x2, &rhs).unwrap(), out.e1, out.e2)
+        let rhs = out.setpoint(1)
+            - m.drift(1, &[x1, x2])
+            - ctl.loops().gain(1).component_mul(&out.errors[1]);
+        (
+            m.gain(1, &[x1, x2]).solve(&rhs).unwrap(),
+            out.errors[0],
+            out.errors[1],
+        )
     }
 }
 
@@ -427,7 +434,7 @@ fn eq28_printed_setpoint_instead_of_derivative_breaks_e1_dynamics() {
         // The printed law leaves the forcing x₁* − ẋ₁* in ė₁.
         let sp = reference().setpoint(t);
         assert_close(
-            &(designed + sp.x - sp.dx),
+            &(designed + values(&sp) - derivatives(&sp, 1)),
             &e1_dot,
             1e-6,
             1e-7,

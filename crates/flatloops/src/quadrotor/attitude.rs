@@ -136,7 +136,7 @@ pub const SINGULAR_COS: f64 = 1e-6;
 /// (|cos θ| < [`SINGULAR_COS`], or not a number).
 #[inline]
 pub fn is_singular(cth: f64) -> bool {
-    !(cth.abs() >= SINGULAR_COS)
+    cth.is_nan() || cth.abs() < SINGULAR_COS
 }
 
 /// `W⁻¹(η)` of eq. (4), with `η̇ = W⁻¹ ω`. Returns `None` at the singularity
