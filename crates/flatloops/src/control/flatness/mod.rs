@@ -86,7 +86,7 @@
 //! let x = flat_state(&vehicle, DragModel::Position, &r); // on the reference
 //! let cmd = ctl.control(0.0, 1e-3, &x, &r);
 //! assert!(ctl.last().e_position.norm() < 1e-12);
-//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited.tilt);
+//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited().tilt);
 //! ```
 
 mod chains;
@@ -106,8 +106,10 @@ pub use crate::quadrotor::attitude::{euler_zyx, euler_zyx_trig, quaternion_zyx, 
 
 use crate::chain::{derivatives, vector_jet, Scalar, Stage, SuccessiveLoops, Taylor};
 use crate::control::flight::{
-    Command, FlatReference, FlightController, Limited, RigidState, Wrench,
+    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
+use crate::control::registry::Controller;
+use crate::control::settings::vehicle_ok;
 use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::w_inv_trig;
 use nalgebra::Vector3;
@@ -166,9 +168,7 @@ impl FlatnessController {
         drag: DragModel,
         settings: FlatnessSettings,
     ) -> Result<Self, SettingsError> {
-        vehicle.check().map_err(|(field, value)| {
-            SettingsError::new(field, value, "vehicle: finite, > 0 (drag >= 0)")
-        })?;
+        vehicle_ok(&vehicle)?;
         settings.validate()?;
         let v3 = Vector3::from;
         // Gains were validated above, so the chains cannot refuse them.
@@ -178,6 +178,8 @@ impl FlatnessController {
         let attitude_loops =
             SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
                 .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
+        let weight = vehicle.mass * vehicle.gravity;
+        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(weight);
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -186,10 +188,10 @@ impl FlatnessController {
             attitude_loops,
             settings,
             limits: InversionLimits {
-                tilt_max: settings.tilt_max,
-                thrust_min: settings.thrust_min,
-                thrust_max: settings.thrust_max,
-                floor: 1e-9 * vehicle.mass * vehicle.gravity,
+                tilt_max: settings.limits.tilt_max,
+                thrust_min,
+                thrust_max,
+                floor: 1e-9 * weight,
             },
             last: FlatnessOutput::default(),
         })
@@ -347,7 +349,7 @@ impl FlatnessController {
 
 impl FlightController for FlatnessController {
     fn name(&self) -> &'static str {
-        "flatness"
+        <Self as Controller>::NAME
     }
 
     fn reset(&mut self) {
@@ -356,9 +358,26 @@ impl FlightController for FlatnessController {
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.last = self.evaluate(x, r);
+        let limited = self.last.limited;
+        // A non-finite position, velocity or reference position surfaces as
+        // a degenerate, thrust-limited thrust vector: only then are the
+        // inputs checked.
+        let status = if self.last.singular {
+            Status::Fallback {
+                reason: Fallback::at(x),
+                limited,
+            }
+        } else if limited.thrust && !(x.is_finite() && r.is_finite()) {
+            Status::Fallback {
+                reason: Fallback::NonFinite,
+                limited,
+            }
+        } else {
+            Status::from_limits(limited)
+        };
         Command {
             wrench: self.last.wrench,
-            limited: self.last.limited,
+            status,
         }
     }
 }

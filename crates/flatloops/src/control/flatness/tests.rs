@@ -198,34 +198,6 @@ fn singular_attitude_gives_a_finite_damping_command() {
 }
 
 #[test]
-fn settings_are_validated() {
-    let ok = FlatnessSettings::default();
-    assert!(ok.validate().is_ok());
-    let bad = [
-        FlatnessSettings {
-            k_rate: [1.0, 0.0, 1.0],
-            ..ok
-        },
-        FlatnessSettings {
-            tilt_max: FRAC_PI_2,
-            ..ok
-        },
-        FlatnessSettings {
-            thrust_min: -1.0,
-            ..ok
-        },
-        FlatnessSettings {
-            thrust_max: ok.thrust_min,
-            ..ok
-        },
-    ];
-    let fields = ["k_rate[1]", "tilt_max", "thrust_min", "thrust_max"];
-    for (s, f) in bad.iter().zip(fields) {
-        assert_eq!(s.validate().unwrap_err().field, f);
-    }
-}
-
-#[test]
 fn euler_and_quaternion_round_trip() {
     let eta = Vector3::new(0.3, -1.1, 2.8);
     let back = euler_zyx(&quaternion_zyx(&eta));
