@@ -16,6 +16,7 @@
 //! * [`control`] — the paper's two-loop quadrotor controller;
 //! * [`trajectory`] — references with analytic derivatives to 4th order;
 //! * [`lyapunov`] — the paper's V and a correct certificate;
+//! * [`flexjoint`] — arms with elastic joints (Spong), one and two links, in four blocks;
 //! * [`arm`] — a two-link planar arm, a second instance of the chain.
 //!
 //! ## Example
@@ -48,6 +49,7 @@
 pub mod arm;
 pub mod chain;
 pub mod control;
+pub mod flexjoint;
 pub mod lyapunov;
 pub mod math;
 pub mod params;
