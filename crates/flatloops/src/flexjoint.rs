@@ -387,3 +387,68 @@ impl<L: RigidLinks<N>, const N: usize> Blocks<N, 4> for FlexibleJoint<L, N> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::Taylor;
+
+    /// The two-link arm's D, C, g without its closed-form inverse, so that
+    /// the trait's default column-by-column solve is the one used.
+    struct Plain(TwoLinkArm);
+
+    impl RigidLinks<2> for Plain {
+        fn inertia_matrix<S: Scalar>(&self, q: &Vector2<S>) -> Matrix2<S> {
+            self.0.inertia_matrix(q)
+        }
+        fn coriolis_matrix<S: Scalar>(&self, q: &Vector2<S>, qd: &Vector2<S>) -> Matrix2<S> {
+            self.0.coriolis_matrix(q, qd)
+        }
+        fn gravity_torque<S: Scalar>(&self, q: &Vector2<S>) -> Vector2<S> {
+            self.0.gravity_torque(q)
+        }
+        fn potential_energy(&self, q: &Vector2<f64>) -> f64 {
+            RigidLinks::potential_energy(&self.0, q)
+        }
+    }
+
+    #[test]
+    fn default_inverse_inertia_equals_the_closed_form() {
+        let arm = TwoLinkArm::uniform_rods();
+        for s in [-2.0, 0.3, 1.9] {
+            let q = Vector2::new(
+                Taylor::<3>::new([s, 0.4, -0.2]),
+                Taylor::new([0.5 - s, 1.1, 0.3]),
+            );
+            let a = RigidLinks::inverse_inertia(&arm, &q).unwrap();
+            let b = Plain(arm).inverse_inertia(&q).unwrap();
+            let id = a * arm.inertia_matrix(&q);
+            for r in 0..2 {
+                for c in 0..2 {
+                    for k in 0..3 {
+                        assert!((a[(r, c)].c[k] - b[(r, c)].c[k]).abs() < 1e-13);
+                        let want = if r == c && k == 0 { 1.0 } else { 0.0 };
+                        assert!((id[(r, c)].c[k] - want).abs() < 1e-13);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn presets_pass_the_check_and_bad_values_do_not() {
+        assert_eq!(FlexibleJoint::single_link().check(), Ok(()));
+        assert_eq!(FlexibleJoint::two_link().check(), Ok(()));
+        let mut arm = FlexibleJoint::two_link();
+        arm.stiffness[1] = 0.0;
+        assert_eq!(arm.check(), Err(("stiffness", 0.0)));
+        let mut arm = FlexibleJoint::single_link();
+        arm.motor_inertia[0] = f64::INFINITY;
+        assert_eq!(arm.check(), Err(("motor_inertia", f64::INFINITY)));
+        // A zero stiffness leaves block 1 without an inverse.
+        let mut arm = FlexibleJoint::single_link();
+        arm.stiffness[0] = 0.0;
+        let x = [Vector1::new(0.1), Vector1::new(0.2)];
+        assert_eq!(arm.invert(1, &x, &Vector1::new(0.0)), None);
+    }
+}
