@@ -3,10 +3,13 @@
 //!
 //! Each joint is a rigid link driven through a torsional spring of stiffness
 //! K by a motor (M. W. Spong, "Modeling and control of elastic joint
-//! robots", *J. Dyn. Sys., Meas., Control* 109(4), 1987, the reduced model
-//! that neglects the motors' gyroscopic coupling). With the link angles q₁,
-//! the motor angles q₂ (after the gear, so that q₁ = q₂ when the spring is
-//! relaxed) and the motor torques u (on the link side of the gear),
+//! robots", *J. Dyn. Sys., Meas., Control* 109(4), 1987). The reduced model
+//! takes each rotor's kinetic energy to be that of its own spin alone,
+//! which drops the inertial coupling between motors and links and leaves
+//! the system in strict-feedback form. With the link angles q₁ (joint
+//! coordinates), the motor angles q₂ (after the gear, so that q₁ = q₂ when
+//! the spring is relaxed) and the motor torques u (on the link side of the
+//! gear),
 //!
 //! ```text
 //! D(q₁) q̈₁ + C(q₁, q̇₁) q̇₁ + g(q₁) + K (q₁ − q₂) = 0
