@@ -59,7 +59,7 @@
 //!
 //! ```
 //! use flatloops::chain::{vector_jet, SuccessiveLoops};
-//! use flatloops::flexjoint::{FlexibleJoint, RigidLinks};
+//! use flatloops::flexjoint::FlexibleJoint;
 //! use nalgebra::{SVector, Vector2};
 //!
 //! let arm = FlexibleJoint::two_link();
