@@ -159,25 +159,8 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
 
         let r: SVector<Taylor<B>, N> = reference.map(|s| s.resize());
         let r_dot: SVector<Taylor<B>, N> = reference.map(|s| s.dot().resize());
-        let mut setpoints = [SVector::<Taylor<B>, N>::zeros(); B];
-        let mut errors = [SVector::<f64, N>::zeros(); B];
-        setpoints[0] = r;
-        let mut valid = B - 1; // highest exact order of setpoints[i]
-        for i in 0..B - 1 {
-            let (rate, rate_valid) = if i == 0 {
-                (r_dot, B - 1)
-            } else {
-                (rate_of(&setpoints[i]), valid - 1)
-            };
-            let e = xs[i] - setpoints[i];
-            errors[i] = values(&e);
-            let w = rate - e.zip_map(&self.k[i], |a, k| a * k);
-            let next = sys
-                .invert(i, &xs[..=i], &w)
-                .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
-            valid = rate_valid.min(known[i]);
-            setpoints[i + 1] = next.map(|s| s.truncated(valid + 1));
-        }
+        let v = virtual_controls::<Sys, N, B, B, B>(&self.k, sys, &xs, &known, &r, &r_dot, B - 1)?;
+        let (setpoints, mut errors) = (v.setpoints, v.errors);
         let last = B - 1;
         let rate = if last == 0 {
             r_dot
@@ -229,7 +212,7 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
         let mut z = SVector::<Taylor<L>, N>::zeros();
         let mut out = UpperOutput {
             virtual_input: SVector::zeros(),
-            setpoints: [SVector::zeros(); B],
+            setpoints: [r; B],
             errors: [SVector::zeros(); B],
         };
         // Order by order: z* to order k needs the states to order k + B−1−i,
@@ -238,28 +221,17 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
         for k in 0..=orders {
             let target: [usize; B] = core::array::from_fn(|i| k + B - 1 - i);
             fill_states(sys, &mut xs, &mut known, &target, Some(&z));
-            out.setpoints[0] = r;
-            let mut valid = L - 1;
-            for i in 0..B {
-                let (rate, rate_valid) = if i == 0 {
-                    (r_dot, L - 1)
-                } else {
-                    (rate_of(&out.setpoints[i]), valid - 1)
-                };
-                let e = xs[i] - out.setpoints[i];
-                out.errors[i] = values(&e);
-                let w = rate - e.zip_map(&self.k[i], |a, k| a * k);
-                let next = sys
-                    .invert(i, &xs[..=i], &w)
-                    .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
-                valid = rate_valid.min(known[i]);
-                let next = next.map(|s| s.truncated(valid + 1));
-                if i + 1 < B {
-                    out.setpoints[i + 1] = next;
-                } else {
-                    out.virtual_input = next;
-                }
-            }
+            // At step k the jets need k + B coefficients.
+            let m = k + B;
+            let v = match m {
+                2 => virtual_controls::<Sys, N, B, 2, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
+                3 => virtual_controls::<Sys, N, B, 3, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
+                4 => virtual_controls::<Sys, N, B, 4, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
+                _ => virtual_controls::<Sys, N, B, L, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
+            }?;
+            out.setpoints = v.setpoints;
+            out.errors = v.errors;
+            out.virtual_input = v.last;
             if k < orders {
                 // z to order k: jets of k + 1 coefficients suffice.
                 z = match k {
@@ -316,7 +288,7 @@ fn fill_states<Sys, const N: usize, const B: usize, const L: usize>(
 
 /// The top coefficient (order M − 1) of block i's rate, evaluated on jets of
 /// M coefficients.
-#[inline]
+#[inline(always)]
 fn rate_coefficient<Sys, const N: usize, const B: usize, const M: usize, const L: usize>(
     sys: &Sys,
     i: usize,
@@ -332,7 +304,7 @@ where
 }
 
 /// The stage's output `z = Φ(w(z*), y)` evaluated on jets of M coefficients.
-#[inline]
+#[inline(always)]
 fn stage_output<St, const N: usize, const P: usize, const M: usize, const L: usize>(
     stage: &St,
     z_star: &SVector<Taylor<L>, N>,
@@ -345,4 +317,63 @@ where
     let r = |v: &SVector<Taylor<L>, N>| v.map(|s| s.resize::<M>());
     let w = stage.input(&r(z_star), &r(free));
     stage.forward(&w, &r(y)).map(|s| s.resize())
+}
+
+/// What [`virtual_controls`] computes.
+struct Virtual<const N: usize, const B: usize, const L: usize> {
+    setpoints: [SVector<Taylor<L>, N>; B],
+    errors: [SVector<f64, N>; B],
+    /// The virtual control of the last block inverted.
+    last: SVector<Taylor<L>, N>,
+}
+
+/// The virtual controls of blocks 0 … `blocks` − 1, evaluated on jets of M
+/// coefficients: xᵢ₊₁* = gᵢ⁻¹[ẋᵢ* − fᵢ − Kᵢ(xᵢ − xᵢ*)], each truncated to
+/// the order it is exact to.
+#[inline]
+#[allow(clippy::type_complexity)]
+fn virtual_controls<Sys, const N: usize, const B: usize, const M: usize, const L: usize>(
+    gains: &[SVector<f64, N>; B],
+    sys: &Sys,
+    xs: &[SVector<Taylor<L>, N>; B],
+    known: &[usize; B],
+    r: &SVector<Taylor<L>, N>,
+    r_dot: &SVector<Taylor<L>, N>,
+    blocks: usize,
+) -> Result<Virtual<N, B, L>, ChainError>
+where
+    Sys: Blocks<N, B> + ?Sized,
+{
+    let down = |v: &SVector<Taylor<L>, N>| v.map(|s| s.resize::<M>());
+    let xm: [SVector<Taylor<M>, N>; B] = core::array::from_fn(|i| down(&xs[i]));
+    let mut sp: [SVector<Taylor<M>, N>; B] = [down(r); B];
+    let mut errors = [SVector::<f64, N>::zeros(); B];
+    let mut last = SVector::<Taylor<M>, N>::zeros();
+    let mut valid = L - 1; // highest exact order of sp[i]
+    for i in 0..blocks {
+        let (rate, rate_valid) = if i == 0 {
+            (down(r_dot), L - 1)
+        } else {
+            (sp[i].map(|s| s.dot()), valid - 1)
+        };
+        let e = xm[i] - sp[i];
+        errors[i] = values(&e);
+        let w = rate - e.zip_map(&gains[i], |a, k| a * k);
+        let next = sys
+            .invert(i, &xm[..=i], &w)
+            .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
+        valid = rate_valid.min(known[i]);
+        let next = next.map(|s| s.truncated(valid + 1));
+        if i + 1 < B {
+            sp[i + 1] = next;
+        } else {
+            last = next;
+        }
+    }
+    let up = |v: &SVector<Taylor<M>, N>| v.map(|s| s.resize::<L>());
+    Ok(Virtual {
+        setpoints: core::array::from_fn(|i| up(&sp[i])),
+        errors,
+        last: up(&last),
+    })
 }

@@ -34,6 +34,23 @@ pub struct Taylor<const L: usize> {
     pub c: [f64; L],
 }
 
+/// 1/k! (1/0! = 1/1! = 1 exactly, so values keep their bits).
+const INV_FACTORIAL: [f64; 13] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362880.0,
+    1.0 / 3628800.0,
+    1.0 / 39916800.0,
+    1.0 / 479001600.0,
+];
+
 /// k! for the orders a chain uses (L ≤ 13 keeps this exact in f64).
 const FACTORIAL: [f64; 13] = [
     1.0,
@@ -75,7 +92,7 @@ impl<const L: usize> Taylor<L> {
     pub fn from_derivatives(d: &[f64]) -> Self {
         let mut c = [0.0; L];
         for k in 0..L.min(d.len()) {
-            c[k] = d[k] / FACTORIAL[k];
+            c[k] = d[k] * INV_FACTORIAL[k];
         }
         Self { c }
     }
@@ -215,8 +232,13 @@ impl<const L: usize> Div<f64> for Taylor<L> {
     type Output = Self;
     #[inline(always)]
     fn div(mut self, k: f64) -> Self {
-        for c in self.c.iter_mut() {
-            *c /= k;
+        // The value exactly (the same bits as f64), the rest by the reciprocal.
+        self.c[0] /= k;
+        if L > 1 {
+            let inv = 1.0 / k;
+            for c in self.c[1..].iter_mut() {
+                *c *= inv;
+            }
         }
         self
     }

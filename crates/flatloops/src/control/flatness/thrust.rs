@@ -77,6 +77,7 @@ struct Thrust<S> {
 }
 
 impl ThrustInversion {
+    /// How b₃ is chosen, and the tilt T asks for (π if degenerate).
     #[inline]
     fn direction(&self, t: &Vector3<f64>) -> (Direction, f64) {
         let lim = &self.limits;
