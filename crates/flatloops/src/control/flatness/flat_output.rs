@@ -14,17 +14,13 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// The stage without limits but a tilt cone of 89.9° (a reference that asks
 /// for T_z ≤ 0 gets the attitude on the cone).
 fn unlimited(vehicle: &Vehicle) -> ThrustInversion {
-    ThrustInversion {
-        mass: vehicle.mass,
-        gravity: vehicle.gravity,
-        limits: InversionLimits {
-            tilt_max: FRAC_PI_2 * (1.0 - 1.0 / 900.0),
-            thrust_min: 0.0,
-            thrust_max: f64::MAX,
-            floor: 1e-9 * vehicle.mass * vehicle.gravity,
-        },
-        at: None,
-    }
+    let limits = InversionLimits {
+        tilt_max: FRAC_PI_2 * (1.0 - 1.0 / 900.0),
+        thrust_min: 0.0,
+        thrust_max: f64::MAX,
+        floor: 1e-9 * vehicle.mass * vehicle.gravity,
+    };
+    ThrustInversion::new(vehicle.mass, vehicle.gravity, limits, None)
 }
 
 /// `[φ, θ, ψ]` of the flat-output attitude over any scalar: `pos`, `vel`,

@@ -223,12 +223,7 @@ impl FlatnessController {
         let (eta, trig) = euler_zyx_trig(rot.matrix());
         let w_inv = w_inv_trig(&trig);
         let eta_dot = w_inv.map_or(Vector3::zeros(), |w| w * x.omega);
-        let stage = ThrustInversion {
-            mass: self.vehicle.mass,
-            gravity: self.vehicle.gravity,
-            limits: self.limits,
-            at: Some((eta, trig)),
-        };
+        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, Some((eta, trig)));
 
         // Stage 1: the translational chain through the thrust stage, with
         // the attitude moving as η̇ = W⁻¹ω.
@@ -321,12 +316,7 @@ impl FlatnessController {
     /// The singular/non-finite rule: thrust kept (clamped; `thrust_min` if not
     /// finite), torque a pure rate damper `−J·K_rate·ω` (zero if ω is not finite).
     fn fallback(&self, x: &RigidState, thrust: f64) -> FlatnessOutput {
-        let stage = ThrustInversion {
-            mass: self.vehicle.mass,
-            gravity: self.vehicle.gravity,
-            limits: self.limits,
-            at: None,
-        };
+        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, None);
         let (u1, clamped) = stage.clamp(thrust);
         let j = Vector3::new(self.vehicle.ixx, self.vehicle.iyy, self.vehicle.izz);
         let damp = -j.component_mul(&Vector3::from(self.settings.k_rate).component_mul(&x.omega));

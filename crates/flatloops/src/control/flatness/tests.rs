@@ -14,12 +14,7 @@ fn jet3(v: &Vector3<f64>, d1: &Vector3<f64>, d2: &Vector3<f64>) -> Vector3<J3> {
 
 /// The stage with m = 1 and g = 0, so that T = z.
 fn stage(limits: InversionLimits) -> ThrustInversion {
-    ThrustInversion {
-        mass: 1.0,
-        gravity: 0.0,
-        limits,
-        at: None,
-    }
+    ThrustInversion::new(1.0, 0.0, limits, None)
 }
 
 fn yaw_jet(v: f64, d1: f64, d2: f64) -> Vector3<J3> {

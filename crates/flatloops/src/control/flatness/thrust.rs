@@ -7,6 +7,7 @@ use crate::chain::{values, Scalar, Stage};
 use crate::control::flight::Limited;
 use crate::math::{atan2, sin_cos, sqrt};
 use crate::quadrotor::attitude::EulerTrig;
+use core::cell::Cell;
 use core::f64::consts::PI;
 use nalgebra::{SVector, Vector3};
 
@@ -38,7 +39,7 @@ pub struct InversionReport {
 }
 
 /// How b₃ is chosen, decided on values.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Direction {
     /// |T| below the floor or not finite: b₃ = e₃.
     Degenerate,
@@ -56,7 +57,7 @@ enum Direction {
 /// `Rz(−ψ_d)·b₃ = [cφ sθ, −sφ, cφ cθ]` backward:
 /// `φ_d = atan2(−(−sψ b₃ₓ + cψ b₃ᵧ), √(a² + b₃z²))`, `θ_d = atan2(a, b₃z)`,
 /// `a = cψ b₃ₓ + sψ b₃ᵧ`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ThrustInversion {
     /// Mass m \[kg\].
     pub mass: f64,
@@ -67,6 +68,9 @@ pub struct ThrustInversion {
     /// The trigonometric values of the measured attitude, when known: the
     /// forward map then makes no trigonometric call.
     pub at: Option<(Vector3<f64>, EulerTrig<f64>)>,
+    /// The last direction decided, by thrust vector: the chain asks for the
+    /// same value at every order it carries through the stage.
+    memo: Cell<Option<(Vector3<f64>, Direction, f64)>>,
 }
 
 /// b₃, U1 and the report for the thrust vector `t`, on any scalar.
@@ -77,9 +81,39 @@ struct Thrust<S> {
 }
 
 impl ThrustInversion {
+    /// The stage of a vehicle of mass `mass` \[kg\] under gravity `gravity`
+    /// \[m/s²\] with `limits`; `at` gives the trigonometric values of the
+    /// measured attitude where they are known.
+    pub fn new(
+        mass: f64,
+        gravity: f64,
+        limits: InversionLimits,
+        at: Option<(Vector3<f64>, EulerTrig<f64>)>,
+    ) -> Self {
+        Self {
+            mass,
+            gravity,
+            limits,
+            at,
+            memo: Cell::new(None),
+        }
+    }
+
     /// How b₃ is chosen, and the tilt T asks for (π if degenerate).
     #[inline]
     fn direction(&self, t: &Vector3<f64>) -> (Direction, f64) {
+        if let Some((tm, d, tilt)) = self.memo.get() {
+            if tm == *t {
+                return (d, tilt);
+            }
+        }
+        let out = self.decide(t);
+        self.memo.set(Some((*t, out.0, out.1)));
+        out
+    }
+
+    #[inline]
+    fn decide(&self, t: &Vector3<f64>) -> (Direction, f64) {
         let lim = &self.limits;
         let h = sqrt(t[0] * t[0] + t[1] * t[1]);
         let norm = sqrt(h * h + t[2] * t[2]);
