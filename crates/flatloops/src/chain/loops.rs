@@ -159,7 +159,16 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
 
         let r: SVector<Taylor<B>, N> = reference.map(|s| s.resize());
         let r_dot: SVector<Taylor<B>, N> = reference.map(|s| s.dot().resize());
-        let v = virtual_controls::<Sys, N, B, B, B>(&self.k, sys, &xs, &known, &r, &r_dot, B - 1)?;
+        let v = virtual_controls::<Sys, N, B, B, B>(
+            &self.k,
+            sys,
+            &xs,
+            &known,
+            &r,
+            &r_dot,
+            B - 1,
+            true,
+        )?;
         let (setpoints, mut errors) = (v.setpoints, v.errors);
         let last = B - 1;
         let rate = if last == 0 {
@@ -223,11 +232,22 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
             fill_states(sys, &mut xs, &mut known, &target, Some(&z));
             // At step k the jets need k + B coefficients.
             let m = k + B;
+            // Orders beyond the exact ones only ever feed orders beyond the
+            // exact ones, so they are zeroed once, on the last pass.
+            let fin = k == orders;
             let v = match m {
-                2 => virtual_controls::<Sys, N, B, 2, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
-                3 => virtual_controls::<Sys, N, B, 3, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
-                4 => virtual_controls::<Sys, N, B, 4, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
-                _ => virtual_controls::<Sys, N, B, L, L>(&self.k, sys, &xs, &known, &r, &r_dot, B),
+                2 => virtual_controls::<Sys, N, B, 2, L>(
+                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
+                ),
+                3 => virtual_controls::<Sys, N, B, 3, L>(
+                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
+                ),
+                4 => virtual_controls::<Sys, N, B, 4, L>(
+                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
+                ),
+                _ => virtual_controls::<Sys, N, B, L, L>(
+                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
+                ),
             }?;
             out.setpoints = v.setpoints;
             out.errors = v.errors;
@@ -239,8 +259,7 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
                     1 => stage_output::<St, N, P, 2, L>(stage, &out.virtual_input, free, y),
                     2 => stage_output::<St, N, P, 3, L>(stage, &out.virtual_input, free, y),
                     _ => stage_output::<St, N, P, L, L>(stage, &out.virtual_input, free, y),
-                }
-                .map(|s| s.truncated(k + 1));
+                };
             }
         }
         Ok(out)
@@ -340,6 +359,7 @@ fn virtual_controls<Sys, const N: usize, const B: usize, const M: usize, const L
     r: &SVector<Taylor<L>, N>,
     r_dot: &SVector<Taylor<L>, N>,
     blocks: usize,
+    truncate: bool,
 ) -> Result<Virtual<N, B, L>, ChainError>
 where
     Sys: Blocks<N, B> + ?Sized,
@@ -363,7 +383,11 @@ where
             .invert(i, &xm[..=i], &w)
             .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
         valid = rate_valid.min(known[i]);
-        let next = next.map(|s| s.truncated(valid + 1));
+        let next = if truncate {
+            next.map(|s| s.truncated(valid + 1))
+        } else {
+            next
+        };
         if i + 1 < B {
             sp[i + 1] = next;
         } else {
