@@ -40,26 +40,22 @@ impl<S: Scalar> EulerTrig<S> {
     /// The trigonometric values of `eta` (values and, on jets, derivatives).
     #[inline]
     pub fn of(eta: &Vector3<S>) -> Self {
-        let (sphi, cphi) = eta[0].sin_cos();
-        let (sth, cth) = eta[1].sin_cos();
-        let (spsi, cpsi) = eta[2].sin_cos();
-        Self {
-            sphi,
-            cphi,
-            sth,
-            cth,
-            spsi,
-            cpsi,
-        }
+        Self::from_pairs([eta[0].sin_cos(), eta[1].sin_cos(), eta[2].sin_cos()])
     }
 
     /// The trigonometric values of `eta` whose value parts are already known
     /// as `at` (read off a rotation matrix): no trigonometric call.
     #[inline]
     pub fn lifted(eta: &Vector3<S>, at: &EulerTrig<f64>) -> Self {
-        let (sphi, cphi) = eta[0].sin_cos_from(at.sphi, at.cphi);
-        let (sth, cth) = eta[1].sin_cos_from(at.sth, at.cth);
-        let (spsi, cpsi) = eta[2].sin_cos_from(at.spsi, at.cpsi);
+        Self::from_pairs([
+            eta[0].sin_cos_from(at.sphi, at.cphi),
+            eta[1].sin_cos_from(at.sth, at.cth),
+            eta[2].sin_cos_from(at.spsi, at.cpsi),
+        ])
+    }
+
+    #[inline]
+    fn from_pairs([(sphi, cphi), (sth, cth), (spsi, cpsi)]: [(S, S); 3]) -> Self {
         Self {
             sphi,
             cphi,
