@@ -7,7 +7,8 @@
 //! the error cascade; the jets of the virtual controls equal five-point
 //! differences along the closed-loop flight; the inversion overrides
 //! (`PaperModel`'s and `EulerRotational`'s τ = M w + Cη̇) are the hooks the
-//! chain calls, and agree with the generic solve.
+//! chain calls, and agree with the generic solve; so is the thrust
+//! stage's `input`.
 //!
 //! # What is checked, and why it holds
 //!
@@ -58,6 +59,10 @@
 //! the chain takes block 1 only through the hook. The override is not the
 //! default (its bits differ from [`generic_inverse`] on generic states) and
 //! equals it to round-off on random states, on values and on jets.
+//! Likewise a thrust stage whose whole inversion answers NaN, forwarding
+//! `forward` and `input`, leaves the translational chain's output through
+//! the stage bit-identical; `input` is the inversion's real input to the
+//! bit, inside and outside the limits.
 
 mod common;
 
@@ -65,13 +70,14 @@ use common::{closed_form, max_abs, rk4_step, unequal};
 use core::cell::Cell;
 use core::f64::consts::{PI, TAU};
 use flatloops::chain::{
-    generic_inverse, vector_jet, Blocks, ChainOutput, Gain, Scalar, SuccessiveLoops, Taylor,
+    generic_inverse, vector_jet, Blocks, ChainOutput, Gain, Scalar, Stage, SuccessiveLoops, Taylor,
 };
 use flatloops::control::flatness::{
     quaternion_zyx, DerivativeMode, EulerRotational, FlatnessController, FlatnessOutput,
-    FlatnessSettings,
+    FlatnessSettings, InversionLimits, ThrustInversion, Translational,
 };
-use flatloops::control::{FlatReference, FlightLimits, RigidState};
+use flatloops::control::paper::PaperOutput;
+use flatloops::control::{FlatReference, FlightLimits, PaperController, RigidState};
 use flatloops::quadrotor::attitude::w_trig;
 use flatloops::quadrotor::paper_form::{join, split};
 use flatloops::quadrotor::rotational::{euler_acceleration, generalized_torque};
@@ -172,23 +178,26 @@ fn vehicle() -> Vehicle {
 
 // ------------------------------------------------------------ paper form
 
-/// The paper form flown with its own model.
+/// The paper form flown with its own model: `PaperController`, whose model
+/// is the plant's `PaperModel`.
 struct Paper {
     model: PaperModel,
-    loops: SuccessiveLoops<6, 2>,
+    ctl: PaperController,
     /// x₁* = [x, y, z, φ, θ, ψ]*(t).
     reference: [Wave; 6],
 }
 
 impl Paper {
     fn new(drag: DragModel) -> Self {
+        let model = PaperModel::new(vehicle(), drag);
         Self {
-            model: PaperModel::new(vehicle(), drag),
+            model,
             // Distinct per block and per channel.
-            loops: SuccessiveLoops::new([
+            ctl: PaperController::new(
+                model,
                 Vector6::new(1.2, 1.5, 1.9, 4.0, 4.5, 5.0),
                 Vector6::new(2.5, 3.1, 3.7, 8.0, 9.0, 10.0),
-            ])
+            )
             .unwrap(),
             reference: [
                 Wave::new(0.5, 0.0, [(1.0, 0.6, 0.0), (0.2, 1.7, 0.4)]),
@@ -206,15 +215,17 @@ impl Paper {
         vector_jet(&wave_derivatives(&self.reference, t)[..3])
     }
 
+    /// The controller's loops on another system.
     fn control_of(&self, sys: &impl Blocks<6, 2>, t: f64, x: &State) -> ChainOutput<6, 2> {
         let (x1, x2) = split(x);
-        self.loops
+        self.ctl
+            .loops()
             .control(sys, &[x1, x2], &self.setpoint(t))
             .expect("control")
     }
 
-    fn control(&self, t: f64, x: &State) -> ChainOutput<6, 2> {
-        self.control_of(&self.model, t, x)
+    fn control(&self, t: f64, x: &State) -> PaperOutput {
+        self.ctl.control(x, &self.setpoint(t)).expect("control")
     }
 
     /// The closed loop, control evaluated at (t, x).
@@ -260,7 +271,7 @@ fn paper_form_errors_follow_the_cascade() {
         for i in 0..2 {
             assert!(max_abs(&(start.errors[i] - e0[i])) < 1e-14);
         }
-        let k = *c.loops.gains();
+        let k = *c.ctl.loops().gains();
         let steps = 6000;
         let mut worst = [0.0f64; 2];
         for n in 1..=steps {
@@ -603,14 +614,14 @@ fn realizable_with_attitude_errors_follows_both_cascades() {
 /// the flight of (b), at a few times (including one past the yaw's
 /// crossing of π). Worst relative errors (to 1 + |jet|): v̇* 2.0e-10,
 /// η̇_d 4.5e-11 (h = 1e-3, tolerance 1e-8); v̈* 3.8e-9, η̈_d 2.3e-9
-/// (h = 2e-3, tolerance 1e-6).
+/// (h = 2e-3, tolerance 1e-7).
 #[test]
 fn realizable_jets_match_finite_differences() {
     let c = Quad::new(DragModel::Velocity);
     let mut y = c.state_with_errors(0.0, &TR_E0.map(Vector3::from), &ROT_E0.map(Vector3::from));
     let mut t = 0.0;
     let step = [1e-3, 2e-3];
-    let tol = [1e-8, 1e-6];
+    let tol = [1e-8, 1e-7];
     let mut worst = [[0.0f64; 2]; 2];
     for leg in [0.0, 0.25, 0.9, 1.1] {
         y = c.flow(t, &y, leg, (leg / DT) as usize + 1);
@@ -776,6 +787,105 @@ fn euler_rotational_override_is_the_one_called() {
     ));
 }
 
+/// The thrust stage of the controller under test.
+fn thrust_stage(c: &Quad) -> ThrustInversion {
+    let (m, g) = (c.vehicle.mass, c.vehicle.gravity);
+    let (thrust_min, thrust_max) = c.ctl.settings().limits.thrust_bounds(m * g);
+    ThrustInversion {
+        mass: m,
+        gravity: g,
+        limits: InversionLimits {
+            tilt_max: c.ctl.settings().limits.tilt_max,
+            thrust_min,
+            thrust_max,
+            floor: 1e-9 * m * g,
+        },
+        at: None,
+    }
+}
+
+/// Answers NaN for the whole inversion, forwards the forward map and the
+/// real input alone (`Stage::input`, the override through which the chain
+/// carries the derivatives across the stage).
+struct GuardedStage<'a, T>(&'a T);
+
+impl<T: Stage<3, 1>> Stage<3, 1> for GuardedStage<'_, T> {
+    type Report = T::Report;
+    fn forward<S: Scalar>(&self, w: &SVector<S, 1>, y: &Vector3<S>) -> Vector3<S> {
+        self.0.forward(w, y)
+    }
+    fn invert<S: Scalar>(
+        &self,
+        _: &Vector3<S>,
+        _: &Vector3<S>,
+    ) -> (SVector<S, 1>, Vector3<S>, T::Report) {
+        let nan = S::constant(f64::NAN);
+        (
+            SVector::repeat(nan),
+            Vector3::repeat(nan),
+            T::Report::default(),
+        )
+    }
+    fn input<S: Scalar>(&self, z: &Vector3<S>, free: &Vector3<S>) -> SVector<S, 1> {
+        self.0.input(z, free)
+    }
+}
+
+/// The translational chain through the thrust stage takes the stage only
+/// through `forward` and `input`: bit-identical behind the wrapper, along
+/// the flight of (b) (the attitude off its setpoint).
+#[test]
+fn thrust_stage_input_is_the_one_called() {
+    let c = Quad::new(DragModel::Velocity);
+    let stage = thrust_stage(&c);
+    let [kt, _] = c.gains();
+    let loops = SuccessiveLoops::new(kt).unwrap();
+    let translational = Translational::new(&c.vehicle, c.drag);
+    let mut y = c.state_with_errors(0.0, &TR_E0.map(Vector3::from), &ROT_E0.map(Vector3::from));
+    let mut t = 0.0;
+    for leg in [0.0, 0.3, 0.8] {
+        y = c.flow(t, &y, leg, (leg / DT) as usize + 1);
+        t += leg;
+        let (eta, eta_dot) = (part(&y, 2), part(&y, 3));
+        let jet = |a: f64, b: f64| Taylor::<4>::from_derivatives(&[a, b]);
+        let eta_jet = Vector3::from_fn(|i, _| jet(eta[i], eta_dot[i]));
+        let r = c.reference(t);
+        let free = Vector3::new(
+            jet(0.0, 0.0),
+            jet(0.0, 0.0),
+            Taylor::from_derivatives(&r.yaw),
+        );
+        let reference = vector_jet::<3, 5>(&r.position.d);
+        let x = [part(&y, 0), part(&y, 1)];
+        let real = loops
+            .through_stage(&translational, &stage, &x, &eta_jet, &free, &reference)
+            .unwrap();
+        let guarded = GuardedStage(&stage);
+        let guarded = loops
+            .through_stage(&translational, &guarded, &x, &eta_jet, &free, &reference)
+            .unwrap();
+        let b = |v: &Vector3<Taylor<4>>| v.map(|s| s.c.map(f64::to_bits));
+        assert_eq!(b(&real.virtual_input), b(&guarded.virtual_input));
+        for i in 0..2 {
+            assert_eq!(b(&real.setpoints[i]), b(&guarded.setpoints[i]));
+            assert_eq!(
+                real.errors[i].map(f64::to_bits),
+                guarded.errors[i].map(f64::to_bits)
+            );
+        }
+        // And it is the controller's v* (which reads the trigonometric
+        // values off the rotation matrix: differences up to 1e-15).
+        let out = c.evaluate(t, &y);
+        for k in 0..3 {
+            let d = real.virtual_input.map(|s| s.derivative(k));
+            assert!(
+                max_abs(&(d - out.v[k])) <= 1e-12 * (1.0 + max_abs(&d)),
+                "order {k}"
+            );
+        }
+    }
+}
+
 /// Each block's override against [`generic_inverse`], coefficient by
 /// coefficient, relative to the size of the result.
 fn overrides_match_generic<Sys: Blocks<N, 2>, S: Scalar, const N: usize>(
@@ -831,6 +941,24 @@ proptest! {
         overrides_match_generic(&sys, &x, &Vector6::from_fn(|j, _| s[36 + 3 * j]), |s| vec![*s])?;
         let vj = |k: usize| Vector6::from_fn(|j, _| jet(&s[18 * k + 3 * j..]));
         overrides_match_generic(&sys, &[vj(0), vj(1)], &vj(2), |s| s.c.to_vec())?;
+    }
+
+    /// `Stage::input` is the real input of `Stage::invert`, to the bit, on
+    /// values and on jets, inside and outside the limits (T_z ≤ 0 and
+    /// tilts past 80° included).
+    #[test]
+    fn thrust_stage_input_equals_the_inversion(
+        v in prop::collection::vec(-1.0..1.0f64, 12),
+    ) {
+        let stage = thrust_stage(&Quad::new(DragModel::Position));
+        // z up to ±25 m/s² per axis (g = 10), ψ_d up to ±π.
+        let z = Vector3::from_fn(|j, _| 25.0 * v[3 * j]);
+        let free = Vector3::new(0.0, 0.0, PI * v[9]);
+        prop_assert_eq!(stage.input(&z, &free)[0].to_bits(), stage.invert(&z, &free).0[0].to_bits());
+        let zj = Vector3::from_fn(|j, _| jet(&[25.0 * v[3 * j], 5.0 * v[3 * j + 1], 5.0 * v[3 * j + 2]]));
+        let fj = Vector3::new(jet(&[0.0; 3]), jet(&[0.0; 3]), jet(&[PI * v[9], v[10], v[11]]));
+        let (a, b) = (stage.input(&zj, &fj)[0], stage.invert(&zj, &fj).0[0]);
+        prop_assert_eq!(a.c.map(f64::to_bits), b.c.map(f64::to_bits));
     }
 
     #[test]
