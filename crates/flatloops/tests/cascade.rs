@@ -7,7 +7,7 @@
 //! the error cascade; the jets of the virtual controls equal five-point
 //! differences along the closed-loop flight; the inversion overrides
 //! (`PaperModel`'s and `EulerRotational`'s τ = M w + Cη̇) are the hooks the
-//! chain calls, and agree with the generic solve; so is the thrust
+//! chain calls and agree with the generic solve; likewise the thrust
 //! stage's `input`.
 //!
 //! # What is checked, and why it holds
@@ -17,7 +17,7 @@
 //! RK4 stage the errors e₁ = x₁ − x₁*, e₂ = x₂ − x₂* obey, channel by
 //! channel, `ė₁ = −k₁e₁ + e₂`, `ė₂ = −k₂e₂`, whose solution is
 //! [`closed_form`]. RK4 integrates the state, not the errors, so the only
-//! departure is the integrator's truncation error.
+//! departure is the integrator's truncation error (and round-off).
 //!
 //! **Realizable quadrotor.** The plant is the controller's own
 //! Euler–Lagrange model: `p̈ = A/m + z`, `z = (U1/m)R(η)e₃ − g e₃`,
@@ -54,7 +54,8 @@
 //! 1)`), against five-point central differences of their values along the
 //! closed-loop flight (the state flown to t ± h, t ± 2h by RK4).
 //!
-//! **Overrides.** A wrapper answering NaN for block 1's drift and gain and
+//! **Overrides.** Blocks are numbered from 0 here, as in the code. A
+//! wrapper answering NaN for block 1's drift and gain and
 //! forwarding `invert` to the instance gives bit-identical chain output:
 //! the chain takes block 1 only through the hook. The override is not the
 //! default (its bits differ from [`generic_inverse`] on generic states) and
