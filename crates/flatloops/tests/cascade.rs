@@ -792,17 +792,13 @@ fn euler_rotational_override_is_the_one_called() {
 fn thrust_stage(c: &Quad) -> ThrustInversion {
     let (m, g) = (c.vehicle.mass, c.vehicle.gravity);
     let (thrust_min, thrust_max) = c.ctl.settings().limits.thrust_bounds(m * g);
-    ThrustInversion {
-        mass: m,
-        gravity: g,
-        limits: InversionLimits {
-            tilt_max: c.ctl.settings().limits.tilt_max,
-            thrust_min,
-            thrust_max,
-            floor: 1e-9 * m * g,
-        },
-        at: None,
-    }
+    let limits = InversionLimits {
+        tilt_max: c.ctl.settings().limits.tilt_max,
+        thrust_min,
+        thrust_max,
+        floor: 1e-9 * m * g,
+    };
+    ThrustInversion::new(m, g, limits, None)
 }
 
 /// Answers NaN for the whole inversion, forwards the forward map and the
