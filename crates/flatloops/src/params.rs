@@ -119,11 +119,7 @@ impl Vehicle {
         p: &Vector3<f64>,
         v: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let k = Vector3::from(self.drag()) / self.mass;
-        match model {
-            DragModel::Position => -k.component_mul(p),
-            DragModel::Velocity => -k.component_mul(v),
-        }
+        crate::quadrotor::drag_acceleration(self, model, p, v)
     }
 
     /// The principal inertias as `[Ixx, Iyy, Izz]`.

@@ -15,7 +15,7 @@
 //!    virtual input `v = (U1/m)·R(η)e₃ − g e₃`, the thrust acceleration of the
 //!    paper's eq. (13). The chain gives `v* = g₂⁻¹[ẋ₂* − f₂ − K₂e₂]`.
 //! 2. **Thrust inversion** ([`ThrustInversion`], an explicit
-//!    [`Stage`](crate::chain::Stage)): the thrust vector
+//!    [`Stage`]): the thrust vector
 //!    `T = m(v* + g e₃)` gives `U1 = |T|` (eq. 14) and the body z axis
 //!    `b₃ = T/|T|`; with the desired yaw ψ_d, ZYX angles follow from
 //!    `Rz(−ψ_d)·b₃ = [cφ sθ, −sφ, cφ cθ]`:
@@ -61,7 +61,7 @@
 //!   the direction is undefined: b₃ = e₃ with zero derivatives and the thrust
 //!   is `thrust_min`, reported as limited;
 //! * **singular attitude** — if the *measured* pitch is at the Euler-angle
-//!   singularity ([`is_singular`]: |cos θ| below
+//!   singularity ([`is_singular`](crate::quadrotor::is_singular): |cos θ| below
 //!   [`SINGULAR_COS`](crate::quadrotor::SINGULAR_COS)), where W⁻¹ and M⁻¹ do not exist, the thrust is kept and the
 //!   torque is a pure rate damper `τ_B = −J·K_rate·ω`; [`FlatnessOutput::singular`]
 //!   is set. The desired attitude itself is never singular, since
