@@ -28,9 +28,11 @@
 
 use super::flight::{Command, Fallback, FlatReference, Limited, RigidState, Status, Wrench};
 use super::settings::FlightLimits;
+use crate::chain::{derivatives, values, vector_jet, Scalar, Taylor};
 use crate::math::{sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{Matrix3, Vector3};
+use num_traits::Zero;
 
 /// The limiting rule of the module doc for a controller's [`FlightLimits`],
 /// with the tilt limit's sine and cosine computed once.
@@ -166,38 +168,20 @@ pub fn attitude_from_thrust(b3: &Vector3<f64>, psi: f64) -> Matrix3<f64> {
     Matrix3::from_columns(&[b1, b2, *b3])
 }
 
-/// A vector and its first two time derivatives.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Vjet {
-    v: Vector3<f64>,
-    d1: Vector3<f64>,
-    d2: Vector3<f64>,
+/// A vector with its first two time derivatives, as jets.
+type Vjet = Vector3<Taylor<3>>;
+
+/// `v/|v|` on jets.
+#[inline]
+fn unit(v: &Vjet) -> Vjet {
+    let r = v.dot(v).sqrt();
+    v.map(|c| c / r)
 }
 
-impl Vjet {
-    fn cross(&self, o: &Vjet) -> Vjet {
-        Vjet {
-            v: self.v.cross(&o.v),
-            d1: self.d1.cross(&o.v) + self.v.cross(&o.d1),
-            d2: self.d2.cross(&o.v) + self.d1.cross(&o.d1) * 2.0 + self.v.cross(&o.d2),
-        }
-    }
-
-    /// u = v/|v| with r = |v|: r' = u·v', u' = (v' − u r')/r,
-    /// r'' = u'·v' + u·v'', u'' = (v'' − 2u' r' − u r'')/r.
-    fn normalize(&self) -> Vjet {
-        let r = self.v.norm();
-        let u = self.v / r;
-        let r1 = u.dot(&self.d1);
-        let u1 = (self.d1 - u * r1) / r;
-        let r2 = u1.dot(&self.d1) + u.dot(&self.d2);
-        let u2 = (self.d2 - u1 * (2.0 * r1) - u * r2) / r;
-        Vjet {
-            v: u,
-            d1: u1,
-            d2: u2,
-        }
-    }
+/// The value and the first two derivatives of a vector of jets.
+#[inline]
+fn parts(v: &Vjet) -> [Vector3<f64>; 3] {
+    [0, 1, 2].map(|k| derivatives(v, k))
 }
 
 /// The reference's own attitude and its feed-forward body rate and angular
@@ -224,35 +208,26 @@ pub fn attitude_feed_forward(
     drag: Option<DragModel>,
 ) -> AttitudeFeedForward {
     let p = &r.position.d;
-    let mut a = Vjet {
-        v: p[2] + Vector3::new(0.0, 0.0, vehicle.gravity),
-        d1: p[3],
-        d2: p[4],
-    };
+    let mut a: Vjet = vector_jet(&[p[2] + Vector3::new(0.0, 0.0, vehicle.gravity), p[3], p[4]]);
     if let Some(model) = drag {
         let k = Vector3::from(vehicle.drag()) / vehicle.mass;
         let o = model.order();
-        a.v += k.component_mul(&p[o]);
-        a.d1 += k.component_mul(&p[o + 1]);
-        a.d2 += k.component_mul(&p[o + 2]);
+        a += vector_jet::<3, 3>(&[p[o], p[o + 1], p[o + 2]]).zip_map(&k, |c, k| c * k);
     }
     // Keep the direction defined even for a reference in free fall.
-    if a.v.norm() < 1e-9 * vehicle.gravity {
-        a.v = Vector3::new(0.0, 0.0, 1e-9 * vehicle.gravity);
+    if values(&a).norm() < 1e-9 * vehicle.gravity {
+        a = Vector3::new(0.0, 0.0, 1e-9 * vehicle.gravity).map(Taylor::constant);
     }
-    let b3 = a.normalize();
-    let (s, c) = sin_cos(r.yaw[0]);
-    let (w1, w2) = (r.yaw[1], r.yaw[2]);
-    let b1c = Vjet {
-        v: Vector3::new(c, s, 0.0),
-        d1: Vector3::new(-s, c, 0.0) * w1,
-        d2: Vector3::new(-s, c, 0.0) * w2 - Vector3::new(c, s, 0.0) * (w1 * w1),
-    };
-    let b2 = b3.cross(&b1c).normalize();
+    let b3 = unit(&a);
+    let yaw = Taylor::<3>::from_derivatives(&r.yaw);
+    let (s, c) = yaw.sin_cos();
+    let b1c = Vector3::new(c, s, Taylor::zero());
+    let b2 = unit(&b3.cross(&b1c));
     let b1 = b2.cross(&b3);
-    let rot = Matrix3::from_columns(&[b1.v, b2.v, b3.v]);
-    let rot1 = Matrix3::from_columns(&[b1.d1, b2.d1, b3.d1]);
-    let rot2 = Matrix3::from_columns(&[b1.d2, b2.d2, b3.d2]);
+    let [b1, b2, b3] = [parts(&b1), parts(&b2), parts(&b3)];
+    let rot = Matrix3::from_columns(&[b1[0], b2[0], b3[0]]);
+    let rot1 = Matrix3::from_columns(&[b1[1], b2[1], b3[1]]);
+    let rot2 = Matrix3::from_columns(&[b1[2], b2[2], b3[2]]);
     let rt = rot.transpose();
     let omega_hat = rt * rot1;
     let omega = vee(&omega_hat);
