@@ -13,11 +13,14 @@
 //!   blocks, with exact derivatives of every virtual control from Taylor jets;
 //! * [`quadrotor`] — the 6-DOF model of the paper (R(η), W(η), M(η), C(η, η̇),
 //!   eq. 19) with the errata applied;
-//! * [`control`] — the paper's two-loop quadrotor controller;
+//! * [`control`] — the paper's two-loop controller of the fully actuated
+//!   model, and the four-input flight controllers (successive loops through
+//!   the thrust stage, cascaded PID, SE(3), backstepping) in one registry;
 //! * [`trajectory`] — references with analytic derivatives to 4th order;
 //! * [`lyapunov`] — the paper's V and a correct certificate;
-//! * [`flexjoint`] — arms with elastic joints (Spong), one and two links, in four blocks;
-//! * [`arm`] — a two-link planar arm, a second instance of the chain.
+//! * [`arm`] — a two-link planar arm, a second instance of the chain;
+//! * [`flexjoint`] — arms with elastic joints (Spong), one and two links,
+//!   four blocks per joint.
 //!
 //! ## Example
 //!
