@@ -2,9 +2,10 @@
 //! writes nothing), then runs, writes and prints.
 
 use crate::Failure;
-use flatloops_sim::output::{fly, write_atomic, write_flight, FlightResult};
-use flatloops_sim::reproduce::Experiment;
-use flatloops_sim::scenario::Scenario;
+use flatloops_experiments::output::{fly, write_flight, FlightResult};
+use flatloops_experiments::reproduce::Experiment;
+use flatloops_experiments::scenario::Scenario;
+use flatloops_experiments::schema::write_atomic;
 use std::path::Path;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
@@ -83,8 +84,15 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
 }
 
 /// `flatloops compare`.
-pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(), Failure> {
-    use flatloops_sim::compare::{run_compare, write_report, CompareSpec};
+pub fn compare(
+    spec: Option<&Path>,
+    out: &Path,
+    with_report: bool,
+    series: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::compare::{
+        run_compare_writing, write_report, CompareError, CompareSpec,
+    };
     out_folder(out)?;
     let spec = match spec {
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
@@ -92,7 +100,10 @@ pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(),
     };
     let bar = progress_bar(1, "compare");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let rep = run_compare(&spec).map_err(|e| Failure::Usage(e.to_string()))?;
+    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(|e| match e {
+        CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    })?;
     bar.finish_and_clear();
     write_report(out, &rep)
         .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
@@ -130,11 +141,8 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     for f in &rep.flights {
         stopped.extend(finish_flight(out, f)?);
     }
-    for (name, table) in [("table2", &rep.table2), ("table3", &rep.table3)] {
-        let md = out.join(format!("{name}.md"));
-        write_atomic(&md, table.markdown().as_bytes()).map_err(io(&md))?;
-        let csv = out.join(format!("{name}.csv"));
-        write_atomic(&csv, table.csv().as_bytes()).map_err(io(&csv))?;
+    rep.write_tables(out).map_err(io(out))?;
+    for table in [&rep.table2, &rep.table3] {
         println!("{}", table.text());
     }
     print_verdicts(&rep.flights);
@@ -182,12 +190,14 @@ fn print_verdicts(flights: &[FlightResult]) {
     for f in flights {
         let l = &f.lyapunov;
         let verdict = |held: bool| if held { "held" } else { "FAILED" };
-        let bound =
-            |v: &flatloops_sim::metrics::Verdict| match (v.first_violation, v.violation_level) {
-                (None, _) => "held".to_string(),
-                (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
-                (Some(t), None) => format!("FAILED from t = {t:.2} s"),
-            };
+        let bound = |v: &flatloops_experiments::schema::verdict::Verdict| match (
+            v.first_violation,
+            v.violation_level,
+        ) {
+            (None, _) => "held".to_string(),
+            (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
+            (Some(t), None) => format!("FAILED from t = {t:.2} s"),
+        };
         println!(
             "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
             f.scenario.name,
@@ -203,7 +213,7 @@ fn print_verdicts(flights: &[FlightResult]) {
 
 /// `flatloops bench`.
 pub fn bench() -> Result<(), Failure> {
-    let f = flatloops_sim::bench::measure();
+    let f = flatloops_experiments::bench::measure();
     let exp = Experiment::load(None).map_err(|e| Failure::Usage(e.to_string()))?;
     let t0 = std::time::Instant::now();
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
@@ -244,12 +254,12 @@ pub fn bench() -> Result<(), Failure> {
 pub fn sweep(
     spec_path: &Path,
     out: &Path,
-    shard: Option<flatloops_sim::sweep::Shard>,
+    shard: Option<flatloops_experiments::sweep::Shard>,
     threads: Option<usize>,
     compare: Option<&Path>,
 ) -> Result<(), Failure> {
-    use flatloops_sim::compare::CompareSpec;
-    use flatloops_sim::sweep::{
+    use flatloops_experiments::compare::CompareSpec;
+    use flatloops_experiments::sweep::{
         flights::FlightRunner, read_results, run_sweep, summarize, to_markdown, SweepError,
         SweepOptions, SweepSpec, RESULTS_FILE,
     };
@@ -271,7 +281,7 @@ pub fn sweep(
     std::fs::create_dir_all(out).map_err(io(out))?;
     let results = out.join(RESULTS_FILE);
     let bar = progress_bar(0, "sweep");
-    let progress = |p: flatloops_sim::sweep::Progress| {
+    let progress = |p: flatloops_experiments::sweep::Progress| {
         bar.set_length(p.total);
         bar.set_position(p.done);
     };
@@ -303,7 +313,7 @@ pub fn sweep(
     println!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
         rep.total,
-        shard.unwrap_or(flatloops_sim::sweep::Shard::ALL),
+        shard.unwrap_or(flatloops_experiments::sweep::Shard::ALL),
         rep.skipped,
         rep.ran,
         secs,
@@ -315,7 +325,7 @@ pub fn sweep(
 
 /// `flatloops merge OUT IN...`.
 pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
-    use flatloops_sim::sweep::SweepError;
+    use flatloops_experiments::sweep::SweepError;
     // Arguments that cannot work are bad flags (status 2), found before
     // anything is read or written.
     for p in inputs {
@@ -332,7 +342,7 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
             out.display()
         )));
     }
-    let n = flatloops_sim::sweep::merge(inputs, out).map_err(|e| match e {
+    let n = flatloops_experiments::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),
     })?;

@@ -46,6 +46,9 @@ enum Command {
         /// Do not draw figures or write report.html.
         #[arg(long)]
         no_report: bool,
+        /// Also write each flight's time series to OUT/flights/compare_<row>_<flight>_<disturbance>_<controller>.csv.
+        #[arg(long)]
+        series: bool,
     },
     /// Rebuild the figures and report.html of a results folder.
     Report {
@@ -56,14 +59,14 @@ enum Command {
     Bench,
     /// Run a sweep (grid or seeded random sample) of flights; resumable: run again to finish it.
     Sweep {
-        /// The sweep spec (TOML; see crates/flatloops-sim/src/sweep).
+        /// The sweep spec (TOML; see crates/flatloops-experiments/src/sweep).
         spec: PathBuf,
         /// Output folder: results.jsonl (one line per run) and summary.md.
         #[arg(long)]
         out: PathBuf,
         /// Run only the K-th of N disjoint slices, e.g. 2/8 (join them with `merge`).
         #[arg(long)]
-        shard: Option<flatloops_sim::sweep::Shard>,
+        shard: Option<flatloops_experiments::sweep::Shard>,
         /// Worker threads (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
@@ -117,7 +120,8 @@ fn main() -> ExitCode {
             spec,
             out,
             no_report,
-        } => commands::compare(spec.as_deref(), &out, !no_report),
+            series,
+        } => commands::compare(spec.as_deref(), &out, !no_report, series),
         Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
         Command::Sweep {

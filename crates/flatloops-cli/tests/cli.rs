@@ -362,3 +362,36 @@ fn absurd_trajectory_size_is_named() {
         &["trajectory.semi_axes[0]", "1e6"],
     );
 }
+
+#[test]
+fn compare_series_writes_each_flight_in_the_time_series_form() {
+    let d = tmp("compare-series");
+    let spec = d.join("small.toml");
+    std::fs::write(
+        &spec,
+        "vehicle = \"paper\"\ndrag_model = \"velocity\"\ncontrollers = [\"pid\", \"se3\"]\n\
+         duration = 0.5\n[[flights]]\nname = \"hover\"\n\
+         path = { kind = \"hover\", position = [0.0, 0.0, 1.0] }\n\
+         [[disturbances]]\nname = \"nominal\"\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .arg("compare")
+        .arg(&spec)
+        .args(["--no-report", "--series", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in [
+        "compare_0000_hover_nominal_pid",
+        "compare_0001_hover_nominal_se3",
+    ] {
+        let csv = std::fs::read_to_string(out.join("flights").join(format!("{name}.csv"))).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(header.starts_with("t,x1,x2,x3,"), "{header}");
+        assert!(header.ends_with("x12_ref,u1,u2,u3,u4"), "{header}");
+        assert_eq!(csv.lines().count(), 1 + 501);
+    }
+}

@@ -4,6 +4,7 @@
 //! Colours follow the paper's Figs. 2–9: the setpoint in red, the real value
 //! in blue.
 
+use flatloops_experiments::schema::columns;
 use std::error::Error;
 
 use plotters::coord::Shift;
@@ -142,10 +143,10 @@ impl<'a> Figure<'a> {
                 max_points,
             })
         };
-        if !has("t") {
+        if !has(columns::TIME) {
             return Vec::new();
         }
-        if (1..=6).any(|i| has(&format!("x{i}"))) {
+        if columns::STATE[..6].iter().any(|c| has(c)) {
             push(
                 FigureKind::Positions,
                 format!("{name}: states x1–x6 and their setpoints"),
@@ -153,7 +154,7 @@ impl<'a> Figure<'a> {
                 (1200, 760),
             );
         }
-        if (7..=12).any(|i| has(&format!("x{i}"))) {
+        if columns::STATE[6..].iter().any(|c| has(c)) {
             push(
                 FigureKind::Velocities,
                 format!("{name}: states x7–x12 and their setpoints"),
@@ -177,8 +178,8 @@ impl<'a> Figure<'a> {
                 (1200, 90 + 320 * rows as u32),
             );
         }
-        if has("x1") && has("x2") {
-            if has("x3") {
+        if has(columns::STATE[0]) && has(columns::STATE[1]) {
+            if has(columns::STATE[2]) {
                 push(
                     FigureKind::Path3d,
                     format!("{name}: 3-D path"),
@@ -193,7 +194,7 @@ impl<'a> Figure<'a> {
                 (760, 760),
             );
         }
-        if has("v_paper") || has("v_cert") {
+        if has(columns::V_PAPER.value) || has(columns::V_CERT.value) {
             push(
                 FigureKind::Lyapunov,
                 format!("{name}: Lyapunov functions"),
@@ -308,10 +309,10 @@ impl<'a> Figure<'a> {
     where
         DB::ErrorType: 'static,
     {
-        let t = s.col("t").unwrap_or(&[]);
+        let t = s.col(columns::TIME).unwrap_or(&[]);
         let virt = first == 7;
         let mut legend = vec![("setpoint", SETPOINT), ("actual", ACTUAL)];
-        if virt && (7..=12).any(|i| s.col(&format!("x{i}_virt")).is_some()) {
+        if virt && columns::VIRTUAL.iter().any(|c| s.col(c).is_some()) {
             legend.push(("reference rate ẋ*", REFERENCE));
         }
         let (legend_area, grid) = body.split_vertically(30);
@@ -322,20 +323,20 @@ impl<'a> Figure<'a> {
             let (sym, unit) = STATES[i - 1];
             let mut lines = Vec::new();
             let set_col = if virt {
-                s.col(&format!("x{i}_virt"))
-                    .or_else(|| s.col(&format!("x{i}_ref")))
+                s.col(columns::VIRTUAL[i - 7])
+                    .or_else(|| s.col(columns::REFERENCE[i - 1]))
             } else {
-                s.col(&format!("x{i}_ref"))
+                s.col(columns::REFERENCE[i - 1])
             };
-            if virt && s.col(&format!("x{i}_virt")).is_some() {
-                if let Some(r) = s.col(&format!("x{i}_ref")) {
+            if virt && s.col(columns::VIRTUAL[i - 7]).is_some() {
+                if let Some(r) = s.col(columns::REFERENCE[i - 1]) {
                     lines.push(Line::new(REFERENCE, 1, decimate(t, r, self.max_points)));
                 }
             }
             if let Some(r) = set_col {
                 lines.push(Line::new(SETPOINT, 3, decimate(t, r, self.max_points)));
             }
-            if let Some(x) = s.col(&format!("x{i}")) {
+            if let Some(x) = s.col(columns::STATE[i - 1]) {
                 lines.push(Line::new(ACTUAL, 2, decimate(t, x, self.max_points)));
             }
             line_panel(
@@ -360,7 +361,7 @@ impl<'a> Figure<'a> {
     where
         DB::ErrorType: 'static,
     {
-        let t = s.col("t").unwrap_or(&[]);
+        let t = s.col(columns::TIME).unwrap_or(&[]);
         let k = s.input_count();
         let (legend_area, grid) = body.split_vertically(30);
         draw_legend(&legend_area, &[("input", ACTUAL)])?;
@@ -374,7 +375,7 @@ impl<'a> Figure<'a> {
         let panels = grid.split_evenly((rows, cols));
         for (j, area) in panels.iter().enumerate().take(k) {
             let (name, unit) = input_name(k, j);
-            let u = s.col(&format!("u{}", j + 1)).unwrap_or(&[]);
+            let u = s.col(columns::INPUT[j]).unwrap_or(&[]);
             let lines = [Line::new(ACTUAL, 2, decimate(t, u, self.max_points))];
             let y = if unit.is_empty() {
                 name.to_owned()
@@ -415,8 +416,12 @@ impl<'a> Figure<'a> {
                 .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
                 .collect()
         };
-        let actual = path("x1", "x2", "x3");
-        let reference = path("x1_ref", "x2_ref", "x3_ref");
+        let actual = path(columns::STATE[0], columns::STATE[1], columns::STATE[2]);
+        let reference = path(
+            columns::REFERENCE[0],
+            columns::REFERENCE[1],
+            columns::REFERENCE[2],
+        );
         let all = actual.iter().chain(&reference);
         let xr = padded(all.clone().map(|p| p.0));
         let yr = padded(all.clone().map(|p| p.1));
@@ -488,8 +493,8 @@ impl<'a> Figure<'a> {
                 _ => Vec::new(),
             }
         };
-        let actual = path("x1", "x2");
-        let reference = path("x1_ref", "x2_ref");
+        let actual = path(columns::STATE[0], columns::STATE[1]);
+        let reference = path(columns::REFERENCE[0], columns::REFERENCE[1]);
         let all = actual.iter().chain(&reference);
         let xr = padded(all.clone().map(|p| p.0));
         let yr = padded(all.map(|p| p.1));
@@ -530,7 +535,7 @@ impl<'a> Figure<'a> {
     where
         DB::ErrorType: 'static,
     {
-        let t = s.col("t").unwrap_or(&[]);
+        let t = s.col(columns::TIME).unwrap_or(&[]);
         let (legend_area, grid) = body.split_vertically(30);
         draw_legend(
             &legend_area,
@@ -541,10 +546,8 @@ impl<'a> Figure<'a> {
             ],
         )?;
         let panels = grid.split_evenly((1, 2));
-        for (area, (v, b, title)) in panels.iter().zip([
-            ("v_paper", "v_paper_bound", "paper's V (eq. 32)"),
-            ("v_cert", "v_cert_bound", "certificate V_c"),
-        ]) {
+        for (area, cols) in panels.iter().zip([columns::V_PAPER, columns::V_CERT]) {
+            let (v, b, title) = (cols.value, cols.bound, cols.label);
             let mut lines = Vec::new();
             if let Some(b) = s.col(b) {
                 lines.push(Line::new(SETPOINT, 3, decimate(t, b, self.max_points)));
@@ -552,7 +555,7 @@ impl<'a> Figure<'a> {
             if let Some(v) = s.col(v) {
                 lines.push(Line::new(ACTUAL, 2, decimate(t, v, self.max_points)));
             }
-            let verdict = crate::verdict::check(s, v, b);
+            let verdict = crate::verdict::check(s, cols);
             let title = match &verdict {
                 Some(vd) => format!("{title}: {}", vd.short()),
                 None => title.to_owned(),
@@ -585,13 +588,10 @@ pub fn input_name(k: usize, j: usize) -> (&'static str, &'static str) {
         ("τψ", "N·m"),
     ];
     const REAL: [(&str, &str); 4] = [("U1", "N"), ("τx", "N·m"), ("τy", "N·m"), ("τz", "N·m")];
-    const OTHER: [&str; 12] = [
-        "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8", "u9", "u10", "u11", "u12",
-    ];
     match k {
         6 => PAPER[j],
         4 => REAL[j],
-        _ => (OTHER.get(j).copied().unwrap_or("u"), ""),
+        _ => (columns::INPUT.get(j).copied().unwrap_or("u"), ""),
     }
 }
 
@@ -939,11 +939,11 @@ impl Grouping {
             })
             .collect();
         let controller = t
-            .column("controller")
+            .column(columns::CONTROLLER)
             .or_else(|| (0..t.header.len()).find(|&c| !numeric[c]));
-        let group = match t.column("disturbance") {
+        let group = match t.column(columns::DISTURBANCE) {
             Some(d) => core::iter::once(d)
-                .chain(t.column("feedback"))
+                .chain(t.column(columns::FEEDBACK))
                 .collect::<Vec<_>>(),
             None => (0..t.header.len())
                 .filter(|&c| !numeric[c] && Some(c) != controller)
@@ -951,12 +951,7 @@ impl Grouping {
         };
         let metrics = (0..t.header.len())
             .filter(|&c| numeric[c] && Some(c) != controller && !group.contains(&c))
-            .filter(|&c| {
-                !matches!(
-                    t.header[c].to_ascii_lowercase().as_str(),
-                    "seed" | "run" | "index"
-                )
-            })
+            .filter(|&c| !columns::LABELS.contains(&t.header[c].to_ascii_lowercase().as_str()))
             .collect();
         Grouping {
             controller,

@@ -23,6 +23,7 @@ use crate::figure::{self, Figure};
 use crate::results::{Flight, NamedTable, Results, Table};
 use crate::verdict::{self, Verdict};
 use crate::ReportError;
+use flatloops_experiments::schema::{columns, files};
 
 /// Settings of the report.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -266,10 +267,10 @@ fn overview(h: &mut String, res: &Results) {
     );
     for f in &res.flights {
         let s = &f.series;
-        let p = verdict::check(s, "v_paper", "v_paper_bound");
-        let c = verdict::check(s, "v_cert", "v_cert_bound");
+        let p = verdict::check(s, columns::V_PAPER);
+        let c = verdict::check(s, columns::V_CERT);
         let dur = s
-            .col("t")
+            .col(columns::TIME)
             .and_then(|t| Some(t.last()? - t.first()?))
             .map(|d| format!("{d:.3}"))
             .unwrap_or_default();
@@ -524,7 +525,10 @@ fn figure_html(h: &mut String, res: &Results, fig: &Figure<'_>) -> Result<(), Re
     );
     let mut links = Vec::new();
     for ext in ["png", "svg"] {
-        let p = res.dir.join("figures").join(format!("{}.{ext}", fig.stem));
+        let p = res
+            .dir
+            .join(files::FIGURES_DIR)
+            .join(format!("{}.{ext}", fig.stem));
         if p.is_file() {
             links.push(format!("<a href=\"{}\">{ext}</a>", esc(&rel(res, &p))));
         }
@@ -554,8 +558,8 @@ fn flight_section(
         let _ = writeln!(h, "<p>{}</p>", esc(d));
     }
     let s = &f.series;
-    let p = verdict::check(s, "v_paper", "v_paper_bound");
-    let c = verdict::check(s, "v_cert", "v_cert_bound");
+    let p = verdict::check(s, columns::V_PAPER);
+    let c = verdict::check(s, columns::V_CERT);
     let _ = writeln!(
         h,
         "<ul class=\"verdicts\"><li>Paper's V (eq. 32), bound V(0)·exp(−2 k_min t): {}; \

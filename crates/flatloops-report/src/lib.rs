@@ -10,8 +10,9 @@
 //! DIR/table2.md|csv, DIR/table3.md|csv, DIR/compare.csv|md
 //! ```
 //!
-//! The crate only reads that folder, so it works on the output of any
-//! version of the simulator that keeps the column names. Unknown columns and
+//! The file and column names are those of the output schema,
+//! `flatloops_experiments::schema`, so the writers and this reader cannot
+//! disagree. Unknown columns and
 //! JSON fields are ignored, missing optional files are skipped, and every
 //! file written is written atomically (temporary file, then rename).
 //!
@@ -47,7 +48,6 @@
 //! # }
 //! ```
 
-pub mod atomic;
 mod error;
 pub mod figure;
 pub mod font;
@@ -55,6 +55,7 @@ pub mod html;
 pub mod results;
 pub mod verdict;
 
+use flatloops_experiments::schema::files;
 use std::path::{Path, PathBuf};
 
 pub use error::ReportError;
@@ -101,17 +102,17 @@ pub fn write_figures_with(
 ) -> Result<Vec<PathBuf>, ReportError> {
     let res = Results::load(dir)?;
     let figures = all_figures(&res, opts.max_points);
-    let out_dir = dir.join("figures");
+    let out_dir = dir.join(files::FIGURES_DIR);
     let mut written = Vec::new();
     for (i, fig) in figures.iter().enumerate() {
         if opts.svg {
             let p = out_dir.join(format!("{}.svg", fig.stem));
-            atomic::write_atomic(&p, fig.to_svg()?.as_bytes())?;
+            write_atomic(&p, fig.to_svg()?.as_bytes())?;
             written.push(p);
         }
         if opts.png {
             let p = out_dir.join(format!("{}.png", fig.stem));
-            atomic::write_atomic(&p, &fig.to_png()?)?;
+            write_atomic(&p, &fig.to_png()?)?;
             written.push(p);
         }
         if let Some(p) = written.last() {
@@ -128,9 +129,14 @@ pub fn write_figures_with(
 pub fn write_report(dir: &Path, opts: &ReportOptions) -> Result<PathBuf, ReportError> {
     let res = Results::load(dir)?;
     let page = html::render(&res, opts)?;
-    let path = dir.join("report.html");
-    atomic::write_atomic(&path, page.as_bytes())?;
+    let path = dir.join(files::REPORT_HTML);
+    write_atomic(&path, page.as_bytes())?;
     Ok(path)
+}
+
+/// The schema's atomic writer, its error naming the file.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    flatloops_experiments::schema::write_atomic(path, bytes).map_err(|e| ReportError::io(path, e))
 }
 
 /// Every figure of a results folder: per flight in name order, then the

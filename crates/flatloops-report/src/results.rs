@@ -7,6 +7,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use crate::ReportError;
+use flatloops_experiments::schema::{columns, files};
 
 /// One flight's time series, column by column, as read from
 /// `flights/<name>.csv`.
@@ -40,7 +41,11 @@ impl FlightSeries {
     /// The number K of input columns `u1..uK` (consecutive from `u1`).
     pub fn input_count(&self) -> usize {
         (1..)
-            .take_while(|k| self.col(&format!("u{k}")).is_some())
+            .take_while(|&k| {
+                columns::INPUT
+                    .get(k - 1)
+                    .is_some_and(|c| self.col(c).is_some())
+            })
             .count()
     }
 
@@ -218,12 +223,12 @@ impl Results {
             dir: dir.to_owned(),
             ..Default::default()
         };
-        let fdir = dir.join("flights");
+        let fdir = dir.join(files::FLIGHTS_DIR);
         if fdir.is_dir() {
-            for path in sorted_files(&fdir, "csv")? {
+            for path in sorted_files(&fdir, files::CSV)? {
                 let name = stem(&path);
                 let series = FlightSeries::read_csv(&path)?;
-                let json_path = path.with_extension("json");
+                let json_path = path.with_extension(files::JSON);
                 let (json_path, summary) = if json_path.is_file() {
                     let text = fs::read_to_string(&json_path)
                         .map_err(|e| ReportError::io(&json_path, e))?;
@@ -245,17 +250,17 @@ impl Results {
             }
         }
         let mut names: BTreeMap<String, ()> = BTreeMap::new();
-        for ext in ["csv", "md"] {
+        for ext in [files::CSV, files::MARKDOWN] {
             for p in sorted_files(dir, ext)? {
                 let s = stem(&p);
-                if s.starts_with("table") || s == "compare" {
+                if files::is_table_stem(&s) {
                     names.insert(s, ());
                 }
             }
         }
         for name in names.keys() {
             let t = read_named_table(dir, name)?;
-            if name == "compare" {
+            if name == files::COMPARE {
                 res.compare = t;
             } else if let Some(t) = t {
                 res.tables.push(t);
@@ -273,8 +278,8 @@ impl Results {
 /// Reads `DIR/<name>.csv` (preferred, exact values) or `DIR/<name>.md`; the
 /// Markdown's notes are kept either way.
 fn read_named_table(dir: &Path, name: &str) -> Result<Option<NamedTable>, ReportError> {
-    let csv = dir.join(format!("{name}.csv"));
-    let md = dir.join(format!("{name}.md"));
+    let csv = files::table(dir, name, files::CSV);
+    let md = files::table(dir, name, files::MARKDOWN);
     let md_text = if md.is_file() {
         Some(fs::read_to_string(&md).map_err(|e| ReportError::io(&md, e))?)
     } else {

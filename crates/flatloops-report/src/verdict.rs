@@ -1,16 +1,12 @@
-//! Lyapunov verdicts checked from a flight's time series, by the rule the
-//! simulator states in its summaries: over the transient — from t = 0 until
-//! V first falls below [`WINDOW`]·V(0), after which round-off and a digital
-//! controller's hold leave an error floor no exponential describes — did V
-//! stay under its bound V(0)·e^{−rate·t}, and did V̇ ≤ −rate·V hold?
+//! Lyapunov verdicts checked from a flight's time series, by the one rule of
+//! the output schema that the summaries also state
+//! ([`flatloops_experiments::schema::verdict`]): over the transient — until
+//! V first falls below `VERDICT_WINDOW`·V(0) — did V stay under its bound
+//! V(0)·e^{−rate·t}, and did V̇ ≤ −rate·V hold?
 
 use crate::results::FlightSeries;
-
-/// The transient ends when V < WINDOW·V(0).
-pub const WINDOW: f64 = 1e-4;
-/// Relative tolerance of both tests (the logged values are rounded).
-pub const RTOL: f64 = 1e-6;
-const ATOL: f64 = 1e-24;
+use flatloops_experiments::schema::columns::{self, LyapunovColumns};
+use flatloops_experiments::schema::verdict::Verdict as Rule;
 
 /// What the time series says about one Lyapunov function.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,12 +14,12 @@ pub struct Verdict {
     /// The rate of the bound column, `ln(bound(0)/bound(t))/t` (None without
     /// a usable bound column).
     pub rate: Option<f64>,
-    /// `V(t) ≤ bound(t)·(1 + RTOL)` at every judged sample (None without a
+    /// `V(t) ≤ V(0)·e^{−rate·t}` at every judged sample (None without a
     /// bound column).
     pub bound_held: Option<bool>,
     /// The first time the bound was exceeded.
     pub first_violation: Option<f64>,
-    /// The largest ratio V / bound over the judged samples.
+    /// The largest ratio V / (V(0)·e^{−rate·t}) over the judged samples.
     pub max_ratio: Option<f64>,
     /// `V̇ ≤ −rate·V` at every judged sample (None without the derivative
     /// column or a rate).
@@ -47,15 +43,24 @@ impl Verdict {
     }
 }
 
-/// Checks the function in column `v` against the bound in column `bound`
-/// and the derivative in `<v>_dot`. `None` when column `v` is missing.
-pub fn check(s: &FlightSeries, v: &str, bound: &str) -> Option<Verdict> {
-    let vv = s.col(v)?;
-    let t = s.col("t").unwrap_or(&[]);
-    let b = s.col(bound);
-    let d = s.col(&format!("{v}_dot"));
+/// Checks the function of `cols` (value, derivative and bound columns) by
+/// the schema's rule ([`flatloops_experiments::schema::verdict::Verdict`]):
+/// V(0) is the first value, the rate that of the bound column,
+/// `ln(bound(0)/bound(t))/t`. `None` when the value column is missing.
+pub fn check(s: &FlightSeries, cols: LyapunovColumns) -> Option<Verdict> {
+    let vv = s.col(cols.value)?;
+    let t = s.col(columns::TIME).unwrap_or(&[]);
+    let b = s.col(cols.bound);
+    let d = s.col(cols.rate);
     let n = vv.len().min(t.len());
-    let v0 = vv.first().copied().filter(|x| x.is_finite()).unwrap_or(0.0);
+    // V(0) of the bound the file states (the writers log V(0)·e^{−rate·t},
+    // so this is V's first value), else V's first value.
+    let v0 = b
+        .and_then(|b| b.first())
+        .or(vv.first())
+        .copied()
+        .filter(|x| x.is_finite())
+        .unwrap_or(0.0);
     let rate = b.and_then(|b| {
         let b0 = *b.first()?;
         (0..n.min(b.len()))
@@ -64,49 +69,47 @@ pub fn check(s: &FlightSeries, v: &str, bound: &str) -> Option<Verdict> {
             .map(|i| (b0 / b[i]).ln() / (t[i] - t[0]))
             .filter(|r| r.is_finite())
     });
-    let mut out = Verdict {
-        rate,
-        bound_held: b.map(|_| true),
-        first_violation: None,
-        max_ratio: b.map(|_| 0.0),
-        rate_held: (d.is_some() && rate.is_some()).then_some(true),
-        first_rate_failure: None,
-        judged_until: None,
+    let Some(rate) = rate else {
+        return Some(Verdict {
+            rate: None,
+            bound_held: None,
+            first_violation: None,
+            max_ratio: None,
+            rate_held: None,
+            first_rate_failure: None,
+            judged_until: None,
+        });
     };
+    let mut rule = Rule::new(rate);
     for i in 0..n {
-        let (ti, vi) = (t[i], vv[i]);
+        let vi = vv[i];
         if !vi.is_finite() {
             continue;
         }
-        if v0 > 0.0 && vi < WINDOW * v0 {
-            out.judged_until = Some(ti);
-            break;
-        }
-        if let Some(bi) = b.and_then(|b| b.get(i)).copied().filter(|x| x.is_finite()) {
-            if bi > 0.0 {
-                out.max_ratio = out.max_ratio.map(|m| m.max(vi / bi));
-            }
-            if vi > bi * (1.0 + RTOL) + ATOL && out.bound_held == Some(true) {
-                out.bound_held = Some(false);
-                out.first_violation = Some(ti);
-            }
-        }
-        if let (Some(di), Some(r)) = (d.and_then(|d| d.get(i)).copied(), rate) {
-            if di.is_finite()
-                && di + r * vi > RTOL * (di.abs() + r * vi) + ATOL
-                && out.rate_held == Some(true)
-            {
-                out.rate_held = Some(false);
-                out.first_rate_failure = Some(ti);
-            }
-        }
+        let di = d.and_then(|d| d.get(i)).copied().filter(|x| x.is_finite());
+        rule.add(t[i] - t[0], v0, vi, di);
     }
-    Some(out)
+    Some(Verdict {
+        rate: Some(rate),
+        bound_held: Some(rule.bound_held),
+        first_violation: rule.first_violation.map(|x| x + t[0]),
+        max_ratio: Some(rule.max_bound_ratio),
+        rate_held: d.map(|_| rule.derivative_held),
+        first_rate_failure: d.and(rule.first_derivative_failure.map(|x| x + t[0])),
+        judged_until: rule.judged_until.map(|x| x + t[0]),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const COLS: LyapunovColumns = LyapunovColumns {
+        value: "v",
+        rate: "v_dot",
+        bound: "v_bound",
+        label: "v",
+    };
 
     fn series(rows: &[[f64; 4]]) -> FlightSeries {
         FlightSeries {
@@ -128,7 +131,7 @@ mod tests {
                 [t, v, -2.0 * v, (-2.0 * t).exp()]
             })
             .collect();
-        let v = check(&series(&rows), "v", "v_bound").unwrap();
+        let v = check(&series(&rows), COLS).unwrap();
         assert!((v.rate.unwrap() - 2.0).abs() < 1e-9);
         assert_eq!(v.bound_held, Some(true));
         assert_eq!(v.rate_held, Some(true));
@@ -145,7 +148,7 @@ mod tests {
                 [t, v, -v, (-2.0 * t).exp()]
             })
             .collect();
-        let v = check(&series(&rows), "v", "v_bound").unwrap();
+        let v = check(&series(&rows), COLS).unwrap();
         assert_eq!(v.bound_held, Some(false));
         assert_eq!(v.first_violation, Some(0.1));
         assert_eq!(v.rate_held, Some(false));

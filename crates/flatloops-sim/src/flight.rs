@@ -6,10 +6,11 @@
 //! parameter mismatch (Table III) is a plant built from other parameters.
 
 use crate::integrate::rk4_step;
-use crate::metrics::{Lyapunov, Metrics};
+use crate::metrics::Metrics;
 use flatloops::chain::LoopOutput;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_v, paper_v_dot, Certificate};
+use flatloops::quadrotor::attitude::is_singular;
 use flatloops::quadrotor::paper_form::split;
 use flatloops::quadrotor::{Input, PaperModel, State};
 use nalgebra::Vector6;
@@ -92,9 +93,6 @@ pub enum FlightError {
     },
 }
 
-/// |cos θ| below this is treated as the singularity θ = ±π/2 (within 0.06°),
-/// where M(η) and W⁻¹(η) lose rank and the Euler-angle model means nothing.
-const SINGULAR_COS: f64 = 1e-3;
 /// A state entry beyond this magnitude is divergence.
 const DIVERGED: f64 = 1e9;
 
@@ -118,7 +116,7 @@ pub struct PaperFlight {
 pub struct Stopped {
     /// The diagnostic.
     pub error: FlightError,
-    /// Metrics and Lyapunov log of the samples before the stop; the final
+    /// Metrics of the samples before the stop; the final
     /// state is the last finite one.
     pub summary: FlightSummary,
 }
@@ -128,17 +126,27 @@ pub struct Stopped {
 pub struct FlightSummary {
     /// RMSE and peak metrics.
     pub metrics: Metrics,
-    /// Lyapunov verdicts.
-    pub lyapunov: Lyapunov,
     /// Final state.
     pub final_state: State,
 }
 
 impl PaperFlight {
-    fn certificate(&self) -> Certificate<6> {
+    /// The weighted certificate of the controller's gains (its `rate` is the
+    /// proven decay rate).
+    pub fn certificate(&self) -> Certificate<6> {
         let l = self.controller.loops();
         Certificate::new(l.k1(), l.k2(), Certificate::<6>::DEFAULT_FRACTION)
             .expect("gains are validated positive by SuccessiveLoops::new")
+    }
+
+    /// The decay rates of the paper's V (its claim, eq. 38) and of the
+    /// certificate.
+    pub fn lyapunov_rates(&self) -> (f64, f64) {
+        let l = self.controller.loops();
+        (
+            flatloops::lyapunov::paper_claimed_rate(l.k1(), l.k2()),
+            self.certificate().rate,
+        )
     }
 
     fn control_at(&self, t: f64, x: &State) -> Result<LoopOutput<6>, FlightError> {
@@ -159,7 +167,7 @@ impl PaperFlight {
     }
 
     fn derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, FlightError> {
-        if x[4].cos().abs() < SINGULAR_COS {
+        if is_singular(x[4].cos()) {
             return Err(singular(t, x));
         }
         self.plant.derivative(x, u).map_err(|_| singular(t, x))
@@ -174,13 +182,6 @@ impl PaperFlight {
         let cert = self.certificate();
         let mut summary = FlightSummary {
             metrics: Metrics::new(),
-            lyapunov: Lyapunov::new(
-                flatloops::lyapunov::paper_claimed_rate(
-                    self.controller.loops().k1(),
-                    self.controller.loops().k2(),
-                ),
-                cert.rate,
-            ),
             final_state: self.reference.state(0.0) + self.initial_error,
         };
         match self.integrate(&cert, &mut summary, sink) {
@@ -214,7 +215,6 @@ impl PaperFlight {
                 if sampled {
                     let s = self.sample(t, &x, &out, &held, cert)?;
                     summary.metrics.add(&s);
-                    summary.lyapunov.add(&s);
                     sink(&s);
                 }
             }
@@ -238,6 +238,15 @@ impl PaperFlight {
                     h,
                 )?,
             };
+            // θ crossing ±π/2 within the step is the singularity even when
+            // no stage landed within |cos θ| < SINGULAR_COS of it.
+            if next[4].cos().is_sign_negative() != x[4].cos().is_sign_negative() {
+                return Err(FlightError::Singular {
+                    t: t + h,
+                    theta: next[4],
+                    state: to_array(&x),
+                });
+            }
             if let Some(what) = bad_state(&next) {
                 return Err(FlightError::Diverged {
                     t: t + h,

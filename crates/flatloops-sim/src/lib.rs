@@ -1,21 +1,29 @@
 //! # flatloops-sim
 //!
-//! Simulation around the `flatloops` core: integrators, plants, flights,
-//! metrics, scenario files and outputs.
+//! The simulation around the `flatloops` core: integrators, plants (the
+//! paper's fully actuated form and a singularity-free rigid body on four
+//! rotors), wind, sensors, state estimators, disturbances, seeded random
+//! streams, metrics, and the flight loops. No files, no front-ends: scenario
+//! files, tables and writers live in `flatloops-experiments`.
+//!
+//! ```
+//! use flatloops_sim::bench::paper_setup;
+//! // A 40 s paper-form helix at 1 kHz, held control, a sample every 10 ms.
+//! let setup = paper_setup();
+//! let mut samples = 0;
+//! let summary = setup.flight.run(|_| samples += 1).unwrap();
+//! assert_eq!(samples, 4001);
+//! assert!(summary.metrics.report().rmse[0] < 0.05);
+//! ```
 
 pub mod arm;
 pub mod bench;
-pub mod compare;
 pub mod disturb;
 pub mod estimate;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;
-pub mod output;
 pub mod plant;
-pub mod reproduce;
 pub mod rng;
-pub mod scenario;
 pub mod sensors;
-pub mod sweep;
 pub mod wind;

@@ -185,59 +185,6 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
     }
 }
 
-/// K₁ = K₂ = 2·I and a position error δ in x alone: e₁(0) = δ, e₂(0) = K₁δ = 2δ,
-/// so e₂ = 2δe^{−2t}, e₁ = δ(1 + 2t)e^{−2t} and the paper's
-/// V/(V(0)e^{−4t}) = ((1 + 2t)² + 4)/5, which exceeds 1 from the first instant:
-/// eq. (38) fails, while the certificate's bound holds.
-#[test]
-fn lyapunov_verdicts_match_the_closed_form() {
-    use flatloops_sim::metrics::VERDICT_WINDOW;
-    let mut err = State::zeros();
-    err[0] = 0.1;
-    let model = PaperModel::new(unequal(), DragModel::Position);
-    let mut f = flight(2.0, 2.0, err, ControlMode::Continuous, 1e-3, 10.0);
-    f.controller = PaperController::new(model, Vector6::repeat(2.0), Vector6::repeat(2.0)).unwrap();
-    f.timing.steps_per_sample = 10;
-    let mut lyap = flatloops_sim::metrics::Lyapunov::new(4.0, 2.0);
-    let mut expected_max: f64 = 0.0;
-    let mut v0 = None;
-    let mut judged = true;
-    f.run(|s| {
-        lyap.add(s);
-        let v0 = *v0.get_or_insert(s.v_paper);
-        if judged && s.v_paper < VERDICT_WINDOW * v0 {
-            judged = false;
-        }
-        if judged {
-            expected_max = expected_max.max(((1.0 + 2.0 * s.t).powi(2) + 4.0) / 5.0);
-        }
-    })
-    .unwrap();
-    let r = lyap.report();
-    assert!(!r.paper.derivative_held && !r.paper.bound_held);
-    assert_eq!(r.paper.first_violation, Some(0.01));
-    let rel = (r.paper.max_bound_ratio - expected_max).abs() / expected_max;
-    assert!(
-        rel < 1e-6,
-        "max ratio {} vs closed form {}",
-        r.paper.max_bound_ratio,
-        expected_max
-    );
-    assert!(
-        expected_max > 5.0,
-        "the transient is long enough to show the cross term"
-    );
-    let cert =
-        flatloops::lyapunov::Certificate::new(&Vector6::repeat(2.0), &Vector6::repeat(2.0), 0.5)
-            .unwrap();
-    assert!((cert.rate - 2.0).abs() < 1e-12);
-    assert!(
-        r.certificate.bound_held && r.certificate.derivative_held,
-        "{:?}",
-        r.certificate
-    );
-}
-
 /// A gain of 1e308 passes validation (finite, > 0); the first sample's state
 /// and input are finite, but V = ½|e|² overflows. The flight must stop with
 /// a diagnostic, and no sample with inf or NaN may reach the log.

@@ -2,7 +2,7 @@
 //! value is reported with its field's path, and a small comparison flies,
 //! renders and is deterministic.
 
-use flatloops_sim::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
+use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
 
 const SMALL: &str = r#"
 vehicle = "paper"
@@ -132,7 +132,7 @@ fn small_comparison_flies_renders_and_is_deterministic() {
     assert_eq!(csv.lines().count(), 9);
     assert!(csv.lines().skip(1).all(|l| l.split(',').count() == 21));
     let dir = std::env::temp_dir().join(format!("flatloops-compare-{}", std::process::id()));
-    let [m, c] = flatloops_sim::compare::write_report(&dir, &a).unwrap();
+    let [m, c] = flatloops_experiments::compare::write_report(&dir, &a).unwrap();
     assert_eq!(std::fs::read_to_string(m).unwrap(), md);
     assert_eq!(std::fs::read_to_string(c).unwrap(), csv);
     let _ = std::fs::remove_dir_all(dir);
@@ -169,4 +169,55 @@ fn hostile_timing_sizes_and_names_are_refused() {
     for (text, field) in cases {
         assert_eq!(field_of(&text), field, "{text}");
     }
+}
+
+/// `run_compare_writing` writes each flight's time series, and the per-axis
+/// errors read back from it give the table's position figures: the largest
+/// |(x1, x2, x3) − (x1_ref, x2_ref, x3_ref)| over the rows is `position_max`
+/// (the control period is one step, so the rows are every step flown).
+#[test]
+fn compare_series_give_the_per_axis_errors_back() {
+    use flatloops_experiments::compare::run_compare_writing;
+    let spec = CompareSpec::from_toml(SMALL, "small.toml").unwrap();
+    let dir = std::env::temp_dir().join(format!("flatloops-compare-series-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let written = run_compare_writing(&spec, Some(&dir)).unwrap();
+    assert_eq!(
+        written,
+        run_compare(&spec).unwrap(),
+        "writing changes nothing"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(dir.join("flights"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), written.rows.len());
+    assert_eq!(names[0], "compare_0000_circle_nominal_flatness.csv");
+    assert_eq!(names[4], "compare_0004_circle_mass+20%_flatness.csv");
+    for (name, row) in names.iter().zip(&written.rows) {
+        let text = std::fs::read_to_string(dir.join("flights").join(name)).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |c: &str| header.iter().position(|h| *h == c).unwrap();
+        let (x, r) = (col("x1"), col("x1_ref"));
+        let mut max: f64 = 0.0;
+        let mut rows = 0;
+        for l in lines {
+            let v: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
+            let e = (0..3)
+                .map(|i| (v[x + i] - v[r + i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            max = max.max(e);
+            rows += 1;
+        }
+        assert_eq!(rows, 1001, "{name}");
+        assert!(
+            (max - row.position_max).abs() <= 1e-12 * row.position_max,
+            "{name}: {max} vs {}",
+            row.position_max
+        );
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }

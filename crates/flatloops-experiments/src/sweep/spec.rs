@@ -2,7 +2,7 @@
 //! random sample over named parameters.
 
 use super::SweepError;
-use crate::rng::{run_seed, stream_rng, Stream};
+use flatloops_sim::rng::{run_seed, stream_rng, Stream};
 use rand::Rng as _;
 use rand_distr::{Distribution as _, Normal};
 use serde::{Deserialize, Serialize};
@@ -183,7 +183,7 @@ impl Distribution {
         Ok(())
     }
 
-    fn sample(&self, rng: &mut crate::rng::Rng) -> ParamValue {
+    fn sample(&self, rng: &mut flatloops_sim::rng::Rng) -> ParamValue {
         match self {
             Distribution::Uniform { low, high } => {
                 ParamValue::Number(low + (high - low) * rng.random::<f64>())

@@ -9,7 +9,7 @@ use flatloops::control::{FlatReference, FlightController};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{EllipseHelix, Path, Reference};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::compare::{ControllerKind, VehiclePreset};
+use flatloops_experiments::compare::{ControllerKind, VehiclePreset};
 use flatloops_sim::plant::rigid::{rigid_state, Actuation, TruthPlant};
 
 fn main() {

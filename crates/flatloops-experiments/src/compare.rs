@@ -7,7 +7,7 @@
 //! parameters that differ from the controllers' model by percentages: drag
 //! coefficients as in the paper's Table III, mass, inertia). [`run_compare`]
 //! flies every (flight, disturbance, controller) on the rigid-body truth
-//! plant ([`crate::plant`]), in parallel and deterministically (the order
+//! plant ([`flatloops_sim::plant`]), in parallel and deterministically (the order
 //! and the bits of the result do not depend on the thread count), and
 //! returns a [`CompareReport`]: one [`CompareRow`] per flight, rendered by
 //! [`CompareReport::markdown`] and [`CompareReport::csv`] and written by
@@ -37,7 +37,7 @@
 //!
 //! A disturbance may also change the rotors as built (`arm_length`,
 //! `thrust_coefficient`, `torque_coefficient`, in %, rotor actuation only)
-//! and add wind and a rotor fault ([`crate::disturb`]). Top-level fields add
+//! and add wind and a rotor fault ([`flatloops_sim::disturb`]). Top-level fields add
 //! the feedback axis: every (flight, disturbance, controller) is flown once
 //! per feedback source and seed, with the same seeds (turbulence and sensor
 //! noise) for every feedback source and controller:
@@ -46,12 +46,12 @@
 //! feedback = ["true", "ekf", "hinf"]   # what the controller sees (default ["true"])
 //! seeds = [1, 2]                       # run seeds (default [0])
 //!
-//! [sensors]                            # crate::sensors::SensorSettings (default perfect)
+//! [sensors]                            # flatloops_sim::sensors::SensorSettings (default perfect)
 //! position_noise = [0.02, 0.02, 0.02]  # m, white, per axis; also attitude_noise, rate_noise
 //! rate_hz = 100.0                      # measurement rate, sample and hold
 //! delay_steps = 2                      # control delay, control steps
 //!
-//! [estimator]                          # crate::estimate::EstimatorSettings (kind from feedback)
+//! [estimator]                          # flatloops_sim::estimate::EstimatorSettings (kind from feedback)
 //! theta = 1.0                          # H-infinity attenuation parameter
 //!
 //! [[disturbances]]
@@ -77,14 +77,7 @@
 //! **ok** when it completed, stayed finite, and its tilt stayed within the
 //! controllers' tilt limit (45°) plus 5°.
 
-use crate::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
-use crate::estimate::EstimatorSettings;
-use crate::output::write_atomic;
-use crate::plant::realizable::{ControlTiming, FlatTrajectory, Outcome, RunSettings};
-use crate::plant::rigid::RotorTruth;
-use crate::plant::rigid::{Actuation, TruthPlant};
-use crate::sensors::SensorSettings;
-use crate::wind::WindSettings;
+use crate::schema::{files, write_atomic};
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
@@ -93,6 +86,13 @@ use flatloops::control::FlightController;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
+use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::estimate::EstimatorSettings;
+use flatloops_sim::plant::realizable::{ControlTiming, FlatTrajectory, Flight, RunSettings};
+use flatloops_sim::plant::rigid::RotorTruth;
+use flatloops_sim::plant::rigid::{Actuation, TruthPlant};
+use flatloops_sim::sensors::SensorSettings;
+use flatloops_sim::wind::WindSettings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -633,7 +633,7 @@ impl CompareSpec {
                 })?;
             }
             if let Some(f) = &d.rotor_fault {
-                if let Err(crate::disturb::DisturbError::Setting {
+                if let Err(flatloops_sim::disturb::DisturbError::Setting {
                     field,
                     value,
                     allowed,
@@ -679,7 +679,7 @@ impl CompareSpec {
             }
         }
         if let Some(sn) = &self.sensors {
-            let sensor = |e: crate::sensors::SensorError| CompareError::Invalid {
+            let sensor = |e: flatloops_sim::sensors::SensorError| CompareError::Invalid {
                 field: format!("sensors.{}", e.field),
                 value: e.value,
                 allowed: e.allowed,
@@ -688,7 +688,7 @@ impl CompareSpec {
             sn.period_steps(self.control_period).map_err(sensor)?;
         }
         if let Some(es) = &self.estimator {
-            if let Err(crate::estimate::EstimateError::Setting {
+            if let Err(flatloops_sim::estimate::EstimateError::Setting {
                 field,
                 value,
                 allowed,
@@ -773,6 +773,16 @@ pub struct CompareReport {
 
 /// Flies the whole comparison (in parallel with rayon; deterministic).
 pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
+    run_compare_writing(spec, None)
+}
+
+/// [`run_compare`], writing each flight's time series into
+/// `DIR/flights/<name>.csv` as it ends when `series` is `Some(DIR)` (names
+/// from [`Cell::series_name`]).
+pub fn run_compare_writing(
+    spec: &CompareSpec,
+    series: Option<&std::path::Path>,
+) -> Result<CompareReport, CompareError> {
     spec.validate()?;
     let nominal = spec.vehicle.vehicle();
     // Build every controller once up front so a settings error is reported
@@ -795,7 +805,21 @@ pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
     }
     let rows: Result<Vec<CompareRow>, CompareError> = jobs
         .par_iter()
-        .map(|&(f, d, c, fb, seed)| fly_one(spec, &nominal, f, d, c, fb, seed))
+        .enumerate()
+        .map(|(index, &(f, d, c, fb, seed))| {
+            let cell = Cell::of(spec, &nominal, f, d, c, fb, seed);
+            let flight = cell.fly(Log::Samples)?;
+            if let Some(dir) = series {
+                let path = files::flight_csv(dir, &cell.series_name(index));
+                write_atomic(&path, cell.series_csv(&flight).as_bytes()).map_err(|e| {
+                    CompareError::Io {
+                        path: path.display().to_string(),
+                        message: e.to_string(),
+                    }
+                })?;
+            }
+            Ok(cell.row(&flight, Log::Samples))
+        })
         .collect();
     Ok(CompareReport {
         spec: spec.clone(),
@@ -803,186 +827,222 @@ pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
     })
 }
 
-fn fly_one(
-    spec: &CompareSpec,
-    nominal: &Vehicle,
-    f: &FlightSpec,
-    d: &DisturbanceSpec,
-    c: ControllerKind,
-    feedback: Feedback,
-    seed: u64,
-) -> Result<CompareRow, CompareError> {
-    fly_cell(
-        spec,
-        f,
-        d.apply(nominal),
-        d.rotor_truth(&spec.vehicle.airframe()),
-        &d.name,
-        c,
-        &spec.disturb_settings(d, feedback, seed),
-    )
+/// What a cell's flight keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Log {
+    /// A sample every control period: the table's `max_tilt` is taken over
+    /// them, and the time series can be written.
+    Samples,
+    /// The summary only (first and final samples): `max_tilt` is the largest
+    /// tilt over every integration step (the same as over the samples when
+    /// the control period is one step; every other field is the same bits).
+    /// For sweeps of thousands of flights.
+    Summary,
 }
 
-/// Flies one flight `f` with controller `c` (built on the nominal model of
-/// `spec.vehicle`) on a plant whose vehicle is `truth`, with the timing,
-/// drag model and actuation of `spec`; `disturbance` labels the row. This is
-/// one cell of [`run_compare`], for callers that set the plant's parameters
-/// themselves (e.g. per-axis inertia in a sweep).
-pub fn fly_vehicle(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    disturbance: &str,
-    c: ControllerKind,
-) -> Result<CompareRow, CompareError> {
-    fly_cell(
-        spec,
-        f,
-        truth,
-        None,
-        disturbance,
-        c,
-        &DisturbSettings::default(),
-    )
+/// One cell of a comparison: a flight of controller `controller` (built on
+/// the nominal model of `spec.vehicle`) on a plant whose vehicle is `truth`
+/// and whose rotors as built are `rotors` (if they differ from the preset
+/// airframe), with the timing, drag model and actuation of `spec` and the
+/// wind, fault, sensors, feedback and seed of `disturb`; `disturbance`
+/// labels the row.
+#[derive(Debug, Clone)]
+pub struct Cell<'a> {
+    /// The comparison it belongs to.
+    pub spec: &'a CompareSpec,
+    /// The flight.
+    pub flight: &'a FlightSpec,
+    /// The plant's vehicle.
+    pub truth: Vehicle,
+    /// The plant's rotors as built, if not the preset airframe.
+    pub rotors: Option<RotorTruth>,
+    /// The row's disturbance label.
+    pub disturbance: &'a str,
+    /// The controller.
+    pub controller: ControllerKind,
+    /// Wind, fault, sensors, feedback and seed.
+    pub disturb: DisturbSettings,
 }
 
-/// One cell of [`run_compare`] with everything set by the caller: the plant's
-/// vehicle `truth`, its rotors as built `rotors` (if they differ from the
-/// preset airframe), and the wind, fault, sensors, feedback and seed of
-/// `disturb`; `disturbance` labels the row.
-pub fn fly_cell(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-) -> Result<CompareRow, CompareError> {
-    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, true)
-}
-
-/// [`fly_cell`] without the per-step log: the flight keeps only its
-/// summary, and `max_tilt` is the largest tilt over every integration step
-/// (the same as [`fly_cell`]'s over its samples when the control period is
-/// one step; every other field is the same bits). For sweeps of thousands
-/// of flights.
-pub fn fly_cell_summary(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-) -> Result<CompareRow, CompareError> {
-    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, false)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn fly_cell_logged(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-    log: bool,
-) -> Result<CompareRow, CompareError> {
-    let nominal = &spec.vehicle.vehicle();
-    let actuation = match spec.actuation {
-        ActuationSpec::Wrench => Actuation::Wrench,
-        ActuationSpec::Rotors => Actuation::Rotors {
-            airframe: spec.vehicle.airframe(),
-            motor_lag: false,
-        },
-        ActuationSpec::RotorsLag => Actuation::Rotors {
-            airframe: spec.vehicle.airframe(),
-            motor_lag: true,
-        },
-    };
-    let mut plant = TruthPlant::new(truth, spec.drag_model, actuation)
-        .map_err(|e| CompareError::Setup(e.to_string()))?;
-    if let Some(r) = &rotors {
-        plant = plant
-            .with_rotor_truth(r)
-            .map_err(|e| CompareError::Setup(e.to_string()))?;
+impl<'a> Cell<'a> {
+    /// The cell of [`run_compare`] for flight `f`, disturbance `d`,
+    /// controller `c`, feedback source `feedback` and `seed`.
+    pub fn of(
+        spec: &'a CompareSpec,
+        nominal: &Vehicle,
+        f: &'a FlightSpec,
+        d: &'a DisturbanceSpec,
+        c: ControllerKind,
+        feedback: Feedback,
+        seed: u64,
+    ) -> Self {
+        Cell {
+            spec,
+            flight: f,
+            truth: d.apply(nominal),
+            rotors: d.rotor_truth(&spec.vehicle.airframe()),
+            disturbance: &d.name,
+            controller: c,
+            disturb: spec.disturb_settings(d, feedback, seed),
+        }
     }
-    let mut ctl = c.build(spec.vehicle, *nominal, spec.drag_model)?;
-    let reference = FlatTrajectory {
-        path: f.path,
-        yaw: f.yaw,
-    };
-    let mut x0 = plant.initial_state(&reference.at(0.0));
-    x0.rigid.position += nalgebra::Vector3::from(f.initial_offset);
-    let settings = RunSettings {
-        duration: spec.duration,
-        step: spec.step,
-        timing: ControlTiming::Held {
-            period: spec.control_period,
-        },
-        // Without the log only the first and the final state are kept.
-        log_every: if log {
-            ((spec.control_period / spec.step).round() as usize).max(1)
-        } else {
-            usize::MAX
-        },
-        divergence: 1e3,
-    };
-    let flight = fly_disturbed(
-        &plant,
-        nominal,
-        ctl.as_mut(),
-        &|t| reference.at(t),
-        &x0,
-        &settings,
-        disturb,
-    )
-    .map_err(|e| CompareError::Setup(e.to_string()))?;
-    let s = &flight.summary;
-    let max_tilt = if !log {
-        s.max_tilt
-    } else {
-        flight
-            .samples
-            .iter()
-            .map(|smp| {
-                let b3 = smp
-                    .state
-                    .rigid
-                    .attitude
-                    .transform_vector(&nalgebra::Vector3::z());
-                b3[2].clamp(-1.0, 1.0).acos()
+
+    fn reference(&self) -> FlatTrajectory {
+        FlatTrajectory {
+            path: self.flight.path,
+            yaw: self.flight.yaw,
+        }
+    }
+
+    fn plant(&self) -> Result<TruthPlant, CompareError> {
+        let spec = self.spec;
+        let actuation = match spec.actuation {
+            ActuationSpec::Wrench => Actuation::Wrench,
+            ActuationSpec::Rotors => Actuation::Rotors {
+                airframe: spec.vehicle.airframe(),
+                motor_lag: false,
+            },
+            ActuationSpec::RotorsLag => Actuation::Rotors {
+                airframe: spec.vehicle.airframe(),
+                motor_lag: true,
+            },
+        };
+        let mut plant = TruthPlant::new(self.truth, spec.drag_model, actuation)
+            .map_err(|e| CompareError::Setup(e.to_string()))?;
+        if let Some(r) = &self.rotors {
+            plant = plant
+                .with_rotor_truth(r)
+                .map_err(|e| CompareError::Setup(e.to_string()))?;
+        }
+        Ok(plant)
+    }
+
+    /// Flies the cell.
+    pub fn fly(&self, log: Log) -> Result<Flight, CompareError> {
+        let spec = self.spec;
+        let nominal = &spec.vehicle.vehicle();
+        let plant = self.plant()?;
+        let mut ctl = self
+            .controller
+            .build(spec.vehicle, *nominal, spec.drag_model)?;
+        let reference = self.reference();
+        let mut x0 = plant.initial_state(&reference.at(0.0));
+        x0.rigid.position += nalgebra::Vector3::from(self.flight.initial_offset);
+        let settings = RunSettings {
+            duration: spec.duration,
+            step: spec.step,
+            timing: ControlTiming::Held {
+                period: spec.control_period,
+            },
+            // Without the log only the first and the final state are kept.
+            log_every: match log {
+                Log::Samples => ((spec.control_period / spec.step).round() as usize).max(1),
+                Log::Summary => usize::MAX,
+            },
+            divergence: 1e3,
+        };
+        fly_disturbed(
+            &plant,
+            nominal,
+            ctl.as_mut(),
+            &|t| reference.at(t),
+            &x0,
+            &settings,
+            &self.disturb,
+        )
+        .map_err(|e| CompareError::Setup(e.to_string()))
+    }
+
+    /// The table row of this cell's `flight`, flown with `log`.
+    pub fn row(&self, flight: &Flight, log: Log) -> CompareRow {
+        let s = &flight.summary;
+        let max_tilt = match log {
+            Log::Summary => s.max_tilt,
+            Log::Samples => flight
+                .samples
+                .iter()
+                .map(|smp| tilt(&smp.state.rigid.attitude))
+                .fold(0.0, f64::max),
+        };
+        let completed = flight.outcome.is_completed();
+        let finite = s.finite;
+        CompareRow {
+            flight: self.flight.name.clone(),
+            disturbance: self.disturbance.to_string(),
+            controller: self.controller.name().to_string(),
+            position_rmse: s.position_rmse,
+            position_max: s.position_max_error,
+            attitude_rmse: s.attitude_rmse,
+            attitude_max: s.attitude_max_error,
+            peak_thrust: s.peak_thrust,
+            peak_torque: s.peak_torque,
+            thrust_effort: s.thrust_effort,
+            torque_effort: s.torque_effort,
+            saturation_time: s.any_saturation_time,
+            thrust_limited_time: s.thrust_limited_time,
+            tilt_limited_time: s.tilt_limited_time,
+            max_tilt,
+            flown: s.duration,
+            completed,
+            finite,
+            ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
+            feedback: self.disturb.feedback.name().to_string(),
+            seed: self.disturb.seed,
+            estimate_rmse: s.estimate_position_rmse,
+        }
+    }
+
+    /// Flies the cell and returns its row.
+    pub fn fly_row(&self, log: Log) -> Result<CompareRow, CompareError> {
+        Ok(self.row(&self.fly(log)?, log))
+    }
+
+    /// The file stem of this cell's time series: the row's index in the
+    /// table, then flight, disturbance, controller (and feedback and seed
+    /// with the feedback axis), with characters outside `[A-Za-z0-9._+%=-]`
+    /// replaced by `_`.
+    pub fn series_name(&self, index: usize) -> String {
+        let mut name = format!(
+            "compare_{index:04}_{}_{}_{}",
+            self.flight.name,
+            self.disturbance,
+            self.controller.name()
+        );
+        if self.spec.extended() {
+            name = format!(
+                "{name}_{}_{}",
+                self.disturb.feedback.name(),
+                self.disturb.seed
+            );
+        }
+        name.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "._+%=-".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
             })
-            .fold(0.0, f64::max)
-    };
-    let completed = matches!(flight.outcome, Outcome::Completed);
-    let finite = s.finite;
-    Ok(CompareRow {
-        flight: f.name.clone(),
-        disturbance: disturbance.to_string(),
-        controller: c.name().to_string(),
-        position_rmse: s.position_rmse,
-        position_max: s.position_max_error,
-        attitude_rmse: s.attitude_rmse,
-        attitude_max: s.attitude_max_error,
-        peak_thrust: s.peak_thrust,
-        peak_torque: s.peak_torque,
-        thrust_effort: s.thrust_effort,
-        torque_effort: s.torque_effort,
-        saturation_time: s.any_saturation_time,
-        thrust_limited_time: s.thrust_limited_time,
-        tilt_limited_time: s.tilt_limited_time,
-        max_tilt,
-        flown: s.duration,
-        completed,
-        finite,
-        ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
-        feedback: disturb.feedback.name().to_string(),
-        seed: disturb.seed,
-        estimate_rmse: s.estimate_position_rmse,
-    })
+            .collect()
+    }
+
+    /// The time series of this cell's `flight` in the schema's four-input
+    /// form (see [`crate::series::four_input_csv`]).
+    pub fn series_csv(&self, flight: &Flight) -> String {
+        let reference = self.reference();
+        crate::series::four_input_csv(
+            &flight.samples,
+            &self.spec.vehicle.vehicle(),
+            self.spec.drag_model,
+            &|t| reference.at(t),
+        )
+    }
+}
+
+/// The tilt of the body z axis from vertical \[rad\].
+fn tilt(q: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    let b3 = q.transform_vector(&nalgebra::Vector3::z());
+    b3[2].clamp(-1.0, 1.0).acos()
 }
 
 const DEG: f64 = 180.0 / core::f64::consts::PI;
@@ -1158,8 +1218,8 @@ pub fn write_report(
     dir: &std::path::Path,
     report: &CompareReport,
 ) -> std::io::Result<[PathBuf; 2]> {
-    let md = dir.join("compare.md");
-    let csv = dir.join("compare.csv");
+    let md = files::table(dir, files::COMPARE, files::MARKDOWN);
+    let csv = files::table(dir, files::COMPARE, files::CSV);
     write_atomic(&md, report.markdown().as_bytes())?;
     write_atomic(&csv, report.csv().as_bytes())?;
     Ok([md, csv])

@@ -46,10 +46,10 @@
 
 use super::engine::{RunRecord, RunStatus};
 use super::spec::{RunSpec, SweepSpec};
-use crate::compare::{fly_cell_summary, ActuationSpec, CompareSpec, ControllerKind};
-use crate::disturb::{DisturbSettings, Feedback, RotorFault};
-use crate::plant::rigid::RotorTruth;
-use crate::wind::{DrydenSettings, Gust, WindSettings};
+use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
+use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::plant::rigid::RotorTruth;
+use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
 /// The parameter names a [`FlightRunner`] reads.
 pub const FLIGHT_PARAMETERS: [&str; 30] = [
@@ -402,15 +402,16 @@ impl FlightRunner {
             Ok(s) => s,
             Err(e) => return RunRecord::failed(e),
         };
-        let row = match fly_cell_summary(
-            &s.spec,
-            s.flight,
-            s.truth,
-            s.rotors,
-            "sweep",
-            s.controller,
-            &s.disturb,
-        ) {
+        let cell = Cell {
+            spec: &s.spec,
+            flight: s.flight,
+            truth: s.truth,
+            rotors: s.rotors,
+            disturbance: "sweep",
+            controller: s.controller,
+            disturb: s.disturb,
+        };
+        let row = match cell.fly_row(Log::Summary) {
             Ok(row) => row,
             Err(e) => return RunRecord::failed(e.to_string()),
         };
@@ -517,7 +518,6 @@ mod tests {
 
     #[test]
     fn summary_flight_is_the_compare_cell() {
-        use crate::compare::fly_cell;
         let mut base = CompareSpec::default_spec();
         base.duration = 1.0;
         let truth = flatloops::Vehicle {
@@ -533,8 +533,17 @@ mod tests {
                 },
                 ..Default::default()
             };
-            let a = fly_cell(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
-            let b = fly_cell_summary(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
+            let cell = Cell {
+                spec: &base,
+                flight: &base.flights[2],
+                truth,
+                rotors: None,
+                disturbance: "x",
+                controller: c,
+                disturb: d,
+            };
+            let a = cell.fly_row(Log::Samples).unwrap();
+            let b = cell.fly_row(Log::Summary).unwrap();
             assert_eq!(a, b, "{c:?}");
             assert!(a.max_tilt > 0.0);
         }

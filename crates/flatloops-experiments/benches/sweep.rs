@@ -8,8 +8,8 @@
 //! by the time for steps per second on one core.
 
 use divan::black_box;
-use flatloops_sim::sweep::flights::FlightRunner;
-use flatloops_sim::sweep::{RunSpec, SweepSpec};
+use flatloops_experiments::sweep::flights::FlightRunner;
+use flatloops_experiments::sweep::{RunSpec, SweepSpec};
 
 fn main() {
     divan::main();

@@ -23,7 +23,7 @@ use flatloops::control::{Command, FlatReference, FlightController, RigidState, W
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{EllipseHelix, Hover, Path, Signal};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
+use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
 use flatloops_sim::disturb::{
     fly_disturbed, paper_state, rigid_from_paper, DisturbSettings, Feedback, RotorFault,
 };

@@ -7,7 +7,7 @@
 //! from the [`RunSpec`].
 //!
 //! * **Deterministic.** Run `i` has seed `run_seed(spec.seed, i) =
-//!   splitmix64(splitmix64(seed) ^ i)` ([`crate::rng::run_seed`]); random
+//!   splitmix64(splitmix64(seed) ^ i)` ([`flatloops_sim::rng::run_seed`]); random
 //!   parameters are drawn from that seed's own stream. A run's result depends
 //!   on nothing else, so 1 and N threads give identical bits.
 //! * **Written as it ends.** Each finished run is one JSON line ([`RunResult`])
@@ -22,7 +22,7 @@
 //!   metric per group, and the fractions of runs finite and within limits.
 //!
 //! ```
-//! use flatloops_sim::sweep::{run_sweep, read_results, RunRecord, SweepOptions, SweepSpec};
+//! use flatloops_experiments::sweep::{run_sweep, read_results, RunRecord, SweepOptions, SweepSpec};
 //!
 //! let spec = SweepSpec::from_toml(
 //!     "seed = 1\n[grid]\nrepeats = 2\n[grid.parameters]\ngain = [1.0, 2.0]\n",

@@ -1,23 +1,30 @@
-//! Atomic file writes: write a temporary file beside the target, then rename.
+//! Atomic file writes: a temporary file beside the target, then a rename.
 
 use std::fs;
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::ReportError;
-
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Writes `bytes` to `path` so that `path` never holds a half-written file:
-/// the bytes go to a hidden temporary file in the same folder, which is
-/// flushed and then renamed over `path`. Creates the parent folder.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+/// the bytes go to a hidden temporary file in the same folder (unique per
+/// process and call), which is flushed and then renamed over `path`. Creates
+/// the parent folder; removes the temporary file if anything fails.
+///
+/// ```
+/// let dir = std::env::temp_dir().join(format!("flatloops-atomic-doc-{}", std::process::id()));
+/// let path = dir.join("a.txt");
+/// flatloops_experiments::schema::write_atomic(&path, b"hello").unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    fs::create_dir_all(parent).map_err(|e| ReportError::io(parent, e))?;
+    fs::create_dir_all(parent)?;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -33,11 +40,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
         f.sync_all()?;
         fs::rename(&tmp, path)
     })();
-    if let Err(e) = result {
+    if result.is_err() {
         let _ = fs::remove_file(&tmp);
-        return Err(ReportError::io(path, e));
     }
-    Ok(())
+    result
 }
 
 #[cfg(test)]
@@ -56,6 +62,22 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary() {
+        let dir =
+            std::env::temp_dir().join(format!("flatloops-atomic-fail-{}", std::process::id()));
+        // The target is an existing folder: the rename fails.
+        let target = dir.join("taken");
+        fs::create_dir_all(target.join("inside")).unwrap();
+        assert!(write_atomic(&target, b"x").is_err());
+        let names: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["taken"], "{names:?}");
         fs::remove_dir_all(&dir).unwrap();
     }
 }

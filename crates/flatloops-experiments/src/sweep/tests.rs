@@ -7,7 +7,7 @@
 //! dependence on scheduling would show up in the bits.
 
 use super::*;
-use crate::wind::{Dryden, DrydenSettings};
+use flatloops_sim::wind::{Dryden, DrydenSettings};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -120,7 +120,7 @@ fn grid_enumerates_every_combination() {
     seeds.sort();
     seeds.dedup();
     assert_eq!(seeds.len(), 18, "every run has its own seed");
-    assert_eq!(runs[5].seed, crate::rng::run_seed(2024, 5));
+    assert_eq!(runs[5].seed, flatloops_sim::rng::run_seed(2024, 5));
     assert_eq!(spec.group_names(), ["controller", "w20"]);
 }
 

@@ -6,11 +6,13 @@
 //! the scenario files of each table. The same files are built into the
 //! library, so `reproduce` works from any directory.
 
-use crate::output::{fly, FlightResult, RmseTable};
+use crate::output::{fly, FlightResult};
 use crate::scenario::{Scenario, ScenarioError};
+use crate::schema::{files, write_atomic};
+use crate::table::RmseTable;
 use rayon::prelude::*;
 use serde::Deserialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The `reproduce.toml` file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -289,6 +291,25 @@ pub struct Reproduction {
     pub table3: RmseTable,
     /// Every flight, Table II rows first.
     pub flights: Vec<FlightResult>,
+}
+
+impl Reproduction {
+    /// Writes `table2.md|csv` and `table3.md|csv` into `dir`, each
+    /// atomically; returns the paths written.
+    pub fn write_tables(&self, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+        let mut written = Vec::new();
+        for (stem, table) in [(files::TABLE2, &self.table2), (files::TABLE3, &self.table3)] {
+            for (ext, text) in [
+                (files::MARKDOWN, table.markdown()),
+                (files::CSV, table.csv()),
+            ] {
+                let path = files::table(dir, stem, ext);
+                write_atomic(&path, text.as_bytes())?;
+                written.push(path);
+            }
+        }
+        Ok(written)
+    }
 }
 
 #[cfg(test)]

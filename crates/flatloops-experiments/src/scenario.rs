@@ -40,11 +40,11 @@
 //! ky = 10.0                 # controller's by these percentages
 //! ```
 
-use crate::flight::{ControlMode, PaperFlight, Timing};
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
+use flatloops_sim::flight::{ControlMode, PaperFlight, Timing};
 use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 

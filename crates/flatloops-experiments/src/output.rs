@@ -1,0 +1,160 @@
+//! Writing results: CSV time series, JSON summaries and the paper's tables
+//! as Markdown and CSV, named and laid out by [`crate::schema`]. The format
+//! is documented in `docs/outputs.md`.
+
+use crate::scenario::Scenario;
+use crate::schema::verdict::{Lyapunov, LyapunovReport};
+use crate::schema::{files, write_atomic};
+use flatloops_sim::flight::{ControlMode, FlightError, PaperFlight, Sample};
+use flatloops_sim::metrics::MetricsReport;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One flown scenario: its samples and metrics, or the reason it stopped.
+#[derive(Debug, Clone)]
+pub struct FlightResult {
+    /// The scenario flown.
+    pub scenario: Scenario,
+    /// Logged samples (up to the failure, if any).
+    pub samples: Vec<Sample>,
+    /// Metrics over the samples.
+    pub metrics: MetricsReport,
+    /// Lyapunov verdicts.
+    pub lyapunov: LyapunovReport,
+    /// Why the flight stopped early, if it did.
+    pub error: Option<FlightError>,
+}
+
+/// Flies a validated scenario, keeping every sample.
+pub fn fly(scenario: &Scenario) -> Result<FlightResult, crate::scenario::ScenarioError> {
+    let flight = scenario.flight()?;
+    Ok(fly_flight(scenario, &flight))
+}
+
+/// Flies a prepared flight of `scenario`.
+pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
+    let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
+    let (paper_rate, cert_rate) = flight.lyapunov_rates();
+    let mut lyapunov = Lyapunov::new(paper_rate, cert_rate);
+    let (summary, error) = match flight.run(|s| {
+        lyapunov.add(s);
+        samples.push(*s);
+    }) {
+        Ok(summary) => (summary, None),
+        Err(stopped) => (stopped.summary, Some(stopped.error)),
+    };
+    FlightResult {
+        scenario: scenario.clone(),
+        samples,
+        metrics: summary.metrics.report(),
+        lyapunov: lyapunov.report(),
+        error,
+    }
+}
+
+/// The CSV time series of a flight (columns in `docs/outputs.md`).
+pub fn time_series_csv(r: &FlightResult) -> String {
+    crate::series::paper_csv(
+        &r.samples,
+        r.lyapunov.paper.rate,
+        r.lyapunov.certificate.rate,
+    )
+}
+
+#[derive(Serialize)]
+struct Conditions<'a> {
+    vehicle: flatloops::Vehicle,
+    plant_vehicle: flatloops::Vehicle,
+    drag_model: flatloops::DragModel,
+    k1: [f64; 6],
+    k2: [f64; 6],
+    step: f64,
+    control: &'a str,
+    control_rate_hz: Option<f64>,
+    sample_interval: f64,
+    duration: f64,
+    rmse_samples: String,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    name: &'a str,
+    description: &'a str,
+    version: &'a str,
+    status: String,
+    conditions: Conditions<'a>,
+    metrics: &'a MetricsReport,
+    lyapunov: &'a LyapunovReport,
+    scenario: &'a Scenario,
+}
+
+/// The JSON summary of a flight.
+pub fn summary_json(r: &FlightResult) -> String {
+    let sc = &r.scenario;
+    let vehicle = sc.vehicle().unwrap_or_default();
+    let sim = &sc.simulation;
+    let (control, rate) = match sim.control {
+        crate::scenario::ControlKind::Continuous => {
+            ("continuous (control evaluated at every RK4 stage)", None)
+        }
+        crate::scenario::ControlKind::Held => (
+            "held (zero-order hold at the control rate)",
+            sim.control_rate,
+        ),
+    };
+    let summary = Summary {
+        name: &sc.name,
+        description: &sc.description,
+        version: env!("CARGO_PKG_VERSION"),
+        status: match &r.error {
+            None => "completed".into(),
+            Some(e) => format!("stopped: {e}"),
+        },
+        conditions: Conditions {
+            vehicle,
+            plant_vehicle: sc.mismatch.apply(&vehicle),
+            drag_model: sc.vehicle.drag_model,
+            k1: sc.gains.k1,
+            k2: sc.gains.k2,
+            step: sim.step,
+            control,
+            control_rate_hz: rate,
+            sample_interval: sim.sample_interval,
+            duration: sim.duration,
+            rmse_samples: format!(
+                "{} samples at t = k·{} s, k = 0..{}, {}",
+                r.metrics.samples,
+                sim.sample_interval,
+                r.metrics.samples.saturating_sub(1),
+                if r.error.is_some() {
+                    "until the flight stopped"
+                } else {
+                    "both ends included"
+                }
+            ),
+        },
+        metrics: &r.metrics,
+        lyapunov: &r.lyapunov,
+        scenario: sc,
+    };
+    serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
+pub fn write_flight(dir: &Path, r: &FlightResult) -> std::io::Result<[PathBuf; 2]> {
+    let csv = files::flight_csv(dir, &r.scenario.name);
+    let json = files::flight_json(dir, &r.scenario.name);
+    write_atomic(&csv, time_series_csv(r).as_bytes())?;
+    write_atomic(&json, summary_json(r).as_bytes())?;
+    Ok([csv, json])
+}
+
+/// A short description of the control mode for humans.
+pub fn describe_control(m: &ControlMode, step: f64) -> String {
+    match m {
+        ControlMode::Continuous => "continuous-time (evaluated at every RK4 stage)".into(),
+        ControlMode::Held { steps_per_update } => {
+            format!("held at {:.0} Hz", 1.0 / (*steps_per_update as f64 * step))
+        }
+    }
+}

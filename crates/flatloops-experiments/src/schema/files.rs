@@ -1,0 +1,51 @@
+//! File and folder names of a results folder.
+//!
+//! ```text
+//! DIR/flights/<name>.csv    time series (columns in [`super::columns`])
+//! DIR/flights/<name>.json   the flight's summary
+//! DIR/table2.md|csv, DIR/table3.md|csv    the paper's tables
+//! DIR/compare.md|csv        the controller comparison
+//! DIR/figures/<stem>.svg|png, DIR/report.html    written by the report
+//! ```
+
+use std::path::{Path, PathBuf};
+
+/// The folder of per-flight files.
+pub const FLIGHTS_DIR: &str = "flights";
+/// The folder of figures.
+pub const FIGURES_DIR: &str = "figures";
+/// The HTML report.
+pub const REPORT_HTML: &str = "report.html";
+/// Stem of the paper's Table II files.
+pub const TABLE2: &str = "table2";
+/// Stem of the paper's Table III files.
+pub const TABLE3: &str = "table3";
+/// Stem of the comparison table files.
+pub const COMPARE: &str = "compare";
+/// Extension of time series and tables as CSV.
+pub const CSV: &str = "csv";
+/// Extension of tables as Markdown.
+pub const MARKDOWN: &str = "md";
+/// Extension of summaries.
+pub const JSON: &str = "json";
+
+/// `DIR/flights/<name>.csv`.
+pub fn flight_csv(dir: &Path, name: &str) -> PathBuf {
+    dir.join(FLIGHTS_DIR).join(format!("{name}.{CSV}"))
+}
+
+/// `DIR/flights/<name>.json`.
+pub fn flight_json(dir: &Path, name: &str) -> PathBuf {
+    dir.join(FLIGHTS_DIR).join(format!("{name}.{JSON}"))
+}
+
+/// `DIR/<stem>.<ext>` for a table.
+pub fn table(dir: &Path, stem: &str, ext: &str) -> PathBuf {
+    dir.join(format!("{stem}.{ext}"))
+}
+
+/// Whether a file stem in the results folder names a table (`table*` or
+/// `compare`).
+pub fn is_table_stem(stem: &str) -> bool {
+    stem.starts_with("table") || stem == COMPARE
+}
