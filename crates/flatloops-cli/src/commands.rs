@@ -27,8 +27,9 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
 /// Writes a flight's files and reports how it ended.
 fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure> {
     write_flight(out, r).map_err(io(out))?;
-    Ok(r.error
-        .as_ref()
+    Ok(r.outcome
+        .result()
+        .err()
         .map(|e| format!("flight `{}` stopped: {e}", r.scenario.name)))
 }
 

@@ -90,13 +90,9 @@ pub fn measure() -> Figures {
         }),
         flight_ms: best(&mut || {
             per_op(5, || {
-                black_box(
-                    flight
-                        .run(|s| {
-                            black_box(s);
-                        })
-                        .ok(),
-                );
+                black_box(flight.run(|s| {
+                    black_box(s);
+                }));
             })
         }) / 1e6,
     }

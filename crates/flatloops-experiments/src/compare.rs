@@ -77,6 +77,7 @@
 //! **ok** when it completed, stayed finite, and its tilt stayed within the
 //! controllers' tilt limit (45°) plus 5°.
 
+use crate::scenario::{percent_factor, Mismatch};
 use crate::schema::{files, write_atomic};
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
@@ -88,10 +89,11 @@ use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::estimate::EstimatorSettings;
-use flatloops_sim::plant::realizable::{ControlTiming, FlatTrajectory, Flight, RunSettings};
+use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::plant::rigid::{Actuation, TruthPlant};
 use flatloops_sim::sensors::SensorSettings;
+use flatloops_sim::simulate::ControlMode;
 use flatloops_sim::wind::WindSettings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -289,17 +291,16 @@ fn is_zero(v: &f64) -> bool {
 impl DisturbanceSpec {
     /// The plant's vehicle: `nominal` with the percentages applied.
     pub fn apply(&self, nominal: &Vehicle) -> Vehicle {
-        let f = |p: f64| 1.0 + p / 100.0;
-        Vehicle {
-            mass: nominal.mass * f(self.mass),
-            kx: nominal.kx * f(self.kx),
-            ky: nominal.ky * f(self.ky),
-            kz: nominal.kz * f(self.kz),
-            ixx: nominal.ixx * f(self.inertia),
-            iyy: nominal.iyy * f(self.inertia),
-            izz: nominal.izz * f(self.inertia),
-            ..*nominal
+        Mismatch {
+            mass: self.mass,
+            kx: self.kx,
+            ky: self.ky,
+            kz: self.kz,
+            ixx: self.inertia,
+            iyy: self.inertia,
+            izz: self.inertia,
         }
+        .apply(nominal)
     }
 
     /// The rotors as built, if this disturbance changes them: `nominal` with
@@ -311,7 +312,7 @@ impl DisturbanceSpec {
         {
             return None;
         }
-        let f = |p: f64| 1.0 + p / 100.0;
+        let f = percent_factor;
         Some(RotorTruth {
             airframe: Airframe {
                 arm_length: nominal.arm_length * f(self.arm_length),
@@ -931,9 +932,8 @@ impl<'a> Cell<'a> {
         let settings = RunSettings {
             duration: spec.duration,
             step: spec.step,
-            timing: ControlTiming::Held {
-                period: spec.control_period,
-            },
+            control: ControlMode::Held,
+            period: spec.control_period,
             // Without the log only the first and the final state are kept.
             log_every: match log {
                 Log::Samples => ((spec.control_period / spec.step).round() as usize).max(1),

@@ -5,8 +5,10 @@
 use crate::scenario::Scenario;
 use crate::schema::verdict::{Lyapunov, LyapunovReport};
 use crate::schema::{files, write_atomic};
-use flatloops_sim::flight::{ControlMode, FlightError, PaperFlight, Sample};
+use flatloops::quadrotor::State;
+use flatloops_sim::flight::{PaperFlight, Sample};
 use flatloops_sim::metrics::MetricsReport;
+use flatloops_sim::simulate::{ControlMode, Outcome};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -21,8 +23,8 @@ pub struct FlightResult {
     pub metrics: MetricsReport,
     /// Lyapunov verdicts.
     pub lyapunov: LyapunovReport,
-    /// Why the flight stopped early, if it did.
-    pub error: Option<FlightError>,
+    /// How the flight ended.
+    pub outcome: Outcome<State>,
 }
 
 /// Flies a validated scenario, keeping every sample.
@@ -36,19 +38,16 @@ pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
     let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
     let (paper_rate, cert_rate) = flight.lyapunov_rates();
     let mut lyapunov = Lyapunov::new(paper_rate, cert_rate);
-    let (summary, error) = match flight.run(|s| {
+    let (summary, outcome) = flight.run(|s| {
         lyapunov.add(s);
         samples.push(*s);
-    }) {
-        Ok(summary) => (summary, None),
-        Err(stopped) => (stopped.summary, Some(stopped.error)),
-    };
+    });
     FlightResult {
         scenario: scenario.clone(),
         samples,
         metrics: summary.metrics.report(),
         lyapunov: lyapunov.report(),
-        error,
+        outcome,
     }
 }
 
@@ -94,10 +93,8 @@ pub fn summary_json(r: &FlightResult) -> String {
     let vehicle = sc.vehicle().unwrap_or_default();
     let sim = &sc.simulation;
     let (control, rate) = match sim.control {
-        crate::scenario::ControlKind::Continuous => {
-            ("continuous (control evaluated at every RK4 stage)", None)
-        }
-        crate::scenario::ControlKind::Held => (
+        ControlMode::Continuous => ("continuous (control evaluated at every RK4 stage)", None),
+        ControlMode::Held => (
             "held (zero-order hold at the control rate)",
             sim.control_rate,
         ),
@@ -106,9 +103,9 @@ pub fn summary_json(r: &FlightResult) -> String {
         name: &sc.name,
         description: &sc.description,
         version: env!("CARGO_PKG_VERSION"),
-        status: match &r.error {
-            None => "completed".into(),
-            Some(e) => format!("stopped: {e}"),
+        status: match &r.outcome {
+            Outcome::Completed => "completed".into(),
+            Outcome::Stopped(stop) => format!("stopped: {stop}"),
         },
         conditions: Conditions {
             vehicle,
@@ -126,7 +123,7 @@ pub fn summary_json(r: &FlightResult) -> String {
                 r.metrics.samples,
                 sim.sample_interval,
                 r.metrics.samples.saturating_sub(1),
-                if r.error.is_some() {
+                if !r.outcome.is_completed() {
                     "until the flight stopped"
                 } else {
                     "both ends included"
@@ -147,14 +144,4 @@ pub fn write_flight(dir: &Path, r: &FlightResult) -> std::io::Result<[PathBuf; 2
     write_atomic(&csv, time_series_csv(r).as_bytes())?;
     write_atomic(&json, summary_json(r).as_bytes())?;
     Ok([csv, json])
-}
-
-/// A short description of the control mode for humans.
-pub fn describe_control(m: &ControlMode, step: f64) -> String {
-    match m {
-        ControlMode::Continuous => "continuous-time (evaluated at every RK4 stage)".into(),
-        ControlMode::Held { steps_per_update } => {
-            format!("held at {:.0} Hz", 1.0 / (*steps_per_update as f64 * step))
-        }
-    }
 }

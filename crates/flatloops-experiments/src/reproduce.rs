@@ -10,6 +10,7 @@ use crate::output::{fly, FlightResult};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::schema::{files, write_atomic};
 use crate::table::RmseTable;
+use flatloops_sim::simulate::ControlMode;
 use rayon::prelude::*;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -239,8 +240,8 @@ impl Experiment {
             })?
             .simulation;
         let control = match first.control {
-            crate::scenario::ControlKind::Continuous => "continuous-time control".to_string(),
-            crate::scenario::ControlKind::Held => {
+            ControlMode::Continuous => "continuous-time control".to_string(),
+            ControlMode::Held => {
                 format!("control held at {} Hz", first.control_rate.unwrap_or(0.0))
             }
         };

@@ -44,7 +44,8 @@ use flatloops::control::{PaperController, PaperReference};
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::flight::{ControlMode, PaperFlight, Timing};
+use flatloops_sim::flight::{PaperFlight, Timing};
+use flatloops_sim::simulate::ControlMode;
 use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 
@@ -142,16 +143,6 @@ pub struct Gains {
     pub k2: [f64; 6],
 }
 
-/// `control` in `[simulation]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ControlKind {
-    /// Control evaluated at every RK4 stage.
-    Continuous,
-    /// Zero-order hold at `control_rate`.
-    Held,
-}
-
 /// The `[simulation]` table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -161,7 +152,7 @@ pub struct Simulation {
     /// RK4 step \[s\].
     pub step: f64,
     /// How the control is applied.
-    pub control: ControlKind,
+    pub control: ControlMode,
     /// Control rate \[Hz\] for `held` (ignored for `continuous`).
     pub control_rate: Option<f64>,
     /// Metric sample interval \[s\].
@@ -219,8 +210,16 @@ impl Mismatch {
     }
 
     /// Applies the changes to `v`.
+    ///
+    /// ```
+    /// use flatloops_experiments::scenario::Mismatch;
+    /// let v = flatloops::Vehicle::paper();
+    /// let m = Mismatch { ky: 20.0, ..Mismatch::default() };
+    /// assert_eq!(m.apply(&v).ky, v.ky * 1.2);
+    /// assert_eq!(m.apply(&v).kx, v.kx);
+    /// ```
     pub fn apply(&self, v: &Vehicle) -> Vehicle {
-        let f = |p: f64| 1.0 + p / 100.0;
+        let f = percent_factor;
         Vehicle {
             mass: v.mass * f(self.mass),
             kx: v.kx * f(self.kx),
@@ -232,6 +231,17 @@ impl Mismatch {
             ..*v
         }
     }
+}
+
+/// The factor `1 + p/100` of a change by `p` percent: the one place a
+/// percentage becomes a parameter change.
+///
+/// ```
+/// assert_eq!(flatloops_experiments::scenario::percent_factor(-50.0), 0.5);
+/// ```
+#[inline]
+pub fn percent_factor(percent: f64) -> f64 {
+    1.0 + percent / 100.0
 }
 
 /// One scenario file.
@@ -454,7 +464,7 @@ impl Scenario {
             }
             Some(_) => {}
         }
-        if s.control == ControlKind::Held {
+        if s.control == ControlMode::Held {
             let rate = s.control_rate.ok_or_else(|| {
                 bad(
                     "simulation.control_rate",
@@ -520,11 +530,9 @@ impl Scenario {
         }
         let s = &self.simulation;
         let step_count = |x: f64| whole_multiple(x / s.step).unwrap_or(1);
-        let control = match s.control {
-            ControlKind::Continuous => ControlMode::Continuous,
-            ControlKind::Held => ControlMode::Held {
-                steps_per_update: step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
-            },
+        let steps_per_update = match s.control {
+            ControlMode::Continuous => 1,
+            ControlMode::Held => step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
         };
         Ok(PaperFlight {
             plant,
@@ -537,7 +545,8 @@ impl Scenario {
             timing: Timing {
                 steps: step_count(s.duration),
                 step: s.step,
-                control,
+                control: s.control,
+                steps_per_update,
                 steps_per_sample: step_count(s.sample_interval),
             },
         })

@@ -172,7 +172,7 @@ fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
     let continuous = RunSettings {
         duration: 5.0,
         log_every: 100,
-        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        control: flatloops_sim::simulate::ControlMode::Continuous,
         ..RunSettings::default()
     };
     let r = hover_ref();
@@ -672,7 +672,7 @@ fn bad_disturbance_settings_name_their_field() {
     };
     assert_eq!(field(&held, &d), "rotor_fault.rotor");
     let continuous = RunSettings {
-        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        control: flatloops_sim::simulate::ControlMode::Continuous,
         ..RunSettings::default()
     };
     assert_eq!(field(&continuous, &noisy(1, Feedback::Ekf)), "timing");

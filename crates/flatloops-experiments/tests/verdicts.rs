@@ -5,7 +5,8 @@ use flatloops::control::PaperController;
 use flatloops::quadrotor::State;
 use flatloops_experiments::schema::verdict::{Lyapunov, VERDICT_WINDOW};
 use flatloops_sim::bench::paper_setup;
-use flatloops_sim::flight::{ControlMode, Timing};
+use flatloops_sim::flight::Timing;
+use flatloops_sim::simulate::ControlMode;
 use nalgebra::Vector6;
 
 /// K₁ = K₂ = 2·I and a position error δ in x alone: e₁(0) = δ, e₂(0) = K₁δ = 2δ,
@@ -23,13 +24,14 @@ fn lyapunov_verdicts_match_the_closed_form() {
         steps: 10_000,
         step: 1e-3,
         control: ControlMode::Continuous,
+        steps_per_update: 1,
         steps_per_sample: 10,
     };
     let mut lyap = Lyapunov::new(4.0, 2.0);
     let mut expected_max: f64 = 0.0;
     let mut v0 = None;
     let mut judged = true;
-    f.run(|s| {
+    let (_, outcome) = f.run(|s| {
         lyap.add(s);
         let v0 = *v0.get_or_insert(s.v_paper);
         if judged && s.v_paper < VERDICT_WINDOW * v0 {
@@ -38,8 +40,8 @@ fn lyapunov_verdicts_match_the_closed_form() {
         if judged {
             expected_max = expected_max.max(((1.0 + 2.0 * s.t).powi(2) + 4.0) / 5.0);
         }
-    })
-    .unwrap();
+    });
+    assert!(outcome.is_completed());
     let r = lyap.report();
     assert!(!r.paper.derivative_held && !r.paper.bound_held);
     assert_eq!(r.paper.first_violation, Some(0.01));

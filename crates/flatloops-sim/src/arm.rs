@@ -1,8 +1,9 @@
-//! Flights of the two-link arm under the generic successive-loops chain.
+//! Flights of the two-link arm under the generic successive-loops chain,
+//! flown by [`crate::simulate`].
 
-use crate::integrate::rk4_step;
+use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Stage, Stop, StopReason, Stopped};
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{block_rate, vector_jet, ChainError, SuccessiveLoops, Taylor};
+use flatloops::chain::{block_rate, vector_jet, SuccessiveLoops, Taylor};
 use nalgebra::{SVector, Vector2};
 
 /// One logged instant of an arm flight.
@@ -35,7 +36,8 @@ pub fn joint_reference(t: f64) -> JointSetpoint {
 pub type JointSetpoint = SVector<Taylor<3>, 2>;
 
 /// Flies the arm from (q0, qd0) with the control evaluated at every RK4
-/// stage, logging every step.
+/// stage, logging every step. A stop (the controller could not invert the
+/// arm's inertia) names its time and the last state `[q, q̇]`.
 pub fn fly_arm(
     arm: &TwoLinkArm,
     ctl: &SuccessiveLoops<2, 2>,
@@ -44,30 +46,102 @@ pub fn fly_arm(
     qd0: Vector2<f64>,
     h: f64,
     secs: f64,
-) -> Result<Vec<ArmSample>, ChainError> {
-    let mut x = SVector::<f64, 4>::new(q0[0], q0[1], qd0[0], qd0[1]);
-    let n = (secs / h).round() as usize;
-    let mut log = Vec::with_capacity(n + 1);
-    let split = |x: &SVector<f64, 4>| (Vector2::new(x[0], x[1]), Vector2::new(x[2], x[3]));
-    for i in 0..=n {
-        let t = i as f64 * h;
-        let (q, qd) = split(&x);
-        let tau = ctl.control(arm, &[q, qd], &reference(t))?.u;
-        log.push(ArmSample { t, q, qd, tau });
-        if i == n {
-            break;
-        }
-        x = rk4_step(
-            &mut |tt, xx: &SVector<f64, 4>| {
-                let (q, qd) = split(xx);
-                let u = ctl.control(arm, &[q, qd], &reference(tt))?.u;
-                let qdd = block_rate(arm, 1, &[q, qd], &u);
-                Ok(SVector::<f64, 4>::new(qd[0], qd[1], qdd[0], qdd[1]))
-            },
-            t,
-            &x,
-            h,
-        )?;
-    }
+) -> Result<Vec<ArmSample>, Stopped<SVector<f64, 4>>> {
+    let x0 = SVector::<f64, 4>::new(q0[0], q0[1], qd0[0], qd0[1]);
+    let clock = Clock {
+        steps: (secs / h).round() as usize,
+        step: h,
+        control: ControlMode::Continuous,
+        steps_per_update: 1,
+    };
+    let mut log = Vec::with_capacity(clock.steps + 1);
+    let mut system = ArmLoop {
+        arm,
+        ctl,
+        reference,
+    };
+    let (_, outcome) = simulate(&mut system, &clock, x0, |s| log.push(*s));
+    outcome.result()?;
     Ok(log)
+}
+
+/// The arm and its chain as the simulator's closed loop.
+struct ArmLoop<'a> {
+    arm: &'a TwoLinkArm,
+    ctl: &'a SuccessiveLoops<2, 2>,
+    reference: &'a dyn Fn(f64) -> JointSetpoint,
+}
+
+fn split(x: &SVector<f64, 4>) -> (Vector2<f64>, Vector2<f64>) {
+    (Vector2::new(x[0], x[1]), Vector2::new(x[2], x[3]))
+}
+
+impl ArmLoop<'_> {
+    fn torque(&self, t: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Stop<4>> {
+        let (q, qd) = split(x);
+        match self.ctl.control(self.arm, &[q, qd], &(self.reference)(t)) {
+            Ok(out) => Ok(out.u),
+            Err(_) => Err(Stopped {
+                t,
+                reason: StopReason::SingularInput,
+                state: *x,
+            }),
+        }
+    }
+}
+
+impl ClosedLoop<4> for ArmLoop<'_> {
+    type Command = Vector2<f64>;
+    type Applied = Vector2<f64>;
+    type Sample = ArmSample;
+
+    fn initial_command(&self) -> Vector2<f64> {
+        Vector2::zeros()
+    }
+
+    fn update(&mut self, t: f64, _dt: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Stop<4>> {
+        self.torque(t, x)
+    }
+
+    fn before_step(
+        &mut self,
+        _k: usize,
+        t: f64,
+        x: &SVector<f64, 4>,
+        _held: &Vector2<f64>,
+        _due: bool,
+    ) -> Result<Option<ArmSample>, Stop<4>> {
+        let (q, qd) = split(x);
+        let tau = self.torque(t, x)?;
+        Ok(Some(ArmSample { t, q, qd, tau }))
+    }
+
+    fn actuate(&self, _t: f64, _x: &SVector<f64, 4>, tau: &Vector2<f64>) -> Vector2<f64> {
+        *tau
+    }
+
+    fn derivative(
+        &self,
+        _t: f64,
+        x: &SVector<f64, 4>,
+        tau: &Vector2<f64>,
+    ) -> Result<SVector<f64, 4>, Stop<4>> {
+        let (q, qd) = split(x);
+        let qdd = block_rate(self.arm, 1, &[q, qd], tau);
+        Ok(SVector::<f64, 4>::new(qd[0], qd[1], qdd[0], qdd[1]))
+    }
+
+    fn stage(
+        &mut self,
+        t: f64,
+        _dt: f64,
+        x: &SVector<f64, 4>,
+    ) -> Result<Stage<4, Vector2<f64>, Vector2<f64>>, Stop<4>> {
+        let tau = self.torque(t, x)?;
+        Ok(Stage {
+            derivative: self.derivative(t, x, &tau)?,
+            command: tau,
+            applied: tau,
+        })
+    }
 }

@@ -1,7 +1,8 @@
 //! A representative paper-form flight, shared by the benchmarks, the
 //! no-allocation tests and the `flatloops bench` figures.
 
-use crate::flight::{ControlMode, PaperFlight, Timing};
+use crate::flight::{PaperFlight, Timing};
+use crate::simulate::ControlMode;
 use flatloops::control::paper::Setpoint;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::quadrotor::{Input, PaperModel, State};
@@ -56,9 +57,8 @@ pub fn paper_setup() -> PaperSetup {
         timing: Timing {
             steps: 40_000,
             step: 1e-3,
-            control: ControlMode::Held {
-                steps_per_update: 1,
-            },
+            control: ControlMode::Held,
+            steps_per_update: 1,
             steps_per_sample: 10,
         },
     };

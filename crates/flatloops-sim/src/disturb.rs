@@ -74,9 +74,10 @@
 //! ```
 
 use crate::estimate::{EstimateError, EstimatorKind, EstimatorSettings, Filter};
-use crate::plant::realizable::{fly_inner, ControlTiming, Flight, RunError, RunSettings};
-use crate::plant::rigid::{Actuated, PlantError, PlantVector, TruthPlant};
+use crate::plant::realizable::{fly_inner, Flight, RunError, RunSettings};
+use crate::plant::rigid::{PlantError, TruthPlant};
 use crate::sensors::{DelayLine, SensorError, SensorSettings, Sensors};
+use crate::simulate::ControlMode;
 use crate::wind::{wind_force, Wind, WindError, WindSettings};
 use flatloops::control::flatness::euler_zyx;
 use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
@@ -306,24 +307,6 @@ impl Runtime {
             .map(|w| wind_force(plant.vehicle(), &w.velocity(t)))
     }
 
-    /// One held step of `plant` with the wind.
-    #[inline]
-    pub(crate) fn step(
-        &self,
-        plant: &TruthPlant,
-        x: &mut PlantVector,
-        cmd: &Wrench,
-        t: f64,
-        h: f64,
-    ) -> Actuated {
-        match &self.wind {
-            None => plant.step(x, cmd, t, h),
-            Some(w) => plant.step_forced(x, cmd, t, h, |ts| {
-                wind_force(plant.vehicle(), &w.velocity(ts))
-            }),
-        }
-    }
-
     /// After every integration step.
     #[inline]
     pub(crate) fn advance(&mut self) {
@@ -384,8 +367,8 @@ impl Runtime {
 /// controller's model of the vehicle (the filter's model and the hover wrench
 /// of the delay line); the plant's own vehicle may differ from it. Errors for
 /// out-of-range settings; a flight that goes wrong returns normally with
-/// [`crate::plant::Outcome::Stopped`] (an estimator failure is
-/// [`crate::plant::realizable::StopReason::Estimator`]).
+/// [`crate::simulate::Outcome::Stopped`] (an estimator failure is
+/// [`crate::simulate::StopReason::Estimator`]).
 pub fn fly_disturbed(
     plant: &TruthPlant,
     model: &Vehicle,
@@ -396,9 +379,9 @@ pub fn fly_disturbed(
     disturb: &DisturbSettings,
 ) -> Result<Flight, DisturbError> {
     disturb.validate()?;
-    let control_dt = match settings.timing {
-        ControlTiming::Held { period } => period,
-        ControlTiming::Continuous => {
+    let control_dt = match settings.control {
+        ControlMode::Held => settings.period,
+        ControlMode::Continuous => {
             if disturb.needs_held() {
                 return Err(bad(
                     "timing",

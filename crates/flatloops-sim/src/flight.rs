@@ -1,12 +1,25 @@
 //! Flights of the paper's fully actuated model (eq. 19) under the
-//! successive-loops controller: integration, held or continuous control,
-//! per-sample logging and the Lyapunov log.
+//! successive-loops controller, flown by [`crate::simulate`]: held or
+//! continuous control, per-sample logging with the Lyapunov functions.
 //!
 //! The plant and the controller each hold their own [`PaperModel`], so a
 //! parameter mismatch (Table III) is a plant built from other parameters.
+//!
+//! ```
+//! use flatloops_sim::bench::paper_setup;
+//! let flight = paper_setup().flight;
+//! let mut n = 0;
+//! let (summary, outcome) = flight.run(|_| n += 1);
+//! assert!(outcome.is_completed());
+//! assert_eq!(n, 4001);
+//! assert!(summary.metrics.report().rmse[0] < 0.05);
+//! ```
 
-use crate::integrate::rk4_step;
 use crate::metrics::Metrics;
+use crate::simulate::Stage;
+use crate::simulate::{
+    simulate, Clock, ClosedLoop, ControlMode, Outcome, Stop, StopReason, Stopped,
+};
 use flatloops::control::paper::PaperOutput;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_v, paper_v_dot, Certificate};
@@ -14,21 +27,6 @@ use flatloops::quadrotor::attitude::is_singular;
 use flatloops::quadrotor::paper_form::split;
 use flatloops::quadrotor::{Input, PaperModel, State};
 use nalgebra::Vector6;
-
-/// How the control is applied to the plant.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControlMode {
-    /// Evaluated at every integrator stage: the continuous-time law that the
-    /// paper's analysis assumes.
-    Continuous,
-    /// Computed at the start of each control period and held (zero-order
-    /// hold), as a digital controller does. The period is a whole number of
-    /// integration steps.
-    Held {
-        /// Integration steps per control period (≥ 1).
-        steps_per_update: usize,
-    },
-}
 
 /// Timing of a flight.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,9 +37,23 @@ pub struct Timing {
     pub step: f64,
     /// How the control is applied.
     pub control: ControlMode,
+    /// Integration steps per control period (≥ 1; held control only).
+    pub steps_per_update: usize,
     /// Integration steps between two metric samples (≥ 1). Samples are taken
     /// at t = 0, Δ, 2Δ, …, up to and including the final time.
     pub steps_per_sample: usize,
+}
+
+impl Timing {
+    /// The simulator's clock.
+    pub fn clock(&self) -> Clock {
+        Clock {
+            steps: self.steps,
+            step: self.step,
+            control: self.control,
+            steps_per_update: self.steps_per_update,
+        }
+    }
 }
 
 /// One logged sample.
@@ -67,32 +79,6 @@ pub struct Sample {
     pub v_cert_dot: f64,
 }
 
-/// Why a flight stopped early.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum FlightError {
-    /// The Euler-angle model became singular (cos θ = 0) or the controller's
-    /// input matrix could not be inverted.
-    #[error("singular model at t = {t:.6} s (theta = {theta:.6} rad); state = {state:?}")]
-    Singular {
-        /// Time \[s\].
-        t: f64,
-        /// Pitch angle \[rad\].
-        theta: f64,
-        /// The last finite state.
-        state: [f64; 12],
-    },
-    /// The state or the input became non-finite or grew beyond bounds.
-    #[error("flight diverged at t = {t:.6} s ({what}); last finite state = {state:?}")]
-    Diverged {
-        /// Time \[s\].
-        t: f64,
-        /// What went wrong.
-        what: &'static str,
-        /// The last finite state.
-        state: [f64; 12],
-    },
-}
-
 /// A state entry beyond this magnitude is divergence.
 const DIVERGED: f64 = 1e9;
 
@@ -111,23 +97,22 @@ pub struct PaperFlight {
     pub timing: Timing,
 }
 
-/// A flight that stopped early: why, and what it had measured until then.
-#[derive(Debug, Clone)]
-pub struct Stopped {
-    /// The diagnostic.
-    pub error: FlightError,
-    /// Metrics of the samples before the stop; the final
-    /// state is the last finite one.
-    pub summary: FlightSummary,
-}
-
-/// What a finished flight returns besides its samples.
+/// What a flight returns besides its samples.
 #[derive(Debug, Clone)]
 pub struct FlightSummary {
-    /// RMSE and peak metrics.
+    /// RMSE and peak metrics of the samples logged (until the stop, if any).
     pub metrics: Metrics,
-    /// Final state.
+    /// Final state (the last finite one if the flight stopped).
     pub final_state: State,
+}
+
+/// The paper form as the simulator's closed loop.
+struct PaperLoop<'a> {
+    flight: &'a PaperFlight,
+    cert: Certificate<6>,
+    metrics: Metrics,
+    /// The controller's output at the last held update.
+    updated: Option<PaperOutput>,
 }
 
 impl PaperFlight {
@@ -135,8 +120,12 @@ impl PaperFlight {
     /// proven decay rate).
     pub fn certificate(&self) -> Certificate<6> {
         let l = self.controller.loops();
-        Certificate::new(&l.gains()[0], &l.gains()[1], Certificate::<6>::DEFAULT_FRACTION)
-            .expect("gains are validated positive by SuccessiveLoops::new")
+        Certificate::new(
+            &l.gains()[0],
+            &l.gains()[1],
+            Certificate::<6>::DEFAULT_FRACTION,
+        )
+        .expect("gains are validated positive by SuccessiveLoops::new")
     }
 
     /// The decay rates of the paper's V (its claim, eq. 38) and of the
@@ -149,127 +138,73 @@ impl PaperFlight {
         )
     }
 
-    fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, FlightError> {
-        let out = self
+    /// Flies the whole flight, calling `sink` with each sample in time order;
+    /// returns the metrics of the samples and how the flight ended (a stop
+    /// names its time, reason and last finite state). Allocates nothing per
+    /// step.
+    pub fn run(&self, sink: impl FnMut(&Sample)) -> (FlightSummary, Outcome<State>) {
+        let mut system = PaperLoop {
+            flight: self,
+            cert: self.certificate(),
+            metrics: Metrics::new(),
+            updated: None,
+        };
+        let x0 = self.reference.state(0.0) + self.initial_error;
+        let (final_state, outcome) = simulate(&mut system, &self.timing.clock(), x0, sink);
+        let summary = FlightSummary {
+            metrics: system.metrics,
+            final_state,
+        };
+        (summary, outcome)
+    }
+}
+
+fn singular(t: f64, x: &State) -> Stop<12> {
+    Stopped {
+        t,
+        reason: StopReason::Singular { theta: x[4] },
+        state: *x,
+    }
+}
+
+fn diverged(t: f64, reason: StopReason, x: &State) -> Stop<12> {
+    Stopped {
+        t,
+        reason,
+        state: *x,
+    }
+}
+
+impl PaperLoop<'_> {
+    fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, Stop<12>> {
+        let f = self.flight;
+        let out = f
             .controller
-            .control(x, &self.reference.setpoint(t))
+            .control(x, &f.reference.setpoint(t))
             .map_err(|_| singular(t, x))?;
         if !out.u.iter().all(|v| v.is_finite()) {
             // Not the Euler-angle singularity (that is caught above and in
             // `derivative`): the law overflowed.
-            return Err(FlightError::Diverged {
-                t,
-                what: "non-finite control",
-                state: to_array(x),
-            });
+            return Err(diverged(t, StopReason::NonFiniteCommand, x));
         }
         Ok(out)
     }
 
-    fn derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, FlightError> {
+    fn plant_derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Stop<12>> {
         if is_singular(x[4].cos()) {
             return Err(singular(t, x));
         }
-        self.plant.derivative(x, u).map_err(|_| singular(t, x))
+        self.flight
+            .plant
+            .derivative(x, u)
+            .map_err(|_| singular(t, x))
     }
 
-    /// Flies the whole flight, calling `sink` with each sample in time order,
-    /// and returns the metrics. Allocates nothing per step.
-    ///
-    /// A flight that stops early returns [`Stopped`]: the diagnostic and the
-    /// metrics of the samples logged until then.
-    pub fn run(&self, sink: impl FnMut(&Sample)) -> Result<FlightSummary, Box<Stopped>> {
-        let cert = self.certificate();
-        let mut summary = FlightSummary {
-            metrics: Metrics::new(),
-            final_state: self.reference.state(0.0) + self.initial_error,
-        };
-        match self.integrate(&cert, &mut summary, sink) {
-            Ok(()) => Ok(summary),
-            Err(error) => Err(Box::new(Stopped { error, summary })),
-        }
-    }
-
-    /// The time loop; `summary.final_state` holds the current state.
-    fn integrate(
-        &self,
-        cert: &Certificate<6>,
-        summary: &mut FlightSummary,
-        mut sink: impl FnMut(&Sample),
-    ) -> Result<(), FlightError> {
-        let h = self.timing.step;
-        let mut x = summary.final_state;
-        let mut held = Input::zeros();
-        for i in 0..=self.timing.steps {
-            let t = i as f64 * h;
-            let sampled = i % self.timing.steps_per_sample == 0 || i == self.timing.steps;
-            let update = match self.timing.control {
-                ControlMode::Continuous => true,
-                ControlMode::Held { steps_per_update } => i % steps_per_update == 0,
-            };
-            if update || sampled {
-                let out = self.control_at(t, &x)?;
-                if update {
-                    held = out.u;
-                }
-                if sampled {
-                    let s = self.sample(t, &x, &out, &held, cert)?;
-                    summary.metrics.add(&s);
-                    sink(&s);
-                }
-            }
-            if i == self.timing.steps {
-                break;
-            }
-            let next = match self.timing.control {
-                ControlMode::Continuous => rk4_step(
-                    &mut |tt, xx: &State| {
-                        let u = self.control_at(tt, xx)?.u;
-                        self.derivative(tt, xx, &u)
-                    },
-                    t,
-                    &x,
-                    h,
-                )?,
-                ControlMode::Held { .. } => rk4_step(
-                    &mut |tt, xx: &State| self.derivative(tt, xx, &held),
-                    t,
-                    &x,
-                    h,
-                )?,
-            };
-            // θ crossing ±π/2 within the step is the singularity even when
-            // no stage landed within |cos θ| < SINGULAR_COS of it.
-            if next[4].cos().is_sign_negative() != x[4].cos().is_sign_negative() {
-                return Err(FlightError::Singular {
-                    t: t + h,
-                    theta: next[4],
-                    state: to_array(&x),
-                });
-            }
-            if let Some(what) = bad_state(&next) {
-                return Err(FlightError::Diverged {
-                    t: t + h,
-                    what,
-                    state: to_array(&x),
-                });
-            }
-            x = next;
-            summary.final_state = x;
-        }
-        Ok(())
-    }
-
-    fn sample(
-        &self,
-        t: f64,
-        x: &State,
-        out: &PaperOutput,
-        u: &Input,
-        cert: &Certificate<6>,
-    ) -> Result<Sample, FlightError> {
-        let sp = self.reference.setpoint(t);
-        let xdot = self.derivative(t, x, u)?;
+    fn sample(&self, t: f64, x: &State, out: &PaperOutput, u: &Input) -> Result<Sample, Stop<12>> {
+        let f = self.flight;
+        let cert = &self.cert;
+        let sp = f.reference.setpoint(t);
+        let xdot = self.plant_derivative(t, x, u)?;
         let (_, x2) = split(x);
         let (_, x2dot) = split(&xdot);
         // ė₁ = ẋ₁ − ẋ₁* = x₂ − ẋ₁*;  ė₂ = ẋ₂ − ẋ₂* along the applied input.
@@ -278,7 +213,7 @@ impl PaperFlight {
         let s = Sample {
             t,
             x: *x,
-            x_ref: self.reference.state(t),
+            x_ref: f.reference.state(t),
             x_virt: out.setpoint(1),
             u: *u,
             v_paper: paper_v(&out.errors[0], &out.errors[1]),
@@ -295,36 +230,93 @@ impl PaperFlight {
             .chain([s.v_paper, s.v_paper_dot, s.v_cert, s.v_cert_dot].iter())
             .all(|v| v.is_finite());
         if !finite {
-            return Err(FlightError::Diverged {
-                t,
-                what: "non-finite reference, setpoint or Lyapunov value",
-                state: to_array(x),
-            });
+            return Err(diverged(t, StopReason::NonFiniteLog, x));
         }
         Ok(s)
     }
 }
 
-fn singular(t: f64, x: &State) -> FlightError {
-    FlightError::Singular {
-        t,
-        theta: x[4],
-        state: to_array(x),
+impl ClosedLoop<12> for PaperLoop<'_> {
+    type Command = Input;
+    type Applied = Input;
+    type Sample = Sample;
+
+    fn initial_command(&self) -> Input {
+        Input::zeros()
     }
-}
 
-fn to_array(x: &State) -> [f64; 12] {
-    let mut a = [0.0; 12];
-    a.copy_from_slice(x.as_slice());
-    a
-}
+    fn update(&mut self, t: f64, _dt: f64, x: &State) -> Result<Input, Stop<12>> {
+        let out = self.control_at(t, x)?;
+        self.updated = Some(out);
+        Ok(out.u)
+    }
 
-fn bad_state(x: &State) -> Option<&'static str> {
-    if !x.iter().all(|v| v.is_finite()) {
-        Some("non-finite state")
-    } else if x.iter().any(|v| v.abs() > DIVERGED) {
-        Some("state beyond 1e9")
-    } else {
-        None
+    fn before_step(
+        &mut self,
+        k: usize,
+        t: f64,
+        x: &State,
+        held: &Input,
+        due: bool,
+    ) -> Result<Option<Sample>, Stop<12>> {
+        let timing = &self.flight.timing;
+        let last = k == timing.steps;
+        if !(k % timing.steps_per_sample == 0 || last) {
+            return Ok(None);
+        }
+        let out = match (due && !last, self.updated) {
+            (true, Some(out)) => out,
+            _ => self.control_at(t, x)?,
+        };
+        // The input in force: the held one, or the law's own at this instant
+        // (continuous control, or a held update due at the final instant).
+        let u = if timing.control == ControlMode::Continuous || due {
+            out.u
+        } else {
+            *held
+        };
+        let s = self.sample(t, x, &out, &u)?;
+        self.metrics.add(&s);
+        Ok(Some(s))
+    }
+
+    fn actuate(&self, _t: f64, _x: &State, u: &Input) -> Input {
+        *u
+    }
+
+    fn derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Stop<12>> {
+        self.plant_derivative(t, x, u)
+    }
+
+    fn stage(&mut self, t: f64, _dt: f64, x: &State) -> Result<Stage<12, Input, Input>, Stop<12>> {
+        let u = self.control_at(t, x)?.u;
+        Ok(Stage {
+            derivative: self.plant_derivative(t, x, &u)?,
+            command: u,
+            applied: u,
+        })
+    }
+
+    fn check(&self, t: f64, before: &State, next: &State) -> Result<(), Stop<12>> {
+        // θ crossing ±π/2 within the step is the singularity even when no
+        // stage landed within |cos θ| < SINGULAR_COS of it.
+        if next[4].cos().is_sign_negative() != before[4].cos().is_sign_negative() {
+            return Err(Stopped {
+                t,
+                reason: StopReason::Singular { theta: next[4] },
+                state: *before,
+            });
+        }
+        if !next.iter().all(|v| v.is_finite()) {
+            Err(diverged(t, StopReason::NonFiniteState, before))
+        } else if next.iter().any(|v| v.abs() > DIVERGED) {
+            Err(diverged(
+                t,
+                StopReason::StateBeyond { bound: DIVERGED },
+                before,
+            ))
+        } else {
+            Ok(())
+        }
     }
 }

@@ -11,7 +11,8 @@
 //! // A 40 s paper-form helix at 1 kHz, held control, a sample every 10 ms.
 //! let setup = paper_setup();
 //! let mut samples = 0;
-//! let summary = setup.flight.run(|_| samples += 1).unwrap();
+//! let (summary, outcome) = setup.flight.run(|_| samples += 1);
+//! assert!(outcome.is_completed());
 //! assert_eq!(samples, 4001);
 //! assert!(summary.metrics.report().rmse[0] < 0.05);
 //! ```
@@ -26,4 +27,5 @@ pub mod metrics;
 pub mod plant;
 pub mod rng;
 pub mod sensors;
+pub mod simulate;
 pub mod wind;

@@ -10,7 +10,8 @@ use flatloops::control::{PaperController, PaperReference};
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, EllipseHelix, Path, Signal};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::flight::{ControlMode, PaperFlight, Sample, Timing};
+use flatloops_sim::flight::{PaperFlight, Sample, Timing};
+use flatloops_sim::simulate::{ControlMode, Outcome, StopKind, StopReason};
 use nalgebra::Vector6;
 
 fn unequal() -> Vehicle {
@@ -53,7 +54,18 @@ fn reference() -> PaperReference {
     }
 }
 
-fn flight(k1: f64, k2: f64, err: State, control: ControlMode, h: f64, secs: f64) -> PaperFlight {
+/// A flight with the control `Held(n)` over n steps or continuous.
+#[derive(Clone, Copy)]
+enum Control {
+    Continuous,
+    Held(usize),
+}
+
+fn flight(k1: f64, k2: f64, err: State, control: Control, h: f64, secs: f64) -> PaperFlight {
+    let (control, steps_per_update) = match control {
+        Control::Continuous => (ControlMode::Continuous, 1),
+        Control::Held(n) => (ControlMode::Held, n),
+    };
     let model = PaperModel::new(unequal(), DragModel::Position);
     let k1v = Vector6::from_fn(|i, _| k1 + 0.1 * i as f64);
     let k2v = Vector6::from_fn(|i, _| k2 + 0.2 * i as f64);
@@ -66,6 +78,7 @@ fn flight(k1: f64, k2: f64, err: State, control: ControlMode, h: f64, secs: f64)
             steps: (secs / h).round() as usize,
             step: h,
             control,
+            steps_per_update,
             steps_per_sample: 1,
         },
     }
@@ -73,20 +86,14 @@ fn flight(k1: f64, k2: f64, err: State, control: ControlMode, h: f64, secs: f64)
 
 fn run(f: &PaperFlight) -> Vec<Sample> {
     let mut v = Vec::new();
-    f.run(|s| v.push(*s)).unwrap();
+    let (_, outcome) = f.run(|s| v.push(*s));
+    assert_eq!(outcome, Outcome::Completed);
     v
 }
 
 #[test]
 fn zero_initial_error_stays_on_reference() {
-    let f = flight(
-        2.0,
-        4.0,
-        State::zeros(),
-        ControlMode::Continuous,
-        1e-3,
-        20.0,
-    );
+    let f = flight(2.0, 4.0, State::zeros(), Control::Continuous, 1e-3, 20.0);
     let max = run(&f)
         .iter()
         .map(|s| (s.x - s.x_ref).amax())
@@ -101,7 +108,7 @@ fn initial_error_follows_closed_form() {
         .copy_from(&Vector6::new(0.5, -0.3, 0.2, 0.05, -0.04, 0.03));
     err.fixed_rows_mut::<6>(6)
         .copy_from(&Vector6::new(0.1, 0.0, -0.2, 0.02, 0.01, -0.03));
-    let f = flight(1.5, 3.0, err, ControlMode::Continuous, 1e-3, 10.0);
+    let f = flight(1.5, 3.0, err, Control::Continuous, 1e-3, 10.0);
     let k1 = f.controller.loops().gain(0);
     let k2 = f.controller.loops().gain(1);
     let e1_0 = err.fixed_rows::<6>(0).into_owned();
@@ -124,18 +131,9 @@ fn held_control_deviation_shrinks_with_the_period() {
     err[0] = 0.3;
     err[1] = -0.2;
     let h = 1e-4;
-    let base = run(&flight(2.0, 4.0, err, ControlMode::Continuous, h, 5.0));
+    let base = run(&flight(2.0, 4.0, err, Control::Continuous, h, 5.0));
     let dev = |m: usize| {
-        let held = run(&flight(
-            2.0,
-            4.0,
-            err,
-            ControlMode::Held {
-                steps_per_update: m,
-            },
-            h,
-            5.0,
-        ));
+        let held = run(&flight(2.0, 4.0, err, Control::Held(m), h, 5.0));
         base.iter()
             .zip(&held)
             .map(|(a, b)| (a.x - b.x).amax())
@@ -154,14 +152,7 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
     let model = PaperModel::new(unequal(), DragModel::Position);
     let mut plant = model;
     plant.vehicle.ky *= 1.4;
-    let mut f = flight(
-        2.0,
-        4.0,
-        State::zeros(),
-        ControlMode::Continuous,
-        1e-3,
-        20.0,
-    );
+    let mut f = flight(2.0, 4.0, State::zeros(), Control::Continuous, 1e-3, 20.0);
     f.plant = plant;
     f.controller = PaperController::new(
         model,
@@ -192,25 +183,16 @@ fn ky_mismatch_moves_only_y_and_y_rate() {
 fn overflowing_lyapunov_value_stops_the_flight_instead_of_logging_inf() {
     let mut err = State::zeros();
     err[0] = 0.05;
-    let mut f = flight(
-        2.0,
-        2.0,
-        err,
-        ControlMode::Held {
-            steps_per_update: 1,
-        },
-        1e-3,
-        1.0,
-    );
+    let mut f = flight(2.0, 2.0, err, Control::Held(1), 1e-3, 1.0);
     let mut k1 = Vector6::repeat(2.0);
     k1[0] = 1e308;
     f.controller = PaperController::new(f.plant, k1, Vector6::repeat(2.0)).unwrap();
     let mut logged = Vec::new();
-    let stop = f.run(|s| logged.push(*s)).unwrap_err();
-    assert!(
-        matches!(stop.error, flatloops_sim::flight::FlightError::Diverged { t, .. } if t == 0.0),
-        "{}",
-        stop.error
+    let stop = f.run(|s| logged.push(*s)).1.result().unwrap_err();
+    assert_eq!(
+        (stop.t, stop.reason),
+        (0.0, StopReason::NonFiniteLog),
+        "{stop}"
     );
     for s in &logged {
         let all = [s.v_paper, s.v_paper_dot, s.v_cert, s.v_cert_dot];
@@ -225,22 +207,30 @@ fn overflowing_lyapunov_value_stops_the_flight_instead_of_logging_inf() {
 fn overflowing_control_is_reported_as_divergence_not_singularity() {
     let mut err = State::zeros();
     err[0] = 1e308;
-    let f = flight(
-        2.0,
-        2.0,
-        err,
-        ControlMode::Held {
-            steps_per_update: 1,
-        },
-        1e-3,
-        1.0,
+    let f = flight(2.0, 2.0, err, Control::Held(1), 1e-3, 1.0);
+    let stop = f.run(|_| {}).1.result().unwrap_err();
+    assert_eq!(
+        (stop.t, stop.reason),
+        (0.0, StopReason::NonFiniteCommand),
+        "{stop}"
     );
-    let stop = f.run(|_| {}).unwrap_err();
-    match stop.error {
-        flatloops_sim::flight::FlightError::Diverged { t, what, .. } => {
-            assert_eq!(t, 0.0);
-            assert!(what.contains("control"), "{what}");
-        }
-        e => panic!("{e}"),
-    }
+    assert_eq!(stop.reason.kind(), StopKind::Diverged);
+}
+
+/// A pitch reference ramping through 90° drives θ across the singularity
+/// between two samples of RK4 stages far from |cos θ| < SINGULAR_COS: the
+/// crossing itself stops the flight, as singular, with the state before it.
+#[test]
+fn pitch_crossing_ninety_degrees_stops_as_singular() {
+    let mut f = flight(2.0, 4.0, State::zeros(), Control::Held(1), 1e-3, 3.0);
+    f.reference.attitude.pitch = Signal::Ramp {
+        offset: 1.4,
+        rate: 0.2,
+    };
+    let (summary, outcome) = f.run(|_| {});
+    let stop = outcome.result().unwrap_err();
+    assert_eq!(stop.reason.kind(), StopKind::Singular, "{stop}");
+    assert!(stop.t > 0.8 && stop.t < 1.0, "{stop}");
+    assert!(stop.state[4].cos() > 0.0, "the state before the crossing");
+    assert_eq!(summary.final_state, stop.state);
 }

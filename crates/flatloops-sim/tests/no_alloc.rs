@@ -48,7 +48,7 @@ fn control_step_and_flight_allocate_nothing() {
         x = rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, &x, 1e-3).unwrap();
     }
     let mut n = 0usize;
-    flight.run(|_| n += 1).unwrap();
+    assert!(flight.run(|_| n += 1).1.is_completed());
     let after = allocs();
     WATCHED.with(|w| w.set(false));
     assert!(n > 0);

@@ -30,8 +30,9 @@ use flatloops::control::FlightController;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{EllipseHelix, Path, Signal, SmoothStep};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::plant::realizable::{fly, ControlTiming, FlatTrajectory, RunSettings};
+use flatloops_sim::plant::realizable::{fly, FlatTrajectory, RunSettings};
 use flatloops_sim::plant::rigid::{Actuation, PlantState, TruthPlant};
+use flatloops_sim::simulate::ControlMode;
 use nalgebra::{UnitQuaternion, Vector3};
 
 fn helix() -> EllipseHelix {
@@ -61,11 +62,23 @@ fn controller(v: Vehicle, drag: DragModel) -> FlatnessController {
     FlatnessController::new(v, drag, FlatnessSettings::for_vehicle(&v)).unwrap()
 }
 
-fn settings(timing: ControlTiming) -> RunSettings {
+/// Continuous control, or held over `Held(period)` seconds.
+#[derive(Clone, Copy)]
+enum Timing {
+    Continuous,
+    Held(f64),
+}
+
+fn settings(timing: Timing) -> RunSettings {
+    let (control, period) = match timing {
+        Timing::Continuous => (ControlMode::Continuous, 1e-3),
+        Timing::Held(p) => (ControlMode::Held, p),
+    };
     RunSettings {
         duration: 20.0,
         step: 1e-3,
-        timing,
+        control,
+        period,
         log_every: 100,
         divergence: 1e3,
     }
@@ -95,7 +108,7 @@ fn continuous_control_tracks_the_helix_to_1e_6_from_zero_error() {
             &mut ctl,
             &|t| r.at(t),
             &x0,
-            &settings(ControlTiming::Continuous),
+            &settings(Timing::Continuous),
         )
         .unwrap()
         .completed()
@@ -125,7 +138,7 @@ fn held_1khz_control_stays_within_the_derived_bound() {
         &mut ctl,
         &|t| r.at(t),
         &x0,
-        &settings(ControlTiming::Held { period: h }),
+        &settings(Timing::Held(h)),
     )
     .unwrap()
     .completed()
@@ -166,7 +179,7 @@ fn converges_from_an_initial_error() {
             &mut ctl,
             &|t| r.at(t),
             &x0,
-            &settings(ControlTiming::Held { period: 1e-3 }),
+            &settings(Timing::Held(1e-3)),
         )
         .unwrap()
         .completed()
@@ -227,7 +240,7 @@ fn rotor_limits_keep_the_flight_finite_and_report_saturation() {
         &mut ctl,
         &|t| r.at(t),
         &x0,
-        &settings(ControlTiming::Held { period: 1e-3 }),
+        &settings(Timing::Held(1e-3)),
     )
     .unwrap();
     let s = f.summary;
@@ -274,12 +287,9 @@ impl FlightController for Broken {
 
 #[test]
 fn a_non_finite_command_stops_the_flight_with_a_diagnostic() {
-    use flatloops_sim::plant::realizable::{Outcome, StopReason};
+    use flatloops_sim::simulate::{Outcome, StopReason};
     let v = Vehicle::paper();
-    for timing in [
-        ControlTiming::Continuous,
-        ControlTiming::Held { period: 1e-2 },
-    ] {
+    for timing in [Timing::Continuous, Timing::Held(1e-2)] {
         let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
         let r = paper_helix();
         let x0 = plant.initial_state(&r.at(0.0));
@@ -316,7 +326,7 @@ fn desired_attitude_derivatives_match_finite_differences_along_the_flight() {
         let plant = TruthPlant::new(v, drag, Actuation::Wrench).unwrap();
         let r = paper_helix();
         let x0 = perturbed(&plant.initial_state(&r.at(0.0)), 0.3);
-        let mut run = settings(ControlTiming::Continuous);
+        let mut run = settings(Timing::Continuous);
         run.duration = 3.0;
         run.log_every = 1;
         let mut ctl = controller(v, drag);
@@ -406,7 +416,7 @@ fn crazyflie_on_its_rotors_tracks_a_small_helix() {
         yaw: Signal::Constant { value: 0.0 },
     };
     let x0 = plant.initial_state(&r.at(0.0));
-    let mut run = settings(ControlTiming::Held { period: 2e-3 });
+    let mut run = settings(Timing::Held(2e-3));
     run.step = 1e-3;
     run.duration = 12.0;
     let f = fly(&plant, &mut ctl, &|t| r.at(t), &x0, &run)

@@ -242,20 +242,18 @@ impl FlightRunner {
             }
             spec.duration = d;
         }
-        let f = |p: f64| 1.0 + p / 100.0;
-        let inertia = |n| number(n, -50.0, 100.0, "in [-50, 100] %").map(f);
-        let drag = |n| number(n, -100.0, 500.0, "in [-100, 500] %").map(f);
-        let nominal = spec.vehicle.vehicle();
-        let truth = flatloops::Vehicle {
-            mass: nominal.mass * inertia("mass")?,
-            ixx: nominal.ixx * inertia("ixx")?,
-            iyy: nominal.iyy * inertia("iyy")?,
-            izz: nominal.izz * inertia("izz")?,
-            kx: nominal.kx * drag("kx")?,
-            ky: nominal.ky * drag("ky")?,
-            kz: nominal.kz * drag("kz")?,
-            ..nominal
-        };
+        let inertia = |n| number(n, -50.0, 100.0, "in [-50, 100] %");
+        let drag = |n| number(n, -100.0, 500.0, "in [-100, 500] %");
+        let truth = crate::scenario::Mismatch {
+            mass: inertia("mass")?,
+            ixx: inertia("ixx")?,
+            iyy: inertia("iyy")?,
+            izz: inertia("izz")?,
+            kx: drag("kx")?,
+            ky: drag("ky")?,
+            kz: drag("kz")?,
+        }
+        .apply(&spec.vehicle.vehicle());
 
         // The rotors as built and a rotor fault need rotor actuation.
         let pct = |n| number(n, -50.0, 100.0, "in [-50, 100] %");

@@ -63,10 +63,10 @@ use crate::integrate::rk4_step;
 use crate::sensors::{
     measurement_matrix, Measurement, MeasurementMatrix, SensorSettings, MEASUREMENT_DIM,
 };
+use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// The 12 × 12 state covariance.
 pub type Covariance = SMatrix<f64, 12, 12>;
@@ -318,7 +318,7 @@ impl Filter {
     pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
         let mut innovation = y - self.h * self.x;
         for i in 3..6 {
-            innovation[i] = wrap_angle(innovation[i]);
+            innovation[i] = wrap_pi(innovation[i]);
         }
         match self.kind {
             EstimatorKind::Ekf => {
@@ -355,7 +355,7 @@ impl Filter {
     pub fn nees(&self, truth: &State) -> Result<f64, EstimateError> {
         let mut e = truth - self.x;
         for i in 3..6 {
-            e[i] = wrap_angle(e[i]);
+            e[i] = wrap_pi(e[i]);
         }
         let chol = self.p.cholesky().ok_or(EstimateError::Covariance)?;
         Ok(e.dot(&chol.solve(&e)))
@@ -365,17 +365,6 @@ impl Filter {
 #[inline]
 fn symmetric(p: &Covariance) -> Covariance {
     (p + p.transpose()) * 0.5
-}
-
-/// Wraps an angle to (−π, π].
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w == -PI {
-        PI
-    } else {
-        w
-    }
 }
 
 #[cfg(test)]

@@ -14,6 +14,7 @@ use crate::sensors::{measure_exact, Sensors};
 use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
+use std::f64::consts::PI;
 
 const DT: f64 = 0.01;
 
@@ -290,8 +291,8 @@ fn settings_parse_and_validate() {
 
 #[test]
 fn wrap_angle_range() {
-    assert_eq!(wrap_angle(PI), PI);
-    assert_eq!(wrap_angle(-PI), PI);
-    assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
-    assert_eq!(wrap_angle(0.25), 0.25);
+    assert_eq!(wrap_pi(PI), PI);
+    assert_eq!(wrap_pi(-PI), PI);
+    assert!((wrap_pi(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+    assert_eq!(wrap_pi(0.25), 0.25);
 }

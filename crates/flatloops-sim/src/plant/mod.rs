@@ -41,5 +41,5 @@
 pub mod realizable;
 pub mod rigid;
 
-pub use realizable::{fly, ControlTiming, FlatTrajectory, Flight, Outcome, RunSettings, Summary};
+pub use realizable::{fly, FlatTrajectory, Flight, RunSettings, Summary};
 pub use rigid::{Actuated, Actuation, PlantState, RotorTruth, TruthPlant};

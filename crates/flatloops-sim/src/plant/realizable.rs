@@ -1,6 +1,7 @@
-//! Flights of any [`FlightController`] on the [`TruthPlant`].
+//! Flights of any [`FlightController`] on the [`TruthPlant`], flown by
+//! [`crate::simulate`].
 //!
-//! Fixed-step RK4 with one of two timings ([`ControlTiming`]):
+//! Fixed-step RK4 with one of two timings ([`ControlMode`]):
 //!
 //! * **held** — the controller runs every `period` (an integer number of
 //!   integration steps) and its command is held in between: a digital
@@ -16,7 +17,7 @@
 //! ([`flat_state`](flatloops::control::flatness::flat_state) with the plant's parameters), so every controller is
 //! measured against the same attitude. A flight never produces NaN: a
 //! non-finite command or state, or a position error above
-//! [`RunSettings::divergence`], stops it with a [`Diagnostic`] naming the time,
+//! [`RunSettings::divergence`], stops it with a [`Stopped`] naming the time,
 //! the reason and the last finite state; the samples and summary up to then
 //! are kept.
 //!
@@ -26,9 +27,14 @@
 
 use super::rigid::{rigid_state, Actuated, PlantState, PlantVector, TruthPlant};
 use crate::disturb::Runtime;
+use crate::simulate::Stage;
+use crate::simulate::{
+    simulate, Clock, ClosedLoop, ControlMode, Outcome, Stop, StopReason, Stopped,
+};
 use flatloops::control::flatness::{euler_zyx, flat_attitude};
-use flatloops::control::{Command, FlatReference, FlightController, Limited, Wrench};
+use flatloops::control::{Command, FlatReference, FlightController, Limited, RigidState, Wrench};
 use flatloops::trajectory::{Path, Reference, Signal};
+use flatloops::{DragModel, Vehicle};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// A flat-output reference: a position path and a yaw signal.
@@ -50,18 +56,6 @@ impl FlatTrajectory {
     }
 }
 
-/// When the controller runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControlTiming {
-    /// At every RK4 stage.
-    Continuous,
-    /// Every `period` seconds (a multiple of the integration step), held between.
-    Held {
-        /// Control period \[s\].
-        period: f64,
-    },
-}
-
 /// Settings of a flight.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunSettings {
@@ -69,8 +63,10 @@ pub struct RunSettings {
     pub duration: f64,
     /// RK4 step \[s\], > 0.
     pub step: f64,
-    /// Control timing.
-    pub timing: ControlTiming,
+    /// How the control reaches the plant.
+    pub control: ControlMode,
+    /// Control period \[s\], a whole multiple of the step (held control only).
+    pub period: f64,
     /// Keep every `log_every`-th step as a [`Sample`] (≥ 1; the final state is
     /// always kept).
     pub log_every: usize,
@@ -85,7 +81,8 @@ impl Default for RunSettings {
         Self {
             duration: 20.0,
             step: 1e-3,
-            timing: ControlTiming::Held { period: 1e-3 },
+            control: ControlMode::Held,
+            period: 1e-3,
             log_every: 10,
             divergence: 1e3,
         }
@@ -166,50 +163,6 @@ pub struct Summary {
     pub estimate_position_rmse: f64,
 }
 
-/// Why a flight stopped early.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum StopReason {
-    /// The controller returned a non-finite thrust or torque.
-    NonFiniteCommand,
-    /// The integrated state became non-finite.
-    NonFiniteState,
-    /// The position error exceeded the divergence limit.
-    Diverged {
-        /// The error \[m\].
-        position_error: f64,
-    },
-    /// The state estimator failed (singular model, H∞ condition, covariance).
-    Estimator,
-}
-
-/// A stopped flight: when, why, and the last finite state.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("flight stopped at t = {t:.6} s: {reason:?}; last finite state = {state:?}")]
-pub struct Diagnostic {
-    /// Time \[s\].
-    pub t: f64,
-    /// Why.
-    pub reason: StopReason,
-    /// The last finite state.
-    pub state: PlantState,
-}
-
-/// How a flight ended.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Outcome {
-    /// Flown to the end.
-    Completed,
-    /// Stopped early.
-    Stopped(Diagnostic),
-}
-
-impl Outcome {
-    /// Whether the flight was flown to the end.
-    pub fn is_completed(&self) -> bool {
-        matches!(self, Outcome::Completed)
-    }
-}
-
 /// A flight's log, summary and outcome.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flight {
@@ -218,12 +171,12 @@ pub struct Flight {
     /// Aggregates.
     pub summary: Summary,
     /// How it ended.
-    pub outcome: Outcome,
+    pub outcome: Outcome<PlantState>,
 }
 
 impl Flight {
-    /// The flight if completed, else the diagnostic.
-    pub fn completed(self) -> Result<Flight, Box<Diagnostic>> {
+    /// The flight if completed, else the stop.
+    pub fn completed(self) -> Result<Flight, Box<Stopped<PlantState>>> {
         match self.outcome {
             Outcome::Completed => Ok(self),
             Outcome::Stopped(d) => Err(Box::new(d)),
@@ -320,208 +273,284 @@ pub fn fly(
     fly_inner(plant, ctl, reference, initial, settings, None)
 }
 
-/// The loop of [`fly`], with the disturbances of `dist` if any.
+/// [`fly`] with the disturbances of `dist`, if any.
 pub(crate) fn fly_inner(
     plant: &TruthPlant,
     ctl: &mut dyn FlightController,
     reference: &dyn Fn(f64) -> FlatReference,
     initial: &PlantState,
     settings: &RunSettings,
-    mut dist: Option<&mut Runtime>,
+    dist: Option<&mut Runtime>,
 ) -> Result<Flight, RunError> {
-    let bad = |field, value, allowed| {
-        Err(RunError {
-            field,
-            value,
-            allowed,
-        })
-    };
-    let h = settings.step;
-    if !(h.is_finite() && h > 0.0) {
-        return bad("step", h, "finite and > 0");
-    }
-    if !(settings.duration.is_finite() && settings.duration > 0.0) {
-        return bad("duration", settings.duration, "finite and > 0");
-    }
-    if settings.log_every == 0 {
-        return bad("log_every", 0.0, ">= 1");
-    }
-    if settings.divergence.is_nan() || settings.divergence <= 0.0 {
-        return bad("divergence", settings.divergence, "> 0");
-    }
-    let hold = match settings.timing {
-        ControlTiming::Continuous => None,
-        ControlTiming::Held { period } => {
-            let n = (period / h).round();
-            if !(period.is_finite() && n >= 1.0 && (n * h - period).abs() <= 1e-9 * period) {
-                return bad("period", period, "a positive integer multiple of step");
-            }
-            Some(n as usize)
-        }
-    };
-    let steps = (settings.duration / h).round() as usize;
-    let steps = steps.max(1);
-
-    let vehicle = *plant.vehicle();
-    let drag = plant.drag();
-    // The reference is evaluated once per step and shared with the
-    // controller; only the flat-output attitude is needed here.
-    let attitude_error =
-        |r: &FlatReference, q: &UnitQuaternion<f64>| flat_attitude(&vehicle, drag, r).angle_to(q);
-
+    let clock = settings.clock()?;
+    let x0 = initial.to_vector();
     ctl.reset();
-    let mut x = initial.to_vector();
-    let mut acc = Accumulator::default();
-    let mut samples = Vec::with_capacity(steps / settings.log_every + 2);
-    let mut cmd = Command::default();
-    let mut outcome = Outcome::Completed;
-    let mut flown = 0.0;
-
-    let stop = |t: f64, reason: StopReason, x: &PlantVector| {
-        Outcome::Stopped(Diagnostic {
-            t,
-            reason,
-            state: PlantState::from_vector(x),
-        })
+    let mut samples = Vec::with_capacity(clock.steps / settings.log_every + 2);
+    let mut system = TruthLoop {
+        plant,
+        faulted: dist.as_deref().and_then(|d| d.faulted()),
+        fault_active: false,
+        ctl,
+        reference,
+        dist,
+        log_every: settings.log_every,
+        divergence: settings.divergence,
+        h: clock.step,
+        vehicle: *plant.vehicle(),
+        drag: plant.drag(),
+        acc: Accumulator::default(),
+        flown: 0.0,
+        start: Step {
+            x: x0,
+            rigid: initial.rigid,
+            reference: reference(0.0),
+            error: Vector3::zeros(),
+            attitude_error: 0.0,
+        },
     };
-
-    // The plant with a rotor fault and its start time, if any.
-    let faulted = dist.as_deref().and_then(|d| d.faulted());
-
-    for k in 0..=steps {
-        let t = k as f64 * h;
-        let before = PlantState::from_vector(&x);
-        let rs = before.rigid;
-        let r = reference(t);
-        let err = rs.position - r.position.d[0];
-        let e = err.norm();
-        let att = attitude_error(&r, &rs.attitude);
-        acc.record(e, att);
-        if e > settings.divergence {
-            outcome = stop(t, StopReason::Diverged { position_error: e }, &x);
-            break;
-        }
-        let last = k == steps;
-        let active = match &faulted {
-            Some((tf, p)) if t >= *tf => p,
-            _ => plant,
-        };
-        // The command in force over the coming step (also logged).
-        let (step_cmd, act) = if last {
-            (cmd, active.actuate(&x, &cmd.wrench))
-        } else {
-            match hold {
-                Some(n) => {
-                    if k % n == 0 {
-                        match dist.as_deref_mut() {
-                            None => cmd = ctl.control(t, n as f64 * h, &rs, &r),
-                            Some(d) => {
-                                let Ok(seen) = d.observe(&rs) else {
-                                    outcome = stop(t, StopReason::Estimator, &x);
-                                    break;
-                                };
-                                let c = ctl.control(t, n as f64 * h, &seen, &r);
-                                if !command_finite(&c) {
-                                    outcome = stop(t, StopReason::NonFiniteCommand, &x);
-                                    break;
-                                }
-                                let Ok(a) = d.apply(c) else {
-                                    outcome = stop(t, StopReason::Estimator, &x);
-                                    break;
-                                };
-                                cmd = a;
-                            }
-                        }
-                    }
-                    if !command_finite(&cmd) {
-                        outcome = stop(t, StopReason::NonFiniteCommand, &x);
-                        break;
-                    }
-                    let act = match dist.as_deref() {
-                        None => plant.step(&mut x, &cmd.wrench, t, h),
-                        Some(d) => d.step(active, &mut x, &cmd.wrench, t, h),
-                    };
-                    (cmd, act)
-                }
-                None => {
-                    let mut stage = 0usize;
-                    let mut first = None;
-                    let res = crate::integrate::rk4_step(
-                        &mut |ts, s: &PlantVector| {
-                            let rs = rigid_state(s);
-                            let dt = if stage == 0 { h } else { 0.0 };
-                            let c = ctl.control(ts, dt, &rs, &reference(ts));
-                            if !command_finite(&c) {
-                                return Err(ts);
-                            }
-                            let (mut dx, a) = active.derivative(s, &c.wrench);
-                            if let Some(f) = dist.as_deref().and_then(|d| d.force(ts, active)) {
-                                let acc = f / active.vehicle().mass;
-                                for i in 0..3 {
-                                    dx[3 + i] += acc[i];
-                                }
-                            }
-                            if stage == 0 {
-                                first = Some((c, a));
-                            }
-                            stage += 1;
-                            Ok(dx)
-                        },
-                        t,
-                        &x,
-                        h,
-                    );
-                    match res {
-                        Ok(next) => {
-                            let (c, a) = first.unwrap_or_default();
-                            x = next;
-                            active.finish_step(&mut x, &a);
-                            cmd = c;
-                            (c, a)
-                        }
-                        Err(ts) => {
-                            outcome = stop(ts, StopReason::NonFiniteCommand, &x);
-                            break;
-                        }
-                    }
-                }
-            }
-        };
-        acc.record_tilt(&rs.attitude);
-        if k % settings.log_every == 0 || last {
-            samples.push(Sample {
-                t,
-                state: before,
-                euler: euler_zyx(&rs.attitude),
-                reference: r.position.d[0],
-                position_error: err,
-                attitude_error: att,
-                command: step_cmd,
-                actuated: act,
-            });
-        }
-        if !last {
-            if let Some(d) = dist.as_deref_mut() {
-                d.advance();
-            }
-            acc.record_step(h, &step_cmd, &act);
-            flown = (k + 1) as f64 * h;
-            if !x.iter().all(|v| v.is_finite()) {
-                outcome = Outcome::Stopped(Diagnostic {
-                    t: t + h,
-                    reason: StopReason::NonFiniteState,
-                    state: before,
-                });
-                break;
-            }
-        }
-    }
+    let (_, outcome) = simulate(&mut system, &clock, x0, |s| samples.push(*s));
     let finite = outcome.is_completed();
     Ok(Flight {
         samples,
-        summary: acc.finish(flown, finite),
-        outcome,
+        summary: system.acc.finish(system.flown, finite),
+        outcome: outcome.map(|x| PlantState::from_vector(&x)),
     })
+}
+
+impl RunSettings {
+    /// The simulator's clock, or the setting out of range.
+    pub fn clock(&self) -> Result<Clock, RunError> {
+        let bad = |field, value, allowed| {
+            Err(RunError {
+                field,
+                value,
+                allowed,
+            })
+        };
+        let h = self.step;
+        if !(h.is_finite() && h > 0.0) {
+            return bad("step", h, "finite and > 0");
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return bad("duration", self.duration, "finite and > 0");
+        }
+        if self.log_every == 0 {
+            return bad("log_every", 0.0, ">= 1");
+        }
+        if self.divergence.is_nan() || self.divergence <= 0.0 {
+            return bad("divergence", self.divergence, "> 0");
+        }
+        let steps_per_update = match self.control {
+            ControlMode::Continuous => 1,
+            ControlMode::Held => {
+                let period = self.period;
+                let n = (period / h).round();
+                if !(period.is_finite() && n >= 1.0 && (n * h - period).abs() <= 1e-9 * period) {
+                    return bad("period", period, "a positive integer multiple of step");
+                }
+                n as usize
+            }
+        };
+        Ok(Clock {
+            steps: ((self.duration / h).round() as usize).max(1),
+            step: h,
+            control: self.control,
+            steps_per_update,
+        })
+    }
+}
+
+/// What the flight measured at the start of the current step.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    /// The state vector.
+    x: PlantVector,
+    /// Its rigid-body part.
+    rigid: RigidState,
+    /// The reference at the step's time.
+    reference: FlatReference,
+    /// Position error p − p_r.
+    error: Vector3<f64>,
+    /// Attitude error against the flat-output attitude.
+    attitude_error: f64,
+}
+
+/// A [`FlightController`] on the [`TruthPlant`], with the disturbances,
+/// sensors and estimator of a [`Runtime`] if any, as the simulator's closed
+/// loop.
+struct TruthLoop<'a> {
+    plant: &'a TruthPlant,
+    /// The plant with a rotor fault and the time it takes over.
+    faulted: Option<(f64, TruthPlant)>,
+    /// The fault is in force over the current step.
+    fault_active: bool,
+    ctl: &'a mut dyn FlightController,
+    reference: &'a dyn Fn(f64) -> FlatReference,
+    dist: Option<&'a mut Runtime>,
+    log_every: usize,
+    divergence: f64,
+    h: f64,
+    /// The plant's own vehicle and drag (the flat-output attitude that
+    /// every controller is measured against).
+    vehicle: Vehicle,
+    drag: DragModel,
+    acc: Accumulator,
+    flown: f64,
+    start: Step,
+}
+
+impl TruthLoop<'_> {
+    /// The plant in force over the current step.
+    #[inline]
+    fn active(&self) -> &TruthPlant {
+        match &self.faulted {
+            Some((_, p)) if self.fault_active => p,
+            _ => self.plant,
+        }
+    }
+
+    fn stop(&self, t: f64, reason: StopReason) -> Stop<17> {
+        Stopped {
+            t,
+            reason,
+            state: self.start.x,
+        }
+    }
+}
+
+impl ClosedLoop<17> for TruthLoop<'_> {
+    type Command = Command;
+    type Applied = Actuated;
+    type Sample = Sample;
+
+    fn initial_command(&self) -> Command {
+        Command::default()
+    }
+
+    fn begin(&mut self, _k: usize, t: f64, x: &PlantVector) -> Result<(), Stop<17>> {
+        let rigid = rigid_state(x);
+        let r = (self.reference)(t);
+        let error = rigid.position - r.position.d[0];
+        let e = error.norm();
+        // The reference is evaluated once per step and shared with the
+        // controller; only the flat-output attitude is needed here.
+        let att = flat_attitude(&self.vehicle, self.drag, &r).angle_to(&rigid.attitude);
+        self.start = Step {
+            x: *x,
+            rigid,
+            reference: r,
+            error,
+            attitude_error: att,
+        };
+        self.acc.record(e, att);
+        if e > self.divergence {
+            return Err(self.stop(t, StopReason::PositionError { error: e }));
+        }
+        self.fault_active = matches!(&self.faulted, Some((tf, _)) if t >= *tf);
+        Ok(())
+    }
+
+    fn update(&mut self, t: f64, dt: f64, _x: &PlantVector) -> Result<Command, Stop<17>> {
+        let (rigid, r) = (self.start.rigid, self.start.reference);
+        let cmd = match self.dist.as_deref_mut() {
+            None => self.ctl.control(t, dt, &rigid, &r),
+            Some(d) => {
+                let Ok(seen) = d.observe(&rigid) else {
+                    return Err(self.stop(t, StopReason::Estimator));
+                };
+                let c = self.ctl.control(t, dt, &seen, &r);
+                if !command_finite(&c) {
+                    return Err(self.stop(t, StopReason::NonFiniteCommand));
+                }
+                match d.apply(c) {
+                    Ok(a) => a,
+                    Err(_) => return Err(self.stop(t, StopReason::Estimator)),
+                }
+            }
+        };
+        if !command_finite(&cmd) {
+            return Err(self.stop(t, StopReason::NonFiniteCommand));
+        }
+        Ok(cmd)
+    }
+
+    #[inline]
+    fn actuate(&self, _t: f64, x: &PlantVector, cmd: &Command) -> Actuated {
+        self.active().actuate(x, &cmd.wrench)
+    }
+
+    #[inline]
+    fn derivative(&self, t: f64, x: &PlantVector, act: &Actuated) -> Result<PlantVector, Stop<17>> {
+        let active = self.active();
+        Ok(
+            match self.dist.as_deref().and_then(|d| d.force(t, active)) {
+                None => active.derivative_actuated(x, act),
+                Some(f) => active.derivative_forced(x, act, &f),
+            },
+        )
+    }
+
+    fn stage(
+        &mut self,
+        t: f64,
+        dt: f64,
+        x: &PlantVector,
+    ) -> Result<Stage<17, Command, Actuated>, Stop<17>> {
+        let rs = rigid_state(x);
+        let c = self.ctl.control(t, dt, &rs, &(self.reference)(t));
+        if !command_finite(&c) {
+            return Err(self.stop(t, StopReason::NonFiniteCommand));
+        }
+        let active = self.active();
+        let (mut dx, a) = active.derivative(x, &c.wrench);
+        if let Some(f) = self.dist.as_deref().and_then(|d| d.force(t, active)) {
+            let acc = f / active.vehicle().mass;
+            for i in 0..3 {
+                dx[3 + i] += acc[i];
+            }
+        }
+        Ok(Stage {
+            derivative: dx,
+            command: c,
+            applied: a,
+        })
+    }
+
+    #[inline]
+    fn finish_step(&self, x: &mut PlantVector, act: &Actuated) {
+        self.active().finish_step(x, act);
+    }
+
+    fn after_step(
+        &mut self,
+        k: usize,
+        t: f64,
+        _x: &PlantVector,
+        cmd: &Command,
+        act: &Actuated,
+        last: bool,
+    ) -> Option<Sample> {
+        let st = &self.start;
+        self.acc.record_tilt(&st.rigid.attitude);
+        let sample = (k % self.log_every == 0 || last).then(|| Sample {
+            t,
+            state: PlantState::from_vector(&st.x),
+            euler: euler_zyx(&st.rigid.attitude),
+            reference: st.reference.position.d[0],
+            position_error: st.error,
+            attitude_error: st.attitude_error,
+            command: *cmd,
+            actuated: *act,
+        });
+        if !last {
+            if let Some(d) = self.dist.as_deref_mut() {
+                d.advance();
+            }
+            self.acc.record_step(self.h, cmd, act);
+            self.flown = (k + 1) as f64 * self.h;
+        }
+        sample
+    }
 }
 
 /// The wrench that holds `plant` in hover (U1 = m g, no torque).

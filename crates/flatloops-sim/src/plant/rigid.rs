@@ -43,6 +43,7 @@
 
 use flatloops::control::flatness::flat_state;
 use flatloops::control::{FlatReference, RigidState, Wrench};
+use flatloops::quadrotor::drag_acceleration;
 use flatloops::quadrotor::mixer::{Airframe, Mixer};
 use flatloops::{DragModel, Vehicle};
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
@@ -327,12 +328,8 @@ impl TruthPlant {
         if let Some(m) = &self.mixer {
             let d = &r.position.d;
             let g = Vector3::new(0.0, 0.0, self.vehicle.gravity);
-            let k = Vector3::from(self.vehicle.drag());
-            let src = match self.drag {
-                DragModel::Position => d[0],
-                DragModel::Velocity => d[1],
-            };
-            let u1 = ((d[2] + g) * self.vehicle.mass + k.component_mul(&src)).norm();
+            let drag = drag_acceleration(&self.vehicle, self.drag, &d[0], &d[1]);
+            let u1 = ((d[2] + g - drag) * self.vehicle.mass).norm();
             // Torque of the flat trajectory at t = 0: J ω̇ + ω × Jω is not
             // known without ω̇; the zero-torque split is exact for hover and
             // for references that start with zero angular acceleration.
@@ -402,14 +399,8 @@ impl TruthPlant {
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
         let omega = x.fixed_rows::<3>(10).into_owned();
         let rot = attitude(x);
-        let k = Vector3::from(v.drag());
-        let src = match self.drag {
-            DragModel::Position => pos,
-            DragModel::Velocity => vel,
-        };
-        let acc = rot * Vector3::z() * (w.thrust / v.mass)
-            - Vector3::new(0.0, 0.0, v.gravity)
-            - k.component_mul(&src) / v.mass;
+        let acc = rot * Vector3::z() * (w.thrust / v.mass) - Vector3::new(0.0, 0.0, v.gravity)
+            + drag_acceleration(v, self.drag, &pos, &vel);
         let qd = q * Quaternion::from_imag(omega) * 0.5;
         let j = Vector3::new(v.ixx, v.iyy, v.izz);
         let omega_dot = (w.torque - omega.cross(&j.component_mul(&omega))).component_div(&j);

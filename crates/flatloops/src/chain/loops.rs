@@ -151,7 +151,8 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
     {
         const { assert!(R > B, "the reference needs B derivatives") };
         // xᵢ is needed to order B−1−i.
-        let mut xs: [SVector<Taylor<B>, N>; B] = core::array::from_fn(|i| x[i].map(Taylor::constant));
+        let mut xs: [SVector<Taylor<B>, N>; B] =
+            core::array::from_fn(|i| x[i].map(Taylor::constant));
         let mut known = [0usize; B];
         let target: [usize; B] = core::array::from_fn(|i| B - 1 - i);
         fill_states(sys, &mut xs, &mut known, &target, None);
@@ -178,7 +179,11 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
             setpoints[i + 1] = next.map(|s| s.truncated(valid + 1));
         }
         let last = B - 1;
-        let rate = if last == 0 { r_dot } else { rate_of(&setpoints[last]) };
+        let rate = if last == 0 {
+            r_dot
+        } else {
+            rate_of(&setpoints[last])
+        };
         let e = x[last] - values(&setpoints[last]);
         errors[last] = e;
         let w = values(&rate) - e.component_mul(&self.k[last]);
@@ -216,7 +221,8 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
     {
         const { assert!(R > L && L > B, "reference and jets too short") };
         let orders = L - B; // z* is needed to this order
-        let mut xs: [SVector<Taylor<L>, N>; B] = core::array::from_fn(|i| x[i].map(Taylor::constant));
+        let mut xs: [SVector<Taylor<L>, N>; B] =
+            core::array::from_fn(|i| x[i].map(Taylor::constant));
         let mut known = [0usize; B];
         let r: SVector<Taylor<L>, N> = reference.map(|s| s.resize());
         let r_dot: SVector<Taylor<L>, N> = reference.map(|s| s.dot().resize());

@@ -373,7 +373,12 @@ mod tests {
             let tol = [1e-9, 1e-7, 1e-4, 1e-3];
             for k in 0..4 {
                 let d = j.derivative(k + 1);
-                assert!((d - fd[k]).abs() < tol[k] * (1.0 + d.abs()), "order {}: {d} vs {}", k + 1, fd[k]);
+                assert!(
+                    (d - fd[k]).abs() < tol[k] * (1.0 + d.abs()),
+                    "order {}: {d} vs {}",
+                    k + 1,
+                    fd[k]
+                );
             }
         }
     }

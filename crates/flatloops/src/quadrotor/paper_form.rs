@@ -115,7 +115,10 @@ impl Blocks<6, 2> for PaperModel {
         // simulator reports as a singularity; the exact solve needs cos θ ≠ 0.
         let rot = solve_inertia(&self.vehicle, &t, &c)
             .map_or(Vector3::repeat(S::constant(f64::NAN)), |v| -v);
-        stack(&drag_acceleration(&self.vehicle, self.drag, &pos, &vel), &rot)
+        stack(
+            &drag_acceleration(&self.vehicle, self.drag, &pos, &vel),
+            &rot,
+        )
     }
 
     #[inline]
@@ -127,7 +130,11 @@ impl Blocks<6, 2> for PaperModel {
         let eta = x[0].fixed_rows::<3>(3).into_owned();
         let t = EulerTrig::of(&eta);
         let m_inv = w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
-            let j_inv = Vector3::new(1.0 / self.vehicle.ixx, 1.0 / self.vehicle.iyy, 1.0 / self.vehicle.izz);
+            let j_inv = Vector3::new(
+                1.0 / self.vehicle.ixx,
+                1.0 / self.vehicle.iyy,
+                1.0 / self.vehicle.izz,
+            );
             let mut wj = w;
             for c in 0..3 {
                 for r in 0..3 {

@@ -42,7 +42,11 @@ pub fn inertia_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>) -> Matrix3<S> {
 
 /// Coriolis matrix `C(η, η̇)` of eq. (11), corrected per ERRATA.
 #[inline]
-pub fn coriolis_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vector3<S>) -> Matrix3<S> {
+pub fn coriolis_matrix<S: Scalar>(
+    v: &Vehicle,
+    t: &EulerTrig<S>,
+    eta_dot: &Vector3<S>,
+) -> Matrix3<S> {
     let (ixx, iyy, izz) = (v.ixx, v.iyy, v.izz);
     let EulerTrig {
         sphi,
@@ -57,14 +61,14 @@ pub fn coriolis_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vecto
 
     let c11 = S::zero();
     // ERRATA: the printed c12 lacks the final − Ixx ψ̇ cθ.
-    let c12 = (dth * cphi * sphi + dpsi * s2phi * cth) * a - dpsi * a * c2phi * cth
-        - dpsi * ixx * cth;
+    let c12 =
+        (dth * cphi * sphi + dpsi * s2phi * cth) * a - dpsi * a * c2phi * cth - dpsi * ixx * cth;
     let c13 = dpsi * (-a) * cphi * sphi * c2th;
-    let c21 = (dth * cphi * sphi + dpsi * s2phi * cth) * (-a) + dpsi * a * c2phi * cth
-        + dpsi * ixx * cth;
+    let c21 =
+        (dth * cphi * sphi + dpsi * s2phi * cth) * (-a) + dpsi * a * c2phi * cth + dpsi * ixx * cth;
     let c22 = dphi * (-a) * cphi * sphi;
-    let c23 = dpsi * (-ixx) * sth * cth + dpsi * iyy * s2phi * cth * sth
-        + dpsi * izz * c2phi * sth * cth;
+    let c23 =
+        dpsi * (-ixx) * sth * cth + dpsi * iyy * s2phi * cth * sth + dpsi * izz * c2phi * sth * cth;
     let c31 = dpsi * a * c2th * sphi * cphi - dth * ixx * cth;
     // ERRATA: "− −" in c32 and c33 is a single minus.
     let c32 = (dth * cphi * sphi * sth + dphi * s2phi * cth) * (-a)
@@ -81,7 +85,11 @@ pub fn coriolis_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vecto
 
 /// The Coriolis/centrifugal torque `C(η, η̇) η̇`, by eq. (11).
 #[inline]
-pub fn coriolis_torque<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, eta_dot: &Vector3<S>) -> Vector3<S> {
+pub fn coriolis_torque<S: Scalar>(
+    v: &Vehicle,
+    t: &EulerTrig<S>,
+    eta_dot: &Vector3<S>,
+) -> Vector3<S> {
     coriolis_matrix(v, t, eta_dot) * eta_dot
 }
 
@@ -104,7 +112,11 @@ pub fn coriolis_torque_newton_euler(
 /// Solves `M(η) x = b` through `M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ` (no matrix factorisation).
 /// Returns `None` where cos θ = 0, where M is singular.
 #[inline]
-pub fn solve_inertia<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>, b: &Vector3<S>) -> Option<Vector3<S>> {
+pub fn solve_inertia<S: Scalar>(
+    v: &Vehicle,
+    t: &EulerTrig<S>,
+    b: &Vector3<S>,
+) -> Option<Vector3<S>> {
     let w_inv = w_inv_trig(t)?;
     let y = w_inv.transpose() * b;
     let y = Vector3::new(y[0] / v.ixx, y[1] / v.iyy, y[2] / v.izz);

@@ -109,16 +109,18 @@ impl Blocks<3, 2> for EulerRotational {
         // M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ.
         let t = self.trig(&x[0]);
         let v = &self.vehicle;
-        Gain::Full(w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
-            let j_inv = [1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz];
-            let mut wj = w;
-            for c in 0..3 {
-                for r in 0..3 {
-                    wj[(r, c)] *= S::constant(j_inv[c]);
+        Gain::Full(
+            w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
+                let j_inv = [1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz];
+                let mut wj = w;
+                for c in 0..3 {
+                    for r in 0..3 {
+                        wj[(r, c)] *= S::constant(j_inv[c]);
+                    }
                 }
-            }
-            wj * w.transpose()
-        }))
+                wj * w.transpose()
+            }),
+        )
     }
 
     /// Block 1: `τ_η = M(η) w + C(η, η̇) η̇`, a product and no inverse.

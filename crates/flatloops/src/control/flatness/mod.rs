@@ -105,7 +105,9 @@ pub use thrust::{InversionLimits, InversionReport, ThrustInversion};
 pub use crate::quadrotor::attitude::{euler_zyx, euler_zyx_trig, quaternion_zyx, wrap_pi};
 
 use crate::chain::{derivatives, vector_jet, Scalar, Stage, SuccessiveLoops, Taylor};
-use crate::control::flight::{Command, FlatReference, FlightController, Limited, RigidState, Wrench};
+use crate::control::flight::{
+    Command, FlatReference, FlightController, Limited, RigidState, Wrench,
+};
 use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::w_inv_trig;
 use nalgebra::Vector3;
@@ -170,10 +172,12 @@ impl FlatnessController {
         settings.validate()?;
         let v3 = Vector3::from;
         // Gains were validated above, so the chains cannot refuse them.
-        let position_loops = SuccessiveLoops::new([v3(settings.k_position), v3(settings.k_velocity)])
-            .map_err(|_| SettingsError::new("k_position", f64::NAN, "finite and > 0"))?;
-        let attitude_loops = SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
-            .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
+        let position_loops =
+            SuccessiveLoops::new([v3(settings.k_position), v3(settings.k_velocity)])
+                .map_err(|_| SettingsError::new("k_position", f64::NAN, "finite and > 0"))?;
+        let attitude_loops =
+            SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
+                .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -358,4 +362,3 @@ impl FlightController for FlatnessController {
         }
     }
 }
-
