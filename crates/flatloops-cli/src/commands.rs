@@ -2,10 +2,9 @@
 //! writes nothing), then runs, writes and prints.
 
 use crate::Failure;
-use flatloops_experiments::output::{fly, write_flight, FlightResult};
+use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
 use flatloops_experiments::reproduce::Experiment;
 use flatloops_experiments::scenario::Scenario;
-use flatloops_experiments::schema::write_atomic;
 use std::path::Path;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
@@ -25,7 +24,7 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
 }
 
 /// Writes a flight's files and reports how it ended.
-fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure> {
+fn finish_flight(out: &Path, r: &ScenarioRun) -> Result<Option<String>, Failure> {
     write_flight(out, r).map_err(io(out))?;
     Ok(r.outcome
         .result()
@@ -115,17 +114,7 @@ pub fn compare(
     println!("wrote {}", out.display());
     // Every flight's row is written; those that stopped or went non-finite
     // make the command fail (status 1), as a stopped flight of `run` does.
-    let stopped: Vec<String> = rep
-        .rows
-        .iter()
-        .filter(|r| !(r.completed && r.finite))
-        .map(|r| {
-            format!(
-                "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
-                r.flight, r.disturbance, r.controller, r.flown, r.finite
-            )
-        })
-        .collect();
+    let stopped = rep.stopped();
     if stopped.is_empty() {
         Ok(())
     } else {
@@ -186,30 +175,8 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
     }
 }
 
-fn print_verdicts(flights: &[FlightResult]) {
-    println!("Lyapunov: paper V against eq. (38) | certificate V_c against its proven rate");
-    for f in flights {
-        let l = &f.lyapunov;
-        let verdict = |held: bool| if held { "held" } else { "FAILED" };
-        let bound = |v: &flatloops_experiments::schema::verdict::Verdict| match (
-            v.first_violation,
-            v.violation_level,
-        ) {
-            (None, _) => "held".to_string(),
-            (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
-            (Some(t), None) => format!("FAILED from t = {t:.2} s"),
-        };
-        println!(
-            "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
-            f.scenario.name,
-            bound(&l.paper),
-            l.paper.max_bound_ratio,
-            verdict(l.paper.derivative_held),
-            l.certificate.rate,
-            bound(&l.certificate),
-            verdict(l.certificate.derivative_held),
-        );
-    }
+fn print_verdicts(flights: &[ScenarioRun]) {
+    print!("{}", flatloops_experiments::output::verdicts_text(flights));
 }
 
 /// `flatloops bench`.
@@ -258,11 +225,12 @@ pub fn sweep(
     shard: Option<flatloops_experiments::sweep::Shard>,
     threads: Option<usize>,
     compare: Option<&Path>,
+    series: bool,
 ) -> Result<(), Failure> {
     use flatloops_experiments::compare::CompareSpec;
     use flatloops_experiments::sweep::{
-        flights::FlightRunner, read_results, run_sweep, summarize, to_markdown, SweepError,
-        SweepOptions, SweepSpec, RESULTS_FILE,
+        flights::FlightRunner, read_results, run_sweep, write_summary, SweepError, SweepOptions,
+        SweepSpec, RESULTS_FILE,
     };
     let text = std::fs::read_to_string(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
@@ -272,7 +240,11 @@ pub fn sweep(
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
     };
-    let runner = FlightRunner::new(base);
+    let runner = if series {
+        FlightRunner::new(base).with_series(out)
+    } else {
+        FlightRunner::new(base)
+    };
     runner.check(&spec).map_err(usage)?;
     out_folder(out)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -301,15 +273,8 @@ pub fn sweep(
         })?;
     bar.finish_and_clear();
     let all = read_results(&results).map_err(|e| Failure::Run(e.to_string()))?;
-    let md = format!(
-        "# Sweep `{}`\n\n{} runs in {}.\n\n{}",
-        spec_path.display(),
-        all.len(),
-        RESULTS_FILE,
-        to_markdown(&summarize(&all, &spec.group_names(), &spec.limits))
-    );
-    let summary = out.join("summary.md");
-    write_atomic(&summary, md.as_bytes()).map_err(io(&summary))?;
+    let summary =
+        write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(io(out))?;
     let secs = rep.elapsed.as_secs_f64();
     println!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",

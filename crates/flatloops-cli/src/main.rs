@@ -73,6 +73,9 @@ enum Command {
         /// The comparison spec whose vehicle, timing and flights the runs use (default: the built-in scenarios/compare.toml).
         #[arg(long)]
         compare: Option<PathBuf>,
+        /// Also write each run's time series to OUT/flights/sweep_<index>.csv.
+        #[arg(long)]
+        series: bool,
     },
     /// Join sweep results files (e.g. shards) into one, sorted by run index.
     Merge {
@@ -130,7 +133,8 @@ fn main() -> ExitCode {
             shard,
             threads,
             compare,
-        } => commands::sweep(&spec, &out, shard, threads, compare.as_deref()),
+            series,
+        } => commands::sweep(&spec, &out, shard, threads, compare.as_deref(), series),
         Command::Merge { out, inputs } => commands::merge(&out, &inputs),
     };
     match result {

@@ -242,3 +242,31 @@ high = 20.0
     assert_eq!(a.len(), 100, "every run exactly once after the resume");
     assert_eq!(a, b, "resumed results equal the uninterrupted ones");
 }
+
+#[test]
+fn series_writes_every_run_and_the_same_results() {
+    let d = tmp("series");
+    let spec = d.join("small.toml");
+    std::fs::write(&spec, SMALL).unwrap();
+    ok(&sweep(&spec, &d.join("plain"), &[]));
+    ok(&sweep(&spec, &d.join("series"), &["--series"]));
+    let strip = |p: &Path| -> Vec<serde_json::Value> {
+        lines(p)
+            .into_iter()
+            .map(|mut v| {
+                v.as_object_mut().unwrap().remove("elapsed_s");
+                v
+            })
+            .collect()
+    };
+    assert_eq!(
+        strip(&d.join("plain/results.jsonl")),
+        strip(&d.join("series/results.jsonl"))
+    );
+    for i in 0..4 {
+        let csv = d.join(format!("series/flights/sweep_{i:06}.csv"));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert!(text.starts_with("t,x1,"), "{}", csv.display());
+        assert_eq!(text.lines().count(), 1 + 1001);
+    }
+}

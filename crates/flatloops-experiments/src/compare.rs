@@ -1061,6 +1061,21 @@ fn csv_field(s: &str) -> String {
 }
 
 impl CompareReport {
+    /// One line per row that stopped early or went non-finite (its flight
+    /// is still in the table): flight, disturbance, controller and when.
+    pub fn stopped(&self) -> Vec<String> {
+        self.rows
+            .iter()
+            .filter(|r| !(r.completed && r.finite))
+            .map(|r| {
+                format!(
+                    "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
+                    r.flight, r.disturbance, r.controller, r.flown, r.finite
+                )
+            })
+            .collect()
+    }
+
     /// The table as CSV (header, then one line per row; angles in degrees).
     /// With the feedback axis ([`CompareSpec::extended`]) the columns
     /// `feedback`, `seed` and `estimate_rmse_m` follow `controller`.

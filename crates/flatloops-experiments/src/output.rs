@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 /// One flown scenario: its samples and metrics, or the reason it stopped.
 #[derive(Debug, Clone)]
-pub struct FlightResult {
+pub struct ScenarioRun {
     /// The scenario flown.
     pub scenario: Scenario,
     /// Logged samples (up to the failure, if any).
@@ -28,13 +28,13 @@ pub struct FlightResult {
 }
 
 /// Flies a validated scenario, keeping every sample.
-pub fn fly(scenario: &Scenario) -> Result<FlightResult, crate::scenario::ScenarioError> {
+pub fn fly(scenario: &Scenario) -> Result<ScenarioRun, crate::scenario::ScenarioError> {
     let flight = scenario.flight()?;
     Ok(fly_flight(scenario, &flight))
 }
 
 /// Flies a prepared flight of `scenario`.
-pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
+pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> ScenarioRun {
     let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
     let (paper_rate, cert_rate) = flight.lyapunov_rates();
     let mut lyapunov = Lyapunov::new(paper_rate, cert_rate);
@@ -42,7 +42,7 @@ pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
         lyapunov.add(s);
         samples.push(*s);
     });
-    FlightResult {
+    ScenarioRun {
         scenario: scenario.clone(),
         samples,
         metrics: summary.metrics.report(),
@@ -52,7 +52,7 @@ pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> FlightResult {
 }
 
 /// The CSV time series of a flight (columns in `docs/outputs.md`).
-pub fn time_series_csv(r: &FlightResult) -> String {
+pub fn time_series_csv(r: &ScenarioRun) -> String {
     crate::series::paper_csv(
         &r.samples,
         r.lyapunov.paper.rate,
@@ -88,7 +88,7 @@ struct Summary<'a> {
 }
 
 /// The JSON summary of a flight.
-pub fn summary_json(r: &FlightResult) -> String {
+pub fn summary_json(r: &ScenarioRun) -> String {
     let sc = &r.scenario;
     let vehicle = sc.vehicle().unwrap_or_default();
     let sim = &sc.simulation;
@@ -138,10 +138,42 @@ pub fn summary_json(r: &FlightResult) -> String {
 }
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
-pub fn write_flight(dir: &Path, r: &FlightResult) -> std::io::Result<[PathBuf; 2]> {
+pub fn write_flight(dir: &Path, r: &ScenarioRun) -> std::io::Result<[PathBuf; 2]> {
     let csv = files::flight_csv(dir, &r.scenario.name);
     let json = files::flight_json(dir, &r.scenario.name);
     write_atomic(&csv, time_series_csv(r).as_bytes())?;
     write_atomic(&json, summary_json(r).as_bytes())?;
     Ok([csv, json])
+}
+
+/// The Lyapunov verdicts of `flights` for the terminal: a heading, then one
+/// line per flight (the paper's V against eq. 38, the certificate against
+/// its proven rate).
+pub fn verdicts_text(flights: &[ScenarioRun]) -> String {
+    use crate::schema::verdict::Verdict;
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "Lyapunov: paper V against eq. (38) | certificate V_c against its proven rate\n",
+    );
+    let verdict = |held: bool| if held { "held" } else { "FAILED" };
+    let bound = |v: &Verdict| match (v.first_violation, v.violation_level) {
+        (None, _) => "held".to_string(),
+        (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
+        (Some(t), None) => format!("FAILED from t = {t:.2} s"),
+    };
+    for f in flights {
+        let l = &f.lyapunov;
+        let _ = writeln!(
+            out,
+            "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
+            f.scenario.name,
+            bound(&l.paper),
+            l.paper.max_bound_ratio,
+            verdict(l.paper.derivative_held),
+            l.certificate.rate,
+            bound(&l.certificate),
+            verdict(l.certificate.derivative_held),
+        );
+    }
+    out
 }

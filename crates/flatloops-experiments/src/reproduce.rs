@@ -6,7 +6,7 @@
 //! the scenario files of each table. The same files are built into the
 //! library, so `reproduce` works from any directory.
 
-use crate::output::{fly, FlightResult};
+use crate::output::{fly, ScenarioRun};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::schema::{files, write_atomic};
 use crate::table::RmseTable;
@@ -222,7 +222,7 @@ impl Experiment {
             .par_iter()
             .map(|s| fly(s))
             .collect::<Result<Vec<_>, _>>()?;
-        let rows = |fs: &[FlightResult], label: &dyn Fn(usize) -> String| {
+        let rows = |fs: &[ScenarioRun], label: &dyn Fn(usize) -> String| {
             fs.iter()
                 .enumerate()
                 .map(|(i, f)| (label(i), f.metrics.rmse))
@@ -291,7 +291,7 @@ pub struct Reproduction {
     /// Table III.
     pub table3: RmseTable,
     /// Every flight, Table II rows first.
-    pub flights: Vec<FlightResult>,
+    pub flights: Vec<ScenarioRun>,
 }
 
 impl Reproduction {

@@ -11,7 +11,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::font;
-use crate::results::{Flight, FlightSeries, NamedTable};
+use crate::results::{FlightFiles, FlightSeries, NamedTable};
 
 type DrawResult = Result<(), Box<dyn Error>>;
 
@@ -127,7 +127,7 @@ pub fn sanitize(s: &str) -> String {
 impl<'a> Figure<'a> {
     /// The figures of one flight that its columns allow (a figure whose
     /// columns are all missing is left out).
-    pub fn for_flight(flight: &'a Flight, max_points: usize) -> Vec<Figure<'a>> {
+    pub fn for_flight(flight: &'a FlightFiles, max_points: usize) -> Vec<Figure<'a>> {
         let s = &flight.series;
         let has = |c: &str| s.col(c).is_some();
         let name = &flight.name;

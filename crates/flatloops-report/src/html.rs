@@ -20,7 +20,7 @@ use std::fmt::Write as _;
 use serde_json::Value;
 
 use crate::figure::{self, Figure};
-use crate::results::{Flight, NamedTable, Results, Table};
+use crate::results::{FlightFiles, NamedTable, Results, Table};
 use crate::verdict::{self, Verdict};
 use crate::ReportError;
 use flatloops_experiments::schema::{columns, files};
@@ -394,7 +394,7 @@ fn fmt_num(x: f64) -> String {
 
 fn conditions(h: &mut String, res: &Results) {
     h.push_str("<h2 id=\"conditions\">Conditions</h2>\n");
-    let with: Vec<&Flight> = res.flights.iter().filter(|f| f.summary.is_some()).collect();
+    let with: Vec<&FlightFiles> = res.flights.iter().filter(|f| f.summary.is_some()).collect();
     if with.is_empty() {
         h.push_str("<p class=\"na\">No JSON summaries in flights/.</p>\n");
         return;
@@ -543,7 +543,7 @@ fn figure_html(h: &mut String, res: &Results, fig: &Figure<'_>) -> Result<(), Re
 fn flight_section(
     h: &mut String,
     res: &Results,
-    f: &Flight,
+    f: &FlightFiles,
     opts: &ReportOptions,
 ) -> Result<(), ReportError> {
     let id = figure::sanitize(&f.name);

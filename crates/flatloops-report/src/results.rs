@@ -92,7 +92,7 @@ impl FlightSeries {
 /// One flight: its name (the file stem), its time series and its JSON
 /// summary when present.
 #[derive(Debug, Clone)]
-pub struct Flight {
+pub struct FlightFiles {
     /// The file stem, e.g. `test1`.
     pub name: String,
     /// Path of the CSV file.
@@ -201,7 +201,7 @@ pub struct Results {
     /// The results folder.
     pub dir: PathBuf,
     /// Flights, sorted by name.
-    pub flights: Vec<Flight>,
+    pub flights: Vec<FlightFiles>,
     /// `table2`, `table3` and any other `table*` found, sorted by name.
     pub tables: Vec<NamedTable>,
     /// `compare.csv` (or `compare.md`), when present.
@@ -240,7 +240,7 @@ impl Results {
                 } else {
                     (None, None)
                 };
-                res.flights.push(Flight {
+                res.flights.push(FlightFiles {
                     name,
                     csv_path: path,
                     series,

@@ -47,6 +47,7 @@
 use super::engine::{RunRecord, RunStatus};
 use super::spec::{RunSpec, SweepSpec};
 use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
+use crate::schema::{files, write_atomic};
 use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
@@ -104,6 +105,8 @@ const DEG: f64 = 180.0 / core::f64::consts::PI;
 #[derive(Debug, Clone)]
 pub struct FlightRunner {
     base: CompareSpec,
+    /// Where each run's time series goes, if anywhere.
+    series: Option<std::path::PathBuf>,
 }
 
 impl Default for FlightRunner {
@@ -127,7 +130,18 @@ impl FlightRunner {
     /// On `base`: its vehicle preset, drag model, timing, actuation,
     /// flights, sensors and estimator tuning.
     pub fn new(base: CompareSpec) -> Self {
-        Self { base }
+        Self { base, series: None }
+    }
+
+    /// The same runner, writing each run's time series (the schema's
+    /// four-input form, one row per control period) to
+    /// `DIR/flights/sweep_<index>.csv` as it ends. The metrics are the same
+    /// bits as without.
+    pub fn with_series(self, dir: &std::path::Path) -> Self {
+        Self {
+            series: Some(dir.to_owned()),
+            ..self
+        }
     }
 
     /// The base spec.
@@ -409,10 +423,23 @@ impl FlightRunner {
             controller: s.controller,
             disturb: s.disturb,
         };
-        let row = match cell.fly_row(Log::Summary) {
-            Ok(row) => row,
+        let log = if self.series.is_some() {
+            Log::Samples
+        } else {
+            Log::Summary
+        };
+        let flight = match cell.fly(log) {
+            Ok(f) => f,
             Err(e) => return RunRecord::failed(e.to_string()),
         };
+        if let Some(dir) = &self.series {
+            let path = files::flight_csv(dir, &format!("sweep_{:06}", run.index));
+            if let Err(e) = write_atomic(&path, cell.series_csv(&flight).as_bytes()) {
+                return RunRecord::failed(format!("cannot write {}: {e}", path.display()));
+            }
+        }
+        // The summary's figures (max_tilt over every step) either way.
+        let row = cell.row(&flight, Log::Summary);
         let mut metrics = vec![
             ("pos_rmse".to_string(), row.position_rmse),
             ("max_pos_err".to_string(), row.position_max),
@@ -545,6 +572,27 @@ mod tests {
             assert_eq!(a, b, "{c:?}");
             assert!(a.max_tilt > 0.0);
         }
+    }
+
+    #[test]
+    fn series_are_written_and_change_no_metric() {
+        let dir =
+            std::env::temp_dir().join(format!("flatloops-sweep-series-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut base = CompareSpec::default_spec();
+        base.duration = 0.5;
+        let spec = SweepSpec::from_toml(
+            "seed = 3\n[fixed]\nflight = \"circle\"\n[grid.parameters]\nmass = [10.0]\n",
+        )
+        .unwrap();
+        let run = spec.run(0);
+        let plain = FlightRunner::new(base.clone()).run(&run, 3);
+        let written = FlightRunner::new(base).with_series(&dir).run(&run, 3);
+        assert_eq!(plain, written);
+        let csv = std::fs::read_to_string(dir.join("flights/sweep_000000.csv")).unwrap();
+        assert!(csv.starts_with("t,x1,"));
+        assert_eq!(csv.lines().count(), 1 + 501);
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]

@@ -59,6 +59,28 @@ use std::path::Path;
 /// The usual name of a sweep's results file inside its output directory.
 pub const RESULTS_FILE: &str = "results.jsonl";
 
+/// The summary written beside the results.
+pub const SUMMARY_FILE: &str = "summary.md";
+
+/// Writes `out/summary.md` (atomically) for the sweep `spec` read from
+/// `label`: the number of runs in `results` and their statistics per group;
+/// returns its path.
+pub fn write_summary(
+    out: &Path,
+    label: &str,
+    spec: &SweepSpec,
+    results: &[RunResult],
+) -> std::io::Result<std::path::PathBuf> {
+    let md = format!(
+        "# Sweep `{label}`\n\n{} runs in {RESULTS_FILE}.\n\n{}",
+        results.len(),
+        to_markdown(&summarize(results, &spec.group_names(), &spec.limits))
+    );
+    let path = out.join(SUMMARY_FILE);
+    crate::schema::write_atomic(&path, md.as_bytes())?;
+    Ok(path)
+}
+
 /// What can go wrong in a sweep.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
