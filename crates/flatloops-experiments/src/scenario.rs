@@ -41,6 +41,7 @@
 //! ```
 
 use flatloops::control::{PaperController, PaperReference};
+use flatloops::quadrotor::mixer::Airframe;
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
@@ -83,14 +84,31 @@ pub enum ScenarioError {
     },
 }
 
-/// Which named vehicle to start from.
+/// Which vehicle: nominal model, airframe and controller gain presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// [`Vehicle::paper`].
+#[serde(rename_all = "snake_case")]
+pub enum VehiclePreset {
+    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
     Paper,
-    /// [`Vehicle::crazyflie`].
+    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
     Crazyflie,
+}
+
+impl VehiclePreset {
+    /// The nominal vehicle.
+    pub fn vehicle(self) -> Vehicle {
+        match self {
+            Self::Paper => Vehicle::paper(),
+            Self::Crazyflie => Vehicle::crazyflie(),
+        }
+    }
+    /// The rotor airframe.
+    pub fn airframe(self) -> Airframe {
+        match self {
+            Self::Paper => Airframe::paper(),
+            Self::Crazyflie => Airframe::crazyflie(),
+        }
+    }
 }
 
 /// The `[vehicle]` table: a preset and/or explicit parameters.
@@ -98,7 +116,7 @@ pub enum Preset {
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
     /// Named starting point; without it every parameter must be given.
-    pub preset: Option<Preset>,
+    pub preset: Option<VehiclePreset>,
     /// Drag model (required: it is never a silent default).
     pub drag_model: DragModel,
     /// Mass \[kg\].
@@ -308,8 +326,7 @@ impl Scenario {
     pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
         let v = &self.vehicle;
         let base = match v.preset {
-            Some(Preset::Paper) => Some(Vehicle::paper()),
-            Some(Preset::Crazyflie) => Some(Vehicle::crazyflie()),
+            Some(p) => Some(p.vehicle()),
             None => None,
         };
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {

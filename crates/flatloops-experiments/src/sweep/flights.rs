@@ -2,8 +2,9 @@
 //!
 //! [`FlightRunner`] maps a [`RunSpec`]'s named parameters onto one flight of
 //! a base [`CompareSpec`] (the built-in `scenarios/compare.toml` unless
-//! given), flown on the rigid-body truth plant by [`fly_cell_summary`]
-//! (summary only, no per-step log). Every parameter is optional:
+//! given), flown on the rigid-body truth plant as a [`Cell`] with
+//! [`Log::Summary`] (no per-step log unless the runner writes time
+//! series). Every parameter is optional:
 //!
 //! | parameter | kind | meaning | default |
 //! |---|---|---|---|

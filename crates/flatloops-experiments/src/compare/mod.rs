@@ -77,6 +77,12 @@
 //! **ok** when it completed, stayed finite, and its tilt stayed within the
 //! controllers' tilt limit (45°) plus 5°.
 
+mod cell;
+mod table;
+
+pub use cell::{Cell, Log};
+
+pub use crate::scenario::VehiclePreset;
 use crate::scenario::{percent_factor, Mismatch};
 use crate::schema::{files, write_atomic};
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
@@ -87,50 +93,19 @@ use flatloops::control::FlightController;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::estimate::EstimatorSettings;
-use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
 use flatloops_sim::plant::rigid::RotorTruth;
-use flatloops_sim::plant::rigid::{Actuation, TruthPlant};
 use flatloops_sim::sensors::SensorSettings;
-use flatloops_sim::simulate::ControlMode;
 use flatloops_sim::wind::WindSettings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// The tilt limit every controller uses by default \[rad\] (45°).
 pub const TILT_LIMIT: f64 = core::f64::consts::FRAC_PI_4;
 /// Margin above [`TILT_LIMIT`] a flight may reach and still be "ok" \[rad\] (5°).
 pub const TILT_MARGIN: f64 = 5.0 * core::f64::consts::PI / 180.0;
-
-/// Which vehicle: nominal model, airframe and controller gain presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VehiclePreset {
-    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
-    Paper,
-    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
-    Crazyflie,
-}
-
-impl VehiclePreset {
-    /// The nominal vehicle.
-    pub fn vehicle(self) -> Vehicle {
-        match self {
-            Self::Paper => Vehicle::paper(),
-            Self::Crazyflie => Vehicle::crazyflie(),
-        }
-    }
-    /// The rotor airframe.
-    pub fn airframe(self) -> Airframe {
-        match self {
-            Self::Paper => Airframe::paper(),
-            Self::Crazyflie => Airframe::crazyflie(),
-        }
-    }
-}
 
 /// The controllers a comparison can fly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -707,11 +682,11 @@ impl CompareSpec {
 }
 
 /// The spec shipped as `scenarios/compare.toml`.
-pub const DEFAULT_SPEC: &str = include_str!("../../../scenarios/compare.toml");
+pub const DEFAULT_SPEC: &str = include_str!("../../../../scenarios/compare.toml");
 
 /// The spec shipped as `scenarios/compare_noise.toml`: true state vs EKF vs
 /// H∞ KF feedback under sensor noise, wind and a rotor fault.
-pub const NOISE_SPEC: &str = include_str!("../../../scenarios/compare_noise.toml");
+pub const NOISE_SPEC: &str = include_str!("../../../../scenarios/compare_noise.toml");
 
 /// One flown (flight, disturbance, controller).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -826,405 +801,6 @@ pub fn run_compare_writing(
         spec: spec.clone(),
         rows: rows?,
     })
-}
-
-/// What a cell's flight keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Log {
-    /// A sample every control period: the table's `max_tilt` is taken over
-    /// them, and the time series can be written.
-    Samples,
-    /// The summary only (first and final samples): `max_tilt` is the largest
-    /// tilt over every integration step (the same as over the samples when
-    /// the control period is one step; every other field is the same bits).
-    /// For sweeps of thousands of flights.
-    Summary,
-}
-
-/// One cell of a comparison: a flight of controller `controller` (built on
-/// the nominal model of `spec.vehicle`) on a plant whose vehicle is `truth`
-/// and whose rotors as built are `rotors` (if they differ from the preset
-/// airframe), with the timing, drag model and actuation of `spec` and the
-/// wind, fault, sensors, feedback and seed of `disturb`; `disturbance`
-/// labels the row.
-#[derive(Debug, Clone)]
-pub struct Cell<'a> {
-    /// The comparison it belongs to.
-    pub spec: &'a CompareSpec,
-    /// The flight.
-    pub flight: &'a FlightSpec,
-    /// The plant's vehicle.
-    pub truth: Vehicle,
-    /// The plant's rotors as built, if not the preset airframe.
-    pub rotors: Option<RotorTruth>,
-    /// The row's disturbance label.
-    pub disturbance: &'a str,
-    /// The controller.
-    pub controller: ControllerKind,
-    /// Wind, fault, sensors, feedback and seed.
-    pub disturb: DisturbSettings,
-}
-
-impl<'a> Cell<'a> {
-    /// The cell of [`run_compare`] for flight `f`, disturbance `d`,
-    /// controller `c`, feedback source `feedback` and `seed`.
-    pub fn of(
-        spec: &'a CompareSpec,
-        nominal: &Vehicle,
-        f: &'a FlightSpec,
-        d: &'a DisturbanceSpec,
-        c: ControllerKind,
-        feedback: Feedback,
-        seed: u64,
-    ) -> Self {
-        Cell {
-            spec,
-            flight: f,
-            truth: d.apply(nominal),
-            rotors: d.rotor_truth(&spec.vehicle.airframe()),
-            disturbance: &d.name,
-            controller: c,
-            disturb: spec.disturb_settings(d, feedback, seed),
-        }
-    }
-
-    fn reference(&self) -> FlatTrajectory {
-        FlatTrajectory {
-            path: self.flight.path,
-            yaw: self.flight.yaw,
-        }
-    }
-
-    fn plant(&self) -> Result<TruthPlant, CompareError> {
-        let spec = self.spec;
-        let actuation = match spec.actuation {
-            ActuationSpec::Wrench => Actuation::Wrench,
-            ActuationSpec::Rotors => Actuation::Rotors {
-                airframe: spec.vehicle.airframe(),
-                motor_lag: false,
-            },
-            ActuationSpec::RotorsLag => Actuation::Rotors {
-                airframe: spec.vehicle.airframe(),
-                motor_lag: true,
-            },
-        };
-        let mut plant = TruthPlant::new(self.truth, spec.drag_model, actuation)
-            .map_err(|e| CompareError::Setup(e.to_string()))?;
-        if let Some(r) = &self.rotors {
-            plant = plant
-                .with_rotor_truth(r)
-                .map_err(|e| CompareError::Setup(e.to_string()))?;
-        }
-        Ok(plant)
-    }
-
-    /// Flies the cell.
-    pub fn fly(&self, log: Log) -> Result<Flight, CompareError> {
-        let spec = self.spec;
-        let nominal = &spec.vehicle.vehicle();
-        let plant = self.plant()?;
-        let mut ctl = self
-            .controller
-            .build(spec.vehicle, *nominal, spec.drag_model)?;
-        let reference = self.reference();
-        let mut x0 = plant.initial_state(&reference.at(0.0));
-        x0.rigid.position += nalgebra::Vector3::from(self.flight.initial_offset);
-        let settings = RunSettings {
-            duration: spec.duration,
-            step: spec.step,
-            control: ControlMode::Held,
-            period: spec.control_period,
-            // Without the log only the first and the final state are kept.
-            log_every: match log {
-                Log::Samples => ((spec.control_period / spec.step).round() as usize).max(1),
-                Log::Summary => usize::MAX,
-            },
-            divergence: 1e3,
-        };
-        fly_disturbed(
-            &plant,
-            nominal,
-            ctl.as_mut(),
-            &|t| reference.at(t),
-            &x0,
-            &settings,
-            &self.disturb,
-        )
-        .map_err(|e| CompareError::Setup(e.to_string()))
-    }
-
-    /// The table row of this cell's `flight`, flown with `log`.
-    pub fn row(&self, flight: &Flight, log: Log) -> CompareRow {
-        let s = &flight.summary;
-        let max_tilt = match log {
-            Log::Summary => s.max_tilt,
-            Log::Samples => flight
-                .samples
-                .iter()
-                .map(|smp| tilt(&smp.state.rigid.attitude))
-                .fold(0.0, f64::max),
-        };
-        let completed = flight.outcome.is_completed();
-        let finite = s.finite;
-        CompareRow {
-            flight: self.flight.name.clone(),
-            disturbance: self.disturbance.to_string(),
-            controller: self.controller.name().to_string(),
-            position_rmse: s.position_rmse,
-            position_max: s.position_max_error,
-            attitude_rmse: s.attitude_rmse,
-            attitude_max: s.attitude_max_error,
-            peak_thrust: s.peak_thrust,
-            peak_torque: s.peak_torque,
-            thrust_effort: s.thrust_effort,
-            torque_effort: s.torque_effort,
-            saturation_time: s.any_saturation_time,
-            thrust_limited_time: s.thrust_limited_time,
-            tilt_limited_time: s.tilt_limited_time,
-            max_tilt,
-            flown: s.duration,
-            completed,
-            finite,
-            ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
-            feedback: self.disturb.feedback.name().to_string(),
-            seed: self.disturb.seed,
-            estimate_rmse: s.estimate_position_rmse,
-        }
-    }
-
-    /// Flies the cell and returns its row.
-    pub fn fly_row(&self, log: Log) -> Result<CompareRow, CompareError> {
-        Ok(self.row(&self.fly(log)?, log))
-    }
-
-    /// The file stem of this cell's time series: the row's index in the
-    /// table, then flight, disturbance, controller (and feedback and seed
-    /// with the feedback axis), with characters outside `[A-Za-z0-9._+%=-]`
-    /// replaced by `_`.
-    pub fn series_name(&self, index: usize) -> String {
-        let mut name = format!(
-            "compare_{index:04}_{}_{}_{}",
-            self.flight.name,
-            self.disturbance,
-            self.controller.name()
-        );
-        if self.spec.extended() {
-            name = format!(
-                "{name}_{}_{}",
-                self.disturb.feedback.name(),
-                self.disturb.seed
-            );
-        }
-        name.chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || "._+%=-".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect()
-    }
-
-    /// The time series of this cell's `flight` in the schema's four-input
-    /// form (see [`crate::series::four_input_csv`]).
-    pub fn series_csv(&self, flight: &Flight) -> String {
-        let reference = self.reference();
-        crate::series::four_input_csv(
-            &flight.samples,
-            &self.spec.vehicle.vehicle(),
-            self.spec.drag_model,
-            &|t| reference.at(t),
-        )
-    }
-}
-
-/// The tilt of the body z axis from vertical \[rad\].
-fn tilt(q: &nalgebra::UnitQuaternion<f64>) -> f64 {
-    let b3 = q.transform_vector(&nalgebra::Vector3::z());
-    b3[2].clamp(-1.0, 1.0).acos()
-}
-
-const DEG: f64 = 180.0 / core::f64::consts::PI;
-
-const CSV_HEADER: &str = "flight,disturbance,controller,position_rmse_m,position_max_m,\
-attitude_rmse_deg,attitude_max_deg,peak_thrust_n,peak_torque_x_nm,peak_torque_y_nm,\
-peak_torque_z_nm,thrust_effort_n2s,torque_effort_n2m2s,saturation_s,thrust_limited_s,\
-tilt_limited_s,max_tilt_deg,flown_s,completed,finite,ok";
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-impl CompareReport {
-    /// One line per row that stopped early or went non-finite (its flight
-    /// is still in the table): flight, disturbance, controller and when.
-    pub fn stopped(&self) -> Vec<String> {
-        self.rows
-            .iter()
-            .filter(|r| !(r.completed && r.finite))
-            .map(|r| {
-                format!(
-                    "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
-                    r.flight, r.disturbance, r.controller, r.flown, r.finite
-                )
-            })
-            .collect()
-    }
-
-    /// The table as CSV (header, then one line per row; angles in degrees).
-    /// With the feedback axis ([`CompareSpec::extended`]) the columns
-    /// `feedback`, `seed` and `estimate_rmse_m` follow `controller`.
-    pub fn csv(&self) -> String {
-        let ext = self.spec.extended();
-        let mut out = if ext {
-            CSV_HEADER.replacen(
-                "controller,",
-                "controller,feedback,seed,estimate_rmse_m,",
-                1,
-            )
-        } else {
-            String::from(CSV_HEADER)
-        };
-        out.push('\n');
-        for r in &self.rows {
-            let _ = write!(
-                out,
-                "{},{},{}",
-                csv_field(&r.flight),
-                csv_field(&r.disturbance),
-                r.controller
-            );
-            if ext {
-                let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, r.estimate_rmse);
-            }
-            let _ = writeln!(
-                out,
-                ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
-                r.flown,
-                r.completed,
-                r.finite,
-                r.ok
-            );
-        }
-        out
-    }
-
-    /// The table as Markdown, with a heading stating the conditions.
-    pub fn markdown(&self) -> String {
-        let s = &self.spec;
-        let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "# Controller comparison\n\nVehicle `{:?}`, drag model `{:?}`, actuation `{:?}`, \
-             {} s per flight, RK4 step {} s, control held over {} s.\n",
-            s.vehicle, s.drag_model, s.actuation, s.duration, s.step, s.control_period
-        );
-        let ext = s.extended();
-        if ext {
-            let sn = s.sensors.unwrap_or_default();
-            let es = s.estimator.unwrap_or_default();
-            let names: Vec<&str> = s.feedback_axis().iter().map(|f| f.name()).collect();
-            let rate = sn
-                .rate_hz
-                .map_or("every control step".to_string(), |r| format!("{r} Hz"));
-            let _ = writeln!(
-                out,
-                "Feedback {}, seeds {:?}. Sensor noise σ: position {:?} m, attitude {:?} rad, \
-                 Euler rates {:?} rad/s; bias: position {:?} m, attitude {:?} rad, rates {:?} \
-                 rad/s; measurements {}; control delay {} steps. H∞ θ = {}. `est RMSE` is \
-                 the RMS of the estimate's position error.\n",
-                names.join(", "),
-                s.seed_axis(),
-                sn.position_noise,
-                sn.attitude_noise,
-                sn.rate_noise,
-                sn.position_bias,
-                sn.attitude_bias,
-                sn.rate_bias,
-                rate,
-                sn.delay_steps,
-                es.theta
-            );
-        }
-        let (head, rule) = if ext {
-            ("| feedback | seed | est RMSE [m] |", "---|---:|---:|")
-        } else {
-            ("", "")
-        };
-        let _ = writeln!(
-            out,
-            "| flight | disturbance | controller |{head} pos RMSE [m] | pos max [m] | att RMSE [°] \
-             | att max [°] | peak U1 [N] | peak τ x/y/z [N·m] | ∫U1² [N²s] | ∫τ² [N²m²s] \
-             | rotor sat [s] | thrust lim [s] | tilt lim [s] | max tilt [°] | ok |",
-            head = head.trim_start_matches('|'),
-        );
-        let _ = writeln!(
-            out,
-            "|---|---|---|{rule}---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"
-        );
-        for r in &self.rows {
-            let ok = if r.ok {
-                "yes".to_string()
-            } else if !r.finite {
-                format!("no (non-finite at {:.3} s)", r.flown)
-            } else if !r.completed {
-                format!("no (stopped at {:.3} s)", r.flown)
-            } else {
-                "no (tilt)".to_string()
-            };
-            let _ = write!(
-                out,
-                "| {} | {} | {} |",
-                r.flight, r.disturbance, r.controller
-            );
-            if ext {
-                let _ = write!(
-                    out,
-                    " {} | {} | {:.3e} |",
-                    r.feedback, r.seed, r.estimate_rmse
-                );
-            }
-            let _ = writeln!(
-                out,
-                " {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
-                ok
-            );
-        }
-        out
-    }
 }
 
 /// Writes `compare.md` and `compare.csv` into `dir` (created if missing),

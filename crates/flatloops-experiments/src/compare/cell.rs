@@ -1,0 +1,229 @@
+//! One cell of a comparison: a flight of one controller on one plant with
+//! its disturbances, flown once, giving its table row and its time series.
+
+use super::{
+    ActuationSpec, CompareError, CompareRow, CompareSpec, ControllerKind, DisturbanceSpec,
+    FlightSpec, TILT_LIMIT, TILT_MARGIN,
+};
+use flatloops::Vehicle;
+use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback};
+use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
+use flatloops_sim::plant::rigid::{Actuation, RotorTruth, TruthPlant};
+use flatloops_sim::simulate::ControlMode;
+
+/// What a cell's flight keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Log {
+    /// A sample every control period: the table's `max_tilt` is taken over
+    /// them, and the time series can be written.
+    Samples,
+    /// The summary only (first and final samples): `max_tilt` is the largest
+    /// tilt over every integration step (the same as over the samples when
+    /// the control period is one step; every other field is the same bits).
+    /// For sweeps of thousands of flights.
+    Summary,
+}
+
+/// One cell of a comparison: a flight of controller `controller` (built on
+/// the nominal model of `spec.vehicle`) on a plant whose vehicle is `truth`
+/// and whose rotors as built are `rotors` (if they differ from the preset
+/// airframe), with the timing, drag model and actuation of `spec` and the
+/// wind, fault, sensors, feedback and seed of `disturb`; `disturbance`
+/// labels the row.
+#[derive(Debug, Clone)]
+pub struct Cell<'a> {
+    /// The comparison it belongs to.
+    pub spec: &'a CompareSpec,
+    /// The flight.
+    pub flight: &'a FlightSpec,
+    /// The plant's vehicle.
+    pub truth: Vehicle,
+    /// The plant's rotors as built, if not the preset airframe.
+    pub rotors: Option<RotorTruth>,
+    /// The row's disturbance label.
+    pub disturbance: &'a str,
+    /// The controller.
+    pub controller: ControllerKind,
+    /// Wind, fault, sensors, feedback and seed.
+    pub disturb: DisturbSettings,
+}
+
+impl<'a> Cell<'a> {
+    /// The cell of [`run_compare`] for flight `f`, disturbance `d`,
+    /// controller `c`, feedback source `feedback` and `seed`.
+    pub fn of(
+        spec: &'a CompareSpec,
+        nominal: &Vehicle,
+        f: &'a FlightSpec,
+        d: &'a DisturbanceSpec,
+        c: ControllerKind,
+        feedback: Feedback,
+        seed: u64,
+    ) -> Self {
+        Cell {
+            spec,
+            flight: f,
+            truth: d.apply(nominal),
+            rotors: d.rotor_truth(&spec.vehicle.airframe()),
+            disturbance: &d.name,
+            controller: c,
+            disturb: spec.disturb_settings(d, feedback, seed),
+        }
+    }
+
+    fn reference(&self) -> FlatTrajectory {
+        FlatTrajectory {
+            path: self.flight.path,
+            yaw: self.flight.yaw,
+        }
+    }
+
+    fn plant(&self) -> Result<TruthPlant, CompareError> {
+        let spec = self.spec;
+        let actuation = match spec.actuation {
+            ActuationSpec::Wrench => Actuation::Wrench,
+            ActuationSpec::Rotors => Actuation::Rotors {
+                airframe: spec.vehicle.airframe(),
+                motor_lag: false,
+            },
+            ActuationSpec::RotorsLag => Actuation::Rotors {
+                airframe: spec.vehicle.airframe(),
+                motor_lag: true,
+            },
+        };
+        let mut plant = TruthPlant::new(self.truth, spec.drag_model, actuation)
+            .map_err(|e| CompareError::Setup(e.to_string()))?;
+        if let Some(r) = &self.rotors {
+            plant = plant
+                .with_rotor_truth(r)
+                .map_err(|e| CompareError::Setup(e.to_string()))?;
+        }
+        Ok(plant)
+    }
+
+    /// Flies the cell.
+    pub fn fly(&self, log: Log) -> Result<Flight, CompareError> {
+        let spec = self.spec;
+        let nominal = &spec.vehicle.vehicle();
+        let plant = self.plant()?;
+        let mut ctl = self
+            .controller
+            .build(spec.vehicle, *nominal, spec.drag_model)?;
+        let reference = self.reference();
+        let mut x0 = plant.initial_state(&reference.at(0.0));
+        x0.rigid.position += nalgebra::Vector3::from(self.flight.initial_offset);
+        let settings = RunSettings {
+            duration: spec.duration,
+            step: spec.step,
+            control: ControlMode::Held,
+            period: spec.control_period,
+            // Without the log only the first and the final state are kept.
+            log_every: match log {
+                Log::Samples => ((spec.control_period / spec.step).round() as usize).max(1),
+                Log::Summary => usize::MAX,
+            },
+            divergence: 1e3,
+        };
+        fly_disturbed(
+            &plant,
+            nominal,
+            ctl.as_mut(),
+            &|t| reference.at(t),
+            &x0,
+            &settings,
+            &self.disturb,
+        )
+        .map_err(|e| CompareError::Setup(e.to_string()))
+    }
+
+    /// The table row of this cell's `flight`, flown with `log`.
+    pub fn row(&self, flight: &Flight, log: Log) -> CompareRow {
+        let s = &flight.summary;
+        let max_tilt = match log {
+            Log::Summary => s.max_tilt,
+            Log::Samples => flight
+                .samples
+                .iter()
+                .map(|smp| tilt(&smp.state.rigid.attitude))
+                .fold(0.0, f64::max),
+        };
+        let completed = flight.outcome.is_completed();
+        let finite = s.finite;
+        CompareRow {
+            flight: self.flight.name.clone(),
+            disturbance: self.disturbance.to_string(),
+            controller: self.controller.name().to_string(),
+            position_rmse: s.position_rmse,
+            position_max: s.position_max_error,
+            attitude_rmse: s.attitude_rmse,
+            attitude_max: s.attitude_max_error,
+            peak_thrust: s.peak_thrust,
+            peak_torque: s.peak_torque,
+            thrust_effort: s.thrust_effort,
+            torque_effort: s.torque_effort,
+            saturation_time: s.any_saturation_time,
+            thrust_limited_time: s.thrust_limited_time,
+            tilt_limited_time: s.tilt_limited_time,
+            max_tilt,
+            flown: s.duration,
+            completed,
+            finite,
+            ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
+            feedback: self.disturb.feedback.name().to_string(),
+            seed: self.disturb.seed,
+            estimate_rmse: s.estimate_position_rmse,
+        }
+    }
+
+    /// Flies the cell and returns its row.
+    pub fn fly_row(&self, log: Log) -> Result<CompareRow, CompareError> {
+        Ok(self.row(&self.fly(log)?, log))
+    }
+
+    /// The file stem of this cell's time series: the row's index in the
+    /// table, then flight, disturbance, controller (and feedback and seed
+    /// with the feedback axis), with characters outside `[A-Za-z0-9._+%=-]`
+    /// replaced by `_`.
+    pub fn series_name(&self, index: usize) -> String {
+        let mut name = format!(
+            "compare_{index:04}_{}_{}_{}",
+            self.flight.name,
+            self.disturbance,
+            self.controller.name()
+        );
+        if self.spec.extended() {
+            name = format!(
+                "{name}_{}_{}",
+                self.disturb.feedback.name(),
+                self.disturb.seed
+            );
+        }
+        name.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "._+%=-".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    }
+
+    /// The time series of this cell's `flight` in the schema's four-input
+    /// form (see [`crate::series::four_input_csv`]).
+    pub fn series_csv(&self, flight: &Flight) -> String {
+        let reference = self.reference();
+        crate::series::four_input_csv(
+            &flight.samples,
+            &self.spec.vehicle.vehicle(),
+            self.spec.drag_model,
+            &|t| reference.at(t),
+        )
+    }
+}
+
+/// The tilt of the body z axis from vertical \[rad\].
+fn tilt(q: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    let b3 = q.transform_vector(&nalgebra::Vector3::z());
+    b3[2].clamp(-1.0, 1.0).acos()
+}
