@@ -325,10 +325,7 @@ impl Scenario {
     /// The controller's vehicle (preset with overrides).
     pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
         let v = &self.vehicle;
-        let base = match v.preset {
-            Some(p) => Some(p.vehicle()),
-            None => None,
-        };
+        let base = v.preset.map(VehiclePreset::vehicle);
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
             o.or(b).ok_or_else(|| {
                 (
