@@ -7,7 +7,7 @@
 use divan::black_box;
 use flatloops::control::{FlatReference, FlightController};
 use flatloops::quadrotor::mixer::Airframe;
-use flatloops::trajectory::{EllipseHelix, Path, Reference};
+use flatloops::trajectory::{Path, Reference};
 use flatloops::{DragModel, Vehicle};
 use flatloops_experiments::compare::{ControllerKind, VehiclePreset};
 use flatloops_sim::plant::rigid::{rigid_state, Actuation, TruthPlant};
@@ -17,14 +17,7 @@ fn main() {
 }
 
 fn reference(t: f64) -> FlatReference {
-    let path = Path::Helix(EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [2.0, 2.0],
-        period: 20.0,
-        phase: 0.0,
-        climb_rate: 0.1,
-        start_height: 1.0,
-    });
+    let path = Path::Helix(flatloops_sim::bench::circle_helix());
     FlatReference {
         position: path.jet(t),
         yaw: [0.0; 5],

@@ -21,7 +21,7 @@ use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
 use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
 use flatloops::quadrotor::mixer::Airframe;
-use flatloops::trajectory::{EllipseHelix, Hover, Path, Signal};
+use flatloops::trajectory::{Hover, Path, Signal};
 use flatloops::{DragModel, Vehicle};
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
 use flatloops_sim::disturb::{
@@ -69,14 +69,7 @@ fn hover_ref() -> FlatTrajectory {
 
 fn circle() -> FlatTrajectory {
     FlatTrajectory {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 2.0],
-            period: 20.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }),
+        path: Path::Helix(flatloops_sim::bench::circle_helix()),
         yaw: Signal::Constant { value: 0.0 },
     }
 }

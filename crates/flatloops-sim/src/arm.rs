@@ -1,7 +1,7 @@
 //! Flights of the two-link arm under the generic successive-loops chain,
 //! flown by [`crate::simulate`].
 
-use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Stage, Stop, StopReason, Stopped};
+use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Stage, StopReason, Stopped};
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::{block_rate, vector_jet, SuccessiveLoops, Taylor};
 use nalgebra::{SVector, Vector2};
@@ -77,14 +77,13 @@ fn split(x: &SVector<f64, 4>) -> (Vector2<f64>, Vector2<f64>) {
 }
 
 impl ArmLoop<'_> {
-    fn torque(&self, t: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Stop<4>> {
+    fn torque(&self, t: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Halt> {
         let (q, qd) = split(x);
         match self.ctl.control(self.arm, &[q, qd], &(self.reference)(t)) {
             Ok(out) => Ok(out.u),
-            Err(_) => Err(Stopped {
+            Err(_) => Err(Halt {
                 t,
                 reason: StopReason::SingularInput,
-                state: *x,
             }),
         }
     }
@@ -99,7 +98,7 @@ impl ClosedLoop<4> for ArmLoop<'_> {
         Vector2::zeros()
     }
 
-    fn update(&mut self, t: f64, _dt: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Stop<4>> {
+    fn update(&mut self, t: f64, _dt: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Halt> {
         self.torque(t, x)
     }
 
@@ -110,7 +109,7 @@ impl ClosedLoop<4> for ArmLoop<'_> {
         x: &SVector<f64, 4>,
         _held: &Vector2<f64>,
         _due: bool,
-    ) -> Result<Option<ArmSample>, Stop<4>> {
+    ) -> Result<Option<ArmSample>, Halt> {
         let (q, qd) = split(x);
         let tau = self.torque(t, x)?;
         Ok(Some(ArmSample { t, q, qd, tau }))
@@ -125,7 +124,7 @@ impl ClosedLoop<4> for ArmLoop<'_> {
         _t: f64,
         x: &SVector<f64, 4>,
         tau: &Vector2<f64>,
-    ) -> Result<SVector<f64, 4>, Stop<4>> {
+    ) -> Result<SVector<f64, 4>, Halt> {
         let (q, qd) = split(x);
         let qdd = block_rate(self.arm, 1, &[q, qd], tau);
         Ok(SVector::<f64, 4>::new(qd[0], qd[1], qdd[0], qdd[1]))
@@ -136,7 +135,7 @@ impl ClosedLoop<4> for ArmLoop<'_> {
         t: f64,
         _dt: f64,
         x: &SVector<f64, 4>,
-    ) -> Result<Stage<4, Vector2<f64>, Vector2<f64>>, Stop<4>> {
+    ) -> Result<Stage<4, Vector2<f64>, Vector2<f64>>, Halt> {
         let tau = self.torque(t, x)?;
         Ok(Stage {
             derivative: self.derivative(t, x, &tau)?,

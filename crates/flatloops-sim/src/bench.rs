@@ -67,3 +67,21 @@ pub fn paper_setup() -> PaperSetup {
     let u = controller.control(&x, &sp).expect("regular state").u;
     PaperSetup { flight, x, u, sp }
 }
+
+/// The circle of the four-input tests and benchmarks: radius 2 m about the
+/// origin, 20 s per lap, climbing 0.1 m/s from 1 m.
+///
+/// ```
+/// let h = flatloops_sim::bench::circle_helix();
+/// assert_eq!((h.semi_axes, h.period), ([2.0, 2.0], 20.0));
+/// ```
+pub fn circle_helix() -> EllipseHelix {
+    EllipseHelix {
+        center: [0.0, 0.0],
+        semi_axes: [2.0, 2.0],
+        period: 20.0,
+        phase: 0.0,
+        climb_rate: 0.1,
+        start_height: 1.0,
+    }
+}

@@ -307,6 +307,12 @@ impl Runtime {
             .map(|w| wind_force(plant.vehicle(), &w.velocity(t)))
     }
 
+    /// The wind, if any.
+    #[inline]
+    pub(crate) fn wind(&self) -> Option<&Wind> {
+        self.wind.as_ref()
+    }
+
     /// After every integration step.
     #[inline]
     pub(crate) fn advance(&mut self) {

@@ -16,10 +16,7 @@
 //! ```
 
 use crate::metrics::Metrics;
-use crate::simulate::Stage;
-use crate::simulate::{
-    simulate, Clock, ClosedLoop, ControlMode, Outcome, Stop, StopReason, Stopped,
-};
+use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage, StopReason};
 use flatloops::control::paper::PaperOutput;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_v, paper_v_dot, Certificate};
@@ -159,24 +156,19 @@ impl PaperFlight {
     }
 }
 
-fn singular(t: f64, x: &State) -> Stop<12> {
-    Stopped {
+fn singular(t: f64, x: &State) -> Halt {
+    Halt {
         t,
         reason: StopReason::Singular { theta: x[4] },
-        state: *x,
     }
 }
 
-fn diverged(t: f64, reason: StopReason, x: &State) -> Stop<12> {
-    Stopped {
-        t,
-        reason,
-        state: *x,
-    }
+fn diverged(t: f64, reason: StopReason) -> Halt {
+    Halt { t, reason }
 }
 
 impl PaperLoop<'_> {
-    fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, Stop<12>> {
+    fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, Halt> {
         let f = self.flight;
         let out = f
             .controller
@@ -185,12 +177,12 @@ impl PaperLoop<'_> {
         if !out.u.iter().all(|v| v.is_finite()) {
             // Not the Euler-angle singularity (that is caught above and in
             // `derivative`): the law overflowed.
-            return Err(diverged(t, StopReason::NonFiniteCommand, x));
+            return Err(diverged(t, StopReason::NonFiniteCommand));
         }
         Ok(out)
     }
 
-    fn plant_derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Stop<12>> {
+    fn plant_derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Halt> {
         if is_singular(x[4].cos()) {
             return Err(singular(t, x));
         }
@@ -200,7 +192,7 @@ impl PaperLoop<'_> {
             .map_err(|_| singular(t, x))
     }
 
-    fn sample(&self, t: f64, x: &State, out: &PaperOutput, u: &Input) -> Result<Sample, Stop<12>> {
+    fn sample(&self, t: f64, x: &State, out: &PaperOutput, u: &Input) -> Result<Sample, Halt> {
         let f = self.flight;
         let cert = &self.cert;
         let sp = f.reference.setpoint(t);
@@ -230,7 +222,7 @@ impl PaperLoop<'_> {
             .chain([s.v_paper, s.v_paper_dot, s.v_cert, s.v_cert_dot].iter())
             .all(|v| v.is_finite());
         if !finite {
-            return Err(diverged(t, StopReason::NonFiniteLog, x));
+            return Err(diverged(t, StopReason::NonFiniteLog));
         }
         Ok(s)
     }
@@ -245,7 +237,7 @@ impl ClosedLoop<12> for PaperLoop<'_> {
         Input::zeros()
     }
 
-    fn update(&mut self, t: f64, _dt: f64, x: &State) -> Result<Input, Stop<12>> {
+    fn update(&mut self, t: f64, _dt: f64, x: &State) -> Result<Input, Halt> {
         let out = self.control_at(t, x)?;
         self.updated = Some(out);
         Ok(out.u)
@@ -258,7 +250,7 @@ impl ClosedLoop<12> for PaperLoop<'_> {
         x: &State,
         held: &Input,
         due: bool,
-    ) -> Result<Option<Sample>, Stop<12>> {
+    ) -> Result<Option<Sample>, Halt> {
         let timing = &self.flight.timing;
         let last = k == timing.steps;
         if !(k % timing.steps_per_sample == 0 || last) {
@@ -284,11 +276,11 @@ impl ClosedLoop<12> for PaperLoop<'_> {
         *u
     }
 
-    fn derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Stop<12>> {
+    fn derivative(&self, t: f64, x: &State, u: &Input) -> Result<State, Halt> {
         self.plant_derivative(t, x, u)
     }
 
-    fn stage(&mut self, t: f64, _dt: f64, x: &State) -> Result<Stage<12, Input, Input>, Stop<12>> {
+    fn stage(&mut self, t: f64, _dt: f64, x: &State) -> Result<Stage<12, Input, Input>, Halt> {
         let u = self.control_at(t, x)?.u;
         Ok(Stage {
             derivative: self.plant_derivative(t, x, &u)?,
@@ -297,24 +289,19 @@ impl ClosedLoop<12> for PaperLoop<'_> {
         })
     }
 
-    fn check(&self, t: f64, before: &State, next: &State) -> Result<(), Stop<12>> {
+    fn check(&self, t: f64, before: &State, next: &State) -> Result<(), Halt> {
         // θ crossing ±π/2 within the step is the singularity even when no
         // stage landed within |cos θ| < SINGULAR_COS of it.
         if next[4].cos().is_sign_negative() != before[4].cos().is_sign_negative() {
-            return Err(Stopped {
+            return Err(Halt {
                 t,
                 reason: StopReason::Singular { theta: next[4] },
-                state: *before,
             });
         }
         if !next.iter().all(|v| v.is_finite()) {
-            Err(diverged(t, StopReason::NonFiniteState, before))
+            Err(diverged(t, StopReason::NonFiniteState))
         } else if next.iter().any(|v| v.abs() > DIVERGED) {
-            Err(diverged(
-                t,
-                StopReason::StateBeyond { bound: DIVERGED },
-                before,
-            ))
+            Err(diverged(t, StopReason::StateBeyond { bound: DIVERGED }))
         } else {
             Ok(())
         }

@@ -13,20 +13,21 @@
 //!    [`ClosedLoop::update`] computes the command held over the period;
 //! 3. [`ClosedLoop::before_step`] may log a sample of the state at t;
 //! 4. unless k = N, one RK4 step: held, the actuators respond once
-//!    ([`ClosedLoop::actuate`]) and [`ClosedLoop::derivative`] is evaluated at
-//!    the four stages; continuous, [`ClosedLoop::stage`] runs the controller
+//!    ([`ClosedLoop::actuate`]) and [`ClosedLoop::held_step`] integrates
+//!    [`ClosedLoop::derivative`] over the four stages; continuous, [`ClosedLoop::stage`] runs the controller
 //!    at every stage, the first with `dt = h`, the other three with `dt = 0`;
 //!    then [`ClosedLoop::finish_step`];
 //! 5. [`ClosedLoop::after_step`] may log a sample of the state at t with the
 //!    command and the actuators' response over the step;
 //! 6. [`ClosedLoop::check`] judges the new state.
 //!
-//! Any hook may stop the flight with a [`Stopped`]: its time, reason and the
-//! last finite state. The loop allocates nothing; a sink that keeps no
+//! Any hook may stop the flight with a [`Halt`] (time and reason); the
+//! outcome is then [`Outcome::Stopped`] with the state at the start of that
+//! step, the last finite state of the trajectory. The loop allocates nothing; a sink that keeps no
 //! sample makes a summary-only flight.
 //!
 //! ```
-//! use flatloops_sim::simulate::{simulate, Clock, ClosedLoop, ControlMode, Outcome, Stage, Stopped};
+//! use flatloops_sim::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage};
 //! use nalgebra::SVector;
 //!
 //! /// ẋ = u with the proportional law u = −2x: x(t) = x₀ e^{−2t}.
@@ -36,14 +37,14 @@
 //!     type Applied = f64;
 //!     type Sample = (f64, f64);
 //!     fn initial_command(&self) -> f64 { 0.0 }
-//!     fn update(&mut self, _t: f64, _dt: f64, x: &SVector<f64, 1>) -> Result<f64, Stopped<SVector<f64, 1>>> {
+//!     fn update(&mut self, _t: f64, _dt: f64, x: &SVector<f64, 1>) -> Result<f64, Halt> {
 //!         Ok(-2.0 * x[0])
 //!     }
 //!     fn actuate(&self, _t: f64, _x: &SVector<f64, 1>, u: &f64) -> f64 { *u }
-//!     fn derivative(&self, _t: f64, _x: &SVector<f64, 1>, u: &f64) -> Result<SVector<f64, 1>, Stopped<SVector<f64, 1>>> {
+//!     fn derivative(&self, _t: f64, _x: &SVector<f64, 1>, u: &f64) -> Result<SVector<f64, 1>, Halt> {
 //!         Ok(SVector::from([*u]))
 //!     }
-//!     fn stage(&mut self, t: f64, dt: f64, x: &SVector<f64, 1>) -> Result<Stage<1, f64, f64>, Stopped<SVector<f64, 1>>> {
+//!     fn stage(&mut self, t: f64, dt: f64, x: &SVector<f64, 1>) -> Result<Stage<1, f64, f64>, Halt> {
 //!         let u = self.update(t, dt, x)?;
 //!         Ok(Stage { derivative: SVector::from([u]), command: u, applied: u })
 //!     }
@@ -225,8 +226,16 @@ impl<S: core::fmt::Debug> Outcome<S> {
     }
 }
 
-/// A stop of a `D`-state loop.
-pub type Stop<const D: usize> = Stopped<SVector<f64, D>>;
+/// Why and when a hook stops the flight; the loop adds the state at the
+/// start of the current step (the last finite state of the trajectory).
+/// Small, so that the hooks' results stay cheap to pass around.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Halt {
+    /// Time \[s\].
+    pub t: f64,
+    /// Why.
+    pub reason: StopReason,
+}
 
 /// One RK4 stage of continuous control: `ẋ`, and the command and the
 /// actuators' response it came from.
@@ -256,13 +265,13 @@ pub trait ClosedLoop<const D: usize> {
 
     /// At the start of step `k` (t = k·h) and at the final instant (k = N),
     /// before any control update.
-    fn begin(&mut self, k: usize, t: f64, x: &SVector<f64, D>) -> Result<(), Stop<D>> {
+    fn begin(&mut self, k: usize, t: f64, x: &SVector<f64, D>) -> Result<(), Halt> {
         let _ = (k, t, x);
         Ok(())
     }
 
     /// A held control update at `t`, for a period of `dt`.
-    fn update(&mut self, t: f64, dt: f64, x: &SVector<f64, D>) -> Result<Self::Command, Stop<D>>;
+    fn update(&mut self, t: f64, dt: f64, x: &SVector<f64, D>) -> Result<Self::Command, Halt>;
 
     /// After the update (if any), before the step; may log a sample. `due`
     /// says a held update fell on this step (also at the final instant,
@@ -274,7 +283,7 @@ pub trait ClosedLoop<const D: usize> {
         x: &SVector<f64, D>,
         command: &Self::Command,
         due: bool,
-    ) -> Result<Option<Self::Sample>, Stop<D>> {
+    ) -> Result<Option<Self::Sample>, Halt> {
         let _ = (k, t, x, command, due);
         Ok(None)
     }
@@ -288,7 +297,22 @@ pub trait ClosedLoop<const D: usize> {
         t: f64,
         x: &SVector<f64, D>,
         applied: &Self::Applied,
-    ) -> Result<SVector<f64, D>, Stop<D>>;
+    ) -> Result<SVector<f64, D>, Halt>;
+
+    /// One RK4 step of size `h` from `x` at `t` under the held response
+    /// `applied` (before [`ClosedLoop::finish_step`]). The default integrates
+    /// [`ClosedLoop::derivative`]; a loop whose plant cannot fail may
+    /// override it to integrate without the error path.
+    #[inline]
+    fn held_step(
+        &self,
+        t: f64,
+        x: &SVector<f64, D>,
+        applied: &Self::Applied,
+        h: f64,
+    ) -> Result<SVector<f64, D>, Halt> {
+        rk4_step(&mut |ts, s| self.derivative(ts, s, applied), t, x, h)
+    }
 
     /// `ẋ` at an RK4 stage of continuous control: the controller runs at
     /// `(t, x)` (`dt` = h at the first stage, 0 at the others).
@@ -297,7 +321,7 @@ pub trait ClosedLoop<const D: usize> {
         t: f64,
         dt: f64,
         x: &SVector<f64, D>,
-    ) -> Result<Stage<D, Self::Command, Self::Applied>, Stop<D>>;
+    ) -> Result<Stage<D, Self::Command, Self::Applied>, Halt>;
 
     /// Bookkeeping on the state after a step (e.g. renormalising a quaternion).
     fn finish_step(&self, x: &mut SVector<f64, D>, applied: &Self::Applied) {
@@ -320,19 +344,14 @@ pub trait ClosedLoop<const D: usize> {
     }
 
     /// Judges the state `next` reached at `t` from `before`.
-    fn check(
-        &self,
-        t: f64,
-        before: &SVector<f64, D>,
-        next: &SVector<f64, D>,
-    ) -> Result<(), Stop<D>> {
+    fn check(&self, t: f64, before: &SVector<f64, D>, next: &SVector<f64, D>) -> Result<(), Halt> {
         if next.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err(Stopped {
+            let _ = before;
+            Err(Halt {
                 t,
                 reason: StopReason::NonFiniteState,
-                state: *before,
             })
         }
     }
@@ -350,7 +369,14 @@ pub fn simulate<const D: usize, L: ClosedLoop<D>>(
     let mut x = x0;
     match fly(system, clock, &mut x, &mut sink) {
         Ok(()) => (x, Outcome::Completed),
-        Err(stop) => (x, Outcome::Stopped(stop)),
+        Err(halt) => (
+            x,
+            Outcome::Stopped(Stopped {
+                t: halt.t,
+                reason: halt.reason,
+                state: x,
+            }),
+        ),
     }
 }
 
@@ -359,7 +385,7 @@ fn fly<const D: usize, L: ClosedLoop<D>>(
     clock: &Clock,
     x: &mut SVector<f64, D>,
     sink: &mut impl FnMut(&L::Sample),
-) -> Result<(), Stop<D>> {
+) -> Result<(), Halt> {
     let h = clock.step;
     let n = clock.steps_per_update.max(1);
     let held = clock.control == ControlMode::Held;
@@ -384,7 +410,7 @@ fn fly<const D: usize, L: ClosedLoop<D>>(
         }
         let (mut next, applied) = if held {
             let applied = system.actuate(t, x, &command);
-            let next = rk4_step(&mut |ts, s| system.derivative(ts, s, &applied), t, x, h)?;
+            let next = system.held_step(t, x, &applied, h)?;
             (next, applied)
         } else {
             let mut first = None;

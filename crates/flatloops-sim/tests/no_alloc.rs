@@ -65,20 +65,13 @@ fn realizable_step_with_mixer_allocates_nothing() {
     use flatloops::control::se3::{Se3Controller, Se3Settings};
     use flatloops::control::{FlatReference, FlightController};
     use flatloops::quadrotor::mixer::Airframe;
-    use flatloops::trajectory::{EllipseHelix, Reference};
+    use flatloops::trajectory::Reference;
     use flatloops::{DragModel, Vehicle};
     use flatloops_sim::plant::rigid::{rigid_state, Actuation, TruthPlant};
 
     let v = Vehicle::paper();
     let drag = DragModel::Velocity;
-    let helix = EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [2.0, 2.0],
-        period: 20.0,
-        phase: 0.0,
-        climb_rate: 0.1,
-        start_height: 1.0,
-    };
+    let helix = flatloops_sim::bench::circle_helix();
     let reference = |t: f64| FlatReference {
         position: helix.jet(t),
         yaw: [0.0; 5],

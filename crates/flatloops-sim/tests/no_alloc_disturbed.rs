@@ -34,7 +34,7 @@ static GLOBAL: Counting = Counting;
 fn disturbed_flight_allocates_only_at_setup() {
     use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
     use flatloops::quadrotor::mixer::Airframe;
-    use flatloops::trajectory::{EllipseHelix, Path, Signal};
+    use flatloops::trajectory::{Path, Signal};
     use flatloops::{DragModel, Vehicle};
     use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
     use flatloops_sim::plant::{Actuation, FlatTrajectory, RunSettings, TruthPlant};
@@ -48,14 +48,7 @@ fn disturbed_flight_allocates_only_at_setup() {
     };
     let plant = TruthPlant::new(v, DragModel::Velocity, actuation).unwrap();
     let r = FlatTrajectory {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 2.0],
-            period: 20.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }),
+        path: Path::Helix(flatloops_sim::bench::circle_helix()),
         yaw: Signal::Constant { value: 0.0 },
     };
     let d = DisturbSettings {

@@ -36,14 +36,7 @@ use flatloops_sim::simulate::ControlMode;
 use nalgebra::{UnitQuaternion, Vector3};
 
 fn helix() -> EllipseHelix {
-    EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [2.0, 2.0],
-        period: 20.0,
-        phase: 0.0,
-        climb_rate: 0.1,
-        start_height: 1.0,
-    }
+    flatloops_sim::bench::circle_helix()
 }
 
 fn paper_helix() -> FlatTrajectory {

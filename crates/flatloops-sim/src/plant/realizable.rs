@@ -27,10 +27,10 @@
 
 use super::rigid::{rigid_state, Actuated, PlantState, PlantVector, TruthPlant};
 use crate::disturb::Runtime;
-use crate::simulate::Stage;
 use crate::simulate::{
-    simulate, Clock, ClosedLoop, ControlMode, Outcome, Stop, StopReason, Stopped,
+    simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage, StopReason, Stopped,
 };
+use crate::wind::wind_force;
 use flatloops::control::flatness::{euler_zyx, flat_attitude};
 use flatloops::control::{Command, FlatReference, FlightController, Limited, RigidState, Wrench};
 use flatloops::trajectory::{Path, Reference, Signal};
@@ -301,7 +301,6 @@ pub(crate) fn fly_inner(
         acc: Accumulator::default(),
         flown: 0.0,
         start: Step {
-            x: x0,
             rigid: initial.rigid,
             reference: reference(0.0),
             error: Vector3::zeros(),
@@ -363,9 +362,7 @@ impl RunSettings {
 /// What the flight measured at the start of the current step.
 #[derive(Debug, Clone, Copy)]
 struct Step {
-    /// The state vector.
-    x: PlantVector,
-    /// Its rigid-body part.
+    /// The rigid-body part of the state.
     rigid: RigidState,
     /// The reference at the step's time.
     reference: FlatReference,
@@ -409,12 +406,8 @@ impl TruthLoop<'_> {
         }
     }
 
-    fn stop(&self, t: f64, reason: StopReason) -> Stop<17> {
-        Stopped {
-            t,
-            reason,
-            state: self.start.x,
-        }
+    fn stop(&self, t: f64, reason: StopReason) -> Halt {
+        Halt { t, reason }
     }
 }
 
@@ -423,26 +416,24 @@ impl ClosedLoop<17> for TruthLoop<'_> {
     type Applied = Actuated;
     type Sample = Sample;
 
+    #[inline]
     fn initial_command(&self) -> Command {
         Command::default()
     }
 
-    fn begin(&mut self, _k: usize, t: f64, x: &PlantVector) -> Result<(), Stop<17>> {
-        let rigid = rigid_state(x);
-        let r = (self.reference)(t);
-        let error = rigid.position - r.position.d[0];
-        let e = error.norm();
+    #[inline]
+    fn begin(&mut self, _k: usize, t: f64, x: &PlantVector) -> Result<(), Halt> {
+        // Written field by field, in place: the step's record is large.
+        let st = &mut self.start;
+        st.rigid = rigid_state(x);
+        st.reference = (self.reference)(t);
+        st.error = st.rigid.position - st.reference.position.d[0];
         // The reference is evaluated once per step and shared with the
         // controller; only the flat-output attitude is needed here.
-        let att = flat_attitude(&self.vehicle, self.drag, &r).angle_to(&rigid.attitude);
-        self.start = Step {
-            x: *x,
-            rigid,
-            reference: r,
-            error,
-            attitude_error: att,
-        };
-        self.acc.record(e, att);
+        st.attitude_error =
+            flat_attitude(&self.vehicle, self.drag, &st.reference).angle_to(&st.rigid.attitude);
+        let e = st.error.norm();
+        self.acc.record(e, st.attitude_error);
         if e > self.divergence {
             return Err(self.stop(t, StopReason::PositionError { error: e }));
         }
@@ -450,26 +441,29 @@ impl ClosedLoop<17> for TruthLoop<'_> {
         Ok(())
     }
 
-    fn update(&mut self, t: f64, dt: f64, _x: &PlantVector) -> Result<Command, Stop<17>> {
-        let (rigid, r) = (self.start.rigid, self.start.reference);
+    #[inline]
+    fn update(&mut self, t: f64, dt: f64, _x: &PlantVector) -> Result<Command, Halt> {
+        // Disjoint borrows: the step's record is read in place, not copied.
+        let (st, ctl) = (&self.start, &mut *self.ctl);
+        let halt = |reason| Halt { t, reason };
         let cmd = match self.dist.as_deref_mut() {
-            None => self.ctl.control(t, dt, &rigid, &r),
+            None => ctl.control(t, dt, &st.rigid, &st.reference),
             Some(d) => {
-                let Ok(seen) = d.observe(&rigid) else {
-                    return Err(self.stop(t, StopReason::Estimator));
+                let Ok(seen) = d.observe(&st.rigid) else {
+                    return Err(halt(StopReason::Estimator));
                 };
-                let c = self.ctl.control(t, dt, &seen, &r);
+                let c = ctl.control(t, dt, &seen, &st.reference);
                 if !command_finite(&c) {
-                    return Err(self.stop(t, StopReason::NonFiniteCommand));
+                    return Err(halt(StopReason::NonFiniteCommand));
                 }
                 match d.apply(c) {
                     Ok(a) => a,
-                    Err(_) => return Err(self.stop(t, StopReason::Estimator)),
+                    Err(_) => return Err(halt(StopReason::Estimator)),
                 }
             }
         };
         if !command_finite(&cmd) {
-            return Err(self.stop(t, StopReason::NonFiniteCommand));
+            return Err(halt(StopReason::NonFiniteCommand));
         }
         Ok(cmd)
     }
@@ -480,7 +474,7 @@ impl ClosedLoop<17> for TruthLoop<'_> {
     }
 
     #[inline]
-    fn derivative(&self, t: f64, x: &PlantVector, act: &Actuated) -> Result<PlantVector, Stop<17>> {
+    fn derivative(&self, t: f64, x: &PlantVector, act: &Actuated) -> Result<PlantVector, Halt> {
         let active = self.active();
         Ok(
             match self.dist.as_deref().and_then(|d| d.force(t, active)) {
@@ -490,12 +484,30 @@ impl ClosedLoop<17> for TruthLoop<'_> {
         )
     }
 
+    #[inline]
+    fn held_step(
+        &self,
+        t: f64,
+        x: &PlantVector,
+        act: &Actuated,
+        h: f64,
+    ) -> Result<PlantVector, Halt> {
+        let active = self.active();
+        Ok(match self.dist.as_deref().and_then(|d| d.wind()) {
+            None => active.rk4_held(x, act, t, h),
+            Some(w) => active.rk4_held_forced(x, act, t, h, |ts| {
+                wind_force(active.vehicle(), &w.velocity(ts))
+            }),
+        })
+    }
+
+    #[inline]
     fn stage(
         &mut self,
         t: f64,
         dt: f64,
         x: &PlantVector,
-    ) -> Result<Stage<17, Command, Actuated>, Stop<17>> {
+    ) -> Result<Stage<17, Command, Actuated>, Halt> {
         let rs = rigid_state(x);
         let c = self.ctl.control(t, dt, &rs, &(self.reference)(t));
         if !command_finite(&c) {
@@ -521,11 +533,12 @@ impl ClosedLoop<17> for TruthLoop<'_> {
         self.active().finish_step(x, act);
     }
 
+    #[inline]
     fn after_step(
         &mut self,
         k: usize,
         t: f64,
-        _x: &PlantVector,
+        x: &PlantVector,
         cmd: &Command,
         act: &Actuated,
         last: bool,
@@ -534,7 +547,7 @@ impl ClosedLoop<17> for TruthLoop<'_> {
         self.acc.record_tilt(&st.rigid.attitude);
         let sample = (k % self.log_every == 0 || last).then(|| Sample {
             t,
-            state: PlantState::from_vector(&st.x),
+            state: PlantState::from_vector(x),
             euler: euler_zyx(&st.rigid.attitude),
             reference: st.reference.position.d[0],
             position_error: st.error,

@@ -436,18 +436,7 @@ impl TruthPlant {
     #[inline]
     pub fn step(&self, x: &mut PlantVector, cmd: &Wrench, t: f64, h: f64) -> Actuated {
         let act = self.actuate(x, cmd);
-        let next = crate::integrate::rk4_step(
-            &mut |_t, s: &PlantVector| {
-                Ok::<_, core::convert::Infallible>(self.derivative_actuated(s, &act))
-            },
-            t,
-            x,
-            h,
-        );
-        *x = match next {
-            Ok(n) => n,
-            Err(never) => match never {},
-        };
+        *x = self.rk4_held(x, &act, t, h);
         self.finish_step(x, &act);
         act
     }
@@ -481,20 +470,52 @@ impl TruthPlant {
         force: impl Fn(f64) -> Vector3<f64>,
     ) -> Actuated {
         let act = self.actuate(x, cmd);
+        *x = self.rk4_held_forced(x, &act, t, h, force);
+        self.finish_step(x, &act);
+        act
+    }
+
+    /// The RK4 step of size `h` from `x` with the actuators' response `act`
+    /// held, without the bookkeeping of [`finish_step`](Self::finish_step).
+    #[inline]
+    pub fn rk4_held(&self, x: &PlantVector, act: &Actuated, t: f64, h: f64) -> PlantVector {
         let next = crate::integrate::rk4_step(
-            &mut |ts, s: &PlantVector| {
-                Ok::<_, core::convert::Infallible>(self.derivative_forced(s, &act, &force(ts)))
+            &mut |_t, s: &PlantVector| {
+                Ok::<_, core::convert::Infallible>(self.derivative_actuated(s, act))
             },
             t,
             x,
             h,
         );
-        *x = match next {
+        match next {
             Ok(n) => n,
             Err(never) => match never {},
-        };
-        self.finish_step(x, &act);
-        act
+        }
+    }
+
+    /// [`rk4_held`](Self::rk4_held) with the external force `force(t)` \[N\]
+    /// evaluated at every stage.
+    #[inline]
+    pub fn rk4_held_forced(
+        &self,
+        x: &PlantVector,
+        act: &Actuated,
+        t: f64,
+        h: f64,
+        force: impl Fn(f64) -> Vector3<f64>,
+    ) -> PlantVector {
+        let next = crate::integrate::rk4_step(
+            &mut |ts, s: &PlantVector| {
+                Ok::<_, core::convert::Infallible>(self.derivative_forced(s, act, &force(ts)))
+            },
+            t,
+            x,
+            h,
+        );
+        match next {
+            Ok(n) => n,
+            Err(never) => match never {},
+        }
     }
 
     /// Angular momentum in the inertial frame, `R J ω` \[kg·m²/s\].
