@@ -86,7 +86,7 @@
 //! let x = flat_state(&vehicle, DragModel::Position, &r); // on the reference
 //! let cmd = ctl.control(0.0, 1e-3, &x, &r);
 //! assert!(ctl.last().e_position.norm() < 1e-12);
-//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited.tilt);
+//! assert!(cmd.wrench.thrust > 0.0 && !cmd.limited().tilt);
 //! ```
 
 mod chains;
@@ -106,8 +106,10 @@ pub use crate::quadrotor::attitude::{euler_zyx, euler_zyx_trig, quaternion_zyx, 
 
 use crate::chain::{derivatives, vector_jet, Scalar, Stage, SuccessiveLoops, Taylor};
 use crate::control::flight::{
-    Command, FlatReference, FlightController, Limited, RigidState, Wrench,
+    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
+use crate::control::registry::Controller;
+use crate::control::settings::vehicle_ok;
 use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::w_inv_trig;
 use nalgebra::Vector3;
@@ -166,9 +168,7 @@ impl FlatnessController {
         drag: DragModel,
         settings: FlatnessSettings,
     ) -> Result<Self, SettingsError> {
-        vehicle.check().map_err(|(field, value)| {
-            SettingsError::new(field, value, "vehicle: finite, > 0 (drag >= 0)")
-        })?;
+        vehicle_ok(&vehicle)?;
         settings.validate()?;
         let v3 = Vector3::from;
         // Gains were validated above, so the chains cannot refuse them.
@@ -178,6 +178,8 @@ impl FlatnessController {
         let attitude_loops =
             SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
                 .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
+        let weight = vehicle.mass * vehicle.gravity;
+        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(weight);
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -186,10 +188,10 @@ impl FlatnessController {
             attitude_loops,
             settings,
             limits: InversionLimits {
-                tilt_max: settings.tilt_max,
-                thrust_min: settings.thrust_min,
-                thrust_max: settings.thrust_max,
-                floor: 1e-9 * vehicle.mass * vehicle.gravity,
+                tilt_max: settings.limits.tilt_max,
+                thrust_min,
+                thrust_max,
+                floor: 1e-9 * weight,
             },
             last: FlatnessOutput::default(),
         })
@@ -221,12 +223,7 @@ impl FlatnessController {
         let (eta, trig) = euler_zyx_trig(rot.matrix());
         let w_inv = w_inv_trig(&trig);
         let eta_dot = w_inv.map_or(Vector3::zeros(), |w| w * x.omega);
-        let stage = ThrustInversion {
-            mass: self.vehicle.mass,
-            gravity: self.vehicle.gravity,
-            limits: self.limits,
-            at: Some((eta, trig)),
-        };
+        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, Some((eta, trig)));
 
         // Stage 1: the translational chain through the thrust stage, with
         // the attitude moving as η̇ = W⁻¹ω.
@@ -319,12 +316,7 @@ impl FlatnessController {
     /// The singular/non-finite rule: thrust kept (clamped; `thrust_min` if not
     /// finite), torque a pure rate damper `−J·K_rate·ω` (zero if ω is not finite).
     fn fallback(&self, x: &RigidState, thrust: f64) -> FlatnessOutput {
-        let stage = ThrustInversion {
-            mass: self.vehicle.mass,
-            gravity: self.vehicle.gravity,
-            limits: self.limits,
-            at: None,
-        };
+        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, None);
         let (u1, clamped) = stage.clamp(thrust);
         let j = Vector3::new(self.vehicle.ixx, self.vehicle.iyy, self.vehicle.izz);
         let damp = -j.component_mul(&Vector3::from(self.settings.k_rate).component_mul(&x.omega));
@@ -347,7 +339,7 @@ impl FlatnessController {
 
 impl FlightController for FlatnessController {
     fn name(&self) -> &'static str {
-        "flatness"
+        <Self as Controller>::NAME
     }
 
     fn reset(&mut self) {
@@ -356,9 +348,26 @@ impl FlightController for FlatnessController {
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.last = self.evaluate(x, r);
+        let limited = self.last.limited;
+        // A non-finite position, velocity or reference position surfaces as
+        // a degenerate, thrust-limited thrust vector: only then are the
+        // inputs checked.
+        let status = if self.last.singular {
+            Status::Fallback {
+                reason: Fallback::at(x),
+                limited,
+            }
+        } else if limited.thrust && !(x.is_finite() && r.is_finite()) {
+            Status::Fallback {
+                reason: Fallback::NonFinite,
+                limited,
+            }
+        } else {
+            Status::from_limits(limited)
+        };
         Command {
             wrench: self.last.wrench,
-            limited: self.last.limited,
+            status,
         }
     }
 }
