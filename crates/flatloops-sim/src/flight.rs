@@ -17,6 +17,7 @@
 
 use crate::metrics::Metrics;
 use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage, StopReason};
+use core::f64::consts::{FRAC_PI_2, PI};
 use flatloops::control::paper::PaperOutput;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::lyapunov::{paper_v, paper_v_dot, Certificate};
@@ -108,8 +109,11 @@ struct PaperLoop<'a> {
     flight: &'a PaperFlight,
     cert: Certificate<6>,
     metrics: Metrics,
-    /// The controller's output at the last held update.
+    /// The controller's output at this step's held update, kept only when
+    /// the step is logged (the output is large; most steps are not).
     updated: Option<PaperOutput>,
+    /// The current step is logged.
+    sampled: bool,
 }
 
 impl PaperFlight {
@@ -145,6 +149,7 @@ impl PaperFlight {
             cert: self.certificate(),
             metrics: Metrics::new(),
             updated: None,
+            sampled: false,
         };
         let x0 = self.reference.state(0.0) + self.initial_error;
         let (final_state, outcome) = simulate(&mut system, &self.timing.clock(), x0, sink);
@@ -237,10 +242,19 @@ impl ClosedLoop<12> for PaperLoop<'_> {
         Input::zeros()
     }
 
+    fn begin(&mut self, k: usize, _t: f64, _x: &State) -> Result<(), Halt> {
+        let timing = &self.flight.timing;
+        self.sampled = k % timing.steps_per_sample == 0 || k == timing.steps;
+        Ok(())
+    }
+
     fn update(&mut self, t: f64, _dt: f64, x: &State) -> Result<Input, Halt> {
         let out = self.control_at(t, x)?;
-        self.updated = Some(out);
-        Ok(out.u)
+        let u = out.u;
+        if self.sampled {
+            self.updated = Some(out);
+        }
+        Ok(u)
     }
 
     fn before_step(
@@ -253,10 +267,10 @@ impl ClosedLoop<12> for PaperLoop<'_> {
     ) -> Result<Option<Sample>, Halt> {
         let timing = &self.flight.timing;
         let last = k == timing.steps;
-        if !(k % timing.steps_per_sample == 0 || last) {
+        if !self.sampled {
             return Ok(None);
         }
-        let out = match (due && !last, self.updated) {
+        let out = match (due && !last, self.updated.take()) {
             (true, Some(out)) => out,
             _ => self.control_at(t, x)?,
         };
@@ -290,9 +304,11 @@ impl ClosedLoop<12> for PaperLoop<'_> {
     }
 
     fn check(&self, t: f64, before: &State, next: &State) -> Result<(), Halt> {
-        // θ crossing ±π/2 within the step is the singularity even when no
-        // stage landed within |cos θ| < SINGULAR_COS of it.
-        if next[4].cos().is_sign_negative() != before[4].cos().is_sign_negative() {
+        // θ crossing ±π/2 (mod π) within the step is the singularity even
+        // when no stage landed within |cos θ| < SINGULAR_COS of it. The
+        // half-turn index of θ − π/2 changes exactly there (no cosine needed).
+        let half_turn = |theta: f64| ((theta - FRAC_PI_2) / PI).floor();
+        if half_turn(next[4]) != half_turn(before[4]) {
             return Err(Halt {
                 t,
                 reason: StopReason::Singular { theta: next[4] },
