@@ -119,11 +119,7 @@ impl Vehicle {
         p: &Vector3<f64>,
         v: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let k = Vector3::from(self.drag()) / self.mass;
-        match model {
-            DragModel::Position => -k.component_mul(p),
-            DragModel::Velocity => -k.component_mul(v),
-        }
+        crate::quadrotor::drag_acceleration(self, model, p, v)
     }
 
     /// The principal inertias as `[Ixx, Iyy, Izz]`.
@@ -208,5 +204,24 @@ impl Preset {
         } else {
             Self::Paper
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_their_vehicles_and_the_nearest_by_mass() {
+        for p in Preset::ALL {
+            assert_eq!(Preset::nearest(&p.vehicle()), p, "{}", p.name());
+        }
+        let with_mass = |mass| Vehicle {
+            mass,
+            ..Vehicle::paper()
+        };
+        assert_eq!(Preset::nearest(&with_mass(0.5)), Preset::Crazyflie);
+        assert_eq!(Preset::nearest(&with_mass(2.0)), Preset::Paper);
+        assert_eq!(Preset::nearest(&with_mass(f64::NAN)), Preset::Paper);
     }
 }

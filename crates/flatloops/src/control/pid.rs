@@ -57,7 +57,7 @@
 //! and clears the memory so that one bad sample does not poison the
 //! integrators.
 
-use super::baseline::{attitude_from_thrust, command, finite_request};
+use super::baseline::{attitude_from_thrust, command, finite_request, ThrustLimiter};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
@@ -125,39 +125,36 @@ impl PidSettings {
     }
 
     const PAPER: Self = Self {
-            pos_p: [1.5; 3],
-            vel_p: [3.0, 3.0, 4.0],
-            vel_i: [1.0, 1.0, 2.0],
-            vel_d: [0.2, 0.2, 0.0],
-            vel_i_max: 2.0,
-            vel_max_xy: 12.0,
-            vel_max_z: 3.0,
-            att_p: [8.0, 8.0, 4.0],
-            rate_max: [3.84, 3.84, 3.49],
-            rate_p: [30.0, 30.0, 15.0],
-            rate_i: [5.0, 5.0, 3.0],
-            rate_d: [0.3, 0.3, 0.0],
-            rate_i_max: 5.0,
-            d_cutoff_hz: 30.0,
-            limits: FlightLimits::DEFAULT,
+        pos_p: [1.5; 3],
+        vel_p: [3.0, 3.0, 4.0],
+        vel_i: [1.0, 1.0, 2.0],
+        vel_d: [0.2, 0.2, 0.0],
+        vel_i_max: 2.0,
+        vel_max_xy: 12.0,
+        vel_max_z: 3.0,
+        att_p: [8.0, 8.0, 4.0],
+        rate_max: [3.84, 3.84, 3.49],
+        rate_p: [30.0, 30.0, 15.0],
+        rate_i: [5.0, 5.0, 3.0],
+        rate_d: [0.3, 0.3, 0.0],
+        rate_i_max: 5.0,
+        d_cutoff_hz: 30.0,
+        limits: FlightLimits::DEFAULT,
     };
 
     const CRAZYFLIE: Self = Self {
-            pos_p: [2.0; 3],
-            vel_p: [4.0, 4.0, 5.0],
-            vel_i: [2.0, 2.0, 3.0],
-            vel_d: [0.2, 0.2, 0.0],
-            vel_i_max: 2.0,
-            vel_max_xy: 12.0,
-            vel_max_z: 3.0,
-            att_p: [10.0, 10.0, 5.0],
-            rate_max: [10.47, 10.47, 5.24],
-            rate_p: [50.0, 50.0, 25.0],
-            rate_i: [10.0, 10.0, 5.0],
-            rate_d: [0.5, 0.5, 0.0],
-            rate_i_max: 20.0,
-            d_cutoff_hz: 50.0,
-            limits: FlightLimits::DEFAULT,
+        pos_p: [2.0; 3],
+        vel_p: [4.0, 4.0, 5.0],
+        vel_i: [2.0, 2.0, 3.0],
+        att_p: [10.0, 10.0, 5.0],
+        rate_max: [10.47, 10.47, 5.24],
+        rate_p: [50.0, 50.0, 25.0],
+        rate_i: [10.0, 10.0, 5.0],
+        rate_d: [0.5, 0.5, 0.0],
+        rate_i_max: 20.0,
+        d_cutoff_hz: 50.0,
+        // The same speed limits, velocity D gain and bound, and limits.
+        ..Self::PAPER
     };
 
     /// Checks every gain and bound (ranges on the fields) and the limits.
@@ -196,8 +193,12 @@ struct PidMemory {
 pub struct PidController {
     vehicle: Vehicle,
     s: PidSettings,
+    limiter: ThrustLimiter,
     j: Matrix3<f64>,
     mem: PidMemory,
+    /// `(dt, α(dt))` of the derivative filters for the last period: a
+    /// digital controller's period does not change, and `exp` is dear.
+    alpha: (f64, f64),
 }
 
 impl PidController {
@@ -208,8 +209,10 @@ impl PidController {
         Ok(Self {
             vehicle,
             s: settings,
+            limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
             mem: PidMemory::default(),
+            alpha: (f64::NAN, 0.0),
         })
     }
 
@@ -266,7 +269,11 @@ impl FlightController for PidController {
         // keeps the previous sample.
         let advance = dt > 0.0;
         if advance {
-            let alpha = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+            if self.alpha.0 != dt {
+                let a = 1.0 - exp(-core::f64::consts::TAU * s.d_cutoff_hz * dt);
+                self.alpha = (dt, a);
+            }
+            let alpha = self.alpha.1;
             if let Some((v_prev, w_prev)) = self.mem.prev {
                 let acc = (x.velocity - v_prev) / dt;
                 let wd = (x.omega - w_prev) / dt;
@@ -299,9 +306,9 @@ impl FlightController for PidController {
         // Thrust vector → thrust and attitude setpoint.
         let a_req = a_sp + Vector3::new(0.0, 0.0, g);
         let request_finite = finite_request(&a_req, r.yaw[0]);
-        let (a, mut limited) = s.limits.limit_thrust_accel(a_req, g);
+        let (a, mut limited) = self.limiter.limit_thrust_accel(a_req, g);
         let an = a.norm();
-        let thrust = s.limits.clamp_thrust(m * an, m, g, &mut limited);
+        let thrust = self.limiter.clamp_thrust(m * an, m, g, &mut limited);
         let rd = attitude_from_thrust(&(a / an), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
         if advance {

@@ -44,6 +44,7 @@
 
 use super::baseline::{
     attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation, vee,
+    ThrustLimiter,
 };
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
@@ -86,24 +87,18 @@ impl Se3Settings {
     /// The gains of the module doc's table for the preset nearest to
     /// `vehicle` ([`Preset::nearest`]).
     pub fn for_vehicle(vehicle: &Vehicle) -> Self {
-        match Preset::nearest(vehicle) {
-            Preset::Paper => Self {
-                kp: [4.0, 4.0, 6.0],
-                kv: [4.0, 4.0, 5.0],
-                kr: [100.0; 3],
-                kw: [20.0; 3],
-                compensate_drag: true,
-                limits: FlightLimits::DEFAULT,
-            },
+        let (kp, kv, kr, kw) = match Preset::nearest(vehicle) {
+            Preset::Paper => ([4.0, 4.0, 6.0], [4.0, 4.0, 5.0], 100.0, 20.0),
             // RotorPy's Crazyflie gains.
-            Preset::Crazyflie => Self {
-                kp: [6.5, 6.5, 15.0],
-                kv: [4.0, 4.0, 9.0],
-                kr: [544.0; 3],
-                kw: [46.64; 3],
-                compensate_drag: true,
-                limits: FlightLimits::DEFAULT,
-            },
+            Preset::Crazyflie => ([6.5, 6.5, 15.0], [4.0, 4.0, 9.0], 544.0, 46.64),
+        };
+        Self {
+            kp,
+            kv,
+            kr: [kr; 3],
+            kw: [kw; 3],
+            compensate_drag: true,
+            limits: FlightLimits::DEFAULT,
         }
     }
 
@@ -124,6 +119,7 @@ pub struct Se3Controller {
     /// The drag compensated: the model's, or none.
     drag: Option<DragModel>,
     s: Se3Settings,
+    limiter: ThrustLimiter,
     j: Matrix3<f64>,
 }
 
@@ -140,6 +136,7 @@ impl Se3Controller {
             vehicle,
             drag: settings.compensate_drag.then_some(drag),
             s: settings,
+            limiter: ThrustLimiter::new(settings.limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
         })
     }
@@ -188,11 +185,10 @@ impl FlightController for Se3Controller {
             a -= v.drag_acceleration(model, &x.position, &x.velocity);
         }
         let request_finite = finite_request(&a, r.yaw[0]);
-        let (a, mut limited) = self.s.limits.limit_thrust_accel(a, g);
+        let (a, mut limited) = self.limiter.limit_thrust_accel(a, g);
         let rot = rotation(x);
         let thrust =
-            self.s
-                .limits
+            self.limiter
                 .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
 
         let b3c = a / a.norm();
