@@ -2,9 +2,9 @@
 //! writes nothing), then runs, writes and prints.
 
 use crate::Failure;
-use flatloops_sim::output::{fly, write_atomic, write_flight, FlightResult};
-use flatloops_sim::reproduce::Experiment;
-use flatloops_sim::scenario::Scenario;
+use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
+use flatloops_experiments::reproduce::Experiment;
+use flatloops_experiments::scenario::Scenario;
 use std::path::Path;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
@@ -24,10 +24,11 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
 }
 
 /// Writes a flight's files and reports how it ended.
-fn finish_flight(out: &Path, r: &FlightResult) -> Result<Option<String>, Failure> {
+fn finish_flight(out: &Path, r: &ScenarioRun) -> Result<Option<String>, Failure> {
     write_flight(out, r).map_err(io(out))?;
-    Ok(r.error
-        .as_ref()
+    Ok(r.outcome
+        .result()
+        .err()
         .map(|e| format!("flight `{}` stopped: {e}", r.scenario.name)))
 }
 
@@ -83,8 +84,15 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
 }
 
 /// `flatloops compare`.
-pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(), Failure> {
-    use flatloops_sim::compare::{run_compare, write_report, CompareSpec};
+pub fn compare(
+    spec: Option<&Path>,
+    out: &Path,
+    with_report: bool,
+    series: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::compare::{
+        run_compare_writing, write_report, CompareError, CompareSpec,
+    };
     out_folder(out)?;
     let spec = match spec {
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
@@ -92,7 +100,10 @@ pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(),
     };
     let bar = progress_bar(1, "compare");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let rep = run_compare(&spec).map_err(|e| Failure::Usage(e.to_string()))?;
+    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(|e| match e {
+        CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    })?;
     bar.finish_and_clear();
     write_report(out, &rep)
         .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
@@ -103,17 +114,7 @@ pub fn compare(spec: Option<&Path>, out: &Path, with_report: bool) -> Result<(),
     println!("wrote {}", out.display());
     // Every flight's row is written; those that stopped or went non-finite
     // make the command fail (status 1), as a stopped flight of `run` does.
-    let stopped: Vec<String> = rep
-        .rows
-        .iter()
-        .filter(|r| !(r.completed && r.finite))
-        .map(|r| {
-            format!(
-                "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
-                r.flight, r.disturbance, r.controller, r.flown, r.finite
-            )
-        })
-        .collect();
+    let stopped = rep.stopped();
     if stopped.is_empty() {
         Ok(())
     } else {
@@ -130,11 +131,8 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     for f in &rep.flights {
         stopped.extend(finish_flight(out, f)?);
     }
-    for (name, table) in [("table2", &rep.table2), ("table3", &rep.table3)] {
-        let md = out.join(format!("{name}.md"));
-        write_atomic(&md, table.markdown().as_bytes()).map_err(io(&md))?;
-        let csv = out.join(format!("{name}.csv"));
-        write_atomic(&csv, table.csv().as_bytes()).map_err(io(&csv))?;
+    rep.write_tables(out).map_err(io(out))?;
+    for table in [&rep.table2, &rep.table3] {
         println!("{}", table.text());
     }
     print_verdicts(&rep.flights);
@@ -177,33 +175,13 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
     }
 }
 
-fn print_verdicts(flights: &[FlightResult]) {
-    println!("Lyapunov: paper V against eq. (38) | certificate V_c against its proven rate");
-    for f in flights {
-        let l = &f.lyapunov;
-        let verdict = |held: bool| if held { "held" } else { "FAILED" };
-        let bound =
-            |v: &flatloops_sim::metrics::Verdict| match (v.first_violation, v.violation_level) {
-                (None, _) => "held".to_string(),
-                (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
-                (Some(t), None) => format!("FAILED from t = {t:.2} s"),
-            };
-        println!(
-            "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
-            f.scenario.name,
-            bound(&l.paper),
-            l.paper.max_bound_ratio,
-            verdict(l.paper.derivative_held),
-            l.certificate.rate,
-            bound(&l.certificate),
-            verdict(l.certificate.derivative_held),
-        );
-    }
+fn print_verdicts(flights: &[ScenarioRun]) {
+    print!("{}", flatloops_experiments::output::verdicts_text(flights));
 }
 
 /// `flatloops bench`.
 pub fn bench() -> Result<(), Failure> {
-    let f = flatloops_sim::bench::measure();
+    let f = flatloops_experiments::bench::measure();
     let exp = Experiment::load(None).map_err(|e| Failure::Usage(e.to_string()))?;
     let t0 = std::time::Instant::now();
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
@@ -244,14 +222,15 @@ pub fn bench() -> Result<(), Failure> {
 pub fn sweep(
     spec_path: &Path,
     out: &Path,
-    shard: Option<flatloops_sim::sweep::Shard>,
+    shard: Option<flatloops_experiments::sweep::Shard>,
     threads: Option<usize>,
     compare: Option<&Path>,
+    series: bool,
 ) -> Result<(), Failure> {
-    use flatloops_sim::compare::CompareSpec;
-    use flatloops_sim::sweep::{
-        flights::FlightRunner, read_results, run_sweep, summarize, to_markdown, SweepError,
-        SweepOptions, SweepSpec, RESULTS_FILE,
+    use flatloops_experiments::compare::CompareSpec;
+    use flatloops_experiments::sweep::{
+        flights::FlightRunner, read_results, run_sweep, write_summary, SweepError, SweepOptions,
+        SweepSpec, RESULTS_FILE,
     };
     let text = std::fs::read_to_string(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
@@ -261,7 +240,11 @@ pub fn sweep(
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
     };
-    let runner = FlightRunner::new(base);
+    let runner = if series {
+        FlightRunner::new(base).with_series(out)
+    } else {
+        FlightRunner::new(base)
+    };
     runner.check(&spec).map_err(usage)?;
     out_folder(out)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -271,7 +254,7 @@ pub fn sweep(
     std::fs::create_dir_all(out).map_err(io(out))?;
     let results = out.join(RESULTS_FILE);
     let bar = progress_bar(0, "sweep");
-    let progress = |p: flatloops_sim::sweep::Progress| {
+    let progress = |p: flatloops_experiments::sweep::Progress| {
         bar.set_length(p.total);
         bar.set_position(p.done);
     };
@@ -290,20 +273,13 @@ pub fn sweep(
         })?;
     bar.finish_and_clear();
     let all = read_results(&results).map_err(|e| Failure::Run(e.to_string()))?;
-    let md = format!(
-        "# Sweep `{}`\n\n{} runs in {}.\n\n{}",
-        spec_path.display(),
-        all.len(),
-        RESULTS_FILE,
-        to_markdown(&summarize(&all, &spec.group_names(), &spec.limits))
-    );
-    let summary = out.join("summary.md");
-    write_atomic(&summary, md.as_bytes()).map_err(io(&summary))?;
+    let summary =
+        write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(io(out))?;
     let secs = rep.elapsed.as_secs_f64();
     println!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
         rep.total,
-        shard.unwrap_or(flatloops_sim::sweep::Shard::ALL),
+        shard.unwrap_or(flatloops_experiments::sweep::Shard::ALL),
         rep.skipped,
         rep.ran,
         secs,
@@ -315,7 +291,7 @@ pub fn sweep(
 
 /// `flatloops merge OUT IN...`.
 pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
-    use flatloops_sim::sweep::SweepError;
+    use flatloops_experiments::sweep::SweepError;
     // Arguments that cannot work are bad flags (status 2), found before
     // anything is read or written.
     for p in inputs {
@@ -332,7 +308,7 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
             out.display()
         )));
     }
-    let n = flatloops_sim::sweep::merge(inputs, out).map_err(|e| match e {
+    let n = flatloops_experiments::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),
     })?;

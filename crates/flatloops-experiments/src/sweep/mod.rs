@@ -7,7 +7,7 @@
 //! from the [`RunSpec`].
 //!
 //! * **Deterministic.** Run `i` has seed `run_seed(spec.seed, i) =
-//!   splitmix64(splitmix64(seed) ^ i)` ([`crate::rng::run_seed`]); random
+//!   splitmix64(splitmix64(seed) ^ i)` ([`flatloops_sim::rng::run_seed`]); random
 //!   parameters are drawn from that seed's own stream. A run's result depends
 //!   on nothing else, so 1 and N threads give identical bits.
 //! * **Written as it ends.** Each finished run is one JSON line ([`RunResult`])
@@ -22,7 +22,7 @@
 //!   metric per group, and the fractions of runs finite and within limits.
 //!
 //! ```
-//! use flatloops_sim::sweep::{run_sweep, read_results, RunRecord, SweepOptions, SweepSpec};
+//! use flatloops_experiments::sweep::{run_sweep, read_results, RunRecord, SweepOptions, SweepSpec};
 //!
 //! let spec = SweepSpec::from_toml(
 //!     "seed = 1\n[grid]\nrepeats = 2\n[grid.parameters]\ngain = [1.0, 2.0]\n",
@@ -58,6 +58,28 @@ use std::path::Path;
 
 /// The usual name of a sweep's results file inside its output directory.
 pub const RESULTS_FILE: &str = "results.jsonl";
+
+/// The summary written beside the results.
+pub const SUMMARY_FILE: &str = "summary.md";
+
+/// Writes `out/summary.md` (atomically) for the sweep `spec` read from
+/// `label`: the number of runs in `results` and their statistics per group;
+/// returns its path.
+pub fn write_summary(
+    out: &Path,
+    label: &str,
+    spec: &SweepSpec,
+    results: &[RunResult],
+) -> std::io::Result<std::path::PathBuf> {
+    let md = format!(
+        "# Sweep `{label}`\n\n{} runs in {RESULTS_FILE}.\n\n{}",
+        results.len(),
+        to_markdown(&summarize(results, &spec.group_names(), &spec.limits))
+    );
+    let path = out.join(SUMMARY_FILE);
+    crate::schema::write_atomic(&path, md.as_bytes())?;
+    Ok(path)
+}
 
 /// What can go wrong in a sweep.
 #[derive(Debug, thiserror::Error)]

@@ -21,9 +21,9 @@ use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
 use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
 use flatloops::quadrotor::mixer::Airframe;
-use flatloops::trajectory::{EllipseHelix, Hover, Path, Signal};
+use flatloops::trajectory::{Hover, Path, Signal};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
+use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, NOISE_SPEC};
 use flatloops_sim::disturb::{
     fly_disturbed, paper_state, rigid_from_paper, DisturbSettings, Feedback, RotorFault,
 };
@@ -69,14 +69,7 @@ fn hover_ref() -> FlatTrajectory {
 
 fn circle() -> FlatTrajectory {
     FlatTrajectory {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 2.0],
-            period: 20.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }),
+        path: Path::Helix(flatloops_sim::bench::circle_helix()),
         yaw: Signal::Constant { value: 0.0 },
     }
 }
@@ -172,7 +165,7 @@ fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
     let continuous = RunSettings {
         duration: 5.0,
         log_every: 100,
-        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        control: flatloops_sim::simulate::ControlMode::Continuous,
         ..RunSettings::default()
     };
     let r = hover_ref();
@@ -672,7 +665,7 @@ fn bad_disturbance_settings_name_their_field() {
     };
     assert_eq!(field(&held, &d), "rotor_fault.rotor");
     let continuous = RunSettings {
-        timing: flatloops_sim::plant::ControlTiming::Continuous,
+        control: flatloops_sim::simulate::ControlMode::Continuous,
         ..RunSettings::default()
     };
     assert_eq!(field(&continuous, &noisy(1, Feedback::Ekf)), "timing");

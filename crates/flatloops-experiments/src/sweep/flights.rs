@@ -2,8 +2,9 @@
 //!
 //! [`FlightRunner`] maps a [`RunSpec`]'s named parameters onto one flight of
 //! a base [`CompareSpec`] (the built-in `scenarios/compare.toml` unless
-//! given), flown on the rigid-body truth plant by [`fly_cell_summary`]
-//! (summary only, no per-step log). Every parameter is optional:
+//! given), flown on the rigid-body truth plant as a [`Cell`] with
+//! [`Log::Summary`] (no per-step log unless the runner writes time
+//! series). Every parameter is optional:
 //!
 //! | parameter | kind | meaning | default |
 //! |---|---|---|---|
@@ -46,10 +47,11 @@
 
 use super::engine::{RunRecord, RunStatus};
 use super::spec::{RunSpec, SweepSpec};
-use crate::compare::{fly_cell_summary, ActuationSpec, CompareSpec, ControllerKind};
-use crate::disturb::{DisturbSettings, Feedback, RotorFault};
-use crate::plant::rigid::RotorTruth;
-use crate::wind::{DrydenSettings, Gust, WindSettings};
+use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
+use crate::schema::{files, write_atomic};
+use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::plant::rigid::RotorTruth;
+use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
 /// The parameter names a [`FlightRunner`] reads.
 pub const FLIGHT_PARAMETERS: [&str; 30] = [
@@ -104,6 +106,8 @@ const DEG: f64 = 180.0 / core::f64::consts::PI;
 #[derive(Debug, Clone)]
 pub struct FlightRunner {
     base: CompareSpec,
+    /// Where each run's time series goes, if anywhere.
+    series: Option<std::path::PathBuf>,
 }
 
 impl Default for FlightRunner {
@@ -127,7 +131,18 @@ impl FlightRunner {
     /// On `base`: its vehicle preset, drag model, timing, actuation,
     /// flights, sensors and estimator tuning.
     pub fn new(base: CompareSpec) -> Self {
-        Self { base }
+        Self { base, series: None }
+    }
+
+    /// The same runner, writing each run's time series (the schema's
+    /// four-input form, one row per control period) to
+    /// `DIR/flights/sweep_<index>.csv` as it ends. The metrics are the same
+    /// bits as without.
+    pub fn with_series(self, dir: &std::path::Path) -> Self {
+        Self {
+            series: Some(dir.to_owned()),
+            ..self
+        }
     }
 
     /// The base spec.
@@ -242,20 +257,18 @@ impl FlightRunner {
             }
             spec.duration = d;
         }
-        let f = |p: f64| 1.0 + p / 100.0;
-        let inertia = |n| number(n, -50.0, 100.0, "in [-50, 100] %").map(f);
-        let drag = |n| number(n, -100.0, 500.0, "in [-100, 500] %").map(f);
-        let nominal = spec.vehicle.vehicle();
-        let truth = flatloops::Vehicle {
-            mass: nominal.mass * inertia("mass")?,
-            ixx: nominal.ixx * inertia("ixx")?,
-            iyy: nominal.iyy * inertia("iyy")?,
-            izz: nominal.izz * inertia("izz")?,
-            kx: nominal.kx * drag("kx")?,
-            ky: nominal.ky * drag("ky")?,
-            kz: nominal.kz * drag("kz")?,
-            ..nominal
-        };
+        let inertia = |n| number(n, -50.0, 100.0, "in [-50, 100] %");
+        let drag = |n| number(n, -100.0, 500.0, "in [-100, 500] %");
+        let truth = crate::scenario::Mismatch {
+            mass: inertia("mass")?,
+            ixx: inertia("ixx")?,
+            iyy: inertia("iyy")?,
+            izz: inertia("izz")?,
+            kx: drag("kx")?,
+            ky: drag("ky")?,
+            kz: drag("kz")?,
+        }
+        .apply(&spec.vehicle.vehicle());
 
         // The rotors as built and a rotor fault need rotor actuation.
         let pct = |n| number(n, -50.0, 100.0, "in [-50, 100] %");
@@ -402,18 +415,32 @@ impl FlightRunner {
             Ok(s) => s,
             Err(e) => return RunRecord::failed(e),
         };
-        let row = match fly_cell_summary(
-            &s.spec,
-            s.flight,
-            s.truth,
-            s.rotors,
-            "sweep",
-            s.controller,
-            &s.disturb,
-        ) {
-            Ok(row) => row,
+        let cell = Cell {
+            spec: &s.spec,
+            flight: s.flight,
+            truth: s.truth,
+            rotors: s.rotors,
+            disturbance: "sweep",
+            controller: s.controller,
+            disturb: s.disturb,
+        };
+        let log = if self.series.is_some() {
+            Log::Samples
+        } else {
+            Log::Summary
+        };
+        let flight = match cell.fly(log) {
+            Ok(f) => f,
             Err(e) => return RunRecord::failed(e.to_string()),
         };
+        if let Some(dir) = &self.series {
+            let path = files::flight_csv(dir, &format!("sweep_{:06}", run.index));
+            if let Err(e) = write_atomic(&path, cell.series_csv(&flight).as_bytes()) {
+                return RunRecord::failed(format!("cannot write {}: {e}", path.display()));
+            }
+        }
+        // The summary's figures (max_tilt over every step) either way.
+        let row = cell.row(&flight, Log::Summary);
         let mut metrics = vec![
             ("pos_rmse".to_string(), row.position_rmse),
             ("max_pos_err".to_string(), row.position_max),
@@ -517,7 +544,6 @@ mod tests {
 
     #[test]
     fn summary_flight_is_the_compare_cell() {
-        use crate::compare::fly_cell;
         let mut base = CompareSpec::default_spec();
         base.duration = 1.0;
         let truth = flatloops::Vehicle {
@@ -533,11 +559,41 @@ mod tests {
                 },
                 ..Default::default()
             };
-            let a = fly_cell(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
-            let b = fly_cell_summary(&base, &base.flights[2], truth, None, "x", c, &d).unwrap();
+            let cell = Cell {
+                spec: &base,
+                flight: &base.flights[2],
+                truth,
+                rotors: None,
+                disturbance: "x",
+                controller: c,
+                disturb: d,
+            };
+            let a = cell.fly_row(Log::Samples).unwrap();
+            let b = cell.fly_row(Log::Summary).unwrap();
             assert_eq!(a, b, "{c:?}");
             assert!(a.max_tilt > 0.0);
         }
+    }
+
+    #[test]
+    fn series_are_written_and_change_no_metric() {
+        let dir =
+            std::env::temp_dir().join(format!("flatloops-sweep-series-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut base = CompareSpec::default_spec();
+        base.duration = 0.5;
+        let spec = SweepSpec::from_toml(
+            "seed = 3\n[fixed]\nflight = \"circle\"\n[grid.parameters]\nmass = [10.0]\n",
+        )
+        .unwrap();
+        let run = spec.run(0);
+        let plain = FlightRunner::new(base.clone()).run(&run, 3);
+        let written = FlightRunner::new(base).with_series(&dir).run(&run, 3);
+        assert_eq!(plain, written);
+        let csv = std::fs::read_to_string(dir.join("flights/sweep_000000.csv")).unwrap();
+        assert!(csv.starts_with("t,x1,"));
+        assert_eq!(csv.lines().count(), 1 + 501);
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]

@@ -6,11 +6,14 @@
 //! the scenario files of each table. The same files are built into the
 //! library, so `reproduce` works from any directory.
 
-use crate::output::{fly, FlightResult, RmseTable};
+use crate::output::{fly, ScenarioRun};
 use crate::scenario::{Scenario, ScenarioError};
+use crate::schema::{files, write_atomic};
+use crate::table::RmseTable;
+use flatloops_sim::simulate::ControlMode;
 use rayon::prelude::*;
 use serde::Deserialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The `reproduce.toml` file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -219,7 +222,7 @@ impl Experiment {
             .par_iter()
             .map(|s| fly(s))
             .collect::<Result<Vec<_>, _>>()?;
-        let rows = |fs: &[FlightResult], label: &dyn Fn(usize) -> String| {
+        let rows = |fs: &[ScenarioRun], label: &dyn Fn(usize) -> String| {
             fs.iter()
                 .enumerate()
                 .map(|(i, f)| (label(i), f.metrics.rmse))
@@ -237,8 +240,8 @@ impl Experiment {
             })?
             .simulation;
         let control = match first.control {
-            crate::scenario::ControlKind::Continuous => "continuous-time control".to_string(),
-            crate::scenario::ControlKind::Held => {
+            ControlMode::Continuous => "continuous-time control".to_string(),
+            ControlMode::Held => {
                 format!("control held at {} Hz", first.control_rate.unwrap_or(0.0))
             }
         };
@@ -288,7 +291,26 @@ pub struct Reproduction {
     /// Table III.
     pub table3: RmseTable,
     /// Every flight, Table II rows first.
-    pub flights: Vec<FlightResult>,
+    pub flights: Vec<ScenarioRun>,
+}
+
+impl Reproduction {
+    /// Writes `table2.md|csv` and `table3.md|csv` into `dir`, each
+    /// atomically; returns the paths written.
+    pub fn write_tables(&self, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+        let mut written = Vec::new();
+        for (stem, table) in [(files::TABLE2, &self.table2), (files::TABLE3, &self.table3)] {
+            for (ext, text) in [
+                (files::MARKDOWN, table.markdown()),
+                (files::CSV, table.csv()),
+            ] {
+                let path = files::table(dir, stem, ext);
+                write_atomic(&path, text.as_bytes())?;
+                written.push(path);
+            }
+        }
+        Ok(written)
+    }
 }
 
 #[cfg(test)]

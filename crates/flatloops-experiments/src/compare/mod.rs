@@ -7,7 +7,7 @@
 //! parameters that differ from the controllers' model by percentages: drag
 //! coefficients as in the paper's Table III, mass, inertia). [`run_compare`]
 //! flies every (flight, disturbance, controller) on the rigid-body truth
-//! plant ([`crate::plant`]), in parallel and deterministically (the order
+//! plant ([`flatloops_sim::plant`]), in parallel and deterministically (the order
 //! and the bits of the result do not depend on the thread count), and
 //! returns a [`CompareReport`]: one [`CompareRow`] per flight, rendered by
 //! [`CompareReport::markdown`] and [`CompareReport::csv`] and written by
@@ -37,7 +37,7 @@
 //!
 //! A disturbance may also change the rotors as built (`arm_length`,
 //! `thrust_coefficient`, `torque_coefficient`, in %, rotor actuation only)
-//! and add wind and a rotor fault ([`crate::disturb`]). Top-level fields add
+//! and add wind and a rotor fault ([`flatloops_sim::disturb`]). Top-level fields add
 //! the feedback axis: every (flight, disturbance, controller) is flown once
 //! per feedback source and seed, with the same seeds (turbulence and sensor
 //! noise) for every feedback source and controller:
@@ -46,12 +46,12 @@
 //! feedback = ["true", "ekf", "hinf"]   # what the controller sees (default ["true"])
 //! seeds = [1, 2]                       # run seeds (default [0])
 //!
-//! [sensors]                            # crate::sensors::SensorSettings (default perfect)
+//! [sensors]                            # flatloops_sim::sensors::SensorSettings (default perfect)
 //! position_noise = [0.02, 0.02, 0.02]  # m, white, per axis; also attitude_noise, rate_noise
 //! rate_hz = 100.0                      # measurement rate, sample and hold
 //! delay_steps = 2                      # control delay, control steps
 //!
-//! [estimator]                          # crate::estimate::EstimatorSettings (kind from feedback)
+//! [estimator]                          # flatloops_sim::estimate::EstimatorSettings (kind from feedback)
 //! theta = 1.0                          # H-infinity attenuation parameter
 //!
 //! [[disturbances]]
@@ -77,54 +77,31 @@
 //! **ok** when it completed, stayed finite, and its tilt stayed within the
 //! controllers' tilt limit (45°) plus 5°.
 
-use crate::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
-use crate::estimate::EstimatorSettings;
-use crate::output::write_atomic;
-use crate::plant::realizable::{ControlTiming, FlatTrajectory, Outcome, RunSettings};
-use crate::plant::rigid::RotorTruth;
-use crate::plant::rigid::{Actuation, TruthPlant};
-use crate::sensors::SensorSettings;
-use crate::wind::WindSettings;
+mod cell;
+mod table;
+
+pub use cell::{Cell, Log};
+
+pub use crate::scenario::VehiclePreset;
+use crate::scenario::{percent_factor, Mismatch};
+use crate::schema::{files, write_atomic};
 use flatloops::control::{ControllerSettings, FlightController};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
+use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::estimate::EstimatorSettings;
+use flatloops_sim::plant::rigid::RotorTruth;
+use flatloops_sim::sensors::SensorSettings;
+use flatloops_sim::wind::WindSettings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// The tilt limit every controller uses by default \[rad\] (45°).
 pub const TILT_LIMIT: f64 = core::f64::consts::FRAC_PI_4;
 /// Margin above [`TILT_LIMIT`] a flight may reach and still be "ok" \[rad\] (5°).
 pub const TILT_MARGIN: f64 = 5.0 * core::f64::consts::PI / 180.0;
-
-/// Which vehicle: nominal model, airframe and controller gain presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VehiclePreset {
-    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
-    Paper,
-    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
-    Crazyflie,
-}
-
-impl VehiclePreset {
-    /// The nominal vehicle.
-    pub fn vehicle(self) -> Vehicle {
-        match self {
-            Self::Paper => Vehicle::paper(),
-            Self::Crazyflie => Vehicle::crazyflie(),
-        }
-    }
-    /// The rotor airframe.
-    pub fn airframe(self) -> Airframe {
-        match self {
-            Self::Paper => Airframe::paper(),
-            Self::Crazyflie => Airframe::crazyflie(),
-        }
-    }
-}
 
 /// The controllers a comparison can fly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -257,17 +234,16 @@ fn is_zero(v: &f64) -> bool {
 impl DisturbanceSpec {
     /// The plant's vehicle: `nominal` with the percentages applied.
     pub fn apply(&self, nominal: &Vehicle) -> Vehicle {
-        let f = |p: f64| 1.0 + p / 100.0;
-        Vehicle {
-            mass: nominal.mass * f(self.mass),
-            kx: nominal.kx * f(self.kx),
-            ky: nominal.ky * f(self.ky),
-            kz: nominal.kz * f(self.kz),
-            ixx: nominal.ixx * f(self.inertia),
-            iyy: nominal.iyy * f(self.inertia),
-            izz: nominal.izz * f(self.inertia),
-            ..*nominal
+        Mismatch {
+            mass: self.mass,
+            kx: self.kx,
+            ky: self.ky,
+            kz: self.kz,
+            ixx: self.inertia,
+            iyy: self.inertia,
+            izz: self.inertia,
         }
+        .apply(nominal)
     }
 
     /// The rotors as built, if this disturbance changes them: `nominal` with
@@ -279,7 +255,7 @@ impl DisturbanceSpec {
         {
             return None;
         }
-        let f = |p: f64| 1.0 + p / 100.0;
+        let f = percent_factor;
         Some(RotorTruth {
             airframe: Airframe {
                 arm_length: nominal.arm_length * f(self.arm_length),
@@ -601,7 +577,7 @@ impl CompareSpec {
                 })?;
             }
             if let Some(f) = &d.rotor_fault {
-                if let Err(crate::disturb::DisturbError::Setting {
+                if let Err(flatloops_sim::disturb::DisturbError::Setting {
                     field,
                     value,
                     allowed,
@@ -647,7 +623,7 @@ impl CompareSpec {
             }
         }
         if let Some(sn) = &self.sensors {
-            let sensor = |e: crate::sensors::SensorError| CompareError::Invalid {
+            let sensor = |e: flatloops_sim::sensors::SensorError| CompareError::Invalid {
                 field: format!("sensors.{}", e.field),
                 value: e.value,
                 allowed: e.allowed,
@@ -656,7 +632,7 @@ impl CompareSpec {
             sn.period_steps(self.control_period).map_err(sensor)?;
         }
         if let Some(es) = &self.estimator {
-            if let Err(crate::estimate::EstimateError::Setting {
+            if let Err(flatloops_sim::estimate::EstimateError::Setting {
                 field,
                 value,
                 allowed,
@@ -674,11 +650,11 @@ impl CompareSpec {
 }
 
 /// The spec shipped as `scenarios/compare.toml`.
-pub const DEFAULT_SPEC: &str = include_str!("../../../scenarios/compare.toml");
+pub const DEFAULT_SPEC: &str = include_str!("../../../../scenarios/compare.toml");
 
 /// The spec shipped as `scenarios/compare_noise.toml`: true state vs EKF vs
 /// H∞ KF feedback under sensor noise, wind and a rotor fault.
-pub const NOISE_SPEC: &str = include_str!("../../../scenarios/compare_noise.toml");
+pub const NOISE_SPEC: &str = include_str!("../../../../scenarios/compare_noise.toml");
 
 /// One flown (flight, disturbance, controller).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -741,6 +717,16 @@ pub struct CompareReport {
 
 /// Flies the whole comparison (in parallel with rayon; deterministic).
 pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
+    run_compare_writing(spec, None)
+}
+
+/// [`run_compare`], writing each flight's time series into
+/// `DIR/flights/<name>.csv` as it ends when `series` is `Some(DIR)` (names
+/// from [`Cell::series_name`]).
+pub fn run_compare_writing(
+    spec: &CompareSpec,
+    series: Option<&std::path::Path>,
+) -> Result<CompareReport, CompareError> {
     spec.validate()?;
     let nominal = spec.vehicle.vehicle();
     // Build every controller once up front so a settings error is reported
@@ -763,361 +749,26 @@ pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
     }
     let rows: Result<Vec<CompareRow>, CompareError> = jobs
         .par_iter()
-        .map(|&(f, d, c, fb, seed)| fly_one(spec, &nominal, f, d, c, fb, seed))
+        .enumerate()
+        .map(|(index, &(f, d, c, fb, seed))| {
+            let cell = Cell::of(spec, &nominal, f, d, c, fb, seed);
+            let flight = cell.fly(Log::Samples)?;
+            if let Some(dir) = series {
+                let path = files::flight_csv(dir, &cell.series_name(index));
+                write_atomic(&path, cell.series_csv(&flight).as_bytes()).map_err(|e| {
+                    CompareError::Io {
+                        path: path.display().to_string(),
+                        message: e.to_string(),
+                    }
+                })?;
+            }
+            Ok(cell.row(&flight, Log::Samples))
+        })
         .collect();
     Ok(CompareReport {
         spec: spec.clone(),
         rows: rows?,
     })
-}
-
-fn fly_one(
-    spec: &CompareSpec,
-    nominal: &Vehicle,
-    f: &FlightSpec,
-    d: &DisturbanceSpec,
-    c: ControllerKind,
-    feedback: Feedback,
-    seed: u64,
-) -> Result<CompareRow, CompareError> {
-    fly_cell(
-        spec,
-        f,
-        d.apply(nominal),
-        d.rotor_truth(&spec.vehicle.airframe()),
-        &d.name,
-        c,
-        &spec.disturb_settings(d, feedback, seed),
-    )
-}
-
-/// Flies one flight `f` with controller `c` (built on the nominal model of
-/// `spec.vehicle`) on a plant whose vehicle is `truth`, with the timing,
-/// drag model and actuation of `spec`; `disturbance` labels the row. This is
-/// one cell of [`run_compare`], for callers that set the plant's parameters
-/// themselves (e.g. per-axis inertia in a sweep).
-pub fn fly_vehicle(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    disturbance: &str,
-    c: ControllerKind,
-) -> Result<CompareRow, CompareError> {
-    fly_cell(
-        spec,
-        f,
-        truth,
-        None,
-        disturbance,
-        c,
-        &DisturbSettings::default(),
-    )
-}
-
-/// One cell of [`run_compare`] with everything set by the caller: the plant's
-/// vehicle `truth`, its rotors as built `rotors` (if they differ from the
-/// preset airframe), and the wind, fault, sensors, feedback and seed of
-/// `disturb`; `disturbance` labels the row.
-pub fn fly_cell(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-) -> Result<CompareRow, CompareError> {
-    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, true)
-}
-
-/// [`fly_cell`] without the per-step log: the flight keeps only its
-/// summary, and `max_tilt` is the largest tilt over every integration step
-/// (the same as [`fly_cell`]'s over its samples when the control period is
-/// one step; every other field is the same bits). For sweeps of thousands
-/// of flights.
-pub fn fly_cell_summary(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-) -> Result<CompareRow, CompareError> {
-    fly_cell_logged(spec, f, truth, rotors, disturbance, c, disturb, false)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn fly_cell_logged(
-    spec: &CompareSpec,
-    f: &FlightSpec,
-    truth: Vehicle,
-    rotors: Option<RotorTruth>,
-    disturbance: &str,
-    c: ControllerKind,
-    disturb: &DisturbSettings,
-    log: bool,
-) -> Result<CompareRow, CompareError> {
-    let nominal = &spec.vehicle.vehicle();
-    let actuation = match spec.actuation {
-        ActuationSpec::Wrench => Actuation::Wrench,
-        ActuationSpec::Rotors => Actuation::Rotors {
-            airframe: spec.vehicle.airframe(),
-            motor_lag: false,
-        },
-        ActuationSpec::RotorsLag => Actuation::Rotors {
-            airframe: spec.vehicle.airframe(),
-            motor_lag: true,
-        },
-    };
-    let mut plant = TruthPlant::new(truth, spec.drag_model, actuation)
-        .map_err(|e| CompareError::Setup(e.to_string()))?;
-    if let Some(r) = &rotors {
-        plant = plant
-            .with_rotor_truth(r)
-            .map_err(|e| CompareError::Setup(e.to_string()))?;
-    }
-    let mut ctl = c.build(spec.vehicle, *nominal, spec.drag_model)?;
-    let reference = FlatTrajectory {
-        path: f.path,
-        yaw: f.yaw,
-    };
-    let mut x0 = plant.initial_state(&reference.at(0.0));
-    x0.rigid.position += nalgebra::Vector3::from(f.initial_offset);
-    let settings = RunSettings {
-        duration: spec.duration,
-        step: spec.step,
-        timing: ControlTiming::Held {
-            period: spec.control_period,
-        },
-        // Without the log only the first and the final state are kept.
-        log_every: if log {
-            ((spec.control_period / spec.step).round() as usize).max(1)
-        } else {
-            usize::MAX
-        },
-        divergence: 1e3,
-    };
-    let flight = fly_disturbed(
-        &plant,
-        nominal,
-        ctl.as_mut(),
-        &|t| reference.at(t),
-        &x0,
-        &settings,
-        disturb,
-    )
-    .map_err(|e| CompareError::Setup(e.to_string()))?;
-    let s = &flight.summary;
-    let max_tilt = if !log {
-        s.max_tilt
-    } else {
-        flight
-            .samples
-            .iter()
-            .map(|smp| {
-                let b3 = smp
-                    .state
-                    .rigid
-                    .attitude
-                    .transform_vector(&nalgebra::Vector3::z());
-                b3[2].clamp(-1.0, 1.0).acos()
-            })
-            .fold(0.0, f64::max)
-    };
-    let completed = matches!(flight.outcome, Outcome::Completed);
-    let finite = s.finite;
-    Ok(CompareRow {
-        flight: f.name.clone(),
-        disturbance: disturbance.to_string(),
-        controller: c.name().to_string(),
-        position_rmse: s.position_rmse,
-        position_max: s.position_max_error,
-        attitude_rmse: s.attitude_rmse,
-        attitude_max: s.attitude_max_error,
-        peak_thrust: s.peak_thrust,
-        peak_torque: s.peak_torque,
-        thrust_effort: s.thrust_effort,
-        torque_effort: s.torque_effort,
-        saturation_time: s.any_saturation_time,
-        thrust_limited_time: s.thrust_limited_time,
-        tilt_limited_time: s.tilt_limited_time,
-        max_tilt,
-        flown: s.duration,
-        completed,
-        finite,
-        ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
-        feedback: disturb.feedback.name().to_string(),
-        seed: disturb.seed,
-        estimate_rmse: s.estimate_position_rmse,
-    })
-}
-
-const DEG: f64 = 180.0 / core::f64::consts::PI;
-
-const CSV_HEADER: &str = "flight,disturbance,controller,position_rmse_m,position_max_m,\
-attitude_rmse_deg,attitude_max_deg,peak_thrust_n,peak_torque_x_nm,peak_torque_y_nm,\
-peak_torque_z_nm,thrust_effort_n2s,torque_effort_n2m2s,saturation_s,thrust_limited_s,\
-tilt_limited_s,max_tilt_deg,flown_s,completed,finite,ok";
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-impl CompareReport {
-    /// The table as CSV (header, then one line per row; angles in degrees).
-    /// With the feedback axis ([`CompareSpec::extended`]) the columns
-    /// `feedback`, `seed` and `estimate_rmse_m` follow `controller`.
-    pub fn csv(&self) -> String {
-        let ext = self.spec.extended();
-        let mut out = if ext {
-            CSV_HEADER.replacen(
-                "controller,",
-                "controller,feedback,seed,estimate_rmse_m,",
-                1,
-            )
-        } else {
-            String::from(CSV_HEADER)
-        };
-        out.push('\n');
-        for r in &self.rows {
-            let _ = write!(
-                out,
-                "{},{},{}",
-                csv_field(&r.flight),
-                csv_field(&r.disturbance),
-                r.controller
-            );
-            if ext {
-                let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, r.estimate_rmse);
-            }
-            let _ = writeln!(
-                out,
-                ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
-                r.flown,
-                r.completed,
-                r.finite,
-                r.ok
-            );
-        }
-        out
-    }
-
-    /// The table as Markdown, with a heading stating the conditions.
-    pub fn markdown(&self) -> String {
-        let s = &self.spec;
-        let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "# Controller comparison\n\nVehicle `{:?}`, drag model `{:?}`, actuation `{:?}`, \
-             {} s per flight, RK4 step {} s, control held over {} s.\n",
-            s.vehicle, s.drag_model, s.actuation, s.duration, s.step, s.control_period
-        );
-        let ext = s.extended();
-        if ext {
-            let sn = s.sensors.unwrap_or_default();
-            let es = s.estimator.unwrap_or_default();
-            let names: Vec<&str> = s.feedback_axis().iter().map(|f| f.name()).collect();
-            let rate = sn
-                .rate_hz
-                .map_or("every control step".to_string(), |r| format!("{r} Hz"));
-            let _ = writeln!(
-                out,
-                "Feedback {}, seeds {:?}. Sensor noise σ: position {:?} m, attitude {:?} rad, \
-                 Euler rates {:?} rad/s; bias: position {:?} m, attitude {:?} rad, rates {:?} \
-                 rad/s; measurements {}; control delay {} steps. H∞ θ = {}. `est RMSE` is \
-                 the RMS of the estimate's position error.\n",
-                names.join(", "),
-                s.seed_axis(),
-                sn.position_noise,
-                sn.attitude_noise,
-                sn.rate_noise,
-                sn.position_bias,
-                sn.attitude_bias,
-                sn.rate_bias,
-                rate,
-                sn.delay_steps,
-                es.theta
-            );
-        }
-        let (head, rule) = if ext {
-            ("| feedback | seed | est RMSE [m] |", "---|---:|---:|")
-        } else {
-            ("", "")
-        };
-        let _ = writeln!(
-            out,
-            "| flight | disturbance | controller |{head} pos RMSE [m] | pos max [m] | att RMSE [°] \
-             | att max [°] | peak U1 [N] | peak τ x/y/z [N·m] | ∫U1² [N²s] | ∫τ² [N²m²s] \
-             | rotor sat [s] | thrust lim [s] | tilt lim [s] | max tilt [°] | ok |",
-            head = head.trim_start_matches('|'),
-        );
-        let _ = writeln!(
-            out,
-            "|---|---|---|{rule}---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"
-        );
-        for r in &self.rows {
-            let ok = if r.ok {
-                "yes".to_string()
-            } else if !r.finite {
-                format!("no (non-finite at {:.3} s)", r.flown)
-            } else if !r.completed {
-                format!("no (stopped at {:.3} s)", r.flown)
-            } else {
-                "no (tilt)".to_string()
-            };
-            let _ = write!(
-                out,
-                "| {} | {} | {} |",
-                r.flight, r.disturbance, r.controller
-            );
-            if ext {
-                let _ = write!(
-                    out,
-                    " {} | {} | {:.3e} |",
-                    r.feedback, r.seed, r.estimate_rmse
-                );
-            }
-            let _ = writeln!(
-                out,
-                " {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
-                ok
-            );
-        }
-        out
-    }
 }
 
 /// Writes `compare.md` and `compare.csv` into `dir` (created if missing),
@@ -1126,8 +777,8 @@ pub fn write_report(
     dir: &std::path::Path,
     report: &CompareReport,
 ) -> std::io::Result<[PathBuf; 2]> {
-    let md = dir.join("compare.md");
-    let csv = dir.join("compare.csv");
+    let md = files::table(dir, files::COMPARE, files::MARKDOWN);
+    let csv = files::table(dir, files::COMPARE, files::CSV);
     write_atomic(&md, report.markdown().as_bytes())?;
     write_atomic(&csv, report.csv().as_bytes())?;
     Ok([md, csv])

@@ -40,11 +40,13 @@
 //! ky = 10.0                 # controller's by these percentages
 //! ```
 
-use crate::flight::{ControlMode, PaperFlight, Timing};
 use flatloops::control::{PaperController, PaperReference};
+use flatloops::quadrotor::mixer::Airframe;
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
+use flatloops_sim::flight::{PaperFlight, Timing};
+use flatloops_sim::simulate::ControlMode;
 use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 
@@ -82,14 +84,31 @@ pub enum ScenarioError {
     },
 }
 
-/// Which named vehicle to start from.
+/// Which vehicle: nominal model, airframe and controller gain presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// [`Vehicle::paper`].
+#[serde(rename_all = "snake_case")]
+pub enum VehiclePreset {
+    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
     Paper,
-    /// [`Vehicle::crazyflie`].
+    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
     Crazyflie,
+}
+
+impl VehiclePreset {
+    /// The nominal vehicle.
+    pub fn vehicle(self) -> Vehicle {
+        match self {
+            Self::Paper => Vehicle::paper(),
+            Self::Crazyflie => Vehicle::crazyflie(),
+        }
+    }
+    /// The rotor airframe.
+    pub fn airframe(self) -> Airframe {
+        match self {
+            Self::Paper => Airframe::paper(),
+            Self::Crazyflie => Airframe::crazyflie(),
+        }
+    }
 }
 
 /// The `[vehicle]` table: a preset and/or explicit parameters.
@@ -97,7 +116,7 @@ pub enum Preset {
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
     /// Named starting point; without it every parameter must be given.
-    pub preset: Option<Preset>,
+    pub preset: Option<VehiclePreset>,
     /// Drag model (required: it is never a silent default).
     pub drag_model: DragModel,
     /// Mass \[kg\].
@@ -142,16 +161,6 @@ pub struct Gains {
     pub k2: [f64; 6],
 }
 
-/// `control` in `[simulation]`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ControlKind {
-    /// Control evaluated at every RK4 stage.
-    Continuous,
-    /// Zero-order hold at `control_rate`.
-    Held,
-}
-
 /// The `[simulation]` table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -161,7 +170,7 @@ pub struct Simulation {
     /// RK4 step \[s\].
     pub step: f64,
     /// How the control is applied.
-    pub control: ControlKind,
+    pub control: ControlMode,
     /// Control rate \[Hz\] for `held` (ignored for `continuous`).
     pub control_rate: Option<f64>,
     /// Metric sample interval \[s\].
@@ -219,8 +228,16 @@ impl Mismatch {
     }
 
     /// Applies the changes to `v`.
+    ///
+    /// ```
+    /// use flatloops_experiments::scenario::Mismatch;
+    /// let v = flatloops::Vehicle::paper();
+    /// let m = Mismatch { ky: 20.0, ..Mismatch::default() };
+    /// assert_eq!(m.apply(&v).ky, v.ky * 1.2);
+    /// assert_eq!(m.apply(&v).kx, v.kx);
+    /// ```
     pub fn apply(&self, v: &Vehicle) -> Vehicle {
-        let f = |p: f64| 1.0 + p / 100.0;
+        let f = percent_factor;
         Vehicle {
             mass: v.mass * f(self.mass),
             kx: v.kx * f(self.kx),
@@ -232,6 +249,17 @@ impl Mismatch {
             ..*v
         }
     }
+}
+
+/// The factor `1 + p/100` of a change by `p` percent: the one place a
+/// percentage becomes a parameter change.
+///
+/// ```
+/// assert_eq!(flatloops_experiments::scenario::percent_factor(-50.0), 0.5);
+/// ```
+#[inline]
+pub fn percent_factor(percent: f64) -> f64 {
+    1.0 + percent / 100.0
 }
 
 /// One scenario file.
@@ -297,11 +325,7 @@ impl Scenario {
     /// The controller's vehicle (preset with overrides).
     pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
         let v = &self.vehicle;
-        let base = match v.preset {
-            Some(Preset::Paper) => Some(Vehicle::paper()),
-            Some(Preset::Crazyflie) => Some(Vehicle::crazyflie()),
-            None => None,
-        };
+        let base = v.preset.map(VehiclePreset::vehicle);
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
             o.or(b).ok_or_else(|| {
                 (
@@ -454,7 +478,7 @@ impl Scenario {
             }
             Some(_) => {}
         }
-        if s.control == ControlKind::Held {
+        if s.control == ControlMode::Held {
             let rate = s.control_rate.ok_or_else(|| {
                 bad(
                     "simulation.control_rate",
@@ -520,11 +544,9 @@ impl Scenario {
         }
         let s = &self.simulation;
         let step_count = |x: f64| whole_multiple(x / s.step).unwrap_or(1);
-        let control = match s.control {
-            ControlKind::Continuous => ControlMode::Continuous,
-            ControlKind::Held => ControlMode::Held {
-                steps_per_update: step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
-            },
+        let steps_per_update = match s.control {
+            ControlMode::Continuous => 1,
+            ControlMode::Held => step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
         };
         Ok(PaperFlight {
             plant,
@@ -537,7 +559,8 @@ impl Scenario {
             timing: Timing {
                 steps: step_count(s.duration),
                 step: s.step,
-                control,
+                control: s.control,
+                steps_per_update,
                 steps_per_sample: step_count(s.sample_interval),
             },
         })

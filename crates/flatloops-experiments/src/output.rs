@@ -1,0 +1,179 @@
+//! Writing results: CSV time series, JSON summaries and the paper's tables
+//! as Markdown and CSV, named and laid out by [`crate::schema`]. The format
+//! is documented in `docs/outputs.md`.
+
+use crate::scenario::Scenario;
+use crate::schema::verdict::{Lyapunov, LyapunovReport};
+use crate::schema::{files, write_atomic};
+use flatloops::quadrotor::State;
+use flatloops_sim::flight::{PaperFlight, Sample};
+use flatloops_sim::metrics::MetricsReport;
+use flatloops_sim::simulate::{ControlMode, Outcome};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One flown scenario: its samples and metrics, or the reason it stopped.
+#[derive(Debug, Clone)]
+pub struct ScenarioRun {
+    /// The scenario flown.
+    pub scenario: Scenario,
+    /// Logged samples (up to the failure, if any).
+    pub samples: Vec<Sample>,
+    /// Metrics over the samples.
+    pub metrics: MetricsReport,
+    /// Lyapunov verdicts.
+    pub lyapunov: LyapunovReport,
+    /// How the flight ended.
+    pub outcome: Outcome<State>,
+}
+
+/// Flies a validated scenario, keeping every sample.
+pub fn fly(scenario: &Scenario) -> Result<ScenarioRun, crate::scenario::ScenarioError> {
+    let flight = scenario.flight()?;
+    Ok(fly_flight(scenario, &flight))
+}
+
+/// Flies a prepared flight of `scenario`.
+pub fn fly_flight(scenario: &Scenario, flight: &PaperFlight) -> ScenarioRun {
+    let mut samples = Vec::with_capacity(flight.timing.steps / flight.timing.steps_per_sample + 2);
+    let (paper_rate, cert_rate) = flight.lyapunov_rates();
+    let mut lyapunov = Lyapunov::new(paper_rate, cert_rate);
+    let (summary, outcome) = flight.run(|s| {
+        lyapunov.add(s);
+        samples.push(*s);
+    });
+    ScenarioRun {
+        scenario: scenario.clone(),
+        samples,
+        metrics: summary.metrics.report(),
+        lyapunov: lyapunov.report(),
+        outcome,
+    }
+}
+
+/// The CSV time series of a flight (columns in `docs/outputs.md`).
+pub fn time_series_csv(r: &ScenarioRun) -> String {
+    crate::series::paper_csv(
+        &r.samples,
+        r.lyapunov.paper.rate,
+        r.lyapunov.certificate.rate,
+    )
+}
+
+#[derive(Serialize)]
+struct Conditions<'a> {
+    vehicle: flatloops::Vehicle,
+    plant_vehicle: flatloops::Vehicle,
+    drag_model: flatloops::DragModel,
+    k1: [f64; 6],
+    k2: [f64; 6],
+    step: f64,
+    control: &'a str,
+    control_rate_hz: Option<f64>,
+    sample_interval: f64,
+    duration: f64,
+    rmse_samples: String,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    name: &'a str,
+    description: &'a str,
+    version: &'a str,
+    status: String,
+    conditions: Conditions<'a>,
+    metrics: &'a MetricsReport,
+    lyapunov: &'a LyapunovReport,
+    scenario: &'a Scenario,
+}
+
+/// The JSON summary of a flight.
+pub fn summary_json(r: &ScenarioRun) -> String {
+    let sc = &r.scenario;
+    let vehicle = sc.vehicle().unwrap_or_default();
+    let sim = &sc.simulation;
+    let (control, rate) = match sim.control {
+        ControlMode::Continuous => ("continuous (control evaluated at every RK4 stage)", None),
+        ControlMode::Held => (
+            "held (zero-order hold at the control rate)",
+            sim.control_rate,
+        ),
+    };
+    let summary = Summary {
+        name: &sc.name,
+        description: &sc.description,
+        version: env!("CARGO_PKG_VERSION"),
+        status: match &r.outcome {
+            Outcome::Completed => "completed".into(),
+            Outcome::Stopped(stop) => format!("stopped: {stop}"),
+        },
+        conditions: Conditions {
+            vehicle,
+            plant_vehicle: sc.mismatch.apply(&vehicle),
+            drag_model: sc.vehicle.drag_model,
+            k1: sc.gains.k1,
+            k2: sc.gains.k2,
+            step: sim.step,
+            control,
+            control_rate_hz: rate,
+            sample_interval: sim.sample_interval,
+            duration: sim.duration,
+            rmse_samples: format!(
+                "{} samples at t = k·{} s, k = 0..{}, {}",
+                r.metrics.samples,
+                sim.sample_interval,
+                r.metrics.samples.saturating_sub(1),
+                if !r.outcome.is_completed() {
+                    "until the flight stopped"
+                } else {
+                    "both ends included"
+                }
+            ),
+        },
+        metrics: &r.metrics,
+        lyapunov: &r.lyapunov,
+        scenario: sc,
+    };
+    serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
+pub fn write_flight(dir: &Path, r: &ScenarioRun) -> std::io::Result<[PathBuf; 2]> {
+    let csv = files::flight_csv(dir, &r.scenario.name);
+    let json = files::flight_json(dir, &r.scenario.name);
+    write_atomic(&csv, time_series_csv(r).as_bytes())?;
+    write_atomic(&json, summary_json(r).as_bytes())?;
+    Ok([csv, json])
+}
+
+/// The Lyapunov verdicts of `flights` for the terminal: a heading, then one
+/// line per flight (the paper's V against eq. 38, the certificate against
+/// its proven rate).
+pub fn verdicts_text(flights: &[ScenarioRun]) -> String {
+    use crate::schema::verdict::Verdict;
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "Lyapunov: paper V against eq. (38) | certificate V_c against its proven rate\n",
+    );
+    let verdict = |held: bool| if held { "held" } else { "FAILED" };
+    let bound = |v: &Verdict| match (v.first_violation, v.violation_level) {
+        (None, _) => "held".to_string(),
+        (Some(t), Some(level)) => format!("FAILED from t = {t:.2} s (V/V0 = {level:.1e})"),
+        (Some(t), None) => format!("FAILED from t = {t:.2} s"),
+    };
+    for f in flights {
+        let l = &f.lyapunov;
+        let _ = writeln!(
+            out,
+            "  {:<14} paper V: bound {}, max V/bound {:.3e}, eq.(38) {} | certificate (rate {:.3}/s): bound {}, V̇ ≤ −αV {}",
+            f.scenario.name,
+            bound(&l.paper),
+            l.paper.max_bound_ratio,
+            verdict(l.paper.derivative_held),
+            l.certificate.rate,
+            bound(&l.certificate),
+            verdict(l.certificate.derivative_held),
+        );
+    }
+    out
+}
