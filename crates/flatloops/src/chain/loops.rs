@@ -79,10 +79,23 @@ impl<const N: usize, const B: usize> ChainOutput<N, B> {
     pub fn setpoint(&self, i: usize) -> SVector<f64, N> {
         values(&self.setpoints[i])
     }
-    /// The k-th time derivative of block i's setpoint.
+    /// The k-th time derivative of block i's setpoint, exact for
+    /// k ≤ [`ChainOutput::exact_order`]`(i)` and zero beyond it.
     #[inline]
     pub fn setpoint_derivative(&self, i: usize, k: usize) -> SVector<f64, N> {
         derivatives(&self.setpoints[i], k)
+    }
+
+    /// The highest order to which block i's setpoint is carried exactly:
+    /// B − 1 for the reference (as far as the jets reach), B − i for block
+    /// i's virtual control xᵢ* (i ≥ 1) — what the blocks after it need.
+    #[inline]
+    pub const fn exact_order(i: usize) -> usize {
+        if i == 0 {
+            B - 1
+        } else {
+            B - i
+        }
     }
 }
 
@@ -126,7 +139,8 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
         &self.k
     }
 
-    /// The diagonal of block i's gain Kᵢ (blocks numbered from 0).
+    /// The diagonal of block i's feedback gain Kᵢ (blocks numbered from 0;
+    /// not the input matrix gᵢ of [`Blocks::gain`]).
     #[inline]
     pub fn gain(&self, i: usize) -> &SVector<f64, N> {
         &self.k[i]
@@ -400,4 +414,57 @@ where
         errors,
         last: up(&last),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::{Gain, Scalar};
+    use crate::math::sin_cos;
+
+    struct Integrators;
+    impl Blocks<1, 4> for Integrators {
+        fn drift<S: Scalar>(&self, _: usize, _: &[SVector<S, 1>]) -> SVector<S, 1> {
+            SVector::zeros()
+        }
+        fn gain<S: Scalar>(&self, _: usize, _: &[SVector<S, 1>]) -> Gain<S, 1> {
+            Gain::Identity
+        }
+    }
+
+    /// The k-th derivative of sin at t.
+    fn dsin(k: usize, t: f64) -> f64 {
+        let (s, c) = sin_cos(t);
+        [s, c, -s, -c][k % 4]
+    }
+
+    #[test]
+    fn setpoints_are_exact_to_their_stated_order_and_zero_beyond() {
+        // On the reference (zero errors) every virtual control of a chain of
+        // integrators is the next derivative of the reference: xᵢ* = sin⁽ⁱ⁾.
+        let ctl = SuccessiveLoops::new([SVector::from([1.5]); 4]).unwrap();
+        let t = 0.7;
+        let d: [SVector<f64, 1>; 5] = core::array::from_fn(|k| SVector::from([dsin(k, t)]));
+        let out = ctl
+            .control(
+                &Integrators,
+                &[d[0], d[1], d[2], d[3]],
+                &vector_jet::<1, 5>(&d),
+            )
+            .unwrap();
+        for i in 0..4 {
+            let top = ChainOutput::<1, 4>::exact_order(i);
+            for k in 0..=top {
+                let got = out.setpoint_derivative(i, k)[0];
+                assert!(
+                    (got - dsin(i + k, t)).abs() < 1e-14,
+                    "x{i}* order {k}: {got}"
+                );
+            }
+            for k in top + 1..6 {
+                assert_eq!(out.setpoint_derivative(i, k)[0], 0.0, "x{i}* order {k}");
+            }
+        }
+        assert!((out.u[0] - dsin(4, t)).abs() < 1e-14);
+    }
 }
