@@ -247,25 +247,20 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
             // At step k the jets need k + B coefficients.
             let m = k + B;
             // Orders beyond the exact ones only ever feed orders beyond the
-            // exact ones, so they are zeroed once, on the last pass.
+            // exact ones, so they are zeroed once, on the last pass; earlier
+            // passes only hand z* to the stage.
             let fin = k == orders;
-            let v = match m {
-                2 => virtual_controls::<Sys, N, B, 2, L>(
-                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
-                ),
-                3 => virtual_controls::<Sys, N, B, 3, L>(
-                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
-                ),
-                4 => virtual_controls::<Sys, N, B, 4, L>(
-                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
-                ),
-                _ => virtual_controls::<Sys, N, B, L, L>(
-                    &self.k, sys, &xs, &known, &r, &r_dot, B, fin,
-                ),
-            }?;
-            out.setpoints = v.setpoints;
-            out.errors = v.errors;
-            out.virtual_input = v.last;
+            let (k_, sys_, xs_, kn, r_, rd) = (&self.k, sys, &xs, &known, &r, &r_dot);
+            match m {
+                2 => virtual_controls::<Sys, N, B, 2, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
+                    .store(&mut out, fin),
+                3 => virtual_controls::<Sys, N, B, 3, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
+                    .store(&mut out, fin),
+                4 => virtual_controls::<Sys, N, B, 4, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
+                    .store(&mut out, fin),
+                _ => virtual_controls::<Sys, N, B, L, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
+                    .store(&mut out, fin),
+            }
             if k < orders {
                 // z to order k: jets of k + 1 coefficients suffice.
                 z = match k {
@@ -352,12 +347,26 @@ where
     stage.forward(&w, &r(y)).map(|s| s.resize())
 }
 
-/// What [`virtual_controls`] computes.
-struct Virtual<const N: usize, const B: usize, const L: usize> {
-    setpoints: [SVector<Taylor<L>, N>; B],
+/// What [`virtual_controls`] computes, on jets of M coefficients.
+struct Virtual<const N: usize, const B: usize, const M: usize> {
+    setpoints: [SVector<Taylor<M>, N>; B],
     errors: [SVector<f64, N>; B],
     /// The virtual control of the last block inverted.
-    last: SVector<Taylor<L>, N>,
+    last: SVector<Taylor<M>, N>,
+}
+
+impl<const N: usize, const B: usize, const M: usize> Virtual<N, B, M> {
+    /// Into the upper chain's output: the last block's virtual control, and
+    /// on the final pass the setpoints and errors too.
+    #[inline]
+    fn store<const L: usize>(self, out: &mut UpperOutput<N, B, L>, all: bool) {
+        let up = |v: &SVector<Taylor<M>, N>| v.map(|s| s.resize::<L>());
+        out.virtual_input = up(&self.last);
+        if all {
+            out.setpoints = core::array::from_fn(|i| up(&self.setpoints[i]));
+            out.errors = self.errors;
+        }
+    }
 }
 
 /// The virtual controls of blocks 0 … `blocks` − 1, evaluated on jets of M
@@ -374,7 +383,7 @@ fn virtual_controls<Sys, const N: usize, const B: usize, const M: usize, const L
     r_dot: &SVector<Taylor<L>, N>,
     blocks: usize,
     truncate: bool,
-) -> Result<Virtual<N, B, L>, ChainError>
+) -> Result<Virtual<N, B, M>, ChainError>
 where
     Sys: Blocks<N, B> + ?Sized,
 {
@@ -408,11 +417,10 @@ where
             last = next;
         }
     }
-    let up = |v: &SVector<Taylor<M>, N>| v.map(|s| s.resize::<L>());
     Ok(Virtual {
-        setpoints: core::array::from_fn(|i| up(&sp[i])),
+        setpoints: sp,
         errors,
-        last: up(&last),
+        last,
     })
 }
 
