@@ -40,7 +40,7 @@
 //!
 //! The setpoint's rate Ω_d and acceleration Ω̇_d are those of the
 //! reference's own attitude (from its jerk and snap,
-//! [`attitude_feed_forward`]), the usual hierarchical treatment: exact on
+//! [`attitude_feed_forward`](super::baseline::attitude_feed_forward)), the usual hierarchical treatment: exact on
 //! the reference, a feed-forward off it. Full backstepping through the
 //! thrust direction would need `U̇1` (a dynamic extension); it is not done.
 //!
@@ -63,17 +63,14 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{
-    attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation,
-    ThrustLimiter,
-};
+use super::baseline::{attitude_from_thrust, command, BodyThrust, NominalModel};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
-    each3, field3, inherent_settings, positive, vehicle_ok, FlightLimits, SettingsError,
+    each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
 };
 use crate::params::{DragModel, Preset, Vehicle};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Gains and limits of [`BacksteppingController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,13 +92,7 @@ pub struct BacksteppingSettings {
     pub limits: FlightLimits,
 }
 
-impl Default for BacksteppingSettings {
-    /// The gains for the paper's vehicle.
-    fn default() -> Self {
-        Self::for_vehicle(&Vehicle::paper())
-    }
-}
-
+paper_default!(BacksteppingSettings);
 inherent_settings!(BacksteppingSettings);
 
 impl BacksteppingSettings {
@@ -135,12 +126,8 @@ impl BacksteppingSettings {
 /// Recursive backstepping controller (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BacksteppingController {
-    vehicle: Vehicle,
-    /// The drag compensated: the model's, or none.
-    drag: Option<DragModel>,
+    model: NominalModel,
     s: BacksteppingSettings,
-    limiter: ThrustLimiter,
-    j: Matrix3<f64>,
 }
 
 impl BacksteppingController {
@@ -151,14 +138,9 @@ impl BacksteppingController {
         settings: BacksteppingSettings,
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
-        vehicle_ok(&vehicle)?;
-        Ok(Self {
-            vehicle,
-            drag: settings.compensate_drag.then_some(drag),
-            s: settings,
-            limiter: ThrustLimiter::new(settings.limits),
-            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
-        })
+        let drag = settings.compensate_drag.then_some(drag);
+        let model = NominalModel::new(vehicle, drag, settings.limits)?;
+        Ok(Self { model, s: settings })
     }
 
     /// The settings in use.
@@ -175,8 +157,7 @@ impl BacksteppingController {
     }
 
     fn evaluate(&self, x: &RigidState, r: &FlatReference) -> Eval {
-        let v = &self.vehicle;
-        let (m, g) = (v.mass, v.gravity);
+        let g = self.model.vehicle.gravity;
         let p = &r.position.d;
         let k1 = Vector3::from(self.s.k1);
         let k2 = Vector3::from(self.s.k2);
@@ -188,21 +169,19 @@ impl BacksteppingController {
         let alpha1 = p[1] - k1.component_mul(&e1);
         let e2 = x.velocity - alpha1;
         let alpha1_dot = p[2] - k1.component_mul(&(x.velocity - p[1]));
-        let mut a = Vector3::new(0.0, 0.0, g) + alpha1_dot - e1 - k2.component_mul(&e2);
-        if let Some(model) = self.drag {
-            a -= v.drag_acceleration(model, &x.position, &x.velocity);
-        }
-        let request_finite = finite_request(&a, r.yaw[0]);
-        let (a, mut limited) = self.limiter.limit_thrust_accel(a, g);
-        let rot = rotation(x);
-        let thrust =
-            self.limiter
-                .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
+        let a = Vector3::new(0.0, 0.0, g) + alpha1_dot - e1 - k2.component_mul(&e2);
+        let BodyThrust {
+            accel: a,
+            thrust,
+            rotation: rot,
+            limited,
+            request_finite,
+        } = self.model.body_thrust(a, x, r.yaw[0]);
 
         // Attitude setpoint and its feed-forward motion.
         let rd = attitude_from_thrust(&(a / a.norm()), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
-        let ff = attitude_feed_forward(r, v, self.drag);
+        let ff = self.model.feed_forward(r);
         let rtrd = rot.transpose() * rd;
         let w_d = rtrd * ff.omega;
 
@@ -216,8 +195,8 @@ impl BacksteppingController {
         let e4 = x.omega - alpha3;
         let eps_dot = (w_e * eta + eps.cross(&w_e)) * 0.5;
         let alpha3_dot = -w_e.cross(&w_d) + rtrd * ff.omega_dot - k3.component_mul(&eps_dot);
-        let jw = self.j * x.omega;
-        let torque = x.omega.cross(&jw) + self.j * (alpha3_dot - eps - k4.component_mul(&e4));
+        let jw = self.model.j * x.omega;
+        let torque = x.omega.cross(&jw) + self.model.j * (alpha3_dot - eps - k4.component_mul(&e4));
         Eval {
             command: command(Wrench { thrust, torque }, limited, request_finite),
             e1,

@@ -1,6 +1,7 @@
 //! Pieces shared by the baseline flight controllers ([`pid`](super::pid),
-//! [`se3`](super::se3), [`backstepping`](super::backstepping)): thrust and
-//! tilt limits, the desired attitude from a thrust direction and a yaw, the
+//! [`se3`](super::se3), [`backstepping`](super::backstepping)): the
+//! controller's model of the vehicle ([`NominalModel`]), thrust and tilt
+//! limits, the desired attitude from a thrust direction and a yaw, the
 //! feed-forward body rate and angular acceleration of a flat reference, and
 //! the command with its status.
 //!
@@ -27,7 +28,7 @@
 //! and the command is reported as a [`Fallback::NonFinite`].
 
 use super::flight::{Command, Fallback, FlatReference, Limited, RigidState, Status, Wrench};
-use super::settings::FlightLimits;
+use super::settings::{vehicle_ok, FlightLimits, SettingsError};
 use crate::chain::{derivatives, values, vector_jet, Scalar, Taylor};
 use crate::math::{sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
@@ -108,6 +109,90 @@ impl ThrustLimiter {
         } else {
             thrust
         }
+    }
+}
+
+/// A baseline controller's model of the vehicle: the nominal vehicle, the
+/// drag it compensates (its drag model, or none), the limiting rule of its
+/// [`FlightLimits`] and the inertia matrix J.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalModel {
+    /// The nominal vehicle.
+    pub vehicle: Vehicle,
+    /// The drag compensated: the model's, or none.
+    pub drag: Option<DragModel>,
+    /// The thrust and tilt limiting rule.
+    pub limiter: ThrustLimiter,
+    /// J = diag(inertia) \[kg m²\].
+    pub j: Matrix3<f64>,
+}
+
+/// A limited thrust-acceleration request and the thrust along the body axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyThrust {
+    /// The limited thrust acceleration \[m/s²\].
+    pub accel: Vector3<f64>,
+    /// The collective thrust `m a·R e3`, clamped to the limits \[N\].
+    pub thrust: f64,
+    /// The state's rotation R (body → inertial).
+    pub rotation: Matrix3<f64>,
+    /// Which limits were active.
+    pub limited: Limited,
+    /// Whether the request and the desired yaw were finite.
+    pub request_finite: bool,
+}
+
+impl NominalModel {
+    /// The model `vehicle` (rejected if it fails [`Vehicle::check`]), with
+    /// the drag `drag` compensated and the limits `limits`.
+    pub fn new(
+        vehicle: Vehicle,
+        drag: Option<DragModel>,
+        limits: FlightLimits,
+    ) -> Result<Self, SettingsError> {
+        vehicle_ok(&vehicle)?;
+        Ok(Self {
+            vehicle,
+            drag,
+            limiter: ThrustLimiter::new(limits),
+            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
+        })
+    }
+
+    /// The thrust for a requested thrust acceleration `a` \[m/s²\] before
+    /// drag: the compensated drag acceleration at the state `x` is
+    /// subtracted, the result limited by the rule of the module doc and
+    /// projected on the body axis `R e3`, the thrust clamped; `psi` is the
+    /// desired yaw (both checked for being finite).
+    pub fn body_thrust(&self, mut a: Vector3<f64>, x: &RigidState, psi: f64) -> BodyThrust {
+        let v = &self.vehicle;
+        let (m, g) = (v.mass, v.gravity);
+        if let Some(model) = self.drag {
+            a -= v.drag_acceleration(model, &x.position, &x.velocity);
+        }
+        let request_finite = finite_request(&a, psi);
+        let (accel, mut limited) = self.limiter.limit_thrust_accel(a, g);
+        let rotation = rotation(x);
+        let thrust = self.limiter.clamp_thrust(
+            m * accel.dot(&rotation.column(2).into_owned()),
+            m,
+            g,
+            &mut limited,
+        );
+        BodyThrust {
+            accel,
+            thrust,
+            rotation,
+            limited,
+            request_finite,
+        }
+    }
+
+    /// The feed-forward of the reference `r` ([`attitude_feed_forward`]) on
+    /// this model, with the drag it compensates.
+    #[inline]
+    pub fn feed_forward(&self, r: &FlatReference) -> AttitudeFeedForward {
+        attitude_feed_forward(r, &self.vehicle, self.drag)
     }
 }
 

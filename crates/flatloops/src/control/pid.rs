@@ -57,16 +57,15 @@
 //! and clears the memory so that one bad sample does not poison the
 //! integrators.
 
-use super::baseline::{attitude_from_thrust, command, finite_request, ThrustLimiter};
+use super::baseline::{attitude_from_thrust, command, finite_request, NominalModel};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
-    each3, field3, inherent_settings, non_negative, positive, vehicle_ok, FlightLimits,
-    SettingsError,
+    each3, field3, inherent_settings, paper_default, non_negative, positive, FlightLimits, SettingsError,
 };
 use crate::math::{exp, sqrt};
 use crate::params::{DragModel, Preset, Vehicle};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// Gains and limits of [`PidController`] (units in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,13 +104,7 @@ pub struct PidSettings {
     pub limits: FlightLimits,
 }
 
-impl Default for PidSettings {
-    /// The gains for the paper's vehicle.
-    fn default() -> Self {
-        Self::for_vehicle(&Vehicle::paper())
-    }
-}
-
+paper_default!(PidSettings);
 inherent_settings!(PidSettings);
 
 impl PidSettings {
@@ -191,10 +184,9 @@ struct PidMemory {
 /// PX4-style cascaded PID (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PidController {
-    vehicle: Vehicle,
+    /// The nominal model, no drag compensated.
+    model: NominalModel,
     s: PidSettings,
-    limiter: ThrustLimiter,
-    j: Matrix3<f64>,
     mem: PidMemory,
     /// `(dt, α(dt))` of the derivative filters for the last period: a
     /// digital controller's period does not change, and `exp` is dear.
@@ -205,12 +197,9 @@ impl PidController {
     /// A controller with the nominal model `vehicle` and `settings`.
     pub fn new(vehicle: Vehicle, settings: PidSettings) -> Result<Self, SettingsError> {
         settings.validate()?;
-        vehicle_ok(&vehicle)?;
         Ok(Self {
-            vehicle,
+            model: NominalModel::new(vehicle, None, settings.limits)?,
             s: settings,
-            limiter: ThrustLimiter::new(settings.limits),
-            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
             mem: PidMemory::default(),
             alpha: (f64::NAN, 0.0),
         })
@@ -261,7 +250,7 @@ impl FlightController for PidController {
 
     fn control(&mut self, _t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         let s = &self.s;
-        let (m, g) = (self.vehicle.mass, self.vehicle.gravity);
+        let (m, g) = (self.model.vehicle.mass, self.model.vehicle.gravity);
         let p = &r.position.d;
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
 
@@ -306,9 +295,9 @@ impl FlightController for PidController {
         // Thrust vector → thrust and attitude setpoint.
         let a_req = a_sp + Vector3::new(0.0, 0.0, g);
         let request_finite = finite_request(&a_req, r.yaw[0]);
-        let (a, mut limited) = self.limiter.limit_thrust_accel(a_req, g);
+        let (a, mut limited) = self.model.limiter.limit_thrust_accel(a_req, g);
         let an = a.norm();
-        let thrust = self.limiter.clamp_thrust(m * an, m, g, &mut limited);
+        let thrust = self.model.limiter.clamp_thrust(m * an, m, g, &mut limited);
         let rd = attitude_from_thrust(&(a / an), r.yaw[0]);
         let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
         if advance {
@@ -331,7 +320,7 @@ impl FlightController for PidController {
         self.mem.rate_int = clamp_abs(self.mem.rate_int, s.rate_i_max);
         let alpha_cmd = Vector3::from(s.rate_p).component_mul(&e_w) + self.mem.rate_int
             - Vector3::from(s.rate_d).component_mul(&self.mem.omega_dot_filt);
-        let torque = self.j * alpha_cmd;
+        let torque = self.model.j * alpha_cmd;
         let cmd = command(Wrench { thrust, torque }, limited, request_finite);
         if cmd.status.fallback().is_some() {
             self.mem = PidMemory::default();

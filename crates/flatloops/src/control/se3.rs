@@ -23,7 +23,7 @@
 //! per unit inertia (RotorPy's convention), so `k_p` is in 1/s², `k_R` in 1/s².
 //! Ω_d and Ω̇_d are the body rate and angular acceleration of the
 //! reference's own attitude R_r (from `p⃛_r`, `p⁗_r` and the yaw
-//! derivatives, see [`attitude_feed_forward`]); this is exact when the
+//! derivatives, see [`attitude_feed_forward`](super::baseline::attitude_feed_forward)); this is exact when the
 //! vehicle is on the reference and a feed-forward otherwise.
 //!
 //! ## Default gains
@@ -42,17 +42,14 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{
-    attitude_feed_forward, attitude_from_thrust, command, finite_request, rotation, vee,
-    ThrustLimiter,
-};
+use super::baseline::{attitude_from_thrust, command, vee, BodyThrust, NominalModel};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
-    each3, field3, inherent_settings, positive, vehicle_ok, FlightLimits, SettingsError,
+    each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
 };
 use crate::params::{DragModel, Preset, Vehicle};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 /// Gains and limits of [`Se3Controller`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,13 +71,7 @@ pub struct Se3Settings {
     pub limits: FlightLimits,
 }
 
-impl Default for Se3Settings {
-    /// The gains for the paper's vehicle.
-    fn default() -> Self {
-        Self::for_vehicle(&Vehicle::paper())
-    }
-}
-
+paper_default!(Se3Settings);
 inherent_settings!(Se3Settings);
 
 impl Se3Settings {
@@ -115,12 +106,8 @@ impl Se3Settings {
 /// Lee–Leok–McClamroch geometric controller (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Se3Controller {
-    vehicle: Vehicle,
-    /// The drag compensated: the model's, or none.
-    drag: Option<DragModel>,
+    model: NominalModel,
     s: Se3Settings,
-    limiter: ThrustLimiter,
-    j: Matrix3<f64>,
 }
 
 impl Se3Controller {
@@ -131,14 +118,9 @@ impl Se3Controller {
         settings: Se3Settings,
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
-        vehicle_ok(&vehicle)?;
-        Ok(Self {
-            vehicle,
-            drag: settings.compensate_drag.then_some(drag),
-            s: settings,
-            limiter: ThrustLimiter::new(settings.limits),
-            j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
-        })
+        let drag = settings.compensate_drag.then_some(drag);
+        let model = NominalModel::new(vehicle, drag, settings.limits)?;
+        Ok(Self { model, s: settings })
     }
 
     /// The settings in use.
@@ -172,28 +154,25 @@ impl FlightController for Se3Controller {
     fn reset(&mut self) {}
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
-        let v = &self.vehicle;
-        let (m, g) = (v.mass, v.gravity);
+        let g = self.model.vehicle.gravity;
         let p = &r.position.d;
         let e_p = x.position - p[0];
         let e_v = x.velocity - p[1];
         let kp = Vector3::from(self.s.kp);
         let kv = Vector3::from(self.s.kv);
-        let mut a =
+        let a =
             -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
-        if let Some(model) = self.drag {
-            a -= v.drag_acceleration(model, &x.position, &x.velocity);
-        }
-        let request_finite = finite_request(&a, r.yaw[0]);
-        let (a, mut limited) = self.limiter.limit_thrust_accel(a, g);
-        let rot = rotation(x);
-        let thrust =
-            self.limiter
-                .clamp_thrust(m * a.dot(&rot.column(2).into_owned()), m, g, &mut limited);
+        let BodyThrust {
+            accel: a,
+            thrust,
+            rotation: rot,
+            limited,
+            request_finite,
+        } = self.model.body_thrust(a, x, r.yaw[0]);
 
         let b3c = a / a.norm();
         let rc = attitude_from_thrust(&b3c, r.yaw[0]);
-        let ff = attitude_feed_forward(r, v, self.drag);
+        let ff = self.model.feed_forward(r);
         let e_r = vee(&(rc.transpose() * rot - rot.transpose() * rc)) * 0.5;
         let rtrc = rot.transpose() * rc;
         let w_d = rtrc * ff.omega;
@@ -201,10 +180,10 @@ impl FlightController for Se3Controller {
         let e_w = x.omega - w_d;
         let kr = Vector3::from(self.s.kr);
         let kw = Vector3::from(self.s.kw);
-        let jw = self.j * x.omega;
-        let torque = self.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
+        let jw = self.model.j * x.omega;
+        let torque = self.model.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
             + x.omega.cross(&jw)
-            - self.j * (x.omega.cross(&w_d) - wd_dot);
+            - self.model.j * (x.omega.cross(&w_d) - wd_dot);
         command(Wrench { thrust, torque }, limited, request_finite)
     }
 }

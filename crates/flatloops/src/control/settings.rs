@@ -132,6 +132,20 @@ macro_rules! inherent_settings {
 }
 pub(crate) use inherent_settings;
 
+/// Implements `Default` for settings types as their inherent `for_vehicle`
+/// of the paper's vehicle.
+macro_rules! paper_default {
+    ($($t:ty),+ $(,)?) => {
+        $(impl Default for $t {
+            /// The gains for the paper's vehicle.
+            fn default() -> Self {
+                <$t>::for_vehicle(&$crate::params::Vehicle::paper())
+            }
+        })+
+    };
+}
+pub(crate) use paper_default;
+
 /// Thrust and tilt limits of a flight controller, relative to the nominal
 /// weight m·g so one setting fits every vehicle size.
 #[derive(Debug, Clone, Copy, PartialEq)]
