@@ -11,17 +11,17 @@ use crate::chain::Scalar;
 use crate::params::Vehicle;
 use nalgebra::{Matrix3, Vector3};
 
+/// `[sin φ, cos φ, sin θ, cos θ]`: the values `M` and `C` depend on.
+#[inline]
+fn trig4<S: Scalar>(t: &EulerTrig<S>) -> [S; 4] {
+    [t.sphi, t.cphi, t.sth, t.cth]
+}
+
 /// Inertia matrix `M(η)` of eq. (9).
 #[inline]
 pub fn inertia_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>) -> Matrix3<S> {
     let (ixx, iyy, izz) = (v.ixx, v.iyy, v.izz);
-    let EulerTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-        ..
-    } = *t;
+    let [sphi, cphi, sth, cth] = trig4(t);
     // Written scalar-first (x·k rather than k·x) so that it is generic over
     // the scalar; the products are the same bits for f64.
     let m13 = sth * (-ixx);
@@ -48,13 +48,7 @@ pub fn coriolis_matrix<S: Scalar>(
     eta_dot: &Vector3<S>,
 ) -> Matrix3<S> {
     let (ixx, iyy, izz) = (v.ixx, v.iyy, v.izz);
-    let EulerTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-        ..
-    } = *t;
+    let [sphi, cphi, sth, cth] = trig4(t);
     let (dphi, dth, dpsi) = (eta_dot[0], eta_dot[1], eta_dot[2]);
     let (s2phi, c2phi, c2th) = (sphi * sphi, cphi * cphi, cth * cth);
     let a = iyy - izz;

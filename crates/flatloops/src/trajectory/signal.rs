@@ -76,21 +76,19 @@ impl Signal {
         let fields: &[(&'static str, f64)] = match self {
             Signal::Constant { value } => &[("value", *value)],
             Signal::Ramp { offset, rate } => &[("offset", *offset), ("rate", *rate)],
+            Signal::Sine { period, .. } if !(period.is_finite() && *period > 0.0) => {
+                return Err(("period", *period));
+            }
             Signal::Sine {
                 offset,
                 amplitude,
-                period,
                 phase,
-            } => {
-                if !(period.is_finite() && *period > 0.0) {
-                    return Err(("period", *period));
-                }
-                &[
-                    ("offset", *offset),
-                    ("amplitude", *amplitude),
-                    ("phase", *phase),
-                ]
-            }
+                ..
+            } => &[
+                ("offset", *offset),
+                ("amplitude", *amplitude),
+                ("phase", *phase),
+            ],
         };
         for &(n, v) in fields {
             if !v.is_finite() {
