@@ -67,11 +67,13 @@
 
 mod common;
 
-use common::{closed_form, max_abs, rk4_step, unequal};
-use core::cell::Cell;
+use common::{
+    bits, closed_form, five_point, max_abs, rk4_flow, rk4_step, unequal, wave_derivatives, Guarded,
+    Wave,
+};
 use core::f64::consts::{PI, TAU};
 use flatloops::chain::{
-    generic_inverse, vector_jet, Blocks, ChainOutput, Gain, Scalar, Stage, SuccessiveLoops, Taylor,
+    generic_inverse, vector_jet, Blocks, ChainOutput, Scalar, Stage, SuccessiveLoops, Taylor,
 };
 use flatloops::control::flatness::{
     quaternion_zyx, DerivativeMode, EulerRotational, FlatnessController, FlatnessOutput,
@@ -85,61 +87,13 @@ use flatloops::quadrotor::rotational::{euler_acceleration, generalized_torque};
 use flatloops::quadrotor::{drag_acceleration, rotation, EulerTrig, PaperModel, State};
 use flatloops::trajectory::Jet;
 use flatloops::{DragModel, Vehicle};
-use nalgebra::{SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{SVector, Vector3, Vector6};
 use proptest::prelude::*;
 
 // ---------------------------------------------------------------- helpers
 
 /// RK4 step of the flights.
 const DT: f64 = 1e-3;
-
-/// A closed-form signal `offset + rate·t + Σ a sin(ωt + φ)` with its first
-/// four derivatives: d⁽ᵏ⁾/dtᵏ sin(ωt + φ) = ωᵏ sin(ωt + φ + kπ/2).
-#[derive(Clone, Copy)]
-struct Wave {
-    offset: f64,
-    rate: f64,
-    terms: [(f64, f64, f64); 2],
-}
-
-impl Wave {
-    const fn new(offset: f64, rate: f64, terms: [(f64, f64, f64); 2]) -> Self {
-        Self {
-            offset,
-            rate,
-            terms,
-        }
-    }
-    fn derivatives(&self, t: f64) -> [f64; 5] {
-        let mut d = [self.offset + self.rate * t, self.rate, 0.0, 0.0, 0.0];
-        for &(a, w, p) in &self.terms {
-            let (s, c) = (w * t + p).sin_cos();
-            d[0] += a * s;
-            d[1] += a * w * c;
-            d[2] -= a * w * w * s;
-            d[3] -= a * w * w * w * c;
-            d[4] += a * w * w * w * w * s;
-        }
-        d
-    }
-}
-
-/// The derivatives `d[k]` of a vector of waves.
-fn wave_derivatives<const N: usize>(w: &[Wave; N], t: f64) -> [SVector<f64, N>; 5] {
-    let d: [[f64; 5]; N] = core::array::from_fn(|c| w[c].derivatives(t));
-    core::array::from_fn(|k| SVector::from_fn(|c, _| d[c][k]))
-}
-
-/// Five-point central differences of the first two derivatives from
-/// samples at t − 2h … t + 2h. Truncation errors h⁴/30·f⁽⁵⁾ and
-/// h⁴/90·f⁽⁶⁾; rounding about 1.5ε|f|/h and 5ε|f|/h².
-fn five_point<const N: usize>(s: &[SVector<f64, N>; 5], h: f64) -> [SVector<f64, N>; 2] {
-    let [m2, m1, z, p1, p2] = *s;
-    [
-        (m2 - m1 * 8.0 + p1 * 8.0 - p2) / (12.0 * h),
-        (m1 * 16.0 + p1 * 16.0 - m2 - z * 30.0 - p2) / (12.0 * h * h),
-    ]
-}
 
 /// `max |a − b| / (1 + max |a|)`.
 fn rel_err<const N: usize>(jet: &SVector<f64, N>, fd: &SVector<f64, N>) -> f64 {
@@ -238,12 +192,7 @@ impl Paper {
 
     /// The closed-loop state after `span` (may be negative), in `steps` steps.
     fn flow(&self, t: f64, x: &State, span: f64, steps: usize) -> State {
-        let h = span / steps as f64;
-        let mut y = *x;
-        for n in 0..steps {
-            y = rk4_step(&|t, x: &State| self.rate(t, x), t + n as f64 * h, &y, h);
-        }
-        y
+        rk4_flow(|t, x: &State| self.rate(t, x), t, x, span, steps)
     }
 
     /// The state with block errors `e` at t (x₂* depends on x₁ only).
@@ -313,7 +262,7 @@ fn paper_form_jet_matches_finite_differences() {
             let xs = if s == 0.0 { x } else { c.flow(t, &x, s, 20) };
             c.control(t + s, &xs).setpoint(1)
         });
-        let fd = five_point(&samples, h)[0];
+        let fd = five_point(samples, h)[0];
         let jet = out.setpoint_derivative(1, 1);
         let err = rel_err(&jet, &fd);
         worst = worst.max(err);
@@ -446,17 +395,7 @@ impl Quad {
 
     /// The closed-loop state after `span` (may be negative), in `steps` steps.
     fn flow(&self, t: f64, y: &Plant, span: f64, steps: usize) -> Plant {
-        let h = span / steps as f64;
-        let mut y = *y;
-        for n in 0..steps {
-            y = rk4_step(
-                &|t, y: &Plant| self.step(t, y).rate,
-                t + n as f64 * h,
-                &y,
-                h,
-            );
-        }
-        y
+        rk4_flow(|t, y: &Plant| self.step(t, y).rate, t, y, span, steps)
     }
 
     /// The plant state at t with translational errors `tr` = [e_p, e_v]
@@ -645,8 +584,8 @@ fn realizable_jets_match_finite_differences() {
             });
             let v = samples.map(|o| o.v[0]);
             let pairs = [
-                ("v*", out.v[k + 1], five_point(&v, h)[k]),
-                ("η_d", out.eta_d[k + 1], five_point(&eta_d, h)[k]),
+                ("v*", out.v[k + 1], five_point(v, h)[k]),
+                ("η_d", out.eta_d[k + 1], five_point(eta_d, h)[k]),
             ];
             for (j, (what, jet, fd)) in pairs.into_iter().enumerate() {
                 let err = rel_err(&jet, &fd);
@@ -667,58 +606,6 @@ fn realizable_jets_match_finite_differences() {
 }
 
 // ------------------------------------------------------- the overrides
-
-/// Answers NaN for block 1's drift and gain, which the chain needs only if
-/// it bypasses the inversion hook (block 0's enter the states' motion, so
-/// they are forwarded); forwards `invert` and counts its calls.
-struct Guarded<'a, T> {
-    inner: &'a T,
-    calls: Cell<[usize; 2]>,
-}
-
-impl<'a, T> Guarded<'a, T> {
-    fn new(inner: &'a T) -> Self {
-        Self {
-            inner,
-            calls: Cell::new([0; 2]),
-        }
-    }
-}
-
-impl<T: Blocks<N, 2>, const N: usize> Blocks<N, 2> for Guarded<'_, T> {
-    fn drift<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> SVector<S, N> {
-        if i == 1 {
-            return SVector::repeat(S::constant(f64::NAN));
-        }
-        self.inner.drift(i, x)
-    }
-    fn gain<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> Gain<S, N> {
-        if i == 1 {
-            return Gain::Full(SMatrix::repeat(S::constant(f64::NAN)));
-        }
-        self.inner.gain(i, x)
-    }
-    fn invert<S: Scalar>(
-        &self,
-        i: usize,
-        x: &[SVector<S, N>],
-        w: &SVector<S, N>,
-    ) -> Option<SVector<S, N>> {
-        let mut c = self.calls.get();
-        c[i] += 1;
-        self.calls.set(c);
-        self.inner.invert(i, x, w)
-    }
-}
-
-fn bits<const N: usize>(o: &ChainOutput<N, 2>) -> Vec<u64> {
-    let mut v: Vec<u64> = o.u.iter().map(|x| x.to_bits()).collect();
-    for i in 0..2 {
-        v.extend(o.errors[i].iter().map(|x| x.to_bits()));
-        v.extend(o.setpoints[i].iter().flat_map(|j| j.c.map(f64::to_bits)));
-    }
-    v
-}
 
 /// Whether block 1's override gives other bits than the generic solve at
 /// some of the states `x` (it would not, were the override removed).

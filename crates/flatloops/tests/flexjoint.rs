@@ -16,56 +16,22 @@
 //! variation-of-constants solution driven by the closed-form e₂ along the
 //! flown q₁(t).
 
-use core::cell::Cell;
+mod common;
+
+use common::{bits, five_point, rk4_flow, rk4_step, wave_derivatives, Guarded, Wave};
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::{
     block_rate, generic_inverse, vector_jet, Blocks, ChainOutput, Gain, Scalar, SuccessiveLoops,
     Taylor,
 };
 use flatloops::flexjoint::{FlexibleJoint, FlexibleLink, FlexibleTwoLink, RigidLinks, SingleLink};
-use nalgebra::{Matrix2, SMatrix, SVector, Vector1, Vector2};
+use nalgebra::{Matrix2, SVector, Vector1, Vector2};
 use proptest::prelude::*;
 
 /// Block states `[q₁, q̇₁, q₂, q̇₂]`.
 type X<const N: usize> = [SVector<f64, N>; 4];
 
 // ---------------------------------------------------------------- helpers
-
-/// One classical RK4 step of `ẏ = f(t, y)` for a tuple of vectors.
-fn rk4<const N: usize, const M: usize>(
-    f: &impl Fn(f64, &[SVector<f64, N>; M]) -> [SVector<f64, N>; M],
-    t: f64,
-    y: &[SVector<f64, N>; M],
-    h: f64,
-) -> [SVector<f64, N>; M] {
-    let axpy = |a: &[SVector<f64, N>; M], s: f64, b: &[SVector<f64, N>; M]| {
-        core::array::from_fn::<_, M, _>(|i| a[i] + b[i] * s)
-    };
-    let k1 = f(t, y);
-    let k2 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k1));
-    let k3 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k2));
-    let k4 = f(t + h, &axpy(y, h, &k3));
-    core::array::from_fn(|i| y[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * (h / 6.0))
-}
-
-/// Five-point central differences of the first four derivatives from
-/// samples at t − 2h … t + 2h. Truncation errors: h⁴/30·f⁽⁵⁾, h⁴/90·f⁽⁶⁾,
-/// h²/4·f⁽⁵⁾, h²/6·f⁽⁶⁾.
-fn five_point<T>(s: [T; 5], h: f64) -> [T; 4]
-where
-    T: Copy
-        + core::ops::Add<Output = T>
-        + core::ops::Sub<Output = T>
-        + core::ops::Mul<f64, Output = T>,
-{
-    let [m2, m1, z, p1, p2] = s;
-    [
-        (m2 - m1 * 8.0 + p1 * 8.0 - p2) * (1.0 / (12.0 * h)),
-        (m1 * 16.0 + p1 * 16.0 - m2 - z * 30.0 - p2) * (1.0 / (12.0 * h * h)),
-        (m1 * 2.0 + p2 - m2 - p1 * 2.0) * (1.0 / (2.0 * h * h * h)),
-        (m2 + z * 6.0 + p2 - m1 * 4.0 - p1 * 4.0) * (1.0 / (h * h * h * h)),
-    ]
-}
 
 /// A sum of exponentials Σ c·e^{−λt}, as (λ, c) pairs.
 type Exps = Vec<(f64, f64)>;
@@ -88,30 +54,6 @@ fn cascade(k: f64, e0: f64, g: f64, next: &Exps) -> Exps {
     out
 }
 
-/// A closed-form reference signal `offset + Σ a sin(ωt + φ)`, with its
-/// derivatives written out: d⁽ᵏ⁾/dtᵏ sin(ωt + φ) = ωᵏ sin(ωt + φ + kπ/2).
-#[derive(Clone, Copy)]
-struct Wave {
-    offset: f64,
-    terms: [(f64, f64, f64); 2],
-}
-
-impl Wave {
-    fn derivatives(&self, t: f64) -> [f64; 5] {
-        let mut d = [0.0; 5];
-        d[0] = self.offset;
-        for &(a, w, p) in &self.terms {
-            let (s, c) = (w * t + p).sin_cos();
-            d[0] += a * s;
-            d[1] += a * w * c;
-            d[2] -= a * w * w * s;
-            d[3] -= a * w * w * w * c;
-            d[4] += a * w * w * w * w * s;
-        }
-        d
-    }
-}
-
 /// One instance under test: the chain's system, the plant written out from
 /// Spong's equations, the gains and the reference.
 struct Case<Sys, const N: usize> {
@@ -124,8 +66,7 @@ struct Case<Sys, const N: usize> {
 impl<Sys: Blocks<N, 4>, const N: usize> Case<Sys, N> {
     /// q₁* and its four derivatives.
     fn reference_derivatives(&self, t: f64) -> [SVector<f64, N>; 5] {
-        let d: [[f64; 5]; N] = core::array::from_fn(|c| self.reference[c].derivatives(t));
-        core::array::from_fn(|k| SVector::from_fn(|c, _| d[c][k]))
+        wave_derivatives(&self.reference, t)
     }
     fn control_of(&self, sys: &impl Blocks<N, 4>, t: f64, x: &X<N>) -> ChainOutput<N, 4> {
         let r = vector_jet::<N, 5>(&self.reference_derivatives(t));
@@ -140,12 +81,7 @@ impl<Sys: Blocks<N, 4>, const N: usize> Case<Sys, N> {
     }
     /// The closed-loop state after `span`, in `steps` RK4 steps.
     fn flow(&self, t: f64, x: &X<N>, span: f64, steps: usize) -> X<N> {
-        let h = span / steps as f64;
-        let mut y = *x;
-        for n in 0..steps {
-            y = rk4(&|t, x| self.rate(t, x), t + n as f64 * h, &y, h);
-        }
-        y
+        rk4_flow(|t, x: &X<N>| self.rate(t, x), t, x, span, steps)
     }
     /// The state with the given block errors at t: block by block, xᵢ =
     /// xᵢ* + eᵢ (xᵢ* depends on x₀ … xᵢ₋₁ only).
@@ -195,10 +131,7 @@ fn one_link() -> Case<FlexibleLink, 1> {
         },
         plant: plant_one,
         ctl: SuccessiveLoops::new([2.0, 3.0, 4.5, 6.0].map(Vector1::new)).unwrap(),
-        reference: [Wave {
-            offset: 0.3,
-            terms: [(0.5, 1.3, 0.2), (0.15, 2.1, -0.7)],
-        }],
+        reference: [Wave::new(0.3, 0.0, [(0.5, 1.3, 0.2), (0.15, 2.1, -0.7)])],
     }
 }
 
@@ -224,14 +157,8 @@ fn two_link() -> Case<FlexibleTwoLink, 2> {
         ])
         .unwrap(),
         reference: [
-            Wave {
-                offset: 0.4,
-                terms: [(0.5, 1.1, 0.0), (0.1, 2.3, 0.5)],
-            },
-            Wave {
-                offset: -0.6,
-                terms: [(0.4, 0.8, 1.0), (0.2, 1.9, 0.0)],
-            },
+            Wave::new(0.4, 0.0, [(0.5, 1.1, 0.0), (0.1, 2.3, 0.5)]),
+            Wave::new(-0.6, 0.0, [(0.4, 0.8, 1.0), (0.2, 1.9, 0.0)]),
         ],
     }
 }
@@ -308,7 +235,7 @@ fn gravity_is_the_gradient_of_the_potential_and_power_balances() {
     ) {
         let f = |_t: f64, y: &X<N>| sys.state_rate(y, u).unwrap();
         let h = 1e-4;
-        let e = |s: f64| sys.energy(&rk4(&f, 0.0, x, s));
+        let e = |s: f64| sys.energy(&rk4_step(&f, 0.0, x, s));
         let de = five_point([e(-2.0 * h), e(-h), e(0.0), e(h), e(2.0 * h)], h)[0];
         let p = x[3].dot(u);
         assert!(
@@ -357,7 +284,7 @@ fn one_link_errors_follow_the_closed_form_cascade() {
     let mut worst = [0.0f64; 4];
     let mut scale = [0.0f64; 4];
     for n in 1..=STEPS {
-        x = rk4(&|t, x| c.rate(t, x), (n - 1) as f64 * DT, &x, DT);
+        x = rk4_step(&|t, x| c.rate(t, x), (n - 1) as f64 * DT, &x, DT);
         let t = n as f64 * DT;
         let out = c.control(t, &x);
         for i in 0..4 {
@@ -409,7 +336,7 @@ fn two_link_errors_follow_the_cascade() {
     let mut worst = [0.0f64; 4];
     let mut scale = [0.0f64; 4];
     for n in 1..=STEPS {
-        y = rk4(&f, (n - 1) as f64 * DT, &y, DT);
+        y = rk4_step(&f, (n - 1) as f64 * DT, &y, DT);
         let t = n as f64 * DT;
         let out = c.control(t, &[y[0], y[1], y[2], y[3]]);
         let expect = [y[4], y[5], e2_at(t), e3_at(t)];
@@ -486,41 +413,6 @@ fn two_link_jets_match_finite_differences() {
 
 // ------------------------------------------------------- the overrides
 
-/// Forwards `invert` to the instance and counts its calls; answers NaN for
-/// the drift and gain of the last block, which the chain needs only if it
-/// bypasses the inversion hook (the drifts and gains of blocks 0–2 enter
-/// the states' motion, so they are forwarded).
-struct Guarded<'a, T> {
-    inner: &'a T,
-    calls: Cell<[usize; 4]>,
-}
-
-impl<T: Blocks<N, 4>, const N: usize> Blocks<N, 4> for Guarded<'_, T> {
-    fn drift<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> SVector<S, N> {
-        if i == 3 {
-            return SVector::repeat(S::constant(f64::NAN));
-        }
-        self.inner.drift(i, x)
-    }
-    fn gain<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> Gain<S, N> {
-        if i == 3 {
-            return Gain::Full(SMatrix::repeat(S::constant(f64::NAN)));
-        }
-        self.inner.gain(i, x)
-    }
-    fn invert<S: Scalar>(
-        &self,
-        i: usize,
-        x: &[SVector<S, N>],
-        w: &SVector<S, N>,
-    ) -> Option<SVector<S, N>> {
-        let mut c = self.calls.get();
-        c[i] += 1;
-        self.calls.set(c);
-        self.inner.invert(i, x, w)
-    }
-}
-
 /// The instance with `delta` added to the value of one block's inversion.
 struct Tampered<'a, T> {
     inner: &'a T,
@@ -550,15 +442,6 @@ impl<T: Blocks<N, 4>, const N: usize> Blocks<N, 4> for Tampered<'_, T> {
     }
 }
 
-fn bits<const N: usize>(o: &ChainOutput<N, 4>) -> Vec<u64> {
-    let mut v: Vec<u64> = o.u.iter().map(|x| x.to_bits()).collect();
-    for i in 0..4 {
-        v.extend(o.errors[i].iter().map(|x| x.to_bits()));
-        v.extend(o.setpoints[i].iter().flat_map(|j| j.c.map(f64::to_bits)));
-    }
-    v
-}
-
 fn overrides_are_called<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>) {
     for (n, s) in [-0.8, 0.15, 1.7].into_iter().enumerate() {
         let t = 0.4 * n as f64;
@@ -566,10 +449,7 @@ fn overrides_are_called<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>) {
             SVector::from_fn(|j, _| s * (1.0 + 0.3 * i as f64) - 0.2 * j as f64 + 0.1)
         });
         let real = c.control(t, &x);
-        let guarded = Guarded {
-            inner: &c.sys,
-            calls: Cell::new([0; 4]),
-        };
+        let guarded = Guarded::new(&c.sys);
         let out = c.control_of(&guarded, t, &x);
         assert_eq!(bits(&real), bits(&out), "output changed behind the wrapper");
         assert!(

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests of the core: vehicles with
 //! unequal inertias, finite differences, a fixed-step RK4, the closed-form
-//! error solution of the successive loops, and tolerance assertions.
+//! error solution of the successive loops, closed-form reference signals,
+//! a wrapper that checks an instance's inversion hook is the one the chain
+//! calls, and tolerance assertions.
 //!
 //! Nothing here is a model: every formula under test comes from the crate,
 //! every reference value from an independent route (a finite difference, a
@@ -8,6 +10,9 @@
 
 #![allow(dead_code)]
 
+use core::cell::Cell;
+use core::ops::{Add, Div, Mul, Sub};
+use flatloops::chain::{Blocks, ChainOutput, Gain, Scalar};
 use flatloops::quadrotor::EulerTrig;
 use flatloops::Vehicle;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -103,30 +108,86 @@ pub fn gradient3(f: impl Fn(&Vector3<f64>) -> f64, x: &Vector3<f64>, h: f64) -> 
     g
 }
 
+/// Five-point central differences of the first four derivatives from
+/// samples at t − 2h … t + 2h. Truncation errors: h⁴/30·f⁽⁵⁾, h⁴/90·f⁽⁶⁾,
+/// h²/4·f⁽⁵⁾, h²/6·f⁽⁶⁾; rounding about 1.5ε|f|/h and 5ε|f|/h² for the
+/// first two.
+pub fn five_point<T>(s: [T; 5], h: f64) -> [T; 4]
+where
+    T: Copy + Add<Output = T> + Sub<Output = T> + Mul<f64, Output = T> + Div<f64, Output = T>,
+{
+    let [m2, m1, z, p1, p2] = s;
+    [
+        (m2 - m1 * 8.0 + p1 * 8.0 - p2) / (12.0 * h),
+        (m1 * 16.0 + p1 * 16.0 - m2 - z * 30.0 - p2) / (12.0 * h * h),
+        (m1 * 2.0 + p2 - m2 - p1 * 2.0) / (2.0 * h * h * h),
+        (m2 + z * 6.0 + p2 - m1 * 4.0 - p1 * 4.0) / (h * h * h * h),
+    ]
+}
+
+/// A state RK4 can step: a vector, or a tuple (array) of vectors stepped
+/// elementwise.
+pub trait OdeState: Copy {
+    /// `self + s·b`.
+    fn axpy(&self, s: f64, b: &Self) -> Self;
+    /// RK4's update `self + (k₁ + 2k₂ + 2k₃ + k₄)·h/6`.
+    fn rk4_update(&self, k: [&Self; 4], h: f64) -> Self;
+}
+
+impl<const N: usize> OdeState for SVector<f64, N> {
+    fn axpy(&self, s: f64, b: &Self) -> Self {
+        self + b * s
+    }
+    fn rk4_update(&self, [k1, k2, k3, k4]: [&Self; 4], h: f64) -> Self {
+        self + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+}
+
+impl<T: OdeState, const M: usize> OdeState for [T; M] {
+    fn axpy(&self, s: f64, b: &Self) -> Self {
+        core::array::from_fn(|i| self[i].axpy(s, &b[i]))
+    }
+    fn rk4_update(&self, k: [&Self; 4], h: f64) -> Self {
+        core::array::from_fn(|i| self[i].rk4_update(k.map(|k| &k[i]), h))
+    }
+}
+
 /// One classical RK4 step of `ẏ = f(t, y)` (h may be negative).
-pub fn rk4_step<const N: usize>(
-    f: &impl Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
-    t: f64,
-    y: &SVector<f64, N>,
-    h: f64,
-) -> SVector<f64, N> {
+pub fn rk4_step<Y: OdeState>(f: &impl Fn(f64, &Y) -> Y, t: f64, y: &Y, h: f64) -> Y {
     let k1 = f(t, y);
-    let k2 = f(t + 0.5 * h, &(y + k1 * (0.5 * h)));
-    let k3 = f(t + 0.5 * h, &(y + k2 * (0.5 * h)));
-    let k4 = f(t + h, &(y + k3 * h));
-    y + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    let k2 = f(t + 0.5 * h, &y.axpy(0.5 * h, &k1));
+    let k3 = f(t + 0.5 * h, &y.axpy(0.5 * h, &k2));
+    let k4 = f(t + h, &y.axpy(h, &k3));
+    y.rk4_update([&k1, &k2, &k3, &k4], h)
+}
+
+/// The state of `ẏ = f(t, y)` after `span` from `(t, y)` (`span` may be
+/// negative), in `steps` RK4 steps.
+pub fn rk4_flow<Y: OdeState>(
+    f: impl Fn(f64, &Y) -> Y,
+    t: f64,
+    y: &Y,
+    span: f64,
+    steps: usize,
+) -> Y {
+    let h = span / steps as f64;
+    let mut y = *y;
+    for n in 0..steps {
+        y = rk4_step(&f, t + n as f64 * h, &y, h);
+    }
+    y
 }
 
 /// Integrates `ẏ = f(t, y)` from `t0` over `steps` RK4 steps of size `h`,
 /// calling `visit(t, y)` after every step.
-pub fn rk4<const N: usize>(
-    f: impl Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
+pub fn rk4<Y: OdeState>(
+    f: impl Fn(f64, &Y) -> Y,
     t0: f64,
-    y0: SVector<f64, N>,
+    y0: Y,
     h: f64,
     steps: usize,
-    mut visit: impl FnMut(f64, &SVector<f64, N>),
-) -> SVector<f64, N> {
+    mut visit: impl FnMut(f64, &Y),
+) -> Y {
     let mut y = y0;
     for i in 0..steps {
         let t = t0 + i as f64 * h;
@@ -157,4 +218,100 @@ pub fn closed_form(k1: f64, k2: f64, e10: f64, e20: f64, t: f64) -> (f64, f64, f
         e10 * x1 + e20 * (x2 - x1) / (k1 - k2)
     };
     (e1, e2, -k1 * e1 + e2, -k2 * e2)
+}
+
+/// A closed-form signal `offset + rate·t + Σ a sin(ωt + φ)` with its first
+/// four derivatives: d⁽ᵏ⁾/dtᵏ sin(ωt + φ) = ωᵏ sin(ωt + φ + kπ/2).
+#[derive(Clone, Copy)]
+pub struct Wave {
+    pub offset: f64,
+    pub rate: f64,
+    /// `(a, ω, φ)` of each term.
+    pub terms: [(f64, f64, f64); 2],
+}
+
+impl Wave {
+    pub const fn new(offset: f64, rate: f64, terms: [(f64, f64, f64); 2]) -> Self {
+        Self {
+            offset,
+            rate,
+            terms,
+        }
+    }
+
+    /// The value and the first four derivatives at t.
+    pub fn derivatives(&self, t: f64) -> [f64; 5] {
+        let mut d = [self.offset + self.rate * t, self.rate, 0.0, 0.0, 0.0];
+        for &(a, w, p) in &self.terms {
+            let (s, c) = (w * t + p).sin_cos();
+            d[0] += a * s;
+            d[1] += a * w * c;
+            d[2] -= a * w * w * s;
+            d[3] -= a * w * w * w * c;
+            d[4] += a * w * w * w * w * s;
+        }
+        d
+    }
+}
+
+/// The derivatives `d[k]` of a vector of waves.
+pub fn wave_derivatives<const N: usize>(w: &[Wave; N], t: f64) -> [SVector<f64, N>; 5] {
+    let d: [[f64; 5]; N] = core::array::from_fn(|c| w[c].derivatives(t));
+    core::array::from_fn(|k| SVector::from_fn(|c, _| d[c][k]))
+}
+
+/// An instance of B blocks behind a wrapper that answers NaN for the last
+/// block's drift and gain, which the chain needs only if it bypasses the
+/// inversion hook (the drifts and gains of the other blocks enter the
+/// states' motion, so they are forwarded), and that forwards `invert` to
+/// the instance, counting its calls per block.
+pub struct Guarded<'a, T, const B: usize> {
+    pub inner: &'a T,
+    pub calls: Cell<[usize; B]>,
+}
+
+impl<'a, T, const B: usize> Guarded<'a, T, B> {
+    pub fn new(inner: &'a T) -> Self {
+        Self {
+            inner,
+            calls: Cell::new([0; B]),
+        }
+    }
+}
+
+impl<T: Blocks<N, B>, const N: usize, const B: usize> Blocks<N, B> for Guarded<'_, T, B> {
+    fn drift<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> SVector<S, N> {
+        if i == B - 1 {
+            return SVector::repeat(S::constant(f64::NAN));
+        }
+        self.inner.drift(i, x)
+    }
+    fn gain<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> Gain<S, N> {
+        if i == B - 1 {
+            return Gain::Full(SMatrix::repeat(S::constant(f64::NAN)));
+        }
+        self.inner.gain(i, x)
+    }
+    fn invert<S: Scalar>(
+        &self,
+        i: usize,
+        x: &[SVector<S, N>],
+        w: &SVector<S, N>,
+    ) -> Option<SVector<S, N>> {
+        let mut c = self.calls.get();
+        c[i] += 1;
+        self.calls.set(c);
+        self.inner.invert(i, x, w)
+    }
+}
+
+/// Every bit of a chain output: the input, each block's error and every
+/// coefficient of each setpoint's jet.
+pub fn bits<const N: usize, const B: usize>(o: &ChainOutput<N, B>) -> Vec<u64> {
+    let mut v: Vec<u64> = o.u.iter().map(|x| x.to_bits()).collect();
+    for i in 0..B {
+        v.extend(o.errors[i].iter().map(|x| x.to_bits()));
+        v.extend(o.setpoints[i].iter().flat_map(|j| j.c.map(f64::to_bits)));
+    }
+    v
 }
