@@ -212,6 +212,16 @@ fn smooth_step_ends() {
     );
 }
 
+/// A helix of unequal semi-axes, off the origin, climbing.
+const HELIX: EllipseHelix = EllipseHelix {
+    center: [0.0, 1.0],
+    semi_axes: [2.0, 3.0],
+    period: 10.0,
+    phase: 0.5,
+    climb_rate: 0.3,
+    start_height: 1.0,
+};
+
 #[test]
 fn hover_and_path_dispatch() {
     let hover = Hover {
@@ -219,14 +229,7 @@ fn hover_and_path_dispatch() {
     };
     let j = hover.jet(7.0);
     assert_eq!(j, Jet::constant(Vector3::new(1.0, 2.0, 3.0)));
-    let helix = EllipseHelix {
-        center: [0.0, 1.0],
-        semi_axes: [2.0, 3.0],
-        period: 10.0,
-        phase: 0.5,
-        climb_rate: 0.3,
-        start_height: 1.0,
-    };
+    let helix = HELIX;
     let step = SmoothStep {
         from: [0.0; 3],
         to: [1.0; 3],
@@ -243,14 +246,7 @@ fn hover_and_path_dispatch() {
 
 #[test]
 fn bad_reference_parameters_are_named() {
-    let helix = EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [1.0, 1.0],
-        period: 10.0,
-        phase: 0.0,
-        climb_rate: 0.0,
-        start_height: 0.0,
-    };
+    let helix = HELIX;
     assert_eq!(Path::Helix(helix).check(), Ok(()));
     let bad = EllipseHelix {
         period: 0.0,
