@@ -90,7 +90,7 @@ proptest! {
         // Ė = q̇ᵀτ along the dynamics, Ė by a central difference of RK4 steps.
         let a = arm();
         let f = |_t: f64, y: &Vector4<f64>| {
-            let (q, qd) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+            let [q, qd] = blocks2(y);
             let qdd = a.acceleration(&q, &qd, &tau).unwrap();
             Vector4::new(qd[0], qd[1], qdd[0], qdd[1])
         };
@@ -134,15 +134,9 @@ fn flight_follows_the_closed_form_errors() {
     let (a, ctl) = (arm(), loops());
     let (k1, k2) = (*ctl.gain(0), *ctl.gain(1));
     let y0 = Vector4::new(1.0, -1.5, 0.0, 2.0);
-    let out0 = ctl
-        .control(
-            &a,
-            &[Vector2::new(y0[0], y0[1]), Vector2::new(y0[2], y0[3])],
-            &setpoint(0.0),
-        )
-        .unwrap();
+    let out0 = ctl.control(&a, &blocks2(&y0), &setpoint(0.0)).unwrap();
     let f = |t: f64, y: &Vector4<f64>| {
-        let (q, qd) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let [q, qd] = blocks2(y);
         let u = ctl.control(&a, &[q, qd], &setpoint(t)).unwrap().u;
         let qdd = a.acceleration(&q, &qd, &u).unwrap();
         Vector4::new(qd[0], qd[1], qdd[0], qdd[1])

@@ -183,7 +183,7 @@ fn closed_loop<S: Blocks<2, 2>>(
     t: f64,
     y: &Vector4<f64>,
 ) -> Vector4<f64> {
-    let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+    let [x1, x2] = blocks2(y);
     let u = ctl.control(sys, &[x1, x2], &setpoint(t)).unwrap().u;
     let (d1, d2) = (
         block_rate(sys, 0, &[x1], &x2),
@@ -201,7 +201,7 @@ fn rates_along_flight<S: Blocks<2, 2>>(
 ) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
     let ctl = loops();
     let f = |t: f64, y: &Vector4<f64>| {
-        let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let [x1, x2] = blocks2(y);
         let u = ctl.control(sys, &[x1, x2], &setpoint(t)).unwrap().u;
         let (d1, d2) = (
             block_rate(&Coupled, 0, &[x1], &x2),
@@ -213,13 +213,7 @@ fn rates_along_flight<S: Blocks<2, 2>>(
     let h = 1e-3;
     let out = |dt: f64| {
         let y = rk4_step(&f, t, y, dt);
-        let o = ctl
-            .control(
-                sys,
-                &[Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3])],
-                &setpoint(t + dt),
-            )
-            .unwrap();
+        let o = ctl.control(sys, &blocks2(&y), &setpoint(t + dt)).unwrap();
         [o.errors[0], o.errors[1], o.setpoint(1)]
     };
     let (p1, m1, p2, m2) = (out(h), out(-h), out(2.0 * h), out(-2.0 * h));
@@ -244,7 +238,7 @@ proptest! {
     #[test]
     fn generic_chain_gives_the_designed_error_dynamics((t, y) in state()) {
         let ctl = loops();
-        let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let [x1, x2] = blocks2(&y);
         let sp = setpoint(t);
         let out = ctl.control(&Coupled, &[x1, x2], &sp).unwrap();
         let (k1, k2) = (ctl.gain(0), ctl.gain(1));
@@ -274,7 +268,7 @@ fn dropped_derivatives_are_caught() {
     // the finite difference, and ė₂ ≠ −K₂e₂.
     let ctl = loops();
     let (t, y) = (1.0, Vector4::new(0.6, -0.8, 1.2, 0.4));
-    let (x1, x2) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+    let [x1, x2] = blocks2(&y);
     let out = ctl.control(&Frozen, &[x1, x2], &setpoint(t)).unwrap();
     let (_, fd_e2, fd_x2s) = rates_along_flight(&Frozen, t, &y);
     let gap = (fd_x2s - out.setpoint_derivative(1, 1)).norm();
@@ -291,11 +285,7 @@ fn generic_chain_flight_matches_the_error_ode() {
     let (k1, k2) = (*ctl.gain(0), *ctl.gain(1));
     let y0 = Vector4::new(0.6, -0.8, 1.2, 0.4);
     let out0 = ctl
-        .control(
-            &Coupled,
-            &[Vector2::new(y0[0], y0[1]), Vector2::new(y0[2], y0[3])],
-            &setpoint(0.0),
-        )
+        .control(&Coupled, &blocks2(&y0), &setpoint(0.0))
         .unwrap();
     // Joint state [x₁, x₂, ê₁, ê₂].
     let f = |t: f64, z: &SVector<f64, 8>| {
@@ -311,27 +301,10 @@ fn generic_chain_flight_matches_the_error_ode() {
     z0.fixed_rows_mut::<2>(4).copy_from(&out0.errors[0]);
     z0.fixed_rows_mut::<2>(6).copy_from(&out0.errors[1]);
     rk4(f, 0.0, z0, 1e-3, 6000, |t, z| {
-        let out = ctl
-            .control(
-                &Coupled,
-                &[Vector2::new(z[0], z[1]), Vector2::new(z[2], z[3])],
-                &setpoint(t),
-            )
-            .unwrap();
-        assert_close(
-            &Vector2::new(z[4], z[5]),
-            &out.errors[0],
-            1e-7,
-            1e-9,
-            "flown e₁ vs error ODE",
-        );
-        assert_close(
-            &Vector2::new(z[6], z[7]),
-            &out.errors[1],
-            1e-7,
-            1e-9,
-            "flown e₂ vs error ODE",
-        );
+        let out = ctl.control(&Coupled, &blocks2(z), &setpoint(t)).unwrap();
+        let [e1, e2] = blocks2(&z.fixed_rows::<4>(4).into_owned());
+        assert_close(&e1, &out.errors[0], 1e-7, 1e-9, "flown e₁ vs error ODE");
+        assert_close(&e2, &out.errors[1], 1e-7, 1e-9, "flown e₂ vs error ODE");
     });
 }
 

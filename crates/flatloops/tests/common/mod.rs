@@ -15,7 +15,7 @@ use core::ops::{Add, Div, Mul, Sub};
 use flatloops::chain::{Blocks, ChainOutput, Gain, Scalar};
 use flatloops::quadrotor::EulerTrig;
 use flatloops::Vehicle;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 /// A vehicle with three different principal inertias: the printed typos of
 /// eq. (11) hide behind (Iyy − Izz) factors when the inertias are equal.
@@ -76,6 +76,12 @@ pub fn assert_close_f(expected: f64, actual: f64, rel: f64, abs: f64, what: &str
         "{what}: expected {expected}, got {actual} (|diff| = {:e}, tol = {tol:e})",
         (expected - actual).abs()
     );
+}
+
+/// The first four entries of `y` as two 2-vectors, `[y₀ y₁]` and
+/// `[y₂ y₃]`: the two blocks of a two-link arm's state.
+pub fn blocks2<const M: usize>(y: &SVector<f64, M>) -> [Vector2<f64>; 2] {
+    [Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3])]
 }
 
 /// Largest absolute entry.
