@@ -68,8 +68,8 @@
 mod common;
 
 use common::{
-    bits, closed_form, five_point, max_abs, rk4_flow, rk4_step, unequal, wave_derivatives, Guarded,
-    Wave,
+    bits, closed_form, five_point, max_abs, overrides_match_generic, rk4_flow, rk4_step, unequal,
+    wave_derivatives, Guarded, Wave,
 };
 use core::f64::consts::{PI, TAU};
 use flatloops::chain::{
@@ -770,31 +770,10 @@ fn thrust_stage_input_is_the_one_called() {
     }
 }
 
-/// Each block's override against [`generic_inverse`], coefficient by
-/// coefficient, relative to the size of the result.
-fn overrides_match_generic<Sys: Blocks<N, 2>, S: Scalar, const N: usize>(
-    sys: &Sys,
-    x: &[SVector<S, N>; 2],
-    w: &SVector<S, N>,
-    coeffs: impl Fn(&S) -> Vec<f64>,
-) -> Result<(), TestCaseError> {
-    for i in 0..2 {
-        let a = sys.invert(i, &x[..=i], w).unwrap();
-        let b = generic_inverse(sys, i, &x[..=i], w).unwrap();
-        let scale = a
-            .iter()
-            .flat_map(&coeffs)
-            .fold(1.0f64, |m, v| m.max(v.abs()));
-        for (p, q) in a.iter().zip(b.iter()) {
-            for (u, v) in coeffs(p).into_iter().zip(coeffs(q)) {
-                prop_assert!(
-                    (u - v).abs() <= 1e-12 * scale,
-                    "block {i}: override {u} vs generic {v}"
-                );
-            }
-        }
-    }
-    Ok(())
+/// The tolerance of an override against [`generic_inverse`], relative to
+/// the size of the result ([`overrides_match_generic`]).
+fn tolerance(_: f64, scale: f64) -> f64 {
+    1e-12 * scale
 }
 
 fn jet(c: &[f64]) -> Taylor<3> {
@@ -822,9 +801,9 @@ proptest! {
         // x₀ = [ξ; η], x₁ = [ξ̇; η̇], w: six scalars each, as values and as jets.
         let s = [scaled(&v[..9], false), scaled(&v[9..18], true), scaled(&v[18..], false)].concat();
         let x = [Vector6::from_fn(|j, _| s[3 * j]), Vector6::from_fn(|j, _| s[18 + 3 * j])];
-        overrides_match_generic(&sys, &x, &Vector6::from_fn(|j, _| s[36 + 3 * j]), |s| vec![*s])?;
+        overrides_match_generic(&sys, &x, &Vector6::from_fn(|j, _| s[36 + 3 * j]), |s| vec![*s], tolerance)?;
         let vj = |k: usize| Vector6::from_fn(|j, _| jet(&s[18 * k + 3 * j..]));
-        overrides_match_generic(&sys, &[vj(0), vj(1)], &vj(2), |s| s.c.to_vec())?;
+        overrides_match_generic(&sys, &[vj(0), vj(1)], &vj(2), |s| s.c.to_vec(), tolerance)?;
     }
 
     /// `Stage::input` is the real input of `Stage::invert`, to the bit, on
@@ -852,8 +831,8 @@ proptest! {
         let sys = EulerRotational::new(vehicle());
         let s = [scaled(&v[..9], true), scaled(&v[9..], false)].concat();
         let x = [Vector3::from_fn(|j, _| s[3 * j]), Vector3::from_fn(|j, _| s[9 + 3 * j])];
-        overrides_match_generic(&sys, &x, &Vector3::from_fn(|j, _| s[18 + 3 * j]), |s| vec![*s])?;
+        overrides_match_generic(&sys, &x, &Vector3::from_fn(|j, _| s[18 + 3 * j]), |s| vec![*s], tolerance)?;
         let vj = |k: usize| Vector3::from_fn(|j, _| jet(&s[9 * k + 3 * j..]));
-        overrides_match_generic(&sys, &[vj(0), vj(1)], &vj(2), |s| s.c.to_vec())?;
+        overrides_match_generic(&sys, &[vj(0), vj(1)], &vj(2), |s| s.c.to_vec(), tolerance)?;
     }
 }

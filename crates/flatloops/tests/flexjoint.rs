@@ -18,11 +18,12 @@
 
 mod common;
 
-use common::{bits, five_point, rk4_flow, rk4_step, wave_derivatives, Guarded, Wave};
+use common::{
+    bits, five_point, overrides_match_generic, rk4_flow, rk4_step, wave_derivatives, Guarded, Wave,
+};
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::{
-    block_rate, generic_inverse, vector_jet, Blocks, ChainOutput, Gain, Scalar, SuccessiveLoops,
-    Taylor,
+    block_rate, vector_jet, Blocks, ChainOutput, Gain, Scalar, SuccessiveLoops, Taylor,
 };
 use flatloops::flexjoint::{FlexibleJoint, FlexibleLink, FlexibleTwoLink, RigidLinks, SingleLink};
 use nalgebra::{Matrix2, SVector, Vector1, Vector2};
@@ -493,26 +494,10 @@ fn two_link_overrides_are_the_ones_called() {
     overrides_are_called(&two_link());
 }
 
-/// Each override against [`generic_inverse`], on values and on jets.
-fn overrides_match_generic<Sys: Blocks<N, 4>, S: Scalar, const N: usize>(
-    sys: &Sys,
-    x: &[SVector<S, N>; 4],
-    w: &SVector<S, N>,
-    coeffs: impl Fn(&S) -> Vec<f64>,
-) -> Result<(), TestCaseError> {
-    for i in 0..4 {
-        let a = sys.invert(i, &x[..=i], w).unwrap();
-        let b = generic_inverse(sys, i, &x[..=i], w).unwrap();
-        for (p, q) in a.iter().zip(b.iter()) {
-            for (u, v) in coeffs(p).into_iter().zip(coeffs(q)) {
-                prop_assert!(
-                    (u - v).abs() <= 1e-11 * (1.0 + u.abs()),
-                    "block {i}: override {u} vs generic {v}"
-                );
-            }
-        }
-    }
-    Ok(())
+/// The tolerance of an override against the generic solve, relative to the
+/// coefficient ([`overrides_match_generic`]).
+fn tolerance(u: f64, _: f64) -> f64 {
+    1e-11 * (1.0 + u.abs())
 }
 
 fn jet(c: &[f64]) -> Taylor<4> {
@@ -526,19 +511,19 @@ proptest! {
     fn one_link_overrides_equal_the_generic_inverse(v in prop::collection::vec(-3.0..3.0f64, 20)) {
         let sys = one_link().sys;
         let x: [Vector1<f64>; 4] = core::array::from_fn(|i| Vector1::new(v[i]));
-        overrides_match_generic(&sys, &x, &Vector1::new(v[4]), |s| vec![*s])?;
+        overrides_match_generic(&sys, &x, &Vector1::new(v[4]), |s| vec![*s], tolerance)?;
         let xj: [Vector1<Taylor<4>>; 4] = core::array::from_fn(|i| Vector1::new(jet(&v[4 * i..])));
-        overrides_match_generic(&sys, &xj, &Vector1::new(jet(&v[16..])), |s| s.c.to_vec())?;
+        overrides_match_generic(&sys, &xj, &Vector1::new(jet(&v[16..])), |s| s.c.to_vec(), tolerance)?;
     }
 
     #[test]
     fn two_link_overrides_equal_the_generic_inverse(v in prop::collection::vec(-3.0..3.0f64, 40)) {
         let sys = two_link().sys;
         let x: [Vector2<f64>; 4] = core::array::from_fn(|i| Vector2::new(v[2 * i], v[2 * i + 1]));
-        overrides_match_generic(&sys, &x, &Vector2::new(v[8], v[9]), |s| vec![*s])?;
+        overrides_match_generic(&sys, &x, &Vector2::new(v[8], v[9]), |s| vec![*s], tolerance)?;
         let vj = |k: usize| Vector2::new(jet(&v[8 * k..]), jet(&v[8 * k + 4..]));
         let xj: [Vector2<Taylor<4>>; 4] = core::array::from_fn(vj);
-        overrides_match_generic(&sys, &xj, &vj(4), |s| s.c.to_vec())?;
+        overrides_match_generic(&sys, &xj, &vj(4), |s| s.c.to_vec(), tolerance)?;
     }
 }
 

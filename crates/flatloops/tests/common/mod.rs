@@ -12,10 +12,11 @@
 
 use core::cell::Cell;
 use core::ops::{Add, Div, Mul, Sub};
-use flatloops::chain::{Blocks, ChainOutput, Gain, Scalar};
+use flatloops::chain::{generic_inverse, Blocks, ChainOutput, Gain, Scalar};
 use flatloops::quadrotor::EulerTrig;
 use flatloops::Vehicle;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use proptest::prelude::{prop_assert, TestCaseError};
 
 /// A vehicle with three different principal inertias: the printed typos of
 /// eq. (11) hide behind (Iyy − Izz) factors when the inertias are equal.
@@ -320,4 +321,38 @@ pub fn bits<const N: usize, const B: usize>(o: &ChainOutput<N, B>) -> Vec<u64> {
         v.extend(o.setpoints[i].iter().flat_map(|j| j.c.map(f64::to_bits)));
     }
     v
+}
+
+/// Each block's inversion hook against [`generic_inverse`], coefficient by
+/// coefficient (`coeffs` lists a scalar's: its value, or a jet's
+/// coefficients): `|hook − generic| ≤ tol(hook, scale)`, `scale` the
+/// largest of 1 and the hook's coefficients in absolute value.
+pub fn overrides_match_generic<Sys, S, const N: usize, const B: usize>(
+    sys: &Sys,
+    x: &[SVector<S, N>; B],
+    w: &SVector<S, N>,
+    coeffs: impl Fn(&S) -> Vec<f64>,
+    tol: fn(f64, f64) -> f64,
+) -> Result<(), TestCaseError>
+where
+    Sys: Blocks<N, B>,
+    S: Scalar,
+{
+    for i in 0..B {
+        let a = sys.invert(i, &x[..=i], w).unwrap();
+        let b = generic_inverse(sys, i, &x[..=i], w).unwrap();
+        let scale = a
+            .iter()
+            .flat_map(&coeffs)
+            .fold(1.0f64, |m, v| m.max(v.abs()));
+        for (p, q) in a.iter().zip(b.iter()) {
+            for (u, v) in coeffs(p).into_iter().zip(coeffs(q)) {
+                prop_assert!(
+                    (u - v).abs() <= tol(u, scale),
+                    "block {i}: override {u} vs generic {v}"
+                );
+            }
+        }
+    }
+    Ok(())
 }
