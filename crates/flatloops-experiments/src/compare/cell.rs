@@ -49,7 +49,7 @@ pub struct Cell<'a> {
 }
 
 impl<'a> Cell<'a> {
-    /// The cell of [`run_compare`] for flight `f`, disturbance `d`,
+    /// The cell of [`run_compare`](super::run_compare) for flight `f`, disturbance `d`,
     /// controller `c`, feedback source `feedback` and `seed`.
     pub fn of(
         spec: &'a CompareSpec,

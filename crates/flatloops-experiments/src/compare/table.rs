@@ -35,7 +35,7 @@ impl CompareReport {
     }
 
     /// The table as CSV (header, then one line per row; angles in degrees).
-    /// With the feedback axis ([`CompareSpec::extended`]) the columns
+    /// With the feedback axis ([`CompareSpec::extended`](super::CompareSpec::extended)) the columns
     /// `feedback`, `seed` and `estimate_rmse_m` follow `controller`.
     pub fn csv(&self) -> String {
         let ext = self.spec.extended();
