@@ -30,14 +30,7 @@ pub extern "C" fn flatloops_paper_control(x: &[f64; 12], t: f64, u: &mut [f64; 6
         return 1;
     };
     let reference = PaperReference {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 2.0],
-            period: 20.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }),
+        path: Path::Helix(EllipseHelix::circle(2.0, 20.0, 0.1, 1.0)),
         attitude: Attitude::default(),
     };
     match ctl.control(&State::from_column_slice(x), &reference.setpoint(t)) {

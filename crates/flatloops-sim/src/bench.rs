@@ -34,14 +34,7 @@ pub fn paper_setup() -> PaperSetup {
     let controller = PaperController::new(model, Vector6::repeat(2.0), Vector6::repeat(2.0))
         .expect("positive gains");
     let reference = PaperReference {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [6.0, 3.0],
-            period: 15.0,
-            phase: 0.0,
-            climb_rate: 0.1,
-            start_height: 1.0,
-        }),
+        path: Path::Helix(EllipseHelix::about_origin([6.0, 3.0], 15.0, 0.1, 1.0)),
         attitude: Attitude::default(),
     };
     let mut err = State::zeros();
@@ -76,12 +69,5 @@ pub fn paper_setup() -> PaperSetup {
 /// assert_eq!((h.semi_axes, h.period), ([2.0, 2.0], 20.0));
 /// ```
 pub fn circle_helix() -> EllipseHelix {
-    EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [2.0, 2.0],
-        period: 20.0,
-        phase: 0.0,
-        climb_rate: 0.1,
-        start_height: 1.0,
-    }
+    EllipseHelix::circle(2.0, 20.0, 0.1, 1.0)
 }

@@ -212,14 +212,7 @@ fn helix(c: &Case) -> EllipseHelix {
     } else {
         (2.0, 20.0, 1.0)
     };
-    EllipseHelix {
-        center: [0.0, 0.0],
-        semi_axes: [a, a],
-        period,
-        phase: 0.0,
-        climb_rate: 0.1,
-        start_height: z0,
-    }
+    EllipseHelix::circle(a, period, 0.1, z0)
 }
 
 fn helix_ref(c: &Case) -> impl Fn(f64) -> FlatReference {

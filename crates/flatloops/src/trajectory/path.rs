@@ -32,6 +32,39 @@ pub struct EllipseHelix {
     pub start_height: f64,
 }
 
+impl EllipseHelix {
+    /// The ellipse with semi-axes `[a, b]` \[m\] about the origin, starting
+    /// on the +x axis (φ₀ = 0): one lap per `period` \[s\], climbing at
+    /// `climb_rate` \[m/s\] from `start_height` \[m\].
+    ///
+    /// ```
+    /// use flatloops::trajectory::EllipseHelix;
+    /// let h = EllipseHelix::about_origin([6.0, 3.0], 15.0, 0.1, 1.0);
+    /// assert_eq!((h.center, h.phase), ([0.0, 0.0], 0.0));
+    /// ```
+    pub const fn about_origin(
+        semi_axes: [f64; 2],
+        period: f64,
+        climb_rate: f64,
+        start_height: f64,
+    ) -> Self {
+        Self {
+            center: [0.0, 0.0],
+            semi_axes,
+            period,
+            phase: 0.0,
+            climb_rate,
+            start_height,
+        }
+    }
+
+    /// The circle of `radius` \[m\] about the origin:
+    /// [`about_origin`](Self::about_origin) with `a = b = radius`.
+    pub const fn circle(radius: f64, period: f64, climb_rate: f64, start_height: f64) -> Self {
+        Self::about_origin([radius, radius], period, climb_rate, start_height)
+    }
+}
+
 impl Reference<3> for EllipseHelix {
     fn jet(&self, t: f64) -> Jet<3> {
         let w = TAU / self.period;
