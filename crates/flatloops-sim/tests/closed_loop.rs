@@ -14,13 +14,10 @@ use flatloops_sim::flight::{PaperFlight, Sample, Timing};
 use flatloops_sim::simulate::{ControlMode, Outcome, StopKind, StopReason};
 use nalgebra::Vector6;
 
+mod common;
+
 fn unequal() -> Vehicle {
-    Vehicle {
-        ixx: 8.0,
-        iyy: 10.6,
-        izz: 14.0,
-        ..Vehicle::paper()
-    }
+    common::paper_with_inertia(8.0, 10.6, 14.0)
 }
 
 fn reference() -> PaperReference {

@@ -30,10 +30,12 @@ use flatloops::control::FlightController;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{EllipseHelix, Path, Signal, SmoothStep};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::plant::realizable::{fly, FlatTrajectory, RunSettings};
+use flatloops_sim::plant::realizable::{fly, FlatTrajectory, Flight, RunSettings};
 use flatloops_sim::plant::rigid::{Actuation, PlantState, TruthPlant};
 use flatloops_sim::simulate::ControlMode;
 use nalgebra::{UnitQuaternion, Vector3};
+
+mod common;
 
 fn helix() -> EllipseHelix {
     flatloops_sim::bench::circle_helix()
@@ -49,6 +51,20 @@ fn paper_helix() -> FlatTrajectory {
             phase: 0.0,
         },
     }
+}
+
+/// Flies `ctl` along `r` from `x0`; the flight must complete.
+fn fly_completed(
+    plant: &TruthPlant,
+    ctl: &mut dyn FlightController,
+    r: &FlatTrajectory,
+    x0: &PlantState,
+    run: &RunSettings,
+) -> Flight {
+    fly(plant, ctl, &|t| r.at(t), x0, run)
+        .unwrap()
+        .completed()
+        .unwrap()
 }
 
 fn controller(v: Vehicle, drag: DragModel) -> FlatnessController {
@@ -96,16 +112,7 @@ fn continuous_control_tracks_the_helix_to_1e_6_from_zero_error() {
         let mut ctl = controller(v, drag);
         let r = paper_helix();
         let x0 = plant.initial_state(&r.at(0.0));
-        let f = fly(
-            &plant,
-            &mut ctl,
-            &|t| r.at(t),
-            &x0,
-            &settings(Timing::Continuous),
-        )
-        .unwrap()
-        .completed()
-        .unwrap();
+        let f = fly_completed(&plant, &mut ctl, &r, &x0, &settings(Timing::Continuous));
         let s = f.summary;
         eprintln!(
             "{drag:?} continuous: max |e_p| = {:e} m, max attitude error = {:e} rad",
@@ -126,16 +133,7 @@ fn held_1khz_control_stays_within_the_derived_bound() {
     let r = paper_helix();
     let h = 1e-3;
     let x0 = plant.initial_state(&r.at(0.0));
-    let f = fly(
-        &plant,
-        &mut ctl,
-        &|t| r.at(t),
-        &x0,
-        &settings(Timing::Held(h)),
-    )
-    .unwrap()
-    .completed()
-    .unwrap();
+    let f = fly_completed(&plant, &mut ctl, &r, &x0, &settings(Timing::Held(h)));
     // max |p⃛_r| of the helix: a ω³ with ω = 2π/T.
     let w = core::f64::consts::TAU / helix().period;
     let jerk = 2.0 * w * w * w;
@@ -154,12 +152,7 @@ fn held_1khz_control_stays_within_the_derived_bound() {
 #[test]
 fn converges_from_an_initial_error() {
     for mode in [DerivativeMode::Exact, DerivativeMode::FeedForward] {
-        let v = Vehicle {
-            ixx: 9.0,
-            iyy: 10.6,
-            izz: 14.0,
-            ..Vehicle::paper()
-        };
+        let v = common::paper_with_inertia(9.0, 10.6, 14.0);
         let drag = DragModel::Velocity;
         let plant = TruthPlant::new(v, drag, Actuation::Wrench).unwrap();
         let mut st = FlatnessSettings::for_vehicle(&v);
@@ -167,16 +160,7 @@ fn converges_from_an_initial_error() {
         let mut ctl = FlatnessController::new(v, drag, st).unwrap();
         let r = paper_helix();
         let x0 = perturbed(&plant.initial_state(&r.at(0.0)), 1.0);
-        let f = fly(
-            &plant,
-            &mut ctl,
-            &|t| r.at(t),
-            &x0,
-            &settings(Timing::Held(1e-3)),
-        )
-        .unwrap()
-        .completed()
-        .unwrap();
+        let f = fly_completed(&plant, &mut ctl, &r, &x0, &settings(Timing::Held(1e-3)));
         let s = f.summary;
         eprintln!(
             "{mode:?} from e_p(0) = {:.3} m: final |e_p| = {:e} m, final attitude error {:e} rad, rmse {:.4} m",
@@ -308,12 +292,7 @@ fn desired_attitude_derivatives_match_finite_differences_along_the_flight() {
     // controller at each logged state. The error is small enough that no
     // limit is touched: the clamped map has a kink on the tilt cone, where a
     // central difference straddling it means nothing.
-    let v = Vehicle {
-        ixx: 9.0,
-        iyy: 10.6,
-        izz: 14.0,
-        ..Vehicle::paper()
-    };
+    let v = common::paper_with_inertia(9.0, 10.6, 14.0);
     let h = 1e-3;
     for drag in [DragModel::Position, DragModel::Velocity] {
         let plant = TruthPlant::new(v, drag, Actuation::Wrench).unwrap();
@@ -323,10 +302,7 @@ fn desired_attitude_derivatives_match_finite_differences_along_the_flight() {
         run.duration = 3.0;
         run.log_every = 1;
         let mut ctl = controller(v, drag);
-        let f = fly(&plant, &mut ctl, &|t| r.at(t), &x0, &run)
-            .unwrap()
-            .completed()
-            .unwrap();
+        let f = fly_completed(&plant, &mut ctl, &r, &x0, &run);
         assert_eq!(
             f.summary.tilt_limited_time + f.summary.thrust_limited_time,
             0.0
@@ -398,24 +374,14 @@ fn crazyflie_on_its_rotors_tracks_a_small_helix() {
     st.k_rate = [40.0; 3];
     let mut ctl = FlatnessController::new(v, drag, st).unwrap();
     let r = FlatTrajectory {
-        path: Path::Helix(EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [0.5, 0.5],
-            period: 6.0,
-            phase: 0.0,
-            climb_rate: 0.05,
-            start_height: 0.5,
-        }),
+        path: Path::Helix(EllipseHelix::circle(0.5, 6.0, 0.05, 0.5)),
         yaw: Signal::Constant { value: 0.0 },
     };
     let x0 = plant.initial_state(&r.at(0.0));
     let mut run = settings(Timing::Held(2e-3));
     run.step = 1e-3;
     run.duration = 12.0;
-    let f = fly(&plant, &mut ctl, &|t| r.at(t), &x0, &run)
-        .unwrap()
-        .completed()
-        .unwrap();
+    let f = fly_completed(&plant, &mut ctl, &r, &x0, &run);
     let s = f.summary;
     eprintln!(
         "Crazyflie, 500 Hz, motor lag {} s (unmodelled): max |e_p| {:e} m, rmse {:e} m, \

@@ -23,17 +23,15 @@ use flatloops::quadrotor::attitude::{body_to_euler_rate, w_dot_trig, w_trig};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::quadrotor::{EulerTrig, Input, PaperModel, State};
 use flatloops::{DragModel, Vehicle};
+use flatloops_sim::disturb::paper_state;
 use flatloops_sim::integrate::rk4_step;
 use flatloops_sim::plant::rigid::{rigid_state, Actuation, PlantState, TruthPlant};
 use nalgebra::{UnitQuaternion, Vector3};
 
+mod common;
+
 fn unequal() -> Vehicle {
-    Vehicle {
-        ixx: 8.0,
-        iyy: 10.6,
-        izz: 15.0,
-        ..Vehicle::paper()
-    }
+    common::paper_with_inertia(8.0, 10.6, 15.0)
 }
 
 fn state(
@@ -55,12 +53,7 @@ fn state(
 
 #[test]
 fn angular_momentum_and_energy_are_conserved_without_torque() {
-    let v = Vehicle {
-        ixx: 1.0,
-        iyy: 2.0,
-        izz: 3.0,
-        ..Vehicle::paper()
-    };
+    let v = common::paper_with_inertia(1.0, 2.0, 3.0);
     let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
     // Spin about the intermediate axis with a small perturbation: it flips.
     let x0 = state(
@@ -186,12 +179,19 @@ fn paper_input(x: &State, w: &Wrench, v: &Vehicle) -> Input {
     Input::new(acc[0], acc[1], acc[2], tau_eta[0], tau_eta[1], tau_eta[2])
 }
 
+/// For each drag model: the truth plant of `v` driven by a body wrench, and
+/// the paper's model of the same vehicle.
+fn plants_and_models(v: &Vehicle) -> [(DragModel, TruthPlant, PaperModel); 2] {
+    [DragModel::Position, DragModel::Velocity].map(|drag| {
+        let plant = TruthPlant::new(*v, drag, Actuation::Wrench).unwrap();
+        (drag, plant, PaperModel::new(*v, drag))
+    })
+}
+
 #[test]
 fn euler_acceleration_agrees_with_the_euler_lagrange_form_along_a_flight() {
     let v = unequal();
-    for drag in [DragModel::Position, DragModel::Velocity] {
-        let plant = TruthPlant::new(v, drag, Actuation::Wrench).unwrap();
-        let model = PaperModel::new(v, drag);
+    for (drag, plant, model) in plants_and_models(&v) {
         let eta0 = Vector3::new(0.2, -0.3, 0.5);
         let omega0 = w_trig(&EulerTrig::new(&eta0)) * Vector3::new(0.3, 0.4, -0.5);
         let mut xp = state(
@@ -208,16 +208,11 @@ fn euler_acceleration_agrees_with_the_euler_lagrange_form_along_a_flight() {
             let t = k as f64 * h;
             let w = inputs(t, &v);
             // The plant's state in the paper's coordinates.
-            let rs = rigid_state(&xp);
-            let eta = euler_zyx(&rs.attitude);
+            let xm = paper_state(&rigid_state(&xp)).unwrap();
+            let eta = xm.fixed_rows::<3>(3).into_owned();
+            let eta_dot = xm.fixed_rows::<3>(9).into_owned();
             let tr = EulerTrig::new(&eta);
             let w_inv = body_to_euler_rate(&eta).unwrap();
-            let eta_dot = w_inv * rs.omega;
-            let mut xm = State::zeros();
-            xm.fixed_rows_mut::<3>(0).copy_from(&rs.position);
-            xm.fixed_rows_mut::<3>(3).copy_from(&eta);
-            xm.fixed_rows_mut::<3>(6).copy_from(&rs.velocity);
-            xm.fixed_rows_mut::<3>(9).copy_from(&eta_dot);
             let dm = model.derivative(&xm, &paper_input(&xm, &w, &v)).unwrap();
             let dp = plant.derivative(&xp, &w).0;
             let omega_dot = dp.fixed_rows::<3>(10).into_owned();
@@ -240,9 +235,7 @@ fn euler_acceleration_agrees_with_the_euler_lagrange_form_along_a_flight() {
 #[test]
 fn same_flight_same_trajectory_with_held_inputs() {
     let v = unequal();
-    for drag in [DragModel::Position, DragModel::Velocity] {
-        let plant = TruthPlant::new(v, drag, Actuation::Wrench).unwrap();
-        let model = PaperModel::new(v, drag);
+    for (drag, plant, model) in plants_and_models(&v) {
         let eta0 = Vector3::new(-0.1, 0.25, -2.0);
         let eta_dot0 = Vector3::new(-0.2, 0.3, 0.6);
         let omega0 = w_trig(&EulerTrig::new(&eta0)) * eta_dot0;
