@@ -1,58 +1,28 @@
 //! The hot loop allocates nothing: a counting global allocator watches a
-#![allow(unsafe_code)] // a counting allocator is the only way to observe allocations
 //! controller evaluation plus an RK4 step, repeated, and a whole flight run
 //! (whose sink does not allocate).
 
 use flatloops_sim::bench::{paper_setup, PaperSetup};
 use flatloops_sim::integrate::rk4_step;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-
-thread_local! {
-    // Only a test's own thread is watched and counted: the harness's threads,
-    // and the other test running in parallel, allocate.
-    static WATCHED: Cell<bool> = const { Cell::new(false) };
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(|a| a.get())
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if WATCHED.with(|w| w.get()) {
-            ALLOCS.with(|a| a.set(a.get() + 1));
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting;
 
 #[test]
 fn control_step_and_flight_allocate_nothing() {
     let PaperSetup {
         flight, mut x, sp, ..
     } = paper_setup();
-    WATCHED.with(|w| w.set(true));
-    let before = allocs();
-    for _ in 0..1000 {
-        let u = flight.controller.control(&x, &sp).unwrap().u;
-        x = rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, &x, 1e-3).unwrap();
-    }
-    let mut n = 0usize;
-    assert!(flight.run(|_| n += 1).1.is_completed());
-    let after = allocs();
-    WATCHED.with(|w| w.set(false));
+    let (n, allocs) = counting::allocations(|| {
+        for _ in 0..1000 {
+            let u = flight.controller.control(&x, &sp).unwrap().u;
+            x = rk4_step(&mut |_, s| flight.plant.derivative(s, &u), 0.0, &x, 1e-3).unwrap();
+        }
+        let mut n = 0usize;
+        assert!(flight.run(|_| n += 1).1.is_completed());
+        n
+    });
     assert!(n > 0);
-    assert_eq!(after - before, 0, "allocations in the hot loop");
+    assert_eq!(allocs, 0, "allocations in the hot loop");
 }
 
 /// The four-input loop of `flatloops compare`: each controller's step, the
@@ -94,21 +64,14 @@ fn realizable_step_with_mixer_allocates_nothing() {
     for ctl in controllers {
         let mut x = plant.initial_state(&reference(0.0)).to_vector();
         x[0] += 0.3; // off the reference, so every branch of the laws runs
-        WATCHED.with(|w| w.set(true));
-        let before = allocs();
-        for k in 0..2000 {
-            let t = k as f64 * 1e-3;
-            let cmd = ctl.control(t, 1e-3, &rigid_state(&x), &reference(t));
-            plant.step(&mut x, &cmd.wrench, t, 1e-3);
-        }
-        let after = allocs();
-        WATCHED.with(|w| w.set(false));
+        let ((), allocs) = counting::allocations(|| {
+            for k in 0..2000 {
+                let t = k as f64 * 1e-3;
+                let cmd = ctl.control(t, 1e-3, &rigid_state(&x), &reference(t));
+                plant.step(&mut x, &cmd.wrench, t, 1e-3);
+            }
+        });
         assert!(x.iter().all(|c| c.is_finite()), "{}", ctl.name());
-        assert_eq!(
-            after - before,
-            0,
-            "{}: allocations in the hot loop",
-            ctl.name()
-        );
+        assert_eq!(allocs, 0, "{}: allocations in the hot loop", ctl.name());
     }
 }

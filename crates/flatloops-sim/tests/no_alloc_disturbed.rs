@@ -3,32 +3,8 @@
 //! while it is set up (the sample log, the delay line, the gust list): a 1 s
 //! and a 3 s flight allocate the same number of times, so the per-step loop
 //! allocates nothing.
-#![allow(unsafe_code)] // a counting allocator is the only way to observe allocations
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if WATCHED.with(|w| w.get()) {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting;
 
 #[test]
 fn disturbed_flight_allocates_only_at_setup() {
@@ -93,11 +69,9 @@ fn disturbed_flight_allocates_only_at_setup() {
         let mut ctl =
             FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v))
                 .unwrap();
-        WATCHED.with(|w| w.set(true));
-        let before = ALLOCS.load(Ordering::SeqCst);
-        let f = fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, &settings, &d).unwrap();
-        let n = ALLOCS.load(Ordering::SeqCst) - before;
-        WATCHED.with(|w| w.set(false));
+        let (f, n) = counting::allocations(|| {
+            fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, &settings, &d).unwrap()
+        });
         assert!(f.outcome.is_completed());
         n
     };
