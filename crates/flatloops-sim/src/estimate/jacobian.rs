@@ -40,13 +40,7 @@ pub type InputJacobian = SMatrix<f64, 12, 6>;
 
 /// `∂W/∂φ` and `∂W/∂θ` (`W` does not depend on ψ).
 fn w_partials(t: &EulerTrig) -> [Matrix3<f64>; 2] {
-    let EulerTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-        ..
-    } = *t;
+    let (sphi, cphi, sth, cth) = (t.sphi, t.cphi, t.sth, t.cth);
     [
         Matrix3::new(
             0.0,
@@ -71,13 +65,7 @@ fn w_partials(t: &EulerTrig) -> [Matrix3<f64>; 2] {
 /// g₂ = −cφ d₁d₂ − sφcθ d₁d₃ − cφsθ d₂d₃
 /// ```
 fn g_partials(t: &EulerTrig, d: &Vector3<f64>) -> (Matrix3<f64>, [Vector3<f64>; 2]) {
-    let EulerTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-        ..
-    } = *t;
+    let (sphi, cphi, sth, cth) = (t.sphi, t.cphi, t.sth, t.cth);
     let (d1, d2, d3) = (d[0], d[1], d[2]);
     let gd = Matrix3::new(
         0.0,
