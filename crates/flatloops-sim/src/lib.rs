@@ -27,5 +27,6 @@ pub mod metrics;
 pub mod plant;
 pub mod rng;
 pub mod sensors;
+pub mod setting;
 pub mod simulate;
 pub mod wind;

@@ -57,23 +57,10 @@ pub fn measurement_matrix() -> MeasurementMatrix {
 }
 
 /// A bad sensor setting: the field, its value and what is allowed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("sensor setting `{field}` = {value}: allowed {allowed}")]
-pub struct SensorError {
-    /// Name of the field.
-    pub field: String,
-    /// The value given.
-    pub value: String,
-    /// The allowed range.
-    pub allowed: &'static str,
-}
+pub type SensorError = crate::setting::SettingError;
 
 fn bad(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> SensorError {
-    SensorError {
-        field: field.into(),
-        value: value.to_string(),
-        allowed,
-    }
+    SensorError::new("sensor", field, value, allowed)
 }
 
 /// Sensor settings. The default is perfect: no noise, no bias, a sample

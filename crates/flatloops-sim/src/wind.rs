@@ -67,23 +67,10 @@ use std::f64::consts::PI;
 const FT: f64 = 0.3048;
 
 /// A bad wind setting: the field, its value and what is allowed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("wind setting `{field}` = {value}: allowed {allowed}")]
-pub struct WindError {
-    /// Dotted name of the field.
-    pub field: String,
-    /// The value given.
-    pub value: String,
-    /// The allowed range.
-    pub allowed: &'static str,
-}
+pub type WindError = crate::setting::SettingError;
 
 fn bad(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> WindError {
-    WindError {
-        field: field.into(),
-        value: value.to_string(),
-        allowed,
-    }
+    WindError::new("wind", field, value, allowed)
 }
 
 /// All wind settings of a scenario. The default is calm air.
