@@ -97,47 +97,43 @@ fn svg_figures_carry_axis_labels_units_and_legends() {
     let dir = common::full_fixture("labels");
     write_figures(&dir).unwrap();
     let f = |stem: &str| text_of(&dir.join("figures").join(format!("{stem}.svg")));
-    let states = f("test1_states_1_6");
-    for s in [
-        "t [s]", "x [m]", "φ [rad]", "ψ [rad]", "setpoint", "actual", "x1 = x", "x6 = ψ",
-    ] {
-        assert!(states.contains(s), "states_1_6 lacks {s:?}");
-    }
-    let vel = f("test1_states_7_12");
-    for s in [
-        "dx/dt [m/s]",
-        "dψ/dt [rad/s]",
-        "setpoint",
-        "actual",
-        "reference rate",
-    ] {
-        assert!(vel.contains(s), "states_7_12 lacks {s:?}");
-    }
-    let paper_inputs = f("test1_inputs");
-    for s in ["v1 [m/s²]", "τψ [N·m]"] {
-        assert!(paper_inputs.contains(s), "paper inputs lack {s:?}");
-    }
-    let real_inputs = f("real1_inputs");
-    for s in ["U1 [N]", "τz [N·m]"] {
-        assert!(real_inputs.contains(s), "realizable inputs lack {s:?}");
-    }
-    let lyap = f("test1_lyapunov");
-    for s in [
-        "V (log scale)",
-        "bound",
-        "V(t)",
-        "bound exceeded at t =",
-        "bound held",
-    ] {
-        assert!(lyap.contains(s), "lyapunov lacks {s:?}");
-    }
-    let xy = f("test1_path_xy");
-    for s in ["x [m]", "y [m]", "reference", "actual"] {
-        assert!(xy.contains(s), "path_xy lacks {s:?}");
-    }
-    let p3 = f("test1_path_3d");
-    for s in ["x [m]", "y [m]", "z [m]", "reference"] {
-        assert!(p3.contains(s), "path_3d lacks {s:?}");
+    let labels: [(&str, &[&str]); 7] = [
+        (
+            "test1_states_1_6",
+            &[
+                "t [s]", "x [m]", "φ [rad]", "ψ [rad]", "setpoint", "actual", "x1 = x", "x6 = ψ",
+            ],
+        ),
+        (
+            "test1_states_7_12",
+            &[
+                "dx/dt [m/s]",
+                "dψ/dt [rad/s]",
+                "setpoint",
+                "actual",
+                "reference rate",
+            ],
+        ),
+        ("test1_inputs", &["v1 [m/s²]", "τψ [N·m]"]),
+        ("real1_inputs", &["U1 [N]", "τz [N·m]"]),
+        (
+            "test1_lyapunov",
+            &[
+                "V (log scale)",
+                "bound",
+                "V(t)",
+                "bound exceeded at t =",
+                "bound held",
+            ],
+        ),
+        ("test1_path_xy", &["x [m]", "y [m]", "reference", "actual"]),
+        ("test1_path_3d", &["x [m]", "y [m]", "z [m]", "reference"]),
+    ];
+    for (stem, wanted) in labels {
+        let svg = f(stem);
+        for s in wanted {
+            assert!(svg.contains(s), "{stem} lacks {s:?}");
+        }
     }
     let cmp = f("compare_pos_rmse");
     for s in [
@@ -159,14 +155,12 @@ fn svg_figures_carry_axis_labels_units_and_legends() {
 
 #[test]
 fn partial_flights_draw_only_what_their_columns_allow() {
-    let dir = common::temp_dir("partial");
-    fs::create_dir_all(dir.join("flights")).unwrap();
     // Only time, x1 and its setpoint, and an unknown column.
     let mut s = String::from("t,x1,x1_ref,extra\n");
     for i in 0..100 {
         s += &format!("{},{},{},7\n", i as f64 * 0.01, i as f64, i as f64 + 1.0);
     }
-    fs::write(dir.join("flights/bare.csv"), s).unwrap();
+    let dir = common::one_flight("partial", "bare", &s);
     fs::write(dir.join("flights/orphan.json"), "{}").unwrap();
     let files = write_figures(&dir).unwrap();
     let names: Vec<String> = files
@@ -179,14 +173,12 @@ fn partial_flights_draw_only_what_their_columns_allow() {
 
 #[test]
 fn a_flight_with_constant_or_non_finite_values_still_draws() {
-    let dir = common::temp_dir("degenerate");
-    fs::create_dir_all(dir.join("flights")).unwrap();
     let mut s = String::from("t,x1,x1_ref,x2,x2_ref,x3,x3_ref,v_paper,v_paper_bound\n");
     for i in 0..10 {
         let nan = if i == 5 { "NaN" } else { "1" };
         s += &format!("{},{nan},1,0,0,0,0,0,0\n", i as f64);
     }
-    fs::write(dir.join("flights/flat.csv"), s).unwrap();
+    let dir = common::one_flight("degenerate", "flat", &s);
     let files = write_figures(&dir).unwrap();
     assert_eq!(files.len(), 2 * 4, "{files:?}");
     fs::remove_dir_all(&dir).unwrap();
@@ -194,9 +186,7 @@ fn a_flight_with_constant_or_non_finite_values_still_draws() {
 
 #[test]
 fn a_bad_csv_cell_is_reported_with_file_row_and_column() {
-    let dir = common::temp_dir("badcell");
-    fs::create_dir_all(dir.join("flights")).unwrap();
-    fs::write(dir.join("flights/bad.csv"), "t,x1\n0,1\n0.1,oops\n").unwrap();
+    let dir = common::one_flight("badcell", "bad", "t,x1\n0,1\n0.1,oops\n");
     let e = write_figures(&dir).unwrap_err().to_string();
     assert!(
         e.contains("bad.csv") && e.contains("row 3") && e.contains("x1") && e.contains("oops"),

@@ -15,6 +15,15 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// A fresh temporary folder holding one flight, `flights/{stem}.csv`, with
+/// the text `csv`.
+pub fn one_flight(tag: &str, stem: &str, csv: &str) -> PathBuf {
+    let d = temp_dir(tag);
+    fs::create_dir_all(d.join("flights")).unwrap();
+    fs::write(d.join("flights").join(format!("{stem}.csv")), csv).unwrap();
+    d
+}
+
 /// Writes one helical flight: the reference is a helix of radius `r`
 /// climbing at 0.2 m/s; the actual state starts off the reference and
 /// converges as exp(-2t)·cos(3t). `inputs` is 6 (paper form) or 4
