@@ -5,11 +5,11 @@
 //! Run with `cargo bench -p flatloops-sim --bench realizable`.
 
 use divan::black_box;
+use flatloops::control::{ControllerSettings, CONTROLLER_NAMES};
 use flatloops::control::{FlatReference, FlightController};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Reference};
 use flatloops::{DragModel, Vehicle};
-use flatloops_experiments::compare::{ControllerKind, VehiclePreset};
 use flatloops_sim::plant::rigid::{rigid_state, Actuation, TruthPlant};
 
 fn main() {
@@ -24,10 +24,11 @@ fn reference(t: f64) -> FlatReference {
     }
 }
 
-fn setup(kind: ControllerKind) -> (Box<dyn FlightController + Send>, TruthPlant) {
+fn setup(name: &str) -> (flatloops::control::AnyController, TruthPlant) {
     let v = Vehicle::paper();
-    let ctl = kind
-        .build(VehiclePreset::Paper, v, DragModel::Velocity)
+    let ctl = ControllerSettings::for_vehicle(name, &v)
+        .expect("a registry name")
+        .build(v, DragModel::Velocity)
         .expect("preset gains");
     let plant = TruthPlant::new(
         v,
@@ -41,27 +42,17 @@ fn setup(kind: ControllerKind) -> (Box<dyn FlightController + Send>, TruthPlant)
     (ctl, plant)
 }
 
-#[divan::bench(args = ["flatness", "pid", "se3", "backstepping"])]
+#[divan::bench(args = CONTROLLER_NAMES)]
 fn controller_step(b: divan::Bencher, name: &str) {
-    let kind = ControllerKind::ALL
-        .iter()
-        .copied()
-        .find(|k| k.name() == name)
-        .expect("known controller");
-    let (mut ctl, plant) = setup(kind);
+    let (mut ctl, plant) = setup(name);
     let r = reference(0.0);
     let x = rigid_state(&plant.initial_state(&r).to_vector());
     b.bench_local(|| ctl.control(0.0, 1e-3, black_box(&x), black_box(&r)));
 }
 
-#[divan::bench(args = ["flatness", "pid", "se3", "backstepping"])]
+#[divan::bench(args = CONTROLLER_NAMES)]
 fn flight_step_with_mixer(b: divan::Bencher, name: &str) {
-    let kind = ControllerKind::ALL
-        .iter()
-        .copied()
-        .find(|k| k.name() == name)
-        .expect("known controller");
-    let (mut ctl, plant) = setup(kind);
+    let (mut ctl, plant) = setup(name);
     let r = reference(0.0);
     let mut x = plant.initial_state(&r).to_vector();
     let mut t = 0.0;

@@ -26,6 +26,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod controllers;
 pub mod output;
 pub mod reproduce;
 pub mod scenario;

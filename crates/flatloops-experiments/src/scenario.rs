@@ -41,7 +41,7 @@
 //! ```
 
 use flatloops::control::{PaperController, PaperReference};
-use flatloops::quadrotor::mixer::Airframe;
+use flatloops::params::Preset;
 use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
@@ -84,39 +84,12 @@ pub enum ScenarioError {
     },
 }
 
-/// Which vehicle: nominal model, airframe and controller gain presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum VehiclePreset {
-    /// [`Vehicle::paper`], [`Airframe::paper`], the `paper()` gains.
-    Paper,
-    /// [`Vehicle::crazyflie`], [`Airframe::crazyflie`], the `crazyflie()` gains.
-    Crazyflie,
-}
-
-impl VehiclePreset {
-    /// The nominal vehicle.
-    pub fn vehicle(self) -> Vehicle {
-        match self {
-            Self::Paper => Vehicle::paper(),
-            Self::Crazyflie => Vehicle::crazyflie(),
-        }
-    }
-    /// The rotor airframe.
-    pub fn airframe(self) -> Airframe {
-        match self {
-            Self::Paper => Airframe::paper(),
-            Self::Crazyflie => Airframe::crazyflie(),
-        }
-    }
-}
-
 /// The `[vehicle]` table: a preset and/or explicit parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
     /// Named starting point; without it every parameter must be given.
-    pub preset: Option<VehiclePreset>,
+    pub preset: Option<Preset>,
     /// Drag model (required: it is never a silent default).
     pub drag_model: DragModel,
     /// Mass \[kg\].
@@ -325,7 +298,7 @@ impl Scenario {
     /// The controller's vehicle (preset with overrides).
     pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
         let v = &self.vehicle;
-        let base = v.preset.map(VehiclePreset::vehicle);
+        let base = v.preset.map(Preset::vehicle);
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
             o.or(b).ok_or_else(|| {
                 (

@@ -31,7 +31,10 @@ fn field_of(text: &str) -> String {
 #[test]
 fn shipped_default_is_valid() {
     let spec = CompareSpec::from_toml(DEFAULT_SPEC, "scenarios/compare.toml").unwrap();
-    assert_eq!(spec.controllers.len(), 4);
+    assert_eq!(
+        spec.controller_names(),
+        flatloops::control::CONTROLLER_NAMES
+    );
     assert!(spec.flights.iter().any(|f| f.name == "aggressive"));
     assert_eq!(CompareSpec::default_spec(), spec);
 }
@@ -190,9 +193,19 @@ fn compare_series_give_the_per_axis_errors_back() {
     let mut names: Vec<String> = std::fs::read_dir(dir.join("flights"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".csv"))
         .collect();
     names.sort();
     assert_eq!(names.len(), written.rows.len());
+    // Beside each series, its summary with the settings flown.
+    for n in &names {
+        assert!(
+            dir.join("flights")
+                .join(n.replace(".csv", ".json"))
+                .is_file(),
+            "{n}"
+        );
+    }
     assert_eq!(names[0], "compare_0000_circle_nominal_flatness.csv");
     assert_eq!(names[4], "compare_0004_circle_mass+20%_flatness.csv");
     for (name, row) in names.iter().zip(&written.rows) {
@@ -220,4 +233,132 @@ fn compare_series_give_the_per_axis_errors_back() {
         );
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Every controller of the registry flies in a comparison that does not
+/// name its controllers, and takes a `[controllers.<name>]` table.
+#[test]
+fn every_registry_controller_is_compared_and_takes_a_table() {
+    use flatloops::control::CONTROLLER_NAMES;
+    let spec = CompareSpec::from_toml(SMALL, "small.toml").unwrap();
+    assert_eq!(spec.controller_names(), CONTROLLER_NAMES);
+    let tables: String = CONTROLLER_NAMES
+        .iter()
+        .map(|n| format!("[controllers.{n}]\nlimits = {{ thrust_max_ratio = 1.8 }}\n"))
+        .collect();
+    let text = format!("{SMALL}\n{tables}").replace("duration = 1.0", "duration = 0.2");
+    let spec = CompareSpec::from_toml(&text, "tables.toml").unwrap();
+    assert_eq!(spec.controller_names(), CONTROLLER_NAMES);
+    let dir = std::env::temp_dir().join(format!("flatloops-compare-tables-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let rep = flatloops_experiments::compare::run_compare_writing(&spec, Some(&dir)).unwrap();
+    assert_eq!(rep.rows.len(), 2 * CONTROLLER_NAMES.len());
+    for (i, name) in CONTROLLER_NAMES.iter().enumerate() {
+        assert_eq!(rep.rows[i].controller, *name);
+        assert!(rep.rows[i].ok, "{name}");
+        let stem = format!("compare_{i:04}_circle_nominal_{name}");
+        let json: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("flights").join(format!("{stem}.json"))).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(json["settings"][name]["limits"]["thrust_max_ratio"], 1.8);
+        assert_eq!(
+            json["settings"][name]["limits"]["tilt_max"],
+            std::f64::consts::FRAC_PI_4
+        );
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A partial table keeps the defaults of the spec's vehicle, not the paper
+/// vehicle's; a table changes the flight.
+#[test]
+fn tables_merge_over_the_vehicles_defaults() {
+    use flatloops::control::ControllerSettings;
+    let cf = SMALL.replace("vehicle = \"paper\"", "vehicle = \"crazyflie\"");
+    let text = format!("{cf}\n[controllers.pid]\nvel_i_max = 0.25\n");
+    let spec = CompareSpec::from_toml(&text, "cf.toml").unwrap();
+    assert_eq!(spec.controller_names(), ["pid"]);
+    let defaults =
+        ControllerSettings::for_vehicle("pid", &flatloops::Vehicle::crazyflie()).unwrap();
+    let (ControllerSettings::Pid(s), ControllerSettings::Pid(d)) =
+        (spec.controller_settings("pid").unwrap(), defaults)
+    else {
+        panic!()
+    };
+    assert_eq!(
+        s,
+        flatloops::control::pid::PidSettings {
+            vel_i_max: 0.25,
+            ..d
+        }
+    );
+
+    let short = SMALL.replace("duration = 1.0", "duration = 0.5");
+    let plain = run_compare(
+        &CompareSpec::from_toml(&format!("{short}\n[controllers.flatness]\n"), "a").unwrap(),
+    )
+    .unwrap();
+    let stiff = run_compare(
+        &CompareSpec::from_toml(
+            &format!("{short}\n[controllers.flatness]\nk_position = [4.0, 4.0, 4.0]\n"),
+            "b",
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let list = run_compare(
+        &CompareSpec::from_toml(&format!("controllers = [\"flatness\"]\n{short}"), "c").unwrap(),
+    )
+    .unwrap();
+    assert_eq!(plain.rows, list.rows);
+    assert_ne!(plain.rows[0].position_rmse, stiff.rows[0].position_rmse);
+}
+
+#[test]
+fn bad_controller_tables_name_file_table_and_field() {
+    for (table, names) in [
+        (
+            "[controllers.lqr]\nk = 1.0",
+            &[
+                "t.toml",
+                "[controllers.lqr]",
+                "flatness, pid, se3, backstepping",
+            ][..],
+        ),
+        (
+            "[controllers.se3]\nkp_gain = 1.0",
+            &["t.toml", "[controllers.se3]", "`kp_gain`", "kp, kr, kv, kw"],
+        ),
+        (
+            "[controllers.flatness]\nlimits = { tilt_max = 2.0 }",
+            &[
+                "t.toml",
+                "[controllers.flatness]",
+                "`limits.tilt_max`",
+                "2",
+                "(0, pi/2)",
+            ],
+        ),
+        (
+            "[controllers.backstepping]\ncompensate_drag = 1.0",
+            &["t.toml", "[controllers.backstepping]", "bool"],
+        ),
+    ] {
+        let e = CompareSpec::from_toml(&format!("{SMALL}\n{table}\n"), "t.toml").unwrap_err();
+        assert!(matches!(e, CompareError::Settings { .. }), "{e}");
+        let e = e.to_string();
+        for n in names {
+            assert!(e.contains(n), "{table}: `{n}` not in {e}");
+        }
+    }
+    let e = CompareSpec::from_toml(
+        &format!("controllers = [\"pid\", \"lqr\"]\n{SMALL}"),
+        "t.toml",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("lqr") && e.to_string().contains("se3"),
+        "{e}"
+    );
 }

@@ -2,9 +2,10 @@
 //! its disturbances, flown once, giving its table row and its time series.
 
 use super::{
-    ActuationSpec, CompareError, CompareRow, CompareSpec, ControllerKind, DisturbanceSpec,
-    FlightSpec, TILT_LIMIT, TILT_MARGIN,
+    airframe, ActuationSpec, CompareError, CompareRow, CompareSpec, DisturbanceSpec, FlightSpec,
+    TILT_LIMIT, TILT_MARGIN,
 };
+use flatloops::control::ControllerSettings;
 use flatloops::Vehicle;
 use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback};
 use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
@@ -42,8 +43,10 @@ pub struct Cell<'a> {
     pub rotors: Option<RotorTruth>,
     /// The row's disturbance label.
     pub disturbance: &'a str,
-    /// The controller.
-    pub controller: ControllerKind,
+    /// The controller's name in the registry.
+    pub controller: &'static str,
+    /// Its settings.
+    pub settings: ControllerSettings,
     /// Wind, fault, sensors, feedback and seed.
     pub disturb: DisturbSettings,
 }
@@ -56,19 +59,20 @@ impl<'a> Cell<'a> {
         nominal: &Vehicle,
         f: &'a FlightSpec,
         d: &'a DisturbanceSpec,
-        c: ControllerKind,
+        c: &'static str,
         feedback: Feedback,
         seed: u64,
-    ) -> Self {
-        Cell {
+    ) -> Result<Self, CompareError> {
+        Ok(Cell {
             spec,
             flight: f,
             truth: d.apply(nominal),
-            rotors: d.rotor_truth(&spec.vehicle.airframe()),
+            rotors: d.rotor_truth(&airframe(spec.vehicle)),
             disturbance: &d.name,
             controller: c,
+            settings: spec.controller_settings(c)?,
             disturb: spec.disturb_settings(d, feedback, seed),
-        }
+        })
     }
 
     fn reference(&self) -> FlatTrajectory {
@@ -83,11 +87,11 @@ impl<'a> Cell<'a> {
         let actuation = match spec.actuation {
             ActuationSpec::Wrench => Actuation::Wrench,
             ActuationSpec::Rotors => Actuation::Rotors {
-                airframe: spec.vehicle.airframe(),
+                airframe: airframe(spec.vehicle),
                 motor_lag: false,
             },
             ActuationSpec::RotorsLag => Actuation::Rotors {
-                airframe: spec.vehicle.airframe(),
+                airframe: airframe(spec.vehicle),
                 motor_lag: true,
             },
         };
@@ -107,8 +111,12 @@ impl<'a> Cell<'a> {
         let nominal = &spec.vehicle.vehicle();
         let plant = self.plant()?;
         let mut ctl = self
-            .controller
-            .build(spec.vehicle, *nominal, spec.drag_model)?;
+            .settings
+            .build(*nominal, spec.drag_model)
+            .map_err(|e| CompareError::Controller {
+                controller: self.controller.to_string(),
+                message: e.to_string(),
+            })?;
         let reference = self.reference();
         let mut x0 = plant.initial_state(&reference.at(0.0));
         x0.rigid.position += nalgebra::Vector3::from(self.flight.initial_offset);
@@ -127,7 +135,7 @@ impl<'a> Cell<'a> {
         fly_disturbed(
             &plant,
             nominal,
-            ctl.as_mut(),
+            &mut ctl,
             &|t| reference.at(t),
             &x0,
             &settings,
@@ -152,7 +160,7 @@ impl<'a> Cell<'a> {
         CompareRow {
             flight: self.flight.name.clone(),
             disturbance: self.disturbance.to_string(),
-            controller: self.controller.name().to_string(),
+            controller: self.controller.to_string(),
             position_rmse: s.position_rmse,
             position_max: s.position_max_error,
             attitude_rmse: s.attitude_rmse,
@@ -187,9 +195,7 @@ impl<'a> Cell<'a> {
     pub fn series_name(&self, index: usize) -> String {
         let mut name = format!(
             "compare_{index:04}_{}_{}_{}",
-            self.flight.name,
-            self.disturbance,
-            self.controller.name()
+            self.flight.name, self.disturbance, self.controller
         );
         if self.spec.extended() {
             name = format!(
@@ -207,6 +213,28 @@ impl<'a> Cell<'a> {
                 }
             })
             .collect()
+    }
+
+    /// The JSON summary of this cell's flight with its table row `row`:
+    /// the flight, disturbance, controller, the settings it flew with
+    /// (keyed by the controller's name, the form a `[controllers.<name>]`
+    /// table takes), what it saw and its metrics, so the flight can be
+    /// flown again.
+    pub fn summary_json(&self, row: &CompareRow) -> String {
+        let v = serde_json::json!({
+            "flight": self.flight.name,
+            "disturbance": self.disturbance,
+            "controller": self.controller,
+            "settings": crate::controllers::to_json(&self.settings),
+            "vehicle": self.spec.vehicle.name(),
+            "drag_model": self.spec.drag_model,
+            "feedback": self.disturb.feedback.name(),
+            "seed": self.disturb.seed,
+            "row": row,
+        });
+        let mut s = serde_json::to_string_pretty(&v).expect("a summary serializes");
+        s.push('\n');
+        s
     }
 
     /// The time series of this cell's `flight` in the schema's four-input

@@ -82,10 +82,11 @@ mod table;
 
 pub use cell::{Cell, Log};
 
-pub use crate::scenario::VehiclePreset;
+use crate::controllers::{ControllerTables, TableError};
 use crate::scenario::{percent_factor, Mismatch};
 use crate::schema::{files, write_atomic};
-use flatloops::control::{ControllerSettings, FlightController};
+use flatloops::control::{AnyController, ControllerSettings, CONTROLLER_NAMES};
+use flatloops::params::Preset;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
@@ -103,60 +104,43 @@ pub const TILT_LIMIT: f64 = core::f64::consts::FRAC_PI_4;
 /// Margin above [`TILT_LIMIT`] a flight may reach and still be "ok" \[rad\] (5°).
 pub const TILT_MARGIN: f64 = 5.0 * core::f64::consts::PI / 180.0;
 
-/// The controllers a comparison can fly.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    /// Successive loops ([`FlatnessController`](flatloops::control::flatness::FlatnessController)).
-    Flatness,
-    /// PX4-style cascaded PID ([`PidController`](flatloops::control::pid::PidController)).
-    Pid,
-    /// Lee–Leok–McClamroch geometric control ([`Se3Controller`](flatloops::control::se3::Se3Controller)).
-    Se3,
-    /// Recursive backstepping ([`BacksteppingController`](flatloops::control::backstepping::BacksteppingController)).
-    Backstepping,
+/// Which controllers a comparison flies and with which settings: the
+/// `controllers` key of a spec.
+///
+/// * absent: every controller of the registry, with its defaults;
+/// * a list of names (`controllers = ["flatness", "pid"]`): those, with
+///   their defaults;
+/// * tables (`[controllers.flatness]` `k_position = [3.0, 3.0, 3.0]`):
+///   the controllers that have a table, in registry order, each table
+///   merged over that controller's defaults for the spec's vehicle (an empty
+///   table flies the defaults); see [`crate::controllers`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ControllerChoice {
+    /// Names, with their defaults.
+    Names(Vec<String>),
+    /// Settings tables by controller name.
+    Tables(ControllerTables),
 }
 
-impl ControllerKind {
-    /// All four, in table order.
-    pub const ALL: [ControllerKind; 4] = [
-        ControllerKind::Flatness,
-        ControllerKind::Pid,
-        ControllerKind::Se3,
-        ControllerKind::Backstepping,
-    ];
-
-    /// The controller with its default gains for the nominal model
-    /// `vehicle` (those of the preset nearest to it, so `_preset`'s when
-    /// `vehicle` is the preset's) and (for the model-based ones) the drag
-    /// model `drag`.
-    pub fn build(
-        self,
-        _preset: VehiclePreset,
-        vehicle: Vehicle,
-        drag: DragModel,
-    ) -> Result<Box<dyn FlightController + Send>, CompareError> {
-        let err = |message: String| CompareError::Controller {
-            controller: self,
-            message,
-        };
-        let settings = ControllerSettings::for_vehicle(self.name(), &vehicle)
-            .ok_or_else(|| err("not in the controller registry".into()))?;
-        let ctl = settings
-            .build(vehicle, drag)
-            .map_err(|e| err(e.to_string()))?;
-        Ok(Box::new(ctl))
+/// The rotor airframe of a vehicle preset.
+pub fn airframe(preset: Preset) -> Airframe {
+    match preset {
+        Preset::Paper => Airframe::paper(),
+        Preset::Crazyflie => Airframe::crazyflie(),
     }
+}
 
-    /// The name used in tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Flatness => "flatness",
-            Self::Pid => "pid",
-            Self::Se3 => "se3",
-            Self::Backstepping => "backstepping",
-        }
-    }
+/// Controller `name` of `spec` with its settings
+/// ([`CompareSpec::controller_settings`]), on the nominal model of the spec's
+/// vehicle and drag model.
+pub fn build(spec: &CompareSpec, name: &str) -> Result<AnyController, CompareError> {
+    spec.controller_settings(name)?
+        .build(spec.vehicle.vehicle(), spec.drag_model)
+        .map_err(|e| CompareError::Controller {
+            controller: name.to_string(),
+            message: e.to_string(),
+        })
 }
 
 /// How commands reach the body.
@@ -268,9 +252,6 @@ impl DisturbanceSpec {
     }
 }
 
-fn default_controllers() -> Vec<ControllerKind> {
-    ControllerKind::ALL.to_vec()
-}
 fn default_step() -> f64 {
     1e-3
 }
@@ -280,12 +261,13 @@ fn default_step() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct CompareSpec {
     /// Vehicle preset (model, airframe, gains).
-    pub vehicle: VehiclePreset,
+    pub vehicle: Preset,
     /// Drag model of the plant and of the model-based controllers.
     pub drag_model: DragModel,
-    /// Controllers to fly, no repeats (default all four).
-    #[serde(default = "default_controllers")]
-    pub controllers: Vec<ControllerKind>,
+    /// Controllers to fly and their settings (default every controller of
+    /// the registry with its defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controllers: Option<ControllerChoice>,
     /// Duration of every flight \[s\], in (0, 3600].
     pub duration: f64,
     /// RK4 step \[s\], in (0, 0.01] (default 0.001).
@@ -346,12 +328,21 @@ pub enum CompareError {
         allowed: &'static str,
     },
     /// A controller rejected its settings.
-    #[error("controller {controller:?}: {message}")]
+    #[error("controller `{controller}`: {message}")]
     Controller {
         /// Which controller.
-        controller: ControllerKind,
+        controller: String,
         /// Its settings error.
         message: String,
+    },
+    /// A `[controllers.<name>]` table names no controller, holds an unknown
+    /// field, or a value out of range.
+    #[error("{path}: {error}")]
+    Settings {
+        /// The file (empty when the spec was not read from one).
+        path: String,
+        /// The table, the field and what is allowed.
+        error: TableError,
     },
     /// The plant or the runner rejected a parameter.
     #[error("flight setup: {0}")]
@@ -373,8 +364,50 @@ impl CompareSpec {
             path: path.to_string(),
             message: e.to_string(),
         })?;
-        spec.validate()?;
+        spec.validate().map_err(|e| match e {
+            CompareError::Settings { error, .. } => CompareError::Settings {
+                path: path.to_string(),
+                error,
+            },
+            e => e,
+        })?;
         Ok(spec)
+    }
+
+    /// The controllers flown, in table order: those of `controllers`
+    /// (every controller of the registry when it is absent). Call on a
+    /// validated spec (a name not in the registry is left out).
+    pub fn controller_names(&self) -> Vec<&'static str> {
+        match &self.controllers {
+            None => CONTROLLER_NAMES.to_vec(),
+            Some(ControllerChoice::Names(names)) => names
+                .iter()
+                .filter_map(|n| crate::controllers::controller_name(n).ok())
+                .collect(),
+            Some(ControllerChoice::Tables(t)) => CONTROLLER_NAMES
+                .iter()
+                .copied()
+                .filter(|n| t.contains_key(*n))
+                .collect(),
+        }
+    }
+
+    /// The settings table the spec gives controller `name`, if any.
+    pub fn controller_table(&self, name: &str) -> Option<&toml::Table> {
+        match &self.controllers {
+            Some(ControllerChoice::Tables(t)) => t.get(name),
+            _ => None,
+        }
+    }
+
+    /// The settings controller `name` flies with: its table merged over
+    /// its defaults for the spec's vehicle ([`crate::controllers::resolve`]).
+    pub fn controller_settings(&self, name: &str) -> Result<ControllerSettings, CompareError> {
+        crate::controllers::resolve(name, &self.vehicle.vehicle(), self.controller_table(name))
+            .map_err(|error| CompareError::Settings {
+                path: String::new(),
+                error,
+            })
     }
 
     /// Reads, parses and validates a spec file.
@@ -436,16 +469,34 @@ impl CompareSpec {
     /// Checks every field; the error names the field, its value and the
     /// allowed range.
     pub fn validate(&self) -> Result<(), CompareError> {
-        if self.controllers.is_empty() {
-            return Err(invalid("controllers", "[]", "at least one controller"));
-        }
-        for (i, c) in self.controllers.iter().enumerate() {
-            if self.controllers[..i].contains(c) {
-                return Err(invalid(
-                    format!("controllers[{i}]"),
-                    c.name(),
-                    "each controller at most once",
-                ));
+        let settings = |error| CompareError::Settings {
+            path: String::new(),
+            error,
+        };
+        match &self.controllers {
+            None => {}
+            Some(ControllerChoice::Names(names)) => {
+                if names.is_empty() {
+                    return Err(invalid("controllers", "[]", "at least one controller"));
+                }
+                for (i, c) in names.iter().enumerate() {
+                    crate::controllers::controller_name(c).map_err(settings)?;
+                    if names[..i].contains(c) {
+                        return Err(invalid(
+                            format!("controllers[{i}]"),
+                            c,
+                            "each controller at most once",
+                        ));
+                    }
+                }
+            }
+            Some(ControllerChoice::Tables(t)) => {
+                if t.is_empty() {
+                    return Err(invalid("controllers", "{}", "at least one controller"));
+                }
+                for name in t.keys() {
+                    self.controller_settings(name)?;
+                }
             }
         }
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
@@ -562,7 +613,7 @@ impl CompareSpec {
                 }
             }
             let rotors = self.actuation != ActuationSpec::Wrench;
-            if !rotors && d.rotor_truth(&self.vehicle.airframe()).is_some() {
+            if !rotors && d.rotor_truth(&airframe(self.vehicle)).is_some() {
                 return Err(invalid(
                     format!("disturbances[{i}].arm_length"),
                     d.arm_length,
@@ -721,8 +772,9 @@ pub fn run_compare(spec: &CompareSpec) -> Result<CompareReport, CompareError> {
 }
 
 /// [`run_compare`], writing each flight's time series into
-/// `DIR/flights/<name>.csv` as it ends when `series` is `Some(DIR)` (names
-/// from [`Cell::series_name`]).
+/// `DIR/flights/<name>.csv` and its summary, with the controller settings
+/// it flew with, into `DIR/flights/<name>.json` ([`Cell::summary_json`]) as
+/// it ends when `series` is `Some(DIR)` (names from [`Cell::series_name`]).
 pub fn run_compare_writing(
     spec: &CompareSpec,
     series: Option<&std::path::Path>,
@@ -731,14 +783,15 @@ pub fn run_compare_writing(
     let nominal = spec.vehicle.vehicle();
     // Build every controller once up front so a settings error is reported
     // before anything is flown.
-    for &c in &spec.controllers {
-        c.build(spec.vehicle, nominal, spec.drag_model)?;
+    let controllers = spec.controller_names();
+    for &c in &controllers {
+        build(spec, c)?;
     }
     let (feedback, seeds) = (spec.feedback_axis(), spec.seed_axis());
     let mut jobs = Vec::new();
     for f in &spec.flights {
         for d in &spec.disturbances {
-            for &c in &spec.controllers {
+            for &c in &controllers {
                 for &fb in &feedback {
                     for &seed in &seeds {
                         jobs.push((f, d, c, fb, seed));
@@ -751,18 +804,24 @@ pub fn run_compare_writing(
         .par_iter()
         .enumerate()
         .map(|(index, &(f, d, c, fb, seed))| {
-            let cell = Cell::of(spec, &nominal, f, d, c, fb, seed);
+            let cell = Cell::of(spec, &nominal, f, d, c, fb, seed)?;
             let flight = cell.fly(Log::Samples)?;
+            let row = cell.row(&flight, Log::Samples);
             if let Some(dir) = series {
-                let path = files::flight_csv(dir, &cell.series_name(index));
-                write_atomic(&path, cell.series_csv(&flight).as_bytes()).map_err(|e| {
-                    CompareError::Io {
+                let name = cell.series_name(index);
+                let csv = files::flight_csv(dir, &name);
+                let json = files::flight_json(dir, &name);
+                for (path, text) in [
+                    (&csv, cell.series_csv(&flight)),
+                    (&json, cell.summary_json(&row)),
+                ] {
+                    write_atomic(path, text.as_bytes()).map_err(|e| CompareError::Io {
                         path: path.display().to_string(),
                         message: e.to_string(),
-                    }
-                })?;
+                    })?;
+                }
             }
-            Ok(cell.row(&flight, Log::Samples))
+            Ok(row)
         })
         .collect();
     Ok(CompareReport {

@@ -8,7 +8,9 @@
 //!
 //! | parameter | kind | meaning | default |
 //! |---|---|---|---|
-//! | `controller` | text | `flatness`, `pid`, `se3` or `backstepping` | `flatness` |
+//! | `controller` | text | a controller of the registry ([`CONTROLLER_NAMES`]: `flatness`, `pid`, `se3`, `backstepping`, …) | `flatness` |
+//! | `controllers.<name>.<field>` | number, text or boolean | sets a setting of controller `<name>` (every element of an array field); `<field>` is a dotted path (`limits.tilt_max`), an element as `k_position[2]` | the base spec's settings |
+//! | `controllers.<name>.<field>*` | number | multiplies the setting (every element of an array field) by the value | 1 |
 //! | `flight` | text | a flight name of the base spec | its first flight |
 //! | `duration` | number | flight duration \[s\], in (0, 3600], a whole number of steps | the base spec's |
 //! | `feedback` | text | what the controller sees: `true`, `ekf` or `hinf` | `true` |
@@ -29,6 +31,14 @@
 //! | `fault_fraction` | number | thrust lost by one rotor, in \[0, 1\]; with it a rotor fault | none |
 //! | `fault_rotor`, `fault_time` | number | which rotor (1 to 4) and when \[s\], in \[0, 3600\] (need `fault_fraction`) | 1, 0 |
 //!
+//! A controller's settings start from the base spec's (its
+//! `[controllers.<name>]` table over the defaults for its vehicle), then the
+//! sweep spec's `[controllers.<name>]` table, then the `controllers.…`
+//! parameters that set a value (in name order, so a whole array before one
+//! of its elements), then those that scale one. The values are checked by
+//! the settings' `validate` for every controller they name, and each run's
+//! JSON line records its parameters.
+//!
 //! Any other parameter name is an error ([`FlightRunner::check`]), so a typo
 //! does not silently fly the nominal vehicle; so is a value out of range,
 //! named with its run, parameter, value and the allowed range. The base
@@ -46,9 +56,11 @@
 //! `max_tilt = 50.0`) decide "within limits".
 
 use super::engine::{RunRecord, RunStatus};
-use super::spec::{RunSpec, SweepSpec};
-use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
+use super::spec::{ParamValue, RunSpec, SweepSpec};
+use crate::compare::{airframe, ActuationSpec, Cell, CompareSpec, Log};
+use crate::controllers::{controller_name, merge_over, set_path, SetMode};
 use crate::schema::{files, write_atomic};
+use flatloops::control::{ControllerSettings, CONTROLLER_NAMES};
 use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
@@ -121,7 +133,8 @@ impl Default for FlightRunner {
 struct Setup<'a> {
     spec: CompareSpec,
     flight: &'a crate::compare::FlightSpec,
-    controller: ControllerKind,
+    controller: &'static str,
+    settings: ControllerSettings,
     truth: flatloops::Vehicle,
     rotors: Option<RotorTruth>,
     disturb: DisturbSettings,
@@ -136,7 +149,8 @@ impl FlightRunner {
 
     /// The same runner, writing each run's time series (the schema's
     /// four-input form, one row per control period) to
-    /// `DIR/flights/sweep_<index>.csv` as it ends. The metrics are the same
+    /// `DIR/flights/sweep_<index>.csv` and its summary with the controller
+    /// settings it flew with to `DIR/flights/sweep_<index>.json` as it ends. The metrics are the same
     /// bits as without.
     pub fn with_series(self, dir: &std::path::Path) -> Self {
         Self {
@@ -167,9 +181,10 @@ impl FlightRunner {
                     "sweep parameter `{n}` is not a flight parameter ({hint})"
                 ));
             }
-            if !FLIGHT_PARAMETERS.contains(&n.as_str()) {
+            if !FLIGHT_PARAMETERS.contains(&n.as_str()) && !n.starts_with("controllers.") {
                 return Err(format!(
-                    "sweep parameter `{n}` is not a flight parameter (allowed: {})",
+                    "sweep parameter `{n}` is not a flight parameter (allowed: {}, \
+                     controllers.<name>.<field>, controllers.<name>.<field>*)",
                     FLIGHT_PARAMETERS.join(", ")
                 ));
             }
@@ -212,16 +227,15 @@ impl FlightRunner {
             }
         };
         let controller = match text("controller")? {
-            None => ControllerKind::Flatness,
-            Some(name) => ControllerKind::ALL
-                .into_iter()
-                .find(|c| c.name() == name)
-                .ok_or_else(|| {
-                    format!(
-                        "parameter `controller` = {name}: allowed flatness, pid, se3, backstepping"
-                    )
-                })?,
+            None => "flatness",
+            Some(name) => controller_name(name).map_err(|_| {
+                format!(
+                    "parameter `controller` = {name}: allowed {}",
+                    CONTROLLER_NAMES.join(", ")
+                )
+            })?,
         };
+        let settings = self.settings(run, controller)?;
         let feedback = match text("feedback")? {
             None => Feedback::True,
             Some(name) => [Feedback::True, Feedback::Ekf, Feedback::Hinf]
@@ -278,7 +292,7 @@ impl FlightRunner {
             torque_coefficient: pct("torque_coefficient")?,
             ..Default::default()
         };
-        let rotors = rotor_change.rotor_truth(&spec.vehicle.airframe());
+        let rotors = rotor_change.rotor_truth(&airframe(spec.vehicle));
         let fraction = opt("fault_fraction", 0.0, 1.0, "in [0, 1]")?;
         let rotor = whole("fault_rotor", 1.0, 4.0, "1, 2, 3 or 4")?;
         let time = opt("fault_time", 0.0, 3600.0, "in [0, 3600] s")?;
@@ -403,10 +417,86 @@ impl FlightRunner {
             spec,
             flight,
             controller,
+            settings,
             truth,
             rotors,
             disturb,
         })
+    }
+
+    /// The settings controller `controller` flies with in `run` (see the
+    /// module documentation); every other controller a `controllers.…`
+    /// parameter names is checked too.
+    fn settings(
+        &self,
+        run: &RunSpec,
+        controller: &'static str,
+    ) -> Result<ControllerSettings, String> {
+        let mut named: Vec<&str> = vec![controller];
+        for key in run.params.keys() {
+            if let Some(rest) = key.strip_prefix("controllers.") {
+                let name = rest.split('.').next().unwrap_or(rest);
+                let name = controller_name(name.trim_end_matches('*'))
+                    .map_err(|e| format!("parameter `{key}`: {e}"))?;
+                if !named.contains(&name) {
+                    named.push(name);
+                }
+            }
+        }
+        let mut flown = None;
+        for name in named {
+            let s = self.settings_of(run, name)?;
+            if name == controller {
+                flown = Some(s);
+            }
+        }
+        Ok(flown.expect("the flown controller is named first"))
+    }
+
+    fn settings_of(&self, run: &RunSpec, name: &'static str) -> Result<ControllerSettings, String> {
+        let mut s = self
+            .base
+            .controller_settings(name)
+            .map_err(|e| e.to_string())?;
+        let table_key = format!("controllers.{name}");
+        if let Some(v) = run.get(&table_key) {
+            let table = v
+                .as_str()
+                .and_then(|t| toml::from_str::<toml::Table>(&format!("t = {t}")).ok())
+                .and_then(|mut t| match t.remove("t") {
+                    Some(toml::Value::Table(t)) => Some(t),
+                    _ => None,
+                })
+                .ok_or_else(|| {
+                    format!("parameter `{table_key}` = {v}: allowed a table as inline TOML")
+                })?;
+            s = merge_over(s, &table).map_err(|e| format!("parameter `{table_key}`: {e}"))?;
+        }
+        let prefix = format!("{table_key}.");
+        let fields: Vec<(&String, &str)> = run
+            .params
+            .keys()
+            .filter_map(|k| k.strip_prefix(&prefix).map(|p| (k, p)))
+            .collect();
+        let (scales, sets): (Vec<_>, Vec<_>) =
+            fields.into_iter().partition(|(_, p)| p.ends_with('*'));
+        for (key, path) in sets.into_iter().chain(scales) {
+            let v = &run.params[key];
+            let mode = match (path.strip_suffix('*'), v) {
+                (Some(_), ParamValue::Number(k)) => SetMode::Scale(*k),
+                (Some(_), _) => {
+                    return Err(format!(
+                        "parameter `{key}` = {v}: allowed a number (the factor)"
+                    ))
+                }
+                (None, ParamValue::Number(x)) => SetMode::Set(toml::Value::Float(*x)),
+                (None, ParamValue::Bool(b)) => SetMode::Set(toml::Value::Boolean(*b)),
+                (None, ParamValue::Text(t)) => SetMode::Set(toml::Value::String(t.clone())),
+            };
+            s = set_path(s, path.trim_end_matches('*'), mode)
+                .map_err(|e| format!("parameter `{key}` = {v}: {e}"))?;
+        }
+        Ok(s)
     }
 
     /// Flies one run; `seed` drives its turbulence and sensor noise.
@@ -422,6 +512,7 @@ impl FlightRunner {
             rotors: s.rotors,
             disturbance: "sweep",
             controller: s.controller,
+            settings: s.settings,
             disturb: s.disturb,
         };
         let log = if self.series.is_some() {
@@ -433,14 +524,19 @@ impl FlightRunner {
             Ok(f) => f,
             Err(e) => return RunRecord::failed(e.to_string()),
         };
-        if let Some(dir) = &self.series {
-            let path = files::flight_csv(dir, &format!("sweep_{:06}", run.index));
-            if let Err(e) = write_atomic(&path, cell.series_csv(&flight).as_bytes()) {
-                return RunRecord::failed(format!("cannot write {}: {e}", path.display()));
-            }
-        }
         // The summary's figures (max_tilt over every step) either way.
         let row = cell.row(&flight, Log::Summary);
+        if let Some(dir) = &self.series {
+            let name = format!("sweep_{:06}", run.index);
+            for (path, text) in [
+                (files::flight_csv(dir, &name), cell.series_csv(&flight)),
+                (files::flight_json(dir, &name), cell.summary_json(&row)),
+            ] {
+                if let Err(e) = write_atomic(&path, text.as_bytes()) {
+                    return RunRecord::failed(format!("cannot write {}: {e}", path.display()));
+                }
+            }
+        }
         let mut metrics = vec![
             ("pos_rmse".to_string(), row.position_rmse),
             ("max_pos_err".to_string(), row.position_max),
@@ -496,7 +592,7 @@ mod tests {
         use crate::compare::{run_compare, CompareSpec};
         let mut base = CompareSpec::default_spec();
         base.duration = 1.0;
-        base.controllers = vec![ControllerKind::Se3];
+        base.controllers = Some(crate::compare::ControllerChoice::Names(vec!["se3".into()]));
         base.flights.truncate(1);
         base.disturbances.truncate(1);
         let row = &run_compare(&base).unwrap().rows[0];
@@ -550,7 +646,7 @@ mod tests {
             mass: 0.6,
             ..base.vehicle.vehicle()
         };
-        for c in ControllerKind::ALL {
+        for c in CONTROLLER_NAMES {
             let d = DisturbSettings {
                 seed: 5,
                 wind: WindSettings {
@@ -566,11 +662,12 @@ mod tests {
                 rotors: None,
                 disturbance: "x",
                 controller: c,
+                settings: base.controller_settings(c).unwrap(),
                 disturb: d,
             };
             let a = cell.fly_row(Log::Samples).unwrap();
             let b = cell.fly_row(Log::Summary).unwrap();
-            assert_eq!(a, b, "{c:?}");
+            assert_eq!(a, b, "{c}");
             assert!(a.max_tilt > 0.0);
         }
     }
@@ -763,5 +860,156 @@ mod tests {
                 .unwrap_err();
             assert!(e.contains("run 1") && e.contains("duration"), "{e}");
         }
+    }
+
+    /// Every controller of the registry is selectable, takes a
+    /// `[controllers.<name>]` table from the sweep spec, and flies.
+    #[test]
+    fn every_registry_controller_is_selectable_and_takes_a_table() {
+        let names: Vec<String> = CONTROLLER_NAMES.iter().map(|n| format!("{n:?}")).collect();
+        let tables: String = CONTROLLER_NAMES
+            .iter()
+            .map(|n| format!("[controllers.{n}]\nlimits = {{ tilt_max = 0.7 }}\n"))
+            .collect();
+        let s = spec(&format!(
+            "seed = 1\n[fixed]\nduration = 0.2\n[grid.parameters]\ncontroller = [{}]\n{tables}",
+            names.join(", ")
+        ));
+        let dir = std::env::temp_dir().join(format!("flatloops-sweep-all-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let r = FlightRunner::default().with_series(&dir);
+        r.check(&s).unwrap();
+        assert_eq!(s.len(), CONTROLLER_NAMES.len() as u64);
+        for i in 0..s.len() {
+            let run = s.run(i);
+            let rec = r.run(&run, run.seed);
+            assert_eq!(rec.status, RunStatus::Ok, "{:?}", rec.message);
+            let json: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(files::flight_json(&dir, &format!("sweep_{i:06}")))
+                    .unwrap(),
+            )
+            .unwrap();
+            let name = CONTROLLER_NAMES[i as usize];
+            assert_eq!(json["controller"], name);
+            assert_eq!(json["settings"][name]["limits"]["tilt_max"], 0.7);
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    /// A swept gain reaches the controller: recorded in the flight's
+    /// settings and changing its error.
+    #[test]
+    fn swept_gains_reach_the_controller() {
+        let r = short(1.0);
+        let s = spec(
+            "seed = 0\n[fixed]\nflight = \"circle\"\n\"controllers.flatness.k_velocity[2]\" = 5.0\n\
+             [grid.parameters]\n\"controllers.flatness.k_position*\" = [0.5, 1.0, 2.0]\n",
+        );
+        r.check(&s).unwrap();
+        let mut rmse = Vec::new();
+        for i in 0..s.len() {
+            let run = s.run(i);
+            let setup = r.setup(&run, 0).unwrap();
+            let ControllerSettings::Flatness(f) = setup.settings else {
+                panic!("{:?}", setup.settings)
+            };
+            let k = [1.0, 2.0, 4.0][i as usize];
+            assert_eq!((f.k_position, f.k_velocity), ([k; 3], [4.0, 4.0, 5.0]));
+            rmse.push(r.run(&run, 0).metrics["pos_rmse"]);
+        }
+        assert!(rmse[0] != rmse[1] && rmse[1] != rmse[2], "{rmse:?}");
+        // The sweep spec's table sits under the parameters; a parameter sets
+        // a whole array before one of its elements, and scales come last.
+        let s = spec(
+            "seed = 0\n[fixed]\n\"controllers.pid.pos_p[0]\" = 3.0\n\"controllers.pid.pos_p*\" = 2.0\n\
+             [grid.parameters]\n\"controllers.pid.pos_p\" = [1.0]\ncontroller = [\"pid\"]\n\
+             [controllers.pid]\npos_p = [9.0, 9.0, 9.0]\nvel_i_max = 0.5\n",
+        );
+        let ControllerSettings::Pid(p) = r.setup(&s.run(0), 0).unwrap().settings else {
+            panic!()
+        };
+        assert_eq!((p.pos_p, p.vel_i_max), ([6.0, 2.0, 2.0], 0.5));
+    }
+
+    #[test]
+    fn bad_controller_settings_are_named() {
+        let r = FlightRunner::default();
+        for (text, names) in [
+            (
+                "[grid.parameters]\n\"controllers.flatness.k_pos\" = [1.0]",
+                &["run 0", "controllers.flatness.k_pos", "k_position"][..],
+            ),
+            (
+                "[grid.parameters]\n\"controllers.flatness.k_rate[1]\" = [1.0, -1.0]",
+                &["run 1", "k_rate[1]", "-1", "> 0"],
+            ),
+            (
+                "[grid.parameters]\n\"controllers.lqr.k\" = [1.0]",
+                &["controllers.lqr.k", "flatness, pid"],
+            ),
+            (
+                "[grid.parameters]\n\"controllers.se3.kp*\" = [\"big\"]",
+                &["controllers.se3.kp*", "big", "factor"],
+            ),
+            (
+                "[grid.parameters]\nmass = [0.0]\n[controllers.se3]\nlimits = { tilt_max = 3.0 }",
+                &["controllers.se3", "limits.tilt_max", "3", "pi/2"],
+            ),
+        ] {
+            let e = match SweepSpec::from_toml(&format!("seed = 0\n{text}\n")) {
+                Ok(s) => r.check(&s).unwrap_err(),
+                Err(e) => e.to_string(),
+            };
+            for n in names {
+                assert!(e.contains(n), "{text}: `{n}` not in {e}");
+            }
+        }
+        for (text, names) in [
+            (
+                "[controllers.lqr]\nk = 1.0",
+                &["[controllers.lqr]", "flatness, pid"][..],
+            ),
+            (
+                "[controllers.pid]\nvel_p_gain = 1.0",
+                &["[controllers.pid]", "vel_p_gain", "vel_p"],
+            ),
+        ] {
+            let e = SweepSpec::from_toml(&format!(
+                "seed = 0\n[grid.parameters]\nmass = [0.0]\n{text}\n"
+            ))
+            .unwrap_err()
+            .to_string();
+            for n in names {
+                assert!(e.contains(n), "{text}: `{n}` not in {e}");
+            }
+        }
+    }
+
+    /// Resume refuses a results file written with another controller table.
+    #[test]
+    fn resume_refuses_another_controller_table() {
+        use crate::sweep::{run_sweep, SweepError, SweepOptions};
+        let r = short(0.2);
+        let text = |k: f64| {
+            format!(
+                "seed = 0\n[grid.parameters]\n\"controllers.flatness.k_rate*\" = [1.0, 1.5]\n\
+                 [controllers.flatness]\nk_position = [{k}, {k}, {k}]\n"
+            )
+        };
+        let dir = std::env::temp_dir().join(format!("flatloops-resume-ctl-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("results.jsonl");
+        let _ = std::fs::remove_file(&out);
+        let fly = |s: &SweepSpec| {
+            run_sweep(s, &out, &SweepOptions::default(), |run, seed| {
+                r.run(run, seed)
+            })
+        };
+        let a = spec(&text(2.0));
+        assert_eq!(fly(&a).unwrap().ran, 2);
+        assert_eq!(fly(&a).unwrap().skipped, 2);
+        let e = fly(&spec(&text(3.0))).unwrap_err();
+        assert!(matches!(e, SweepError::Mismatch { .. }), "{e}");
+        let _ = std::fs::remove_dir_all(dir);
     }
 }

@@ -97,6 +97,10 @@ pub enum SweepError {
         /// What is allowed.
         allowed: &'static str,
     },
+    /// A `[controllers.<name>]` table names no controller or holds an
+    /// unknown field or a value out of range.
+    #[error("sweep spec {0}")]
+    Controllers(String),
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {

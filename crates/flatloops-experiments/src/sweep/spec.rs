@@ -226,7 +226,14 @@ fn check_value(at: &str, v: &ParamValue) -> Result<(), SweepError> {
 /// mass_pct = [-20, 0, 20]
 /// [limits]                          # optional: metric -> largest allowed value
 /// rmse_position = 0.5
+/// [controllers.flatness]            # optional: settings over the defaults
+/// k_position = [3.0, 3.0, 3.0]
 /// ```
+///
+/// A `[controllers.<name>]` table is held in every run as the text
+/// parameter `controllers.<name>` (the table as inline TOML), so it is
+/// recorded with each run and a results file written with another table
+/// is refused on resume.
 ///
 /// or, instead of `[grid]`,
 ///
@@ -258,6 +265,10 @@ pub struct SweepSpec {
     /// Largest allowed value of each named metric ("within limits").
     #[serde(default)]
     pub limits: BTreeMap<String, f64>,
+    /// Settings tables per controller (`[controllers.<name>]`), merged over
+    /// the base comparison's settings of that controller.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub controllers: crate::controllers::ControllerTables,
 }
 
 /// One run of a sweep: its index, its seed and its parameter values
@@ -319,6 +330,26 @@ impl SweepSpec {
         }
         for (name, v) in &self.fixed {
             check_value(&format!("fixed.{name}"), v)?;
+        }
+        for (name, table) in &self.controllers {
+            let key = format!("controllers.{name}");
+            if self.fixed.contains_key(&key) {
+                return Err(SweepError::spec(
+                    format!("fixed.{key}"),
+                    key,
+                    "a parameter not also given as a [controllers] table",
+                ));
+            }
+            crate::controllers::controller_name(name)
+                .and_then(|n| {
+                    let d = flatloops::control::ControllerSettings::for_vehicle(
+                        n,
+                        &flatloops::Vehicle::paper(),
+                    )
+                    .expect("a registry name");
+                    crate::controllers::merge_over(d, table).map(|_| ())
+                })
+                .map_err(|e| SweepError::Controllers(e.to_string()))?;
         }
         let varied: Vec<&String> = if let Some(g) = &self.grid {
             if g.parameters.is_empty() {
@@ -435,6 +466,12 @@ impl SweepSpec {
     pub fn run(&self, index: u64) -> RunSpec {
         let seed = run_seed(self.seed, index);
         let mut params = self.fixed.clone();
+        for (name, table) in &self.controllers {
+            params.insert(
+                format!("controllers.{name}"),
+                ParamValue::Text(toml::Value::Table(table.clone()).to_string()),
+            );
+        }
         if let Some(g) = &self.grid {
             let mut cell = index / g.repeats;
             for (name, values) in g.parameters.iter().rev() {
