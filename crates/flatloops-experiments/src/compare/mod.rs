@@ -16,7 +16,7 @@
 //! ```toml
 //! vehicle = "paper"              # "paper" or "crazyflie": model, airframe and gain presets
 //! drag_model = "velocity"        # "position" (as the paper prints it) or "velocity"
-//! controllers = ["flatness", "pid", "se3", "backstepping"]   # optional; default all
+//! controllers = ["flatness", "pid"]   # optional; default every controller of the registry
 //! duration = 20.0                # s per flight
 //! step = 0.001                   # RK4 step, s (optional)
 //! control_period = 0.001         # controller period, a whole number of steps (optional)
@@ -31,6 +31,23 @@
 //! [[disturbances]]
 //! name = "ky+20%"
 //! ky = 20.0                      # % change of the plant's Ky; also kx, kz, mass, inertia
+//! ```
+//!
+//! ## Controller settings (optional)
+//!
+//! Instead of a list of names, `controllers` can be one table per
+//! controller: the controllers with a table fly, in registry order, each
+//! with its table's fields over its defaults for the vehicle (an empty table
+//! flies the defaults; see [`crate::controllers`]). Unknown controllers or
+//! fields and out-of-range values are errors naming the file, the table and
+//! the field.
+//!
+//! ```toml
+//! [controllers.flatness]
+//! k_position = [3.0, 3.0, 2.0]   # 1/s
+//! limits = { tilt_max = 0.6 }    # rad; the other limits keep their defaults
+//!
+//! [controllers.pid]              # the defaults
 //! ```
 //!
 //! ## Wind, faults, noise and estimate feedback (all optional)

@@ -610,6 +610,7 @@ mod tests {
             ("robustness_10k.toml", 10_000),
             ("wind.toml", 288),
             ("noise.toml", 180),
+            ("gains.toml", 32),
         ];
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/sweeps");
         let mut seen = Vec::new();
