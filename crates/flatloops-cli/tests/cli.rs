@@ -395,3 +395,85 @@ fn compare_series_writes_each_flight_in_the_time_series_form() {
         assert_eq!(csv.lines().count(), 1 + 501);
     }
 }
+
+/// A compare spec's `[controllers.<name>]` tables: a bad one exits 2 naming
+/// the file, the table and the field, and writes nothing; a good one flies
+/// with the settings, recorded in each flight's JSON summary.
+#[test]
+fn compare_controller_tables() {
+    let d = tmp("compare-tables");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/compare.toml"
+    ))
+    .unwrap()
+    .replace("duration = 20.0", "duration = 0.2");
+    for (table, needle) in [
+        (
+            "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",
+            "spec.toml: [controllers.flatness] `k_pos`: unknown field (allowed: derivatives, k_attitude",
+        ),
+        (
+            "[controllers.pid]\nlimits = { thrust_max_ratio = 0.5 }\n",
+            "spec.toml: [controllers.pid] `limits.thrust_max_ratio`: 0.5 is out of range (allowed: finite and > 1",
+        ),
+        (
+            "[controllers.mpc]\n",
+            "spec.toml: [controllers.mpc] ``: not a controller of the registry (allowed: flatness, pid, se3, backstepping",
+        ),
+    ] {
+        let spec = d.join("spec.toml");
+        std::fs::write(&spec, format!("{base}\n{table}")).unwrap();
+        let out = d.join("out");
+        let o = bin().arg("compare").arg(&spec).arg("--out").arg(&out).arg("--no-report").output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{table}: {err}");
+        assert!(err.contains(needle), "{table}: {err}");
+        assert!(!out.exists(), "{table}: nothing may be written");
+    }
+    let spec = d.join("spec.toml");
+    std::fs::write(
+        &spec,
+        r#"
+vehicle = "crazyflie"
+drag_model = "velocity"
+duration = 0.2
+[[flights]]
+name = "circle"
+path = { kind = "helix", center = [0.0, 0.0], semi_axes = [0.5, 0.5], period = 10.0, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }
+[[disturbances]]
+name = "nominal"
+[controllers.se3]
+kp = [5.0, 5.0, 5.0]
+"#,
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .arg("compare")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-report")
+        .arg("--series")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("flights/compare_0000_circle_nominal_se3.json")).unwrap(),
+    )
+    .unwrap();
+    let s = &json["settings"]["se3"];
+    assert_eq!(s["kp"], serde_json::json!([5.0, 5.0, 5.0]));
+    // The rest are the Crazyflie's defaults, not the paper vehicle's.
+    let cf = flatloops::control::ControllerSettings::for_vehicle(
+        "se3",
+        &flatloops::Vehicle::crazyflie(),
+    )
+    .unwrap();
+    let flatloops::control::ControllerSettings::Se3(cf) = cf else {
+        panic!()
+    };
+    assert_eq!(s["kv"], serde_json::json!(cf.kv));
+    std::fs::remove_dir_all(&d).unwrap();
+}

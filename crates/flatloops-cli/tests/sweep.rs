@@ -151,6 +151,20 @@ fn bad_spec_exits_2_and_writes_nothing() {
             "seed = 1\n[grid.parameters]\nfault_rotor = [2.0]\n",
             "`fault_rotor` = 2: allowed only with `fault_fraction`",
         ),
+        // Controller settings: an unknown field, a value out of range, an
+        // unknown controller's table.
+        (
+            "seed = 1\n[grid.parameters]\n\"controllers.se3.kp_gain*\" = [2.0]\n",
+            "[controllers.se3] `kp_gain`: unknown field (allowed: compensate_drag, kp,",
+        ),
+        (
+            "seed = 1\n[grid.parameters]\n\"controllers.flatness.k_rate[0]\" = [1.0, -3.0]\n",
+            "run 1: parameter `controllers.flatness.k_rate[0]` = -3: [controllers.flatness] `k_rate[0]`: -3 is out of range (allowed: finite and > 0)",
+        ),
+        (
+            "seed = 1\n[grid.parameters]\nmass = [0.0]\n[controllers.lqr]\nk = 1.0\n",
+            "bad.toml: sweep spec [controllers.lqr] ``: not a controller of the registry (allowed: flatness, pid",
+        ),
     ] {
         let spec = d.join("bad.toml");
         std::fs::write(&spec, text).unwrap();
