@@ -552,13 +552,11 @@ fn compare_flies_the_feedback_axis() {
     // A short version of the noise spec: rows in the order controllers ×
     // feedback × seeds, the same seeds for every feedback source, the
     // extra columns present, and the estimate error zero only on the truth.
-    let text = NOISE_SPEC
-        .replacen("duration = 10.0", "duration = 1.0", 1)
-        .replacen(
-            "controllers = [\"flatness\", \"pid\", \"se3\", \"backstepping\"]",
-            "controllers = [\"flatness\", \"pid\"]",
-            1,
-        );
+    let text = NOISE_SPEC.replacen(
+        "duration = 10.0",
+        "controllers = [\"flatness\", \"pid\"]\nduration = 1.0",
+        1,
+    );
     let spec = CompareSpec::from_toml(&text, "short.toml").unwrap();
     let report = run_compare(&spec).unwrap();
     assert_eq!(report.rows.len(), 2 * 2 * 3 * 2);
