@@ -11,8 +11,10 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
     move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
 }
 
-/// `--out` must be a folder or not exist yet; checked before anything is
-/// flown, so a file given by mistake costs nothing and is left alone.
+/// `--out` must be a folder or not exist yet, and every file the command
+/// may write there must be replaceable (a regular file, or nothing: never a
+/// FIFO, a device, a folder or a link to one); checked before anything is
+/// flown, so a mistake costs nothing and is left alone.
 fn out_folder(out: &Path) -> Result<(), Failure> {
     if out.exists() && !out.is_dir() {
         return Err(Failure::Usage(format!(
@@ -20,6 +22,8 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
             out.display()
         )));
     }
+    flatloops_experiments::schema::files::check_results_folder(out)
+        .map_err(|e| Failure::Usage(format!("--out {}: {e}", out.display())))?;
     Ok(())
 }
 
@@ -308,6 +312,8 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
             out.display()
         )));
     }
+    flatloops_experiments::schema::atomic::check_replaceable(out)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
     let n = flatloops_experiments::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),

@@ -1,16 +1,104 @@
 //! Atomic file writes: a temporary file beside the target, then a rename.
+//!
+//! The one writer of every output file, so its rules hold everywhere:
+//! only a regular file (or nothing) is ever replaced, and a failed write leaves
+//! no temporary behind.
 
 use std::fs;
-use std::io::Write;
-use std::path::Path;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// A target that is there but is not a regular file (a FIFO, a device, a
+/// folder, a socket, or a link to one): the writers refuse to replace it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NotRegularFile {
+    /// The target.
+    pub path: PathBuf,
+    /// What is there, e.g. `a FIFO`.
+    pub found: &'static str,
+}
+
+impl std::fmt::Display for NotRegularFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: not a regular file ({}); refusing to replace it (allowed: a regular file, or nothing there)",
+            self.path.display(),
+            self.found
+        )
+    }
+}
+
+impl std::error::Error for NotRegularFile {}
+
+impl NotRegularFile {
+    /// The refusal carried by `e`, if it is one.
+    pub fn of(e: &io::Error) -> Option<&NotRegularFile> {
+        e.get_ref().and_then(|inner| inner.downcast_ref())
+    }
+}
+
+fn what(t: &fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a folder"
+    } else if t.is_symlink() {
+        "a link to nothing"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Checks that `path` may be replaced by a writer: nothing is there, or a
+/// regular file (directly or through a link). Anything else is refused with
+/// a [`NotRegularFile`] inside an error of kind
+/// [`io::ErrorKind::AlreadyExists`]; nothing is touched.
+pub fn check_replaceable(path: &Path) -> io::Result<()> {
+    let refuse = |found| {
+        Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            NotRegularFile {
+                path: path.to_path_buf(),
+                found,
+            },
+        ))
+    };
+    match fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(m) => refuse(what(&m.file_type())),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => match fs::symlink_metadata(path) {
+            // A dangling link: replacing it would hide where it pointed.
+            Ok(m) => refuse(what(&m.file_type())),
+            Err(_) => Ok(()),
+        },
+        Err(e) => Err(e),
+    }
+}
+
 /// Writes `bytes` to `path` so that `path` never holds a half-written file:
 /// the bytes go to a hidden temporary file in the same folder (unique per
-/// process and call), which is flushed and then renamed over `path`. Creates
-/// the parent folder; removes the temporary file if anything fails.
+/// process and call), which is flushed and then
+/// renamed over `path`. Creates the parent folder; removes the temporary file
+/// if anything fails. Refuses (see [`check_replaceable`]) to replace
+/// anything but a regular file.
 ///
 /// ```
 /// let dir = std::env::temp_dir().join(format!("flatloops-atomic-doc-{}", std::process::id()));
@@ -19,7 +107,8 @@ static COUNTER: AtomicU64 = AtomicU64::new(0);
 /// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
 /// # std::fs::remove_dir_all(&dir).unwrap();
 /// ```
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    check_replaceable(path)?;
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -38,6 +127,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let mut f = fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
         fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -78,6 +168,38 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, ["taken"], "{names:?}");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn special_files_and_links_to_them_are_not_replaced() {
+        let dir =
+            std::env::temp_dir().join(format!("flatloops-atomic-special-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("pipe");
+        assert!(std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success());
+        let link = dir.join("link");
+        std::os::unix::fs::symlink(&fifo, &link).unwrap();
+        let dangling = dir.join("dangling");
+        std::os::unix::fs::symlink(dir.join("nothing"), &dangling).unwrap();
+        for (target, found) in [
+            (&fifo, "a FIFO"),
+            (&link, "a FIFO"),
+            (&dangling, "a link to nothing"),
+            (&dir, "a folder"),
+        ] {
+            let e = write_atomic(target, b"x").unwrap_err();
+            let refusal = NotRegularFile::of(&e).expect("a refusal");
+            assert_eq!(refusal.found, found, "{}", target.display());
+        }
+        use std::os::unix::fs::FileTypeExt;
+        assert!(fs::metadata(&fifo).unwrap().file_type().is_fifo());
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), 3, "no temporaries");
         fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -49,3 +49,51 @@ pub fn table(dir: &Path, stem: &str, ext: &str) -> PathBuf {
 pub fn is_table_stem(stem: &str) -> bool {
     stem.starts_with("table") || stem == COMPARE
 }
+
+/// Extensions of the files this tool writes into a results folder.
+pub const WRITTEN_EXTENSIONS: [&str; 7] = [CSV, MARKDOWN, JSON, "jsonl", "svg", "png", "html"];
+
+/// Checks, before anything is flown, that the writers can replace every
+/// file they may write in the results folder `dir`: its subfolders
+/// [`FLIGHTS_DIR`] and [`FIGURES_DIR`] are folders if there, and every
+/// entry there with an extension of [`WRITTEN_EXTENSIONS`] is a regular
+/// file (see [`super::atomic::check_replaceable`]). A missing `dir` passes.
+pub fn check_results_folder(dir: &Path) -> std::io::Result<()> {
+    use super::atomic::check_replaceable;
+    if !dir.exists() {
+        return Ok(());
+    }
+    let mut folders = vec![dir.to_path_buf()];
+    for sub in [FLIGHTS_DIR, FIGURES_DIR] {
+        let p = dir.join(sub);
+        if std::fs::symlink_metadata(&p).is_ok() {
+            if !p.is_dir() {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    format!(
+                        "{}: not a folder (allowed: a folder, or nothing there)",
+                        p.display()
+                    ),
+                ));
+            }
+            folders.push(p);
+        }
+    }
+    for folder in folders {
+        for e in std::fs::read_dir(&folder)? {
+            let path = e?.path();
+            let written = path
+                .extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| WRITTEN_EXTENSIONS.contains(&x));
+            let hidden = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with('.'));
+            if written && !hidden {
+                check_replaceable(&path)?;
+            }
+        }
+    }
+    Ok(())
+}

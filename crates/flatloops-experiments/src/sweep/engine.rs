@@ -5,7 +5,7 @@ use super::SweepError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
-use std::fs::{File, OpenOptions};
+use std::fs::OpenOptions;
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -238,6 +238,8 @@ where
     let start = Instant::now();
     spec.validate()?;
     let shard = options.shard.unwrap_or(Shard::ALL);
+    // Opening a FIFO or a device to append would block or write elsewhere.
+    crate::schema::atomic::check_replaceable(results).map_err(|e| SweepError::io(results, e))?;
     let (finished, valid_len) = if results.exists() {
         let (found, valid_len) = read_lines(results)?;
         let mut set = BTreeSet::new();
@@ -402,17 +404,10 @@ fn merge_results<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<RunResult>, SweepEr
 /// same run in two inputs must be identical. Returns the number of runs.
 pub fn merge<P: AsRef<Path>>(inputs: &[P], out: &Path) -> Result<usize, SweepError> {
     let all = merge_results(inputs)?;
-    let tmp = out.with_extension("jsonl.tmp");
-    {
-        let mut f = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
-        let mut buf = String::new();
-        for r in &all {
-            buf.push_str(&r.to_line());
-        }
-        f.write_all(buf.as_bytes())
-            .and_then(|_| f.sync_all())
-            .map_err(|e| SweepError::io(&tmp, e))?;
+    let mut buf = String::new();
+    for r in &all {
+        buf.push_str(&r.to_line());
     }
-    std::fs::rename(&tmp, out).map_err(|e| SweepError::io(out, e))?;
+    crate::schema::write_atomic(out, buf.as_bytes()).map_err(|e| SweepError::io(out, e))?;
     Ok(all.len())
 }

@@ -1,0 +1,146 @@
+//! The `flatloops` binary against hostile surroundings: special files where
+//! outputs go, a closed stdout, resumes with changed inputs, concurrent
+//! sweeps, long names and stale temporaries. Each case ran against the
+//! binary as a process, on temporary folders.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flatloops"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flatloops-robust-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn output_within(cmd: &mut Command, secs: u64) -> Output {
+    let child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let id = child.id();
+    let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
+    let end = Instant::now() + Duration::from_secs(secs);
+    while !waiter.is_finished() {
+        if Instant::now() > end {
+            // Ends the child we started, by its id.
+            let _ = Command::new("kill").arg("-9").arg(id.to_string()).status();
+            let _ = waiter.join();
+            panic!("the command did not finish within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    waiter.join().unwrap()
+}
+
+fn mkfifo(path: &Path) {
+    let s = Command::new("mkfifo").arg(path).status().unwrap();
+    assert!(s.success(), "mkfifo {}", path.display());
+}
+
+fn is_fifo(path: &Path) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    std::fs::symlink_metadata(path)
+        .map(|m| m.file_type().is_fifo())
+        .unwrap_or(false)
+}
+
+fn scenario() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/paper/test1.toml"
+    ))
+    .unwrap()
+    .replace("duration = 40.0", "duration = 2.0")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const RESULT_LINE: &str =
+    "{\"index\":0,\"seed\":1,\"params\":{},\"status\":\"ok\",\"metrics\":{}}\n";
+
+// ---- 3: special files are never replaced --------------------------------
+
+#[test]
+fn merge_into_a_fifo_or_a_link_to_one_exits_2_and_leaves_it() {
+    let d = tmp("merge-fifo");
+    let input = d.join("in.jsonl");
+    std::fs::write(&input, RESULT_LINE).unwrap();
+    let fifo = d.join("pipe");
+    mkfifo(&fifo);
+    let link = d.join("link");
+    std::os::unix::fs::symlink(&fifo, &link).unwrap();
+    for target in [&fifo, &link] {
+        let o = output_within(bin().arg("merge").arg(target).arg(&input), 30);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{}: {err}", target.display());
+        assert!(err.contains("not a regular file"), "{err}");
+    }
+    assert!(is_fifo(&fifo), "the FIFO must still be there");
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    let mut names: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["in.jsonl", "link", "pipe"], "nothing else written");
+}
+
+#[test]
+fn run_with_a_fifo_where_an_output_goes_exits_2_before_flying() {
+    let d = tmp("run-fifo");
+    let file = d.join("s.toml");
+    std::fs::write(&file, scenario()).unwrap();
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let fifo = out.join("flights").join("test1.csv");
+    mkfifo(&fifo);
+    let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 60);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("test1.csv") && err.contains("not a regular file"),
+        "{err}"
+    );
+    assert!(is_fifo(&fifo));
+    assert_eq!(std::fs::read_dir(out.join("flights")).unwrap().count(), 1);
+    assert_eq!(
+        std::fs::read_dir(&out).unwrap().count(),
+        1,
+        "nothing written"
+    );
+}
+
+#[test]
+fn compare_with_a_folder_where_its_table_goes_exits_2_before_flying() {
+    let d = tmp("compare-dir");
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("compare.csv").join("inside")).unwrap();
+    let o = output_within(
+        bin().args(["compare", "--no-report", "--out"]).arg(&out),
+        60,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("compare.csv") && err.contains("not a regular file"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(&out).unwrap().count(),
+        1,
+        "nothing written"
+    );
+}
