@@ -1,6 +1,7 @@
 //! The subcommands: each loads and validates everything first (so bad input
 //! writes nothing), then runs, writes and prints.
 
+use crate::say::{say, sayln};
 use crate::Failure;
 use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
 use flatloops_experiments::reproduce::Experiment;
@@ -79,7 +80,7 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
     };
     let page = flatloops_report::write_report(dir, &ropts)
         .map_err(|e| Failure::Run(format!("report: {e}")))?;
-    println!(
+    sayln!(
         "wrote {} figure files and {}",
         figures.len(),
         page.display()
@@ -111,11 +112,11 @@ pub fn compare(
     bar.finish_and_clear();
     write_report(out, &rep)
         .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
-    print!("{}", rep.markdown());
+    say!("{}", rep.markdown());
     if with_report {
         report(out, "flatloops compare")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     // Every flight's row is written; those that stopped or went non-finite
     // make the command fail (status 1), as a stopped flight of `run` does.
     let stopped = rep.stopped();
@@ -137,13 +138,13 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     }
     rep.write_tables(out).map_err(io(out))?;
     for table in [&rep.table2, &rep.table3] {
-        println!("{}", table.text());
+        sayln!("{}", table.text());
     }
     print_verdicts(&rep.flights);
     if with_report {
         report(out, "flatloops reproduce")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     if stopped.is_empty() {
         Ok(())
     } else {
@@ -158,21 +159,21 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
     let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
     let stopped = finish_flight(out, &r)?;
     let m = &r.metrics;
-    println!("{}: {}", sc.name, sc.description);
-    println!("{:>6} {:>14} {:>14}", "state", "RMSE", "RMSE vs x*");
+    sayln!("{}: {}", sc.name, sc.description);
+    sayln!("{:>6} {:>14} {:>14}", "state", "RMSE", "RMSE vs x*");
     for i in 0..12 {
         let virt = if i >= 6 {
             format!("{:14.6e}", m.rmse_virtual[i - 6])
         } else {
             String::new()
         };
-        println!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
+        sayln!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
     }
     print_verdicts(std::slice::from_ref(&r));
     if with_report {
         report(out, "flatloops run")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     match stopped {
         None => Ok(()),
         Some(m) => Err(Failure::Run(m)),
@@ -180,7 +181,7 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
 }
 
 fn print_verdicts(flights: &[ScenarioRun]) {
-    print!("{}", flatloops_experiments::output::verdicts_text(flights));
+    say!("{}", flatloops_experiments::output::verdicts_text(flights));
 }
 
 /// `flatloops bench`.
@@ -191,7 +192,7 @@ pub fn bench() -> Result<(), Failure> {
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
     let reproduce_s = t0.elapsed().as_secs_f64();
     let steps: usize = rep.flights.iter().map(|f| f.samples.len()).sum();
-    println!(
+    sayln!(
         "paper form, {} build, {} threads",
         if cfg!(debug_assertions) {
             "debug"
@@ -200,18 +201,18 @@ pub fn bench() -> Result<(), Failure> {
         },
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    println!("  model evaluation                 {:8.1} ns", f.model_ns);
-    println!("  controller evaluation            {:8.1} ns", f.control_ns);
-    println!(
+    sayln!("  model evaluation                 {:8.1} ns", f.model_ns);
+    sayln!("  controller evaluation            {:8.1} ns", f.control_ns);
+    sayln!(
         "  control + RK4 step (held)        {:8.1} ns",
         f.step_held_ns
     );
-    println!(
+    sayln!(
         "  RK4 step, control at each stage  {:8.1} ns",
         f.step_continuous_ns
     );
-    println!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
-    println!(
+    sayln!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
+    sayln!(
         "  reproduce ({} flights, {} samples) {:8.3} s wall",
         rep.flights.len(),
         steps,
@@ -280,7 +281,7 @@ pub fn sweep(
     let summary =
         write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(io(out))?;
     let secs = rep.elapsed.as_secs_f64();
-    println!(
+    sayln!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
         rep.total,
         shard.unwrap_or(flatloops_experiments::sweep::Shard::ALL),
@@ -289,7 +290,7 @@ pub fn sweep(
         secs,
         rep.ran as f64 / secs.max(1e-9)
     );
-    println!("wrote {} and {}", results.display(), summary.display());
+    sayln!("wrote {} and {}", results.display(), summary.display());
     Ok(())
 }
 
@@ -318,6 +319,6 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),
     })?;
-    println!("wrote {n} runs to {}", out.display());
+    sayln!("wrote {n} runs to {}", out.display());
     Ok(())
 }

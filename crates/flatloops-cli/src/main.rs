@@ -3,13 +3,15 @@
 //! The binary only parses arguments, calls the libraries and prints. Exit
 //! status: 0 on success, 1 when a flight stopped early (diverged or singular;
 //! finished flights are still written), 2 for a bad scenario file or flag
-//! (then nothing is written).
+//! (then nothing is written). A closed stdout (`| head -1`) changes none of
+//! this: the command finishes and writes its files (see `say`).
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod commands;
+mod say;
 
 #[derive(Parser)]
 #[command(
@@ -137,15 +139,22 @@ fn main() -> ExitCode {
         } => commands::sweep(&spec, &out, shard, threads, compare.as_deref(), series),
         Command::Merge { out, inputs } => commands::merge(&out, &inputs),
     };
+    let stream = say::finish();
     match result {
-        Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Usage(m)) => {
-            eprintln!("error: {m}");
+            say::stderr(format_args!("error: {m}\n"));
             ExitCode::from(2)
         }
         Err(Failure::Run(m)) => {
-            eprintln!("error: {m}");
+            say::stderr(format_args!("error: {m}\n"));
             ExitCode::from(1)
         }
+        Ok(()) => match stream {
+            None => ExitCode::SUCCESS,
+            Some(m) => {
+                say::stderr(format_args!("error: {m}\n"));
+                ExitCode::from(1)
+            }
+        },
     }
 }

@@ -4,7 +4,7 @@
 //! binary as a process, on temporary folders.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
 fn bin() -> Command {
@@ -16,6 +16,23 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Waits for `child` at most `secs`; kills it and fails the test after that
+/// (a writer that opened a FIFO would block forever).
+fn wait_for(mut child: Child, secs: u64) -> ExitStatus {
+    let end = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if Instant::now() > end {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the command did not finish within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 fn output_within(cmd: &mut Command, secs: u64) -> Output {
@@ -143,4 +160,65 @@ fn compare_with_a_folder_where_its_table_goes_exits_2_before_flying() {
         1,
         "nothing written"
     );
+}
+
+// ---- 4: a closed stdout loses nothing -----------------------------------
+
+/// Runs `args` with stdout a pipe whose reading end is closed at once.
+fn with_closed_stdout(args: &[&std::ffi::OsStr]) -> (ExitStatus, String) {
+    let mut child = bin()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let mut err = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut err, &mut s).unwrap();
+        s
+    });
+    let status = wait_for(child, 600);
+    (status, reader.join().unwrap())
+}
+
+#[test]
+fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
+    let d = tmp("reproduce-epipe");
+    let out = d.join("out");
+    let (status, err) =
+        with_closed_stdout(&["reproduce".as_ref(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for f in ["table2.csv", "table3.csv", "table3.md", "report.html"] {
+        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
+    }
+    assert_eq!(std::fs::read_dir(out.join("flights")).unwrap().count(), 30);
+    assert!(std::fs::read_dir(out.join("figures")).unwrap().count() > 0);
+}
+
+#[test]
+fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
+    let d = tmp("compare-epipe");
+    let out = d.join("out");
+    let (status, err) =
+        with_closed_stdout(&["compare".as_ref(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for f in ["compare.csv", "compare.md", "report.html"] {
+        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
+    }
+    let file = d.join("s.toml");
+    std::fs::write(&file, scenario()).unwrap();
+    let out = d.join("run");
+    let (status, err) = with_closed_stdout(&[
+        "run".as_ref(),
+        file.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(out.join("report.html").is_file(), "{err}");
 }
