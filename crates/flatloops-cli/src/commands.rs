@@ -234,8 +234,8 @@ pub fn sweep(
 ) -> Result<(), Failure> {
     use flatloops_experiments::compare::CompareSpec;
     use flatloops_experiments::sweep::{
-        flights::FlightRunner, read_results, run_sweep, write_summary, SweepError, SweepOptions,
-        SweepSpec, RESULTS_FILE,
+        flights::FlightRunner, read_results, run_sweep, write_summary, InputDigest, SweepError,
+        SweepOptions, SweepSpec, RESULTS_FILE,
     };
     let text = std::fs::read_to_string(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
@@ -245,6 +245,23 @@ pub fn sweep(
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
     };
+    // What a resume must find unchanged: the spec and the base file, by
+    // their parsed contents (comments and layout do not change a result).
+    let inputs = [
+        InputDigest::of(
+            "spec",
+            format!("the sweep spec ({})", spec_path.display()),
+            &spec,
+        ),
+        InputDigest::of(
+            "base",
+            match compare {
+                Some(p) => format!("the base file (--compare {})", p.display()),
+                None => "the base file (--compare not given: the built-in one)".to_string(),
+            },
+            &base,
+        ),
+    ];
     let runner = if series {
         FlightRunner::new(base).with_series(out)
     } else {
@@ -267,13 +284,14 @@ pub fn sweep(
         shard,
         cancel: None,
         progress: Some(&progress),
+        inputs: &inputs,
     };
     let rep = pool
         .install(|| run_sweep(&spec, &results, &options, |r, seed| runner.run(r, seed)))
         .map_err(|e| match e {
-            SweepError::Mismatch { .. } | SweepError::Corrupt { .. } => {
-                Failure::Usage(e.to_string())
-            }
+            SweepError::Mismatch { .. }
+            | SweepError::Corrupt { .. }
+            | SweepError::InputsChanged { .. } => Failure::Usage(e.to_string()),
             e => Failure::Run(e.to_string()),
         })?;
     bar.finish_and_clear();

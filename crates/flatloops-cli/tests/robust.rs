@@ -222,3 +222,113 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
     assert_eq!(status.code(), Some(0), "{err}");
     assert!(out.join("report.html").is_file(), "{err}");
 }
+
+// ---- 2: a resume with changed inputs is refused -------------------------
+
+/// Four one-second flights.
+const SMALL: &str = r#"
+seed = 11
+[fixed]
+duration = 1.0
+[grid.parameters]
+controller = ["flatness", "pid"]
+ky = [0.0, 40.0]
+[limits]
+max_tilt = 50.0
+"#;
+
+fn base_text() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/compare.toml"
+    ))
+    .unwrap()
+}
+
+fn sweep_cmd(spec: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> Command {
+    let mut c = bin();
+    c.arg("sweep").arg(spec).arg("--out").arg(out).args(extra);
+    c
+}
+
+#[test]
+fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
+    let d = tmp("resume-inputs");
+    let spec = d.join("s.toml");
+    std::fs::write(&spec, SMALL).unwrap();
+    let base = d.join("base.toml");
+    std::fs::write(&base, base_text()).unwrap();
+    let out = d.join("out");
+    let results = out.join("results.jsonl");
+
+    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let before = std::fs::read(&results).unwrap();
+
+    // Another base file than the first invocation's (the built-in one): the
+    // same but for the drag model.
+    let other = d.join("other.toml");
+    std::fs::write(
+        &other,
+        base_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
+    )
+    .unwrap();
+    let o = output_within(
+        &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), other.as_os_str()]),
+        300,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--compare"), "{err}");
+    assert_eq!(
+        std::fs::read(&results).unwrap(),
+        before,
+        "results untouched"
+    );
+
+    // Started with a base file whose contents then change.
+    let out2 = d.join("out2");
+    let o = output_within(
+        &mut sweep_cmd(&spec, &out2, &["--compare".as_ref(), base.as_os_str()]),
+        300,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let before2 = std::fs::read(out2.join("results.jsonl")).unwrap();
+    std::fs::write(
+        &base,
+        base_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
+    )
+    .unwrap();
+    let o = output_within(
+        &mut sweep_cmd(&spec, &out2, &["--compare".as_ref(), base.as_os_str()]),
+        300,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--compare") && err.contains("base.toml"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(out2.join("results.jsonl")).unwrap(), before2);
+
+    // A spec whose runs keep their parameters but not their result.
+    std::fs::write(&spec, SMALL.replace("duration = 1.0", "duration = 1.5")).unwrap();
+    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("sweep spec"), "{err}");
+    assert_eq!(std::fs::read(&results).unwrap(), before);
+
+    // The same inputs resume (nothing left to fly), and so does a copy of
+    // the built-in base file: the same contents give the same results.
+    std::fs::write(&spec, SMALL).unwrap();
+    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::write(&base, base_text()).unwrap();
+    let o = output_within(
+        &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), base.as_os_str()]),
+        300,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&results).unwrap(), before);
+}

@@ -188,6 +188,91 @@ impl Progress {
     }
 }
 
+/// One input whose contents change a sweep's results (the spec, the base
+/// file), by a name for messages and a digest of its contents. A resume is
+/// refused unless every input has the digest the results file was begun
+/// with (kept beside it, in [`super::INPUTS_FILE`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputDigest {
+    /// What the input is, for messages: `the base file (--compare b.toml)`.
+    pub name: String,
+    /// What kind of input, the key a resume compares under: `spec`, `base`.
+    pub role: String,
+    /// 64-bit FNV-1a of the contents, in hex.
+    pub digest: String,
+}
+
+impl InputDigest {
+    /// The digest of a parsed input, in the canonical form of its JSON
+    /// serialization (so comments and layout in its file do not count).
+    pub fn of(role: impl Into<String>, name: impl Into<String>, input: &impl Serialize) -> Self {
+        let contents = serde_json::to_vec(input).unwrap_or_else(|e| e.to_string().into_bytes());
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for &b in &contents {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        Self {
+            name: name.into(),
+            role: role.into(),
+            digest: format!("{h:016x}"),
+        }
+    }
+}
+
+/// Compares the digests the results file was begun with to these; writes
+/// them when the file holds no run yet (or was begun by a version that kept
+/// none).
+fn check_inputs(results: &Path, inputs: &[InputDigest], has_runs: bool) -> Result<(), SweepError> {
+    let path = results.with_file_name(super::INPUTS_FILE);
+    let recorded: Option<Vec<InputDigest>> = if has_runs && path.exists() {
+        let text = std::fs::read(&path).map_err(|e| SweepError::io(&path, e))?;
+        Some(
+            serde_json::from_slice(&text).map_err(|e| SweepError::Corrupt {
+                path: path.display().to_string(),
+                line: 1,
+                reason: e.to_string(),
+            })?,
+        )
+    } else {
+        None
+    };
+    match recorded {
+        Some(recorded) => {
+            let changed: Vec<&str> = inputs
+                .iter()
+                .filter(|i| {
+                    !recorded
+                        .iter()
+                        .any(|r| r.role == i.role && r.digest == i.digest)
+                })
+                .map(|i| i.name.as_str())
+                .chain(
+                    recorded
+                        .iter()
+                        .filter(|r| !inputs.iter().any(|i| i.role == r.role))
+                        .map(|r| r.name.as_str()),
+                )
+                .collect();
+            if changed.is_empty() {
+                Ok(())
+            } else {
+                Err(SweepError::InputsChanged {
+                    path: results.display().to_string(),
+                    changed: changed.join(" and "),
+                })
+            }
+        }
+        None => {
+            let mut text = serde_json::to_string_pretty(inputs).expect("digests serialize");
+            text.push('\n');
+            crate::schema::write_atomic(&path, text.as_bytes())
+                .map_err(|e| SweepError::io(&path, e))
+        }
+    }
+}
+
 /// Options of [`run_sweep`].
 #[derive(Clone, Copy, Default)]
 pub struct SweepOptions<'a> {
@@ -198,6 +283,10 @@ pub struct SweepOptions<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called after each run is written.
     pub progress: Option<&'a (dyn Fn(Progress) + Sync)>,
+    /// Every input that changes results besides the spec's runs (whose
+    /// seeds and parameters each line records): a resume is refused when
+    /// one differs from what the results file was begun with.
+    pub inputs: &'a [InputDigest],
 }
 
 /// What [`run_sweep`] did.
@@ -240,37 +329,32 @@ where
     let shard = options.shard.unwrap_or(Shard::ALL);
     // Opening a FIFO or a device to append would block or write elsewhere.
     crate::schema::atomic::check_replaceable(results).map_err(|e| SweepError::io(results, e))?;
-    let (finished, valid_len) = if results.exists() {
-        let (found, valid_len) = read_lines(results)?;
-        let mut set = BTreeSet::new();
-        for r in found {
-            if r.index >= spec.len() || spec.run(r.index) != spec_of(&r) {
-                return Err(SweepError::Mismatch {
-                    path: results.display().to_string(),
-                    index: r.index,
-                });
-            }
-            set.insert(r.index);
-        }
-        (set, Some(valid_len))
-    } else {
-        (BTreeSet::new(), None)
-    };
     let file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(results)
         .map_err(|e| SweepError::io(results, e))?;
-    if let Some(len) = valid_len {
-        // Drop a partial last line (a run cut off mid-write).
-        if file
-            .metadata()
-            .map_err(|e| SweepError::io(results, e))?
-            .len()
-            != len
-        {
-            file.set_len(len).map_err(|e| SweepError::io(results, e))?;
+    let (found, valid_len) = read_lines(results)?;
+    let mut finished = BTreeSet::new();
+    for r in &found {
+        if r.index >= spec.len() || spec.run(r.index) != spec_of(r) {
+            return Err(SweepError::Mismatch {
+                path: results.display().to_string(),
+                index: r.index,
+            });
         }
+        finished.insert(r.index);
+    }
+    check_inputs(results, options.inputs, !found.is_empty())?;
+    // Drop a partial last line (a run cut off mid-write).
+    if file
+        .metadata()
+        .map_err(|e| SweepError::io(results, e))?
+        .len()
+        != valid_len
+    {
+        file.set_len(valid_len)
+            .map_err(|e| SweepError::io(results, e))?;
     }
     let total = (0..spec.len()).filter(|&i| shard.contains(i)).count() as u64;
     let pending: Vec<u64> = (0..spec.len())

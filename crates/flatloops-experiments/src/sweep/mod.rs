@@ -46,8 +46,8 @@ mod spec;
 mod summary;
 
 pub use engine::{
-    merge, read_results, run_sweep, Progress, RunRecord, RunResult, RunStatus, Shard, SweepOptions,
-    SweepReport,
+    merge, read_results, run_sweep, InputDigest, Progress, RunRecord, RunResult, RunStatus, Shard,
+    SweepOptions, SweepReport,
 };
 pub use spec::{Distribution, GridSpec, ParamValue, RandomSpec, RunSpec, SweepSpec, MAX_RUNS};
 pub use summary::{
@@ -58,6 +58,9 @@ use std::path::Path;
 
 /// The usual name of a sweep's results file inside its output directory.
 pub const RESULTS_FILE: &str = "results.jsonl";
+/// Beside the results file: the digests of the inputs it was begun with,
+/// which a resume must match (see [`InputDigest`]).
+pub const INPUTS_FILE: &str = "results.inputs.json";
 
 /// The summary written beside the results.
 pub const SUMMARY_FILE: &str = "summary.md";
@@ -123,6 +126,15 @@ pub enum SweepError {
         path: String,
         /// The run's index.
         index: u64,
+    },
+    /// The results file was begun from other inputs (another spec or base
+    /// file, or other contents of one) than this invocation's.
+    #[error("{path} was begun with {changed} other than now; resume with the same inputs, or use a new --out")]
+    InputsChanged {
+        /// The results file.
+        path: String,
+        /// The inputs that differ, by name, e.g. `the base file (--compare b.toml)`.
+        changed: String,
     },
     /// Two inputs of a merge hold different results for one run.
     #[error("run {index} differs between merged inputs")]
