@@ -291,7 +291,8 @@ pub fn sweep(
         .map_err(|e| match e {
             SweepError::Mismatch { .. }
             | SweepError::Corrupt { .. }
-            | SweepError::InputsChanged { .. } => Failure::Usage(e.to_string()),
+            | SweepError::InputsChanged { .. }
+            | SweepError::Busy { .. } => Failure::Usage(e.to_string()),
             e => Failure::Run(e.to_string()),
         })?;
     bar.finish_and_clear();

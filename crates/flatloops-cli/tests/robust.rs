@@ -332,3 +332,52 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(std::fs::read(&results).unwrap(), before);
 }
+
+// ---- 9: one sweep per output folder at a time ---------------------------
+
+#[test]
+fn a_second_sweep_on_the_same_out_is_refused_while_the_first_runs() {
+    let d = tmp("lock");
+    let spec = d.join("s.toml");
+    std::fs::write(
+        &spec,
+        r#"
+seed = 3
+[fixed]
+duration = 60.0
+[grid.parameters]
+controller = ["flatness", "pid"]
+ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+"#,
+    )
+    .unwrap();
+    let out = d.join("out");
+    let results = out.join("results.jsonl");
+    let mut first = sweep_cmd(&spec, &out, &["--threads".as_ref(), "1".as_ref()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(120);
+    while !results.exists() {
+        assert!(Instant::now() < end, "the first sweep never started");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let running = first.try_wait().unwrap().is_none();
+    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let status = wait_for(first, 600);
+    assert!(
+        running,
+        "the first sweep ended before the second started: the test spec is too small"
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("in use") && err.contains("results.jsonl"),
+        "{err}"
+    );
+    assert!(status.success());
+    let text = std::fs::read_to_string(&results).unwrap();
+    assert_eq!(text.lines().count(), 12, "each run once");
+}

@@ -329,11 +329,21 @@ where
     let shard = options.shard.unwrap_or(Shard::ALL);
     // Opening a FIFO or a device to append would block or write elsewhere.
     crate::schema::atomic::check_replaceable(results).map_err(|e| SweepError::io(results, e))?;
+    // One writer per results file: the lock is held until the sweep returns.
     let file = OpenOptions::new()
         .create(true)
         .append(true)
         .open(results)
         .map_err(|e| SweepError::io(results, e))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(SweepError::Busy {
+                path: results.display().to_string(),
+            })
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(SweepError::io(results, e)),
+    }
     let (found, valid_len) = read_lines(results)?;
     let mut finished = BTreeSet::new();
     for r in &found {

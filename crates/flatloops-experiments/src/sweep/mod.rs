@@ -136,6 +136,12 @@ pub enum SweepError {
         /// The inputs that differ, by name, e.g. `the base file (--compare b.toml)`.
         changed: String,
     },
+    /// Another process is writing the same results file.
+    #[error("{path} is in use by another sweep (one sweep per --out at a time); wait for it, or use another --out")]
+    Busy {
+        /// The results file.
+        path: String,
+    },
     /// Two inputs of a merge hold different results for one run.
     #[error("run {index} differs between merged inputs")]
     Conflict {
