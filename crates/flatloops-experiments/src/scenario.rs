@@ -366,6 +366,8 @@ impl Scenario {
                 "non-empty, of letters, digits, '-' and '_'",
             ));
         }
+        crate::schema::files::check_flight_name_len(&self.name)
+            .map_err(|allowed| bad("name", format!("{} bytes long", self.name.len()), &allowed))?;
         let vehicle = self
             .vehicle()
             .map_err(|(f, a)| bad(&f, "none".into(), &a))?;

@@ -1,8 +1,9 @@
 //! Atomic file writes: a temporary file beside the target, then a rename.
 //!
 //! The one writer of every output file, so its rules hold everywhere:
-//! only a regular file (or nothing) is ever replaced, and a failed write leaves
-//! no temporary behind.
+//! only a regular file (or nothing) is ever replaced, a failed write leaves
+//! no temporary behind, and temporaries have a fixed short name, so a file
+//! name's length limit is that of the target alone.
 
 use std::fs;
 use std::io::{self, Write};
@@ -95,7 +96,7 @@ pub fn check_replaceable(path: &Path) -> io::Result<()> {
 
 /// Writes `bytes` to `path` so that `path` never holds a half-written file:
 /// the bytes go to a hidden temporary file in the same folder (unique per
-/// process and call), which is flushed and then
+/// process and call, named by [`temporary_name`]), which is flushed and then
 /// renamed over `path`. Creates the parent folder; removes the temporary file
 /// if anything fails. Refuses (see [`check_replaceable`]) to replace
 /// anything but a regular file.
@@ -114,14 +115,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
         _ => Path::new("."),
     };
     fs::create_dir_all(parent)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_owned());
-    let tmp = parent.join(format!(
-        ".{name}.tmp-{}-{}",
+    let tmp = parent.join(temporary_name(
         std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
+        COUNTER.fetch_add(1, Ordering::Relaxed),
     ));
     let result = (|| {
         let mut f = fs::File::create(&tmp)?;
@@ -135,6 +131,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     }
     result
 }
+
+/// The name of the `n`-th temporary file of process `pid`:
+/// `.flatloops-<pid>-<n>.tmp`, at most [`TEMPORARY_NAME_MAX`] bytes whatever
+/// the target's name.
+pub fn temporary_name(pid: u32, n: u64) -> String {
+    format!(".flatloops-{pid}-{n}.tmp")
+}
+
+/// The longest name [`temporary_name`] gives.
+pub const TEMPORARY_NAME_MAX: usize = ".flatloops-".len() + 10 + 1 + 20 + ".tmp".len();
 
 #[cfg(test)]
 mod tests {
@@ -201,5 +207,10 @@ mod tests {
         assert!(fs::metadata(&fifo).unwrap().file_type().is_fifo());
         assert_eq!(fs::read_dir(&dir).unwrap().count(), 3, "no temporaries");
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn temporary_names_are_short() {
+        assert!(temporary_name(u32::MAX, u64::MAX).len() <= TEMPORARY_NAME_MAX);
     }
 }

@@ -29,6 +29,35 @@ pub const MARKDOWN: &str = "md";
 /// Extension of summaries.
 pub const JSON: &str = "json";
 
+/// The longest file name (in bytes) that the usual file systems take
+/// (Linux, macOS, Windows).
+pub const NAME_MAX: usize = 255;
+
+/// The longest file written for a flight named `<name>`, less the name: the
+/// figure `figures/<name>_states_7_12.svg` (or `.png`); time series and
+/// summaries (`<name>.json`) are shorter, and temporaries have a fixed
+/// shorter name ([`super::atomic::TEMPORARY_NAME_MAX`]).
+pub const FLIGHT_FILE_SUFFIX_MAX: &str = "_states_7_12.svg";
+
+/// The longest flight name whose files all fit [`NAME_MAX`].
+pub const FLIGHT_NAME_MAX: usize = NAME_MAX - FLIGHT_FILE_SUFFIX_MAX.len();
+
+const _: () = assert!(super::atomic::TEMPORARY_NAME_MAX <= NAME_MAX);
+
+/// Checks, before anything is flown, that every file written for a flight
+/// named `name` has a name the file system takes; the error is the allowed
+/// range, stated for a message.
+pub fn check_flight_name_len(name: &str) -> Result<(), String> {
+    if name.len() <= FLIGHT_NAME_MAX {
+        Ok(())
+    } else {
+        Err(format!(
+            "at most {FLIGHT_NAME_MAX} bytes, so that the longest file written, \
+             figures/<name>{FLIGHT_FILE_SUFFIX_MAX}, fits the {NAME_MAX}-byte limit of file names"
+        ))
+    }
+}
+
 /// `DIR/flights/<name>.csv`.
 pub fn flight_csv(dir: &Path, name: &str) -> PathBuf {
     dir.join(FLIGHTS_DIR).join(format!("{name}.{CSV}"))
