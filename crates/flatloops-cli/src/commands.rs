@@ -25,6 +25,8 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
     }
     flatloops_experiments::schema::files::check_results_folder(out)
         .map_err(|e| Failure::Usage(format!("--out {}: {e}", out.display())))?;
+    // Temporaries left by a killed run or a full disk go now.
+    flatloops_experiments::schema::files::sweep_stale_temporaries(out);
     Ok(())
 }
 
@@ -64,6 +66,7 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
             dir.display()
         )));
     }
+    flatloops_experiments::schema::files::sweep_stale_temporaries(dir);
     let bar = progress_bar(0, "figures");
     let opts = flatloops_report::FigureOptions::default();
     let figures = flatloops_report::write_figures_with(dir, &opts, |done, total, _| {
@@ -334,6 +337,9 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
     }
     flatloops_experiments::schema::atomic::check_replaceable(out)
         .map_err(|e| Failure::Usage(e.to_string()))?;
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        flatloops_experiments::schema::atomic::sweep_stale_temporaries(parent);
+    }
     let n = flatloops_experiments::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),

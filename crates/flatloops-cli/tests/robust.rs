@@ -425,3 +425,130 @@ fn the_longest_name_allowed_writes_every_file() {
         .is_file());
     assert!(out.join("report.html").is_file());
 }
+
+// ---- 8: stale temporaries are swept -------------------------------------
+
+fn dead_pid() -> u32 {
+    let mut c = Command::new("true").spawn().unwrap();
+    let id = c.id();
+    c.wait().unwrap();
+    id
+}
+
+#[test]
+fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
+    let d = tmp("stale");
+    let file = d.join("s.toml");
+    std::fs::write(&file, scenario()).unwrap();
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let dead = dead_pid();
+    let stale = [
+        out.join(format!(".flatloops-{dead}-0.tmp")),
+        out.join("flights").join(format!(".test1.csv.tmp-{dead}-7")),
+        out.join(format!(".table3.csv.tmp-{dead}-2")),
+    ];
+    let alive = out.join(format!(".flatloops-{}-0.tmp", std::process::id()));
+    let other = out.join(".notes.tmp");
+    for p in stale.iter().chain([&alive, &other]) {
+        std::fs::write(p, "x").unwrap();
+    }
+    let o = output_within(
+        bin()
+            .arg("run")
+            .arg(&file)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(&out),
+        120,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for p in &stale {
+        assert!(!p.exists(), "{} should be swept", p.display());
+    }
+    assert!(alive.exists(), "a live process's temporary is left alone");
+    assert!(other.exists(), "files not of this tool are left alone");
+}
+
+/// A 256 KiB tmpfs at `dir`, or `None` (with the reason printed) where this
+/// machine does not allow mounting one.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(dir: &Path) -> Option<SmallDisk> {
+        std::fs::create_dir_all(dir).unwrap();
+        match Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=256k", "tmpfs"])
+            .arg(dir)
+            .output()
+        {
+            Ok(o) if o.status.success() => Some(SmallDisk(dir.to_path_buf())),
+            Ok(o) => {
+                println!("skipped: cannot mount a tmpfs: {}", stderr(&o).trim());
+                None
+            }
+            Err(e) => {
+                println!("skipped: cannot run mount: {e}");
+                None
+            }
+        }
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
+    let d = tmp("full-disk");
+    let Some(disk) = SmallDisk::mount(&d.join("disk")) else {
+        return;
+    };
+    // More than the disk holds.
+    let input = d.join("in.jsonl");
+    let mut text = String::new();
+    for i in 0..10_000 {
+        text.push_str(&format!(
+            "{{\"index\":{i},\"seed\":1,\"params\":{{}},\"status\":\"ok\",\"metrics\":{{}}}}\n"
+        ));
+    }
+    std::fs::write(&input, text).unwrap();
+    let target = disk.0.join("merged.jsonl");
+    for _ in 0..2 {
+        let o = output_within(bin().arg("merge").arg(&target).arg(&input), 60);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let left: Vec<_> = std::fs::read_dir(&disk.0)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+    // A flight's files on the full disk: a 20 s series does not fit.
+    let file = d.join("s.toml");
+    std::fs::write(
+        &file,
+        scenario().replace("duration = 2.0", "duration = 20.0"),
+    )
+    .unwrap();
+    let out = disk.0.join("out");
+    let o = output_within(
+        bin()
+            .arg("run")
+            .arg(&file)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(&out),
+        120,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let left: Vec<_> = std::fs::read_dir(out.join("flights"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    drop(disk);
+}

@@ -142,6 +142,54 @@ pub fn temporary_name(pid: u32, n: u64) -> String {
 /// The longest name [`temporary_name`] gives.
 pub const TEMPORARY_NAME_MAX: usize = ".flatloops-".len() + 10 + 1 + 20 + ".tmp".len();
 
+/// The process id in a temporary file's name, for names of this tool's
+/// temporaries: `.flatloops-<pid>-<n>.tmp`, and `.<name>.tmp-<pid>-<n>` as
+/// earlier versions named them.
+pub fn temporary_owner(file_name: &str) -> Option<u32> {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let pid_n = if let Some(rest) = file_name
+        .strip_prefix(".flatloops-")
+        .and_then(|r| r.strip_suffix(".tmp"))
+    {
+        rest
+    } else {
+        let at = file_name.rfind(".tmp-")?;
+        if !file_name.starts_with('.') || at == 0 {
+            return None;
+        }
+        &file_name[at + ".tmp-".len()..]
+    };
+    let (pid, n) = pid_n.split_once('-')?;
+    (digits(pid) && digits(n)).then(|| pid.parse().ok())?
+}
+
+/// Removes this tool's temporaries in `dir` (not in its subfolders) left by
+/// processes that are no longer running, e.g. after a kill or a full disk;
+/// returns how many. Where it cannot tell whether a process runs (no
+/// `/proc`), it removes nothing.
+pub fn sweep_stale_temporaries(dir: &Path) -> usize {
+    let proc_fs = Path::new("/proc/self");
+    if !proc_fs.exists() {
+        return 0;
+    }
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(temporary_owner) else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        let regular = e.file_type().is_ok_and(|t| t.is_file());
+        if !alive && regular && fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,7 +258,12 @@ mod tests {
     }
 
     #[test]
-    fn temporary_names_are_short() {
+    fn temporaries_are_recognised_by_name() {
+        assert_eq!(temporary_owner(&temporary_name(42, 7)), Some(42));
+        assert_eq!(temporary_owner(".base.csv.tmp-12-0"), Some(12));
+        assert_eq!(temporary_owner(".notes.tmp"), None);
+        assert_eq!(temporary_owner("a.tmp-1-2"), None);
+        assert_eq!(temporary_owner(".flatloops-x-1.tmp"), None);
         assert!(temporary_name(u32::MAX, u64::MAX).len() <= TEMPORARY_NAME_MAX);
     }
 }

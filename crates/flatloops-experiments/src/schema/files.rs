@@ -126,3 +126,18 @@ pub fn check_results_folder(dir: &Path) -> std::io::Result<()> {
     }
     Ok(())
 }
+
+/// Removes this tool's stale temporaries (of processes no longer running)
+/// from the results folder `dir` and its subfolders [`FLIGHTS_DIR`] and
+/// [`FIGURES_DIR`]; see [`super::atomic::sweep_stale_temporaries`]. Returns
+/// how many.
+pub fn sweep_stale_temporaries(dir: &Path) -> usize {
+    [
+        dir.to_path_buf(),
+        dir.join(FLIGHTS_DIR),
+        dir.join(FIGURES_DIR),
+    ]
+    .iter()
+    .map(|d| super::atomic::sweep_stale_temporaries(d))
+    .sum()
+}
