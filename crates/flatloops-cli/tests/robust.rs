@@ -470,6 +470,68 @@ fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
     assert!(other.exists(), "files not of this tool are left alone");
 }
 
+// ---- 1: a flight through theta = +-90 deg stops as singular -------------
+
+fn paper_form_through_the_singularity(rates: &str) -> Output {
+    let d = tmp(&format!("singular-{}", rates.len()));
+    let text = scenario()
+        .replace(
+            "position = [0.05, -0.04, 0.0] # m",
+            &format!("position = [0.05, -0.04, 0.0]\nattitude = [0.0, 3.0, 0.0]\nrates = {rates}"),
+        )
+        .replace(
+            "k1 = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]",
+            "k1 = [2.0, 2.0, 2.0, 2.0, 10.0, 2.0]",
+        )
+        .replace(
+            "k2 = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]",
+            "k2 = [2.0, 2.0, 2.0, 2.0, 10.0, 2.0]",
+        );
+    let file = d.join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    output_within(
+        bin()
+            .arg("run")
+            .arg(&file)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(d.join("out")),
+        120,
+    )
+}
+
+fn stop_angle(err: &str) -> f64 {
+    // The message names the pitch at the stop: "... theta = <value> ...".
+    let at = err
+        .find("theta = ")
+        .unwrap_or_else(|| panic!("no theta in {err}"))
+        + 8;
+    err[at..]
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e'))
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap_or_else(|_| panic!("no angle in {err}"))
+}
+
+#[test]
+fn a_pitch_passing_90_degrees_between_evaluations_stops_as_singular() {
+    for rates in ["[0.0, 0.0, 0.0]", "[0.0, 50.0, 0.0]"] {
+        let o = paper_form_through_the_singularity(rates);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "rates {rates}: {err}");
+        assert!(err.contains("singular") && err.contains("t = "), "{err}");
+        let theta = stop_angle(&err);
+        // Stopped at the first crossing reachable from 3.0 (pi/2 or
+        // 3 pi/2), and no further past it than a step's turn.
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let near = [half_pi, 3.0 * half_pi]
+            .iter()
+            .any(|c| (theta - c).abs() < 0.1);
+        assert!(near, "rates {rates}: stopped at theta = {theta}: {err}");
+    }
+}
+
 /// A 256 KiB tmpfs at `dir`, or `None` (with the reason printed) where this
 /// machine does not allow mounting one.
 struct SmallDisk(PathBuf);
