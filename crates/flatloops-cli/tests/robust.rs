@@ -614,3 +614,21 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
     assert!(left.is_empty(), "left behind: {left:?}");
     drop(disk);
 }
+
+// ---- 11: unknown fields are errors, in [limits] too ----------------------
+
+#[test]
+fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
+    let d = tmp("limits-typo");
+    let spec = d.join("s.toml");
+    std::fs::write(&spec, SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0")).unwrap();
+    let out = d.join("out");
+    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 120);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("limits.max_tlit") && err.contains("max_tilt"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing may be written");
+}

@@ -46,6 +46,20 @@
 //! `max_tilt = 50.0`) decide "within limits".
 
 use super::engine::{RunRecord, RunStatus};
+
+/// The metrics a run may report, by name: what a spec's `[limits]` may
+/// name (`est_rmse` only with a `feedback` parameter).
+pub const METRICS: [&str; 9] = [
+    "pos_rmse",
+    "max_pos_err",
+    "att_rmse",
+    "max_att_err",
+    "peak_thrust",
+    "max_tilt",
+    "saturation_time",
+    "flown",
+    "est_rmse",
+];
 use super::spec::{RunSpec, SweepSpec};
 use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
 use crate::schema::{files, write_atomic};
@@ -171,6 +185,15 @@ impl FlightRunner {
                 return Err(format!(
                     "sweep parameter `{n}` is not a flight parameter (allowed: {})",
                     FLIGHT_PARAMETERS.join(", ")
+                ));
+            }
+        }
+        // A typo in `[limits]` would judge nothing ("within limits" everywhere).
+        for name in spec.limits.keys() {
+            if !METRICS.contains(&name.as_str()) {
+                return Err(format!(
+                    "sweep spec field `limits.{name}` is not a metric (allowed: {})",
+                    METRICS.join(", ")
                 ));
             }
         }
