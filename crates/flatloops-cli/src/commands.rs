@@ -23,6 +23,17 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
             out.display()
         )));
     }
+    // The nearest existing folder above it must be a folder, or creating
+    // `--out` fails after the flying.
+    if let Some(above) = out.ancestors().skip(1).find(|a| a.exists()) {
+        if !above.is_dir() {
+            return Err(Failure::Usage(format!(
+                "--out {}: {} is not a folder (allowed: a folder, created if missing)",
+                out.display(),
+                above.display()
+            )));
+        }
+    }
     flatloops_experiments::schema::files::check_results_folder(out)
         .map_err(|e| Failure::Usage(format!("--out {}: {e}", out.display())))?;
     // Temporaries left by a killed run or a full disk go now.
@@ -73,7 +84,11 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })
-    .map_err(|e| Failure::Run(format!("figures: {e}")))?;
+    .map_err(|e| match e {
+        // Nothing to report on is a bad argument, like a missing folder.
+        flatloops_report::ReportError::Empty { .. } => Failure::Usage(e.to_string()),
+        e => Failure::Run(format!("figures: {e}")),
+    })?;
     bar.finish_and_clear();
     let ropts = flatloops_report::ReportOptions {
         title: Some(format!("{command}: {}", dir.display())),

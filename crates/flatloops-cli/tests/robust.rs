@@ -632,3 +632,35 @@ fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
     );
     assert!(!out.exists(), "nothing may be written");
 }
+
+// ---- 13: exit statuses --------------------------------------------------
+
+#[test]
+fn out_under_a_regular_file_exits_2_before_flying() {
+    let d = tmp("out-under-file");
+    let file = d.join("s.toml");
+    std::fs::write(&file, scenario()).unwrap();
+    let taken = d.join("taken");
+    std::fs::write(&taken, "keep me").unwrap();
+    let out = taken.join("sub").join("out");
+    for args in [
+        vec!["run".as_ref(), file.as_os_str()],
+        vec!["reproduce".as_ref()],
+        vec!["compare".as_ref()],
+    ] {
+        let o = output_within(bin().args(&args).arg("--out").arg(&out), 120);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--out") && err.contains("taken"), "{err}");
+        assert_eq!(std::fs::read_to_string(&taken).unwrap(), "keep me");
+    }
+}
+
+#[test]
+fn report_on_a_folder_without_results_exits_2() {
+    let d = tmp("report-empty");
+    let o = output_within(bin().arg("report").arg(&d), 60);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "nothing written");
+}
