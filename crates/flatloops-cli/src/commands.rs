@@ -255,7 +255,7 @@ pub fn sweep(
         flights::FlightRunner, read_results, run_sweep, write_summary, InputDigest, SweepError,
         SweepOptions, SweepSpec, RESULTS_FILE,
     };
-    let text = std::fs::read_to_string(spec_path)
+    let text = flatloops_experiments::schema::files::read_input(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
     let usage = |e: String| Failure::Usage(format!("{}: {e}", spec_path.display()));
     let spec = SweepSpec::from_toml(&text).map_err(|e| usage(e.to_string()))?;

@@ -664,3 +664,30 @@ fn report_on_a_folder_without_results_exits_2() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "nothing written");
 }
+
+#[test]
+fn an_input_that_is_not_a_regular_file_exits_2_without_reading_it() {
+    let d = tmp("input-special");
+    let fifo = d.join("spec.toml");
+    mkfifo(&fifo);
+    let paper = d.join("paper");
+    std::fs::create_dir_all(&paper).unwrap();
+    mkfifo(&paper.join("reproduce.toml"));
+    let out = d.join("out");
+    for args in [
+        vec!["run".as_ref(), fifo.as_os_str()],
+        vec!["compare".as_ref(), fifo.as_os_str()],
+        vec!["sweep".as_ref(), fifo.as_os_str()],
+        vec![
+            "reproduce".as_ref(),
+            "--scenarios".as_ref(),
+            paper.as_os_str(),
+        ],
+    ] {
+        let o = output_within(bin().args(&args).arg("--out").arg(&out), 20);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("not a regular file"), "{args:?}: {err}");
+        assert!(!out.exists(), "nothing written");
+    }
+}

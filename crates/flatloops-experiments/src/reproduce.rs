@@ -93,10 +93,11 @@ fn read(dir: Option<&Path>, name: &str) -> Result<(String, String), ScenarioErro
     match dir {
         Some(d) => {
             let p = d.join(name);
-            let text = std::fs::read_to_string(&p).map_err(|source| ScenarioError::Io {
-                path: p.display().to_string(),
-                source,
-            })?;
+            let text =
+                crate::schema::files::read_input(&p).map_err(|source| ScenarioError::Io {
+                    path: p.display().to_string(),
+                    source,
+                })?;
             Ok((p.display().to_string(), text))
         }
         None => BUILTIN

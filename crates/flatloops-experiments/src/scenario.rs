@@ -315,7 +315,7 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = crate::schema::files::read_input(path).map_err(|source| ScenarioError::Io {
             path: p.clone(),
             source,
         })?;

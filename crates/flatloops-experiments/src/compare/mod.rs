@@ -380,7 +380,7 @@ impl CompareSpec {
     /// Reads, parses and validates a spec file.
     pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| CompareError::Io {
+        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
             path: label.clone(),
             message: e.to_string(),
         })?;

@@ -141,3 +141,38 @@ pub fn sweep_stale_temporaries(dir: &Path) -> usize {
     .map(|d| super::atomic::sweep_stale_temporaries(d))
     .sum()
 }
+
+/// The largest input file (scenario, spec) read, in bytes: far above any
+/// real one, far below what would exhaust memory.
+pub const INPUT_MAX: u64 = 16 << 20;
+
+/// Reads an input file (a scenario or a spec) as text: only a regular file
+/// (a FIFO would block, `/dev/zero` never ends), of at most [`INPUT_MAX`]
+/// bytes; anything else is an error naming what is there and the limit.
+pub fn read_input(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (allowed: a regular file of at most 16 MiB)",
+        ));
+    }
+    let too_big = || {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "larger than 16 MiB (allowed: a regular file of at most 16 MiB)",
+        )
+    };
+    if meta.len() > INPUT_MAX {
+        return Err(too_big());
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(INPUT_MAX + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > INPUT_MAX {
+        return Err(too_big());
+    }
+    Ok(text)
+}
