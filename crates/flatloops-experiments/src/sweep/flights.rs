@@ -46,6 +46,12 @@
 //! `max_tilt = 50.0`) decide "within limits".
 
 use super::engine::{RunRecord, RunStatus};
+use super::spec::{RunSpec, SweepSpec};
+use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
+use crate::schema::{files, write_atomic};
+use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::plant::rigid::RotorTruth;
+use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
 /// The metrics a run may report, by name: what a spec's `[limits]` may
 /// name (`est_rmse` only with a `feedback` parameter).
@@ -60,12 +66,6 @@ pub const METRICS: [&str; 9] = [
     "flown",
     "est_rmse",
 ];
-use super::spec::{RunSpec, SweepSpec};
-use crate::compare::{ActuationSpec, Cell, CompareSpec, ControllerKind, Log};
-use crate::schema::{files, write_atomic};
-use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
-use flatloops_sim::plant::rigid::RotorTruth;
-use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
 /// The parameter names a [`FlightRunner`] reads.
 pub const FLIGHT_PARAMETERS: [&str; 30] = [
