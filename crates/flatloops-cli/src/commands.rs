@@ -1,6 +1,7 @@
 //! The subcommands: each loads and validates everything first (so bad input
 //! writes nothing), then runs, writes and prints.
 
+use crate::say::{say, sayln};
 use crate::Failure;
 use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
 use flatloops_experiments::reproduce::Experiment;
@@ -11,8 +12,10 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
     move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
 }
 
-/// `--out` must be a folder or not exist yet; checked before anything is
-/// flown, so a file given by mistake costs nothing and is left alone.
+/// `--out` must be a folder or not exist yet, and every file the command
+/// may write there must be replaceable (a regular file, or nothing: never a
+/// FIFO, a device, a folder or a link to one); checked before anything is
+/// flown, so a mistake costs nothing and is left alone.
 fn out_folder(out: &Path) -> Result<(), Failure> {
     if out.exists() && !out.is_dir() {
         return Err(Failure::Usage(format!(
@@ -20,6 +23,21 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
             out.display()
         )));
     }
+    // The nearest existing folder above it must be a folder, or creating
+    // `--out` fails after the flying.
+    if let Some(above) = out.ancestors().skip(1).find(|a| a.exists()) {
+        if !above.is_dir() {
+            return Err(Failure::Usage(format!(
+                "--out {}: {} is not a folder (allowed: a folder, created if missing)",
+                out.display(),
+                above.display()
+            )));
+        }
+    }
+    flatloops_experiments::schema::files::check_results_folder(out)
+        .map_err(|e| Failure::Usage(format!("--out {}: {e}", out.display())))?;
+    // Temporaries left by a killed run or a full disk go now.
+    flatloops_experiments::schema::files::sweep_stale_temporaries(out);
     Ok(())
 }
 
@@ -59,13 +77,18 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
             dir.display()
         )));
     }
+    flatloops_experiments::schema::files::sweep_stale_temporaries(dir);
     let bar = progress_bar(0, "figures");
     let opts = flatloops_report::FigureOptions::default();
     let figures = flatloops_report::write_figures_with(dir, &opts, |done, total, _| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })
-    .map_err(|e| Failure::Run(format!("figures: {e}")))?;
+    .map_err(|e| match e {
+        // Nothing to report on is a bad argument, like a missing folder.
+        flatloops_report::ReportError::Empty { .. } => Failure::Usage(e.to_string()),
+        e => Failure::Run(format!("figures: {e}")),
+    })?;
     bar.finish_and_clear();
     let ropts = flatloops_report::ReportOptions {
         title: Some(format!("{command}: {}", dir.display())),
@@ -75,7 +98,7 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
     };
     let page = flatloops_report::write_report(dir, &ropts)
         .map_err(|e| Failure::Run(format!("report: {e}")))?;
-    println!(
+    sayln!(
         "wrote {} figure files and {}",
         figures.len(),
         page.display()
@@ -107,11 +130,11 @@ pub fn compare(
     bar.finish_and_clear();
     write_report(out, &rep)
         .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
-    print!("{}", rep.markdown());
+    say!("{}", rep.markdown());
     if with_report {
         report(out, "flatloops compare")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     // Every flight's row is written; those that stopped or went non-finite
     // make the command fail (status 1), as a stopped flight of `run` does.
     let stopped = rep.stopped();
@@ -133,13 +156,13 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     }
     rep.write_tables(out).map_err(io(out))?;
     for table in [&rep.table2, &rep.table3] {
-        println!("{}", table.text());
+        sayln!("{}", table.text());
     }
     print_verdicts(&rep.flights);
     if with_report {
         report(out, "flatloops reproduce")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     if stopped.is_empty() {
         Ok(())
     } else {
@@ -154,21 +177,21 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
     let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
     let stopped = finish_flight(out, &r)?;
     let m = &r.metrics;
-    println!("{}: {}", sc.name, sc.description);
-    println!("{:>6} {:>14} {:>14}", "state", "RMSE", "RMSE vs x*");
+    sayln!("{}: {}", sc.name, sc.description);
+    sayln!("{:>6} {:>14} {:>14}", "state", "RMSE", "RMSE vs x*");
     for i in 0..12 {
         let virt = if i >= 6 {
             format!("{:14.6e}", m.rmse_virtual[i - 6])
         } else {
             String::new()
         };
-        println!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
+        sayln!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
     }
     print_verdicts(std::slice::from_ref(&r));
     if with_report {
         report(out, "flatloops run")?;
     }
-    println!("wrote {}", out.display());
+    sayln!("wrote {}", out.display());
     match stopped {
         None => Ok(()),
         Some(m) => Err(Failure::Run(m)),
@@ -176,7 +199,7 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
 }
 
 fn print_verdicts(flights: &[ScenarioRun]) {
-    print!("{}", flatloops_experiments::output::verdicts_text(flights));
+    say!("{}", flatloops_experiments::output::verdicts_text(flights));
 }
 
 /// `flatloops bench`.
@@ -187,7 +210,7 @@ pub fn bench() -> Result<(), Failure> {
     let rep = exp.run().map_err(|e| Failure::Usage(e.to_string()))?;
     let reproduce_s = t0.elapsed().as_secs_f64();
     let steps: usize = rep.flights.iter().map(|f| f.samples.len()).sum();
-    println!(
+    sayln!(
         "paper form, {} build, {} threads",
         if cfg!(debug_assertions) {
             "debug"
@@ -196,18 +219,18 @@ pub fn bench() -> Result<(), Failure> {
         },
         std::thread::available_parallelism().map_or(1, |n| n.get())
     );
-    println!("  model evaluation                 {:8.1} ns", f.model_ns);
-    println!("  controller evaluation            {:8.1} ns", f.control_ns);
-    println!(
+    sayln!("  model evaluation                 {:8.1} ns", f.model_ns);
+    sayln!("  controller evaluation            {:8.1} ns", f.control_ns);
+    sayln!(
         "  control + RK4 step (held)        {:8.1} ns",
         f.step_held_ns
     );
-    println!(
+    sayln!(
         "  RK4 step, control at each stage  {:8.1} ns",
         f.step_continuous_ns
     );
-    println!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
-    println!(
+    sayln!("  40 s flight at 1 kHz             {:8.2} ms", f.flight_ms);
+    sayln!(
         "  reproduce ({} flights, {} samples) {:8.3} s wall",
         rep.flights.len(),
         steps,
@@ -229,10 +252,10 @@ pub fn sweep(
 ) -> Result<(), Failure> {
     use flatloops_experiments::compare::CompareSpec;
     use flatloops_experiments::sweep::{
-        flights::FlightRunner, read_results, run_sweep, write_summary, SweepError, SweepOptions,
-        SweepSpec, RESULTS_FILE,
+        flights::FlightRunner, read_results, run_sweep, write_summary, InputDigest, SweepError,
+        SweepOptions, SweepSpec, RESULTS_FILE,
     };
-    let text = std::fs::read_to_string(spec_path)
+    let text = flatloops_experiments::schema::files::read_input(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
     let usage = |e: String| Failure::Usage(format!("{}: {e}", spec_path.display()));
     let spec = SweepSpec::from_toml(&text).map_err(|e| usage(e.to_string()))?;
@@ -240,6 +263,23 @@ pub fn sweep(
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
     };
+    // What a resume must find unchanged: the spec and the base file, by
+    // their parsed contents (comments and layout do not change a result).
+    let inputs = [
+        InputDigest::of(
+            "spec",
+            format!("the sweep spec ({})", spec_path.display()),
+            &spec,
+        ),
+        InputDigest::of(
+            "base",
+            match compare {
+                Some(p) => format!("the base file (--compare {})", p.display()),
+                None => "the base file (--compare not given: the built-in one)".to_string(),
+            },
+            &base,
+        ),
+    ];
     let runner = if series {
         FlightRunner::new(base).with_series(out)
     } else {
@@ -262,13 +302,15 @@ pub fn sweep(
         shard,
         cancel: None,
         progress: Some(&progress),
+        inputs: &inputs,
     };
     let rep = pool
         .install(|| run_sweep(&spec, &results, &options, |r, seed| runner.run(r, seed)))
         .map_err(|e| match e {
-            SweepError::Mismatch { .. } | SweepError::Corrupt { .. } => {
-                Failure::Usage(e.to_string())
-            }
+            SweepError::Mismatch { .. }
+            | SweepError::Corrupt { .. }
+            | SweepError::InputsChanged { .. }
+            | SweepError::Busy { .. } => Failure::Usage(e.to_string()),
             e => Failure::Run(e.to_string()),
         })?;
     bar.finish_and_clear();
@@ -276,7 +318,7 @@ pub fn sweep(
     let summary =
         write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(io(out))?;
     let secs = rep.elapsed.as_secs_f64();
-    println!(
+    sayln!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
         rep.total,
         shard.unwrap_or(flatloops_experiments::sweep::Shard::ALL),
@@ -285,7 +327,7 @@ pub fn sweep(
         secs,
         rep.ran as f64 / secs.max(1e-9)
     );
-    println!("wrote {} and {}", results.display(), summary.display());
+    sayln!("wrote {} and {}", results.display(), summary.display());
     Ok(())
 }
 
@@ -308,10 +350,15 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
             out.display()
         )));
     }
+    flatloops_experiments::schema::atomic::check_replaceable(out)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        flatloops_experiments::schema::atomic::sweep_stale_temporaries(parent);
+    }
     let n = flatloops_experiments::sweep::merge(inputs, out).map_err(|e| match e {
         SweepError::Io { .. } => Failure::Run(e.to_string()),
         e => Failure::Usage(e.to_string()),
     })?;
-    println!("wrote {n} runs to {}", out.display());
+    sayln!("wrote {n} runs to {}", out.display());
     Ok(())
 }

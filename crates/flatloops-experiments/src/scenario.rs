@@ -288,7 +288,7 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = crate::schema::files::read_input(path).map_err(|source| ScenarioError::Io {
             path: p.clone(),
             source,
         })?;
@@ -339,6 +339,8 @@ impl Scenario {
                 "non-empty, of letters, digits, '-' and '_'",
             ));
         }
+        crate::schema::files::check_flight_name_len(&self.name)
+            .map_err(|allowed| bad("name", format!("{} bytes long", self.name.len()), &allowed))?;
         let vehicle = self
             .vehicle()
             .map_err(|(f, a)| bad(&f, "none".into(), &a))?;

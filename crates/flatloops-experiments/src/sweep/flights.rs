@@ -65,6 +65,20 @@ use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
+/// The metrics a run may report, by name: what a spec's `[limits]` may
+/// name (`est_rmse` only with a `feedback` parameter).
+pub const METRICS: [&str; 9] = [
+    "pos_rmse",
+    "max_pos_err",
+    "att_rmse",
+    "max_att_err",
+    "peak_thrust",
+    "max_tilt",
+    "saturation_time",
+    "flown",
+    "est_rmse",
+];
+
 /// The parameter names a [`FlightRunner`] reads.
 pub const FLIGHT_PARAMETERS: [&str; 30] = [
     "controller",
@@ -186,6 +200,15 @@ impl FlightRunner {
                     "sweep parameter `{n}` is not a flight parameter (allowed: {}, \
                      controllers.<name>.<field>, controllers.<name>.<field>*)",
                     FLIGHT_PARAMETERS.join(", ")
+                ));
+            }
+        }
+        // A typo in `[limits]` would judge nothing ("within limits" everywhere).
+        for name in spec.limits.keys() {
+            if !METRICS.contains(&name.as_str()) {
+                return Err(format!(
+                    "sweep spec field `limits.{name}` is not a metric (allowed: {})",
+                    METRICS.join(", ")
                 ));
             }
         }
