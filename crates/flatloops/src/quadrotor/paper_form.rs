@@ -12,9 +12,9 @@
 //! with `A = −K·ξ` (drag on position, as printed) or `A = −K·ξ̇` (on velocity).
 //! The paper writes the translational drift as `K_E x_E`, i.e. `A/m`.
 
-use super::attitude::{is_singular, w_inv_trig, EulerTrig};
+use super::attitude::{is_singular, EulerTrig};
 use super::drag::drag_acceleration;
-use super::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
+use super::rotational::{coriolis_torque, inertia_matrix, inverse_inertia_matrix, solve_inertia};
 use crate::chain::{Blocks, Gain, Scalar};
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
@@ -129,20 +129,8 @@ impl Blocks<6, 2> for PaperModel {
         // g₁ = diag(I, M⁻¹), M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ.
         let eta = x[0].fixed_rows::<3>(3).into_owned();
         let t = EulerTrig::of(&eta);
-        let m_inv = w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
-            let j_inv = Vector3::new(
-                1.0 / self.vehicle.ixx,
-                1.0 / self.vehicle.iyy,
-                1.0 / self.vehicle.izz,
-            );
-            let mut wj = w;
-            for c in 0..3 {
-                for r in 0..3 {
-                    wj[(r, c)] *= S::constant(j_inv[c]);
-                }
-            }
-            wj * w.transpose()
-        });
+        let m_inv = inverse_inertia_matrix(&self.vehicle, &t)
+            .unwrap_or(Matrix3::repeat(S::constant(f64::NAN)));
         let mut g = Matrix6::identity();
         g.fixed_view_mut::<3, 3>(3, 3).copy_from(&m_inv);
         Gain::Full(g)

@@ -117,6 +117,21 @@ pub fn solve_inertia<S: Scalar>(
     Some(w_inv * y)
 }
 
+/// `M(η)⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ` (no matrix factorisation); `None` at the
+/// singularity, where M is not invertible.
+#[inline]
+pub fn inverse_inertia_matrix<S: Scalar>(v: &Vehicle, t: &EulerTrig<S>) -> Option<Matrix3<S>> {
+    let w = w_inv_trig(t)?;
+    let j_inv = [1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz];
+    let mut wj = w;
+    for c in 0..3 {
+        for r in 0..3 {
+            wj[(r, c)] *= S::constant(j_inv[c]);
+        }
+    }
+    Some(wj * w.transpose())
+}
+
 /// Euler-angle acceleration `η̈ = M⁻¹(τ_η − C η̇)`: eq. (12) as corrected by
 /// ERRATA (the paper prints `−C η̇ + M⁻¹ τ`). `None` where M is singular.
 #[inline]
@@ -139,4 +154,29 @@ pub fn generalized_torque(t: &EulerTrig, tau_body: &Vector3<f64>) -> Vector3<f64
 #[inline]
 pub fn rotational_energy(v: &Vehicle, t: &EulerTrig, eta_dot: &Vector3<f64>) -> f64 {
     0.5 * eta_dot.dot(&(inertia_matrix(v, t) * eta_dot))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_inertia_times_inertia_is_identity_and_none_at_the_singularity() {
+        let v = Vehicle {
+            ixx: 9.0,
+            iyy: 10.6,
+            izz: 14.0,
+            ..Vehicle::paper()
+        };
+        for eta in [[0.3, -1.1, 2.8], [-2.0, 0.4, -0.7], [0.0, 1.5, 0.1]] {
+            let t = EulerTrig::new(&Vector3::from(eta));
+            let m_inv = inverse_inertia_matrix(&v, &t).unwrap();
+            let err = (inertia_matrix(&v, &t) * m_inv - Matrix3::identity())
+                .abs()
+                .max();
+            assert!(err < 1e-12, "{eta:?}: {err:e}");
+        }
+        let t = EulerTrig::new(&Vector3::new(0.2, core::f64::consts::FRAC_PI_2, 0.0));
+        assert!(inverse_inertia_matrix(&v, &t).is_none());
+    }
 }

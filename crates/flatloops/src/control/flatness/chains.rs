@@ -6,9 +6,11 @@
 
 use crate::chain::{values, Blocks, Gain, Scalar};
 use crate::params::{DragModel, Vehicle};
-use crate::quadrotor::attitude::{is_singular, w_inv_trig, EulerTrig};
+use crate::quadrotor::attitude::{is_singular, EulerTrig};
 use crate::quadrotor::drag::drag_acceleration;
-use crate::quadrotor::rotational::{coriolis_torque, inertia_matrix, solve_inertia};
+use crate::quadrotor::rotational::{
+    coriolis_torque, inertia_matrix, inverse_inertia_matrix, solve_inertia,
+};
 use nalgebra::{Matrix3, Vector3};
 
 /// The translational chain `ṗ = v_el`, `v̇_el = A/m + z`, with z the thrust
@@ -108,18 +110,9 @@ impl Blocks<3, 2> for EulerRotational {
         }
         // M⁻¹ = W⁻¹ J⁻¹ W⁻ᵀ.
         let t = self.trig(&x[0]);
-        let v = &self.vehicle;
         Gain::Full(
-            w_inv_trig(&t).map_or(Matrix3::repeat(S::constant(f64::NAN)), |w| {
-                let j_inv = [1.0 / v.ixx, 1.0 / v.iyy, 1.0 / v.izz];
-                let mut wj = w;
-                for c in 0..3 {
-                    for r in 0..3 {
-                        wj[(r, c)] *= S::constant(j_inv[c]);
-                    }
-                }
-                wj * w.transpose()
-            }),
+            inverse_inertia_matrix(&self.vehicle, &t)
+                .unwrap_or(Matrix3::repeat(S::constant(f64::NAN))),
         )
     }
 

@@ -260,12 +260,11 @@ impl FlatnessController {
         let to3 = |v: &Vector3<Jet>| v.map(|s| s.resize::<3>());
         let (w, mut eta_d, report) = stage.invert(&to3(&v), &to3(&free));
         let u1 = w[0].value();
-        if w_inv.is_none() {
+        let Some(w_inv) = w_inv else {
             let mut out = self.fallback(x, u1);
             out.limited = report.limited;
             return out;
-        }
-        let w_inv = w_inv.unwrap_or_default();
+        };
 
         // Stage 3: rotational chain on the measured Euler angles, ψ_d
         // unwrapped to within π of the measured ψ.
