@@ -173,7 +173,10 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
 
         let r: SVector<Taylor<B>, N> = reference.map(|s| s.resize());
         let r_dot: SVector<Taylor<B>, N> = reference.map(|s| s.dot().resize());
-        let v = virtual_controls::<Sys, N, B, B, B>(
+        let mut setpoints = [r; B];
+        let mut errors = [SVector::<f64, N>::zeros(); B];
+        let mut unused = SVector::zeros();
+        virtual_controls::<Sys, N, B, B, B>(
             &self.k,
             sys,
             &xs,
@@ -182,8 +185,10 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
             &r_dot,
             B - 1,
             true,
+            &mut setpoints,
+            &mut errors,
+            &mut unused,
         )?;
-        let (setpoints, mut errors) = (v.setpoints, v.errors);
         let last = B - 1;
         let rate = if last == 0 {
             r_dot
@@ -244,23 +249,25 @@ impl<const N: usize, const B: usize> SuccessiveLoops<N, B> {
         for k in 0..=orders {
             let target: [usize; B] = core::array::from_fn(|i| k + B - 1 - i);
             fill_states(sys, &mut xs, &mut known, &target, Some(&z));
-            // At step k the jets need k + B coefficients.
-            let m = k + B;
-            // Orders beyond the exact ones only ever feed orders beyond the
-            // exact ones, so they are zeroed once, on the last pass; earlier
-            // passes only hand z* to the stage.
+            // At step k the jets need k + B coefficients; earlier passes
+            // only hand z* to the stage.
             let fin = k == orders;
             let (k_, sys_, xs_, kn, r_, rd) = (&self.k, sys, &xs, &known, &r, &r_dot);
-            match m {
-                2 => virtual_controls::<Sys, N, B, 2, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
-                    .store(&mut out, fin),
-                3 => virtual_controls::<Sys, N, B, 3, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
-                    .store(&mut out, fin),
-                4 => virtual_controls::<Sys, N, B, 4, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
-                    .store(&mut out, fin),
-                _ => virtual_controls::<Sys, N, B, L, L>(k_, sys_, xs_, kn, r_, rd, B, fin)?
-                    .store(&mut out, fin),
-            }
+            let (sp, er, vi) = (&mut out.setpoints, &mut out.errors, &mut out.virtual_input);
+            match k + B {
+                2 => virtual_controls::<Sys, N, B, 2, L>(
+                    k_, sys_, xs_, kn, r_, rd, B, fin, sp, er, vi,
+                ),
+                3 => virtual_controls::<Sys, N, B, 3, L>(
+                    k_, sys_, xs_, kn, r_, rd, B, fin, sp, er, vi,
+                ),
+                4 => virtual_controls::<Sys, N, B, 4, L>(
+                    k_, sys_, xs_, kn, r_, rd, B, fin, sp, er, vi,
+                ),
+                _ => virtual_controls::<Sys, N, B, L, L>(
+                    k_, sys_, xs_, kn, r_, rd, B, fin, sp, er, vi,
+                ),
+            }?;
             if k < orders {
                 // z to order k: jets of k + 1 coefficients suffice.
                 z = match k {
@@ -347,33 +354,14 @@ where
     stage.forward(&w, &r(y)).map(|s| s.resize())
 }
 
-/// What [`virtual_controls`] computes, on jets of M coefficients.
-struct Virtual<const N: usize, const B: usize, const M: usize> {
-    setpoints: [SVector<Taylor<M>, N>; B],
-    errors: [SVector<f64, N>; B],
-    /// The virtual control of the last block inverted.
-    last: SVector<Taylor<M>, N>,
-}
-
-impl<const N: usize, const B: usize, const M: usize> Virtual<N, B, M> {
-    /// Into the upper chain's output: the last block's virtual control, and
-    /// on the final pass the setpoints and errors too.
-    #[inline]
-    fn store<const L: usize>(self, out: &mut UpperOutput<N, B, L>, all: bool) {
-        let up = |v: &SVector<Taylor<M>, N>| v.map(|s| s.resize::<L>());
-        out.virtual_input = up(&self.last);
-        if all {
-            out.setpoints = core::array::from_fn(|i| up(&self.setpoints[i]));
-            out.errors = self.errors;
-        }
-    }
-}
-
 /// The virtual controls of blocks 0 … `blocks` − 1, evaluated on jets of M
 /// coefficients: xᵢ₊₁* = gᵢ⁻¹[ẋᵢ* − fᵢ − Kᵢ(xᵢ − xᵢ*)], each truncated to
-/// the order it is exact to.
+/// the order it is exact to. Written into `sp[1..]` and `last` (the virtual
+/// control of the last block inverted); with `all`, also into `sp[0]` (the
+/// reference) and `errors`. Jets of M coefficients are extended with zeros
+/// to the L of the caller.
 #[inline]
-#[allow(clippy::type_complexity)]
+#[allow(clippy::too_many_arguments)]
 fn virtual_controls<Sys, const N: usize, const B: usize, const M: usize, const L: usize>(
     gains: &[SVector<f64, N>; B],
     sys: &Sys,
@@ -382,46 +370,51 @@ fn virtual_controls<Sys, const N: usize, const B: usize, const M: usize, const L
     r: &SVector<Taylor<L>, N>,
     r_dot: &SVector<Taylor<L>, N>,
     blocks: usize,
-    truncate: bool,
-) -> Result<Virtual<N, B, M>, ChainError>
+    all: bool,
+    sp: &mut [SVector<Taylor<L>, N>; B],
+    errors: &mut [SVector<f64, N>; B],
+    last: &mut SVector<Taylor<L>, N>,
+) -> Result<(), ChainError>
 where
     Sys: Blocks<N, B> + ?Sized,
 {
     let down = |v: &SVector<Taylor<L>, N>| v.map(|s| s.resize::<M>());
+    let up = |v: &SVector<Taylor<M>, N>| v.map(|s| s.resize::<L>());
     let xm: [SVector<Taylor<M>, N>; B] = core::array::from_fn(|i| down(&xs[i]));
-    let mut sp: [SVector<Taylor<M>, N>; B] = [down(r); B];
-    let mut errors = [SVector::<f64, N>::zeros(); B];
-    let mut last = SVector::<Taylor<M>, N>::zeros();
-    let mut valid = L - 1; // highest exact order of sp[i]
+    let mut setpoint = down(r);
+    let mut valid = L - 1; // highest exact order of `setpoint`
+    if all {
+        sp[0] = *r;
+    }
     for i in 0..blocks {
         let (rate, rate_valid) = if i == 0 {
             (down(r_dot), L - 1)
         } else {
-            (sp[i].map(|s| s.dot()), valid - 1)
+            (setpoint.map(|s| s.dot()), valid - 1)
         };
-        let e = xm[i] - sp[i];
-        errors[i] = values(&e);
+        let e = xm[i] - setpoint;
+        if all {
+            errors[i] = values(&e);
+        }
         let w = rate - e.zip_map(&gains[i], |a, k| a * k);
         let next = sys
             .invert(i, &xm[..=i], &w)
             .ok_or(ChainError::Singular { block: i as u8 + 1 })?;
         valid = rate_valid.min(known[i]);
-        let next = if truncate {
+        // Orders beyond the exact ones only ever feed orders beyond the
+        // exact ones: zeroed once, when everything is kept.
+        setpoint = if all {
             next.map(|s| s.truncated(valid + 1))
         } else {
             next
         };
         if i + 1 < B {
-            sp[i + 1] = next;
+            sp[i + 1] = up(&setpoint);
         } else {
-            last = next;
+            *last = up(&setpoint);
         }
     }
-    Ok(Virtual {
-        setpoints: sp,
-        errors,
-        last,
-    })
+    Ok(())
 }
 
 #[cfg(test)]
