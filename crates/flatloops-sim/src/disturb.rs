@@ -144,8 +144,8 @@ impl RotorFault {
         if !(self.fraction.is_finite() && (0.0..=1.0).contains(&self.fraction)) {
             return Err(bad("rotor_fault.fraction", self.fraction, "in [0, 1]"));
         }
-        if !(self.time.is_finite() && self.time >= 0.0) {
-            return Err(bad("rotor_fault.time", self.time, "finite and >= 0 s"));
+        if !(self.time.is_finite() && (0.0..=1e6).contains(&self.time)) {
+            return Err(bad("rotor_fault.time", self.time, "in [0, 1e6] s"));
         }
         Ok(())
     }
@@ -228,10 +228,10 @@ pub enum DisturbError {
     Estimator(EstimateError),
 }
 
-fn bad(field: &str, value: impl ToString, allowed: &'static str) -> DisturbError {
+fn bad(field: &str, value: impl crate::setting::Shown, allowed: &'static str) -> DisturbError {
     DisturbError::Setting {
         field: field.to_string(),
-        value: value.to_string(),
+        value: value.shown(),
         allowed,
     }
 }

@@ -59,9 +59,30 @@ pub fn measurement_matrix() -> MeasurementMatrix {
 /// A bad sensor setting: the field, its value and what is allowed.
 pub type SensorError = crate::setting::SettingError;
 
-fn bad(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> SensorError {
+fn bad(
+    field: impl Into<String>,
+    value: impl crate::setting::Shown,
+    allowed: &'static str,
+) -> SensorError {
     SensorError::new("sensor", field, value, allowed)
 }
+
+/// Allowed noise standard deviations (m, rad or rad/s): `[0, 1e3]`.
+pub const NOISE_RANGE: (f64, f64, &str) = (
+    0.0,
+    1e3,
+    "a standard deviation in [0, 1e3] (m, rad or rad/s)",
+);
+/// Allowed position biases \[m\]: within ±1 km.
+pub const POSITION_BIAS_RANGE: (f64, f64, &str) = (-1e3, 1e3, "in [-1e3, 1e3] m");
+/// Allowed attitude biases \[rad\]: within ±π.
+pub const ATTITUDE_BIAS_RANGE: (f64, f64, &str) = (
+    -core::f64::consts::PI,
+    core::f64::consts::PI,
+    "in [-pi, pi] rad",
+);
+/// Allowed rate biases \[rad/s\]: within ±100 rad/s.
+pub const RATE_BIAS_RANGE: (f64, f64, &str) = (-100.0, 100.0, "in [-100, 100] rad/s");
 
 /// Sensor settings. The default is perfect: no noise, no bias, a sample
 /// every step, no delay.
@@ -93,29 +114,26 @@ impl SensorSettings {
     /// [`MAX_DELAY_STEPS`]). The rate is checked against the step in
     /// [`Sensors::new`].
     pub fn validate(&self) -> Result<(), SensorError> {
+        // Physically meaningful ranges: far beyond any real sensor, and
+        // small enough that squares and sums of them stay finite.
         let groups = [
-            ("position_noise", self.position_noise, true),
-            ("attitude_noise", self.attitude_noise, true),
-            ("rate_noise", self.rate_noise, true),
-            ("position_bias", self.position_bias, false),
-            ("attitude_bias", self.attitude_bias, false),
-            ("rate_bias", self.rate_bias, false),
+            ("position_noise", self.position_noise, NOISE_RANGE),
+            ("attitude_noise", self.attitude_noise, NOISE_RANGE),
+            ("rate_noise", self.rate_noise, NOISE_RANGE),
+            ("position_bias", self.position_bias, POSITION_BIAS_RANGE),
+            ("attitude_bias", self.attitude_bias, ATTITUDE_BIAS_RANGE),
+            ("rate_bias", self.rate_bias, RATE_BIAS_RANGE),
         ];
-        for (name, v, nonneg) in groups {
+        for (name, v, (lo, hi, allowed)) in groups {
             for (i, x) in v.iter().enumerate() {
-                if !x.is_finite() || (nonneg && *x < 0.0) {
-                    let allowed = if nonneg {
-                        "a finite standard deviation >= 0"
-                    } else {
-                        "a finite value"
-                    };
+                if !(x.is_finite() && *x >= lo && *x <= hi) {
                     return Err(bad(format!("{name}[{i}]"), x, allowed));
                 }
             }
         }
         if let Some(r) = self.rate_hz {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(bad("rate_hz", r, "a finite rate > 0 Hz"));
+            if !(r.is_finite() && r > 0.0 && r <= 1e6) {
+                return Err(bad("rate_hz", r, "a rate in (0, 1e6] Hz"));
             }
         }
         if self.delay_steps > MAX_DELAY_STEPS {

@@ -69,8 +69,25 @@ const FT: f64 = 0.3048;
 /// A bad wind setting: the field, its value and what is allowed.
 pub type WindError = crate::setting::SettingError;
 
-fn bad(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> WindError {
+fn bad(
+    field: impl Into<String>,
+    value: impl crate::setting::Shown,
+    allowed: &'static str,
+) -> WindError {
     WindError::new("wind", field, value, allowed)
+}
+
+/// The largest wind speed a setting may give, per axis \[m/s\] (a category
+/// 5 hurricane is about 70 m/s).
+pub const MAX_SPEED: f64 = 100.0;
+const SPEED_ALLOWED: &str = "in [-100, 100] m/s";
+const MAX_AIRSPEED: f64 = 1000.0;
+const MAX_HEADING: f64 = 1000.0;
+/// The largest time a gust may start or last \[s\].
+const MAX_TIME: f64 = 1e6;
+
+fn within(x: f64, bound: f64) -> bool {
+    x.is_finite() && x.abs() <= bound
 }
 
 /// All wind settings of a scenario. The default is calm air.
@@ -90,8 +107,8 @@ impl WindSettings {
     /// allowed range.
     pub fn validate(&self) -> Result<(), WindError> {
         for (i, c) in self.constant.iter().enumerate() {
-            if !c.is_finite() {
-                return Err(bad(format!("constant[{i}]"), c, "a finite speed in m/s"));
+            if !within(*c, MAX_SPEED) {
+                return Err(bad(format!("constant[{i}]"), c, SPEED_ALLOWED));
             }
         }
         for (i, g) in self.gusts.iter().enumerate() {
@@ -118,23 +135,19 @@ pub struct Gust {
 
 impl Gust {
     fn validate(&self, at: &str) -> Result<(), WindError> {
-        if !self.start.is_finite() {
-            return Err(bad(format!("{at}.start"), self.start, "a finite time in s"));
+        if !within(self.start, MAX_TIME) {
+            return Err(bad(format!("{at}.start"), self.start, "in [-1e6, 1e6] s"));
         }
-        if !(self.duration.is_finite() && self.duration > 0.0) {
+        if !(within(self.duration, MAX_TIME) && self.duration > 0.0) {
             return Err(bad(
                 format!("{at}.duration"),
                 self.duration,
-                "a finite duration > 0 s",
+                "in (0, 1e6] s",
             ));
         }
         for (i, a) in self.amplitude.iter().enumerate() {
-            if !a.is_finite() {
-                return Err(bad(
-                    format!("{at}.amplitude[{i}]"),
-                    a,
-                    "a finite speed in m/s",
-                ));
+            if !within(*a, MAX_SPEED) {
+                return Err(bad(format!("{at}.amplitude[{i}]"), a, SPEED_ALLOWED));
             }
         }
         Ok(())
@@ -181,18 +194,14 @@ impl DrydenSettings {
                 "3.048 to 304.8 m (the low-altitude model, 10 to 1000 ft)",
             ));
         }
-        if !(self.w20.is_finite() && self.w20 >= 0.0) {
-            return Err(bad("dryden.w20", self.w20, "a finite speed >= 0 m/s"));
+        if !(within(self.w20, MAX_SPEED) && self.w20 >= 0.0) {
+            return Err(bad("dryden.w20", self.w20, "in [0, 100] m/s"));
         }
-        if !(self.airspeed.is_finite() && self.airspeed > 0.0) {
-            return Err(bad(
-                "dryden.airspeed",
-                self.airspeed,
-                "a finite speed > 0 m/s",
-            ));
+        if !(within(self.airspeed, MAX_AIRSPEED) && self.airspeed > 0.0) {
+            return Err(bad("dryden.airspeed", self.airspeed, "in (0, 1000] m/s"));
         }
-        if !self.heading.is_finite() {
-            return Err(bad("dryden.heading", self.heading, "a finite angle in rad"));
+        if !within(self.heading, MAX_HEADING) {
+            return Err(bad("dryden.heading", self.heading, "in [-1000, 1000] rad"));
         }
         Ok(())
     }

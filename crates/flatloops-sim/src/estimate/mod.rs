@@ -116,14 +116,14 @@ impl StateGroups {
             ("velocity", self.velocity),
             ("rates", self.rates),
         ] {
-            if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
+            if !(v.is_finite() && v <= 1e3) || v < 0.0 || (positive && v == 0.0) {
                 return Err(EstimateError::Setting {
                     field: format!("{at}.{name}"),
-                    value: v.to_string(),
+                    value: crate::setting::number(v),
                     allowed: if positive {
-                        "a finite value > 0"
+                        "in (0, 1e3] (the group's unit)"
                     } else {
-                        "a finite value >= 0"
+                        "in [0, 1e3] (the group's unit, per square root of a second)"
                     },
                 });
             }
@@ -170,11 +170,11 @@ impl Default for EstimatorSettings {
 impl EstimatorSettings {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), EstimateError> {
-        if !(self.theta.is_finite() && self.theta >= 0.0) {
+        if !(self.theta.is_finite() && (0.0..=1e3).contains(&self.theta)) {
             return Err(EstimateError::Setting {
                 field: "theta".into(),
-                value: self.theta.to_string(),
-                allowed: "a finite value >= 0",
+                value: crate::setting::number(self.theta),
+                allowed: "in [0, 1e3]",
             });
         }
         self.process_noise.validate("process_noise", false)?;
@@ -238,7 +238,7 @@ impl Filter {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(EstimateError::Setting {
                 field: "dt".into(),
-                value: dt.to_string(),
+                value: crate::setting::number(dt),
                 allowed: "a finite step > 0 s",
             });
         }
@@ -246,7 +246,7 @@ impl Filter {
             if !(s.is_finite() && *s >= 0.0) {
                 return Err(EstimateError::Setting {
                     field: format!("measurement_std[{i}]"),
-                    value: s.to_string(),
+                    value: crate::setting::number(*s),
                     allowed: "a finite value >= 0",
                 });
             }
