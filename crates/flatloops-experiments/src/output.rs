@@ -4,7 +4,8 @@
 
 use crate::scenario::Scenario;
 use crate::schema::verdict::{Lyapunov, LyapunovReport};
-use crate::schema::{files, write_atomic};
+use crate::schema::atomic::write_atomic_named;
+use crate::schema::files;
 use flatloops::quadrotor::State;
 use flatloops_sim::flight::{PaperFlight, Sample};
 use flatloops_sim::metrics::MetricsReport;
@@ -141,8 +142,8 @@ pub fn summary_json(r: &ScenarioRun) -> String {
 pub fn write_flight(dir: &Path, r: &ScenarioRun) -> std::io::Result<[PathBuf; 2]> {
     let csv = files::flight_csv(dir, &r.scenario.name);
     let json = files::flight_json(dir, &r.scenario.name);
-    write_atomic(&csv, time_series_csv(r).as_bytes())?;
-    write_atomic(&json, summary_json(r).as_bytes())?;
+    write_atomic_named(&csv, time_series_csv(r).as_bytes())?;
+    write_atomic_named(&json, summary_json(r).as_bytes())?;
     Ok([csv, json])
 }
 

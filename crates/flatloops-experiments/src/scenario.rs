@@ -46,7 +46,9 @@ use flatloops::quadrotor::{PaperModel, State};
 use flatloops::trajectory::{Attitude, Path};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::flight::{PaperFlight, Timing};
+use flatloops_sim::setting::number;
 use flatloops_sim::simulate::ControlMode;
+use core::f64::consts::TAU;
 use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +71,16 @@ pub enum ScenarioError {
         path: String,
         /// The parser's message, naming the field and line.
         message: String,
+    },
+    /// A field that must be given (or come from a preset) is not there.
+    #[error("{path}: field `{field}` is missing: {hint}")]
+    Missing {
+        /// The file.
+        path: String,
+        /// Dotted field name, e.g. `vehicle.mass`.
+        field: String,
+        /// How to give it.
+        hint: String,
     },
     /// A value is out of its allowed range.
     #[error("{path}: field `{field}` = {value} is invalid: must be {allowed}")]
@@ -263,6 +275,57 @@ pub struct Scenario {
     pub mismatch: Mismatch,
 }
 
+/// The largest vehicle parameters a scenario may give (a heavy-lift
+/// multicopter is a few hundred kg; gravity within a few g of Earth's).
+const VEHICLE_RANGES: [(&str, f64, f64, &str); 8] = [
+    ("mass", 0.0, 1e4, "in (0, 1e4] kg"),
+    ("gravity", 0.0, 100.0, "in (0, 100] m/s^2"),
+    ("kx", 0.0, 1e4, "in [0, 1e4]"),
+    ("ky", 0.0, 1e4, "in [0, 1e4]"),
+    ("kz", 0.0, 1e4, "in [0, 1e4]"),
+    ("ixx", 0.0, 1e4, "in (0, 1e4] kg m^2"),
+    ("iyy", 0.0, 1e4, "in (0, 1e4] kg m^2"),
+    ("izz", 0.0, 1e4, "in (0, 1e4] kg m^2"),
+];
+
+fn vehicle_field(v: &Vehicle, name: &str) -> f64 {
+    match name {
+        "mass" => v.mass,
+        "gravity" => v.gravity,
+        "kx" => v.kx,
+        "ky" => v.ky,
+        "kz" => v.kz,
+        "ixx" => v.ixx,
+        "iyy" => v.iyy,
+        _ => v.izz,
+    }
+}
+
+/// Checks a vehicle (the controller's, or the plant's after `[mismatch]`)
+/// against [`VEHICLE_RANGES`]: drag coefficients may be 0, everything else
+/// must be > 0. Returns the field, its value and what is allowed.
+fn check_vehicle(v: &Vehicle) -> Result<(), (&'static str, f64, &'static str)> {
+    for (name, lo, hi, allowed) in VEHICLE_RANGES {
+        let x = vehicle_field(v, name);
+        let above = if name.starts_with('k') { x >= lo } else { x > lo };
+        if !(x.is_finite() && above && x <= hi) {
+            return Err((name, x, allowed));
+        }
+    }
+    Ok(())
+}
+
+/// The allowed `[mismatch]` percentage of a parameter: a drag coefficient
+/// may drop to 0 (-100 %), the mass and inertias may not; none may grow
+/// more than tenfold.
+fn mismatch_range(name: &str) -> (f64, f64, &'static str) {
+    if name.starts_with('k') {
+        (-100.0, 1000.0, "in [-100, 1000] (percent)")
+    } else {
+        (-100.0, 1000.0, "in (-100, 1000] (percent)")
+    }
+}
+
 /// How close a ratio must be to a whole number.
 const WHOLE: f64 = 1e-6;
 
@@ -295,16 +358,16 @@ impl Scenario {
         Self::from_toml(&text, &p)
     }
 
-    /// The controller's vehicle (preset with overrides).
-    pub fn vehicle(&self) -> Result<Vehicle, (String, String)> {
+    /// The controller's vehicle (preset with overrides); a parameter with
+    /// neither is a [`ScenarioError::Missing`] (`path` names the file).
+    pub fn vehicle_in(&self, path: &str) -> Result<Vehicle, ScenarioError> {
         let v = &self.vehicle;
         let base = v.preset.map(Preset::vehicle);
         let pick = |name: &str, o: Option<f64>, b: Option<f64>| {
-            o.or(b).ok_or_else(|| {
-                (
-                    format!("vehicle.{name}"),
-                    "missing (give it, or a `preset`)".to_string(),
-                )
+            o.or(b).ok_or_else(|| ScenarioError::Missing {
+                path: path.to_string(),
+                field: format!("vehicle.{name}"),
+                hint: "give it, or a `preset`".to_string(),
             })
         };
         Ok(Vehicle {
@@ -317,6 +380,12 @@ impl Scenario {
             iyy: pick("iyy", v.iyy, base.map(|b| b.iyy))?,
             izz: pick("izz", v.izz, base.map(|b| b.izz))?,
         })
+    }
+
+    /// The controller's vehicle (preset with overrides), or `None` when a
+    /// parameter has neither (see [`Scenario::vehicle_in`]).
+    pub fn vehicle(&self) -> Option<Vehicle> {
+        self.vehicle_in("").ok()
     }
 
     /// Checks every value; the error names the field, the value and what is allowed.
@@ -341,21 +410,42 @@ impl Scenario {
         }
         crate::schema::files::check_flight_name_len(&self.name)
             .map_err(|allowed| bad("name", format!("{} bytes long", self.name.len()), &allowed))?;
-        let vehicle = self
-            .vehicle()
-            .map_err(|(f, a)| bad(&f, "none".into(), &a))?;
-        vehicle.check().map_err(|(f, v)| {
-            let allowed = if f.starts_with('k') {
-                "finite and >= 0"
-            } else {
-                "finite and > 0"
-            };
-            bad(&format!("vehicle.{f}"), v.to_string(), allowed)
+        let vehicle = self.vehicle_in(path)?;
+        check_vehicle(&vehicle).map_err(|(f, v, allowed)| {
+            bad(&format!("vehicle.{f}"), number(v), allowed)
+        })?;
+        for (name, p) in self.mismatch.entries() {
+            let (lo, hi, allowed) = mismatch_range(name);
+            let ok = p.is_finite() && p <= hi && if name.starts_with('k') { p >= lo } else { p > lo };
+            if !ok {
+                return Err(bad(&format!("mismatch.{name}"), number(p), allowed));
+            }
+        }
+        // The plant flies the controller's vehicle changed by `[mismatch]`:
+        // it must be a vehicle too.
+        let plant = self.mismatch.apply(&vehicle);
+        check_vehicle(&plant).map_err(|(f, v, allowed)| {
+            let p = self
+                .mismatch
+                .entries()
+                .iter()
+                .find(|(n, _)| *n == f)
+                .map_or(0.0, |e| e.1);
+            bad(
+                &format!("vehicle.{f}"),
+                format!(
+                    "{} with mismatch.{f} = {} (the plant's {f} = {})",
+                    number(vehicle_field(&vehicle, f)),
+                    number(p),
+                    number(v)
+                ),
+                &format!("{allowed}, for the controller's vehicle and the plant's alike"),
+            )
         })?;
         self.trajectory.check().map_err(|(f, v)| {
             bad(
                 &format!("trajectory.{f}"),
-                v.to_string(),
+                number(v),
                 flatloops::trajectory::Path::ALLOWED,
             )
         })?;
@@ -367,61 +457,61 @@ impl Scenario {
             sig.check().map_err(|(f, v)| {
                 bad(
                     &format!("attitude.{axis}.{f}"),
-                    v.to_string(),
+                    number(v),
                     "finite (period > 0)",
                 )
             })?;
         }
         let ie = &self.initial_error;
-        for (name, arr) in [
-            ("position", ie.position),
-            ("attitude", ie.attitude),
-            ("velocity", ie.velocity),
-            ("rates", ie.rates),
+        for (name, arr, bound, allowed) in [
+            ("position", ie.position, 1e3, "in [-1e3, 1e3] m"),
+            ("attitude", ie.attitude, TAU, "in [-2pi, 2pi] rad"),
+            ("velocity", ie.velocity, 1e3, "in [-1e3, 1e3] m/s"),
+            ("rates", ie.rates, 1e3, "in [-1e3, 1e3] rad/s"),
         ] {
             for (i, v) in arr.iter().enumerate() {
-                if !v.is_finite() {
+                if !(v.is_finite() && v.abs() <= bound) {
                     return Err(bad(
                         &format!("initial_error.{name}[{i}]"),
-                        v.to_string(),
-                        "finite",
+                        number(*v),
+                        allowed,
                     ));
                 }
             }
         }
         for (name, k) in [("k1", self.gains.k1), ("k2", self.gains.k2)] {
             for (i, v) in k.iter().enumerate() {
-                if !(v.is_finite() && *v > 0.0) {
+                if !(v.is_finite() && *v > 0.0 && *v <= 1e6) {
                     return Err(bad(
                         &format!("gains.{name}[{i}]"),
-                        v.to_string(),
-                        "finite and > 0",
+                        number(*v),
+                        "in (0, 1e6]",
                     ));
                 }
             }
         }
         let s = &self.simulation;
         if !(s.step.is_finite() && s.step > 0.0) {
-            return Err(bad("simulation.step", s.step.to_string(), "finite and > 0"));
+            return Err(bad("simulation.step", number(s.step), "finite and > 0"));
         }
         if !(s.duration.is_finite() && s.duration > 0.0) {
             return Err(bad(
                 "simulation.duration",
-                s.duration.to_string(),
+                number(s.duration),
                 "finite and > 0",
             ));
         }
         if whole_multiple(s.duration / s.step).is_none() {
             return Err(bad(
                 "simulation.duration",
-                s.duration.to_string(),
+                number(s.duration),
                 "a whole number (>= 1) of steps",
             ));
         }
         if s.duration / s.step > 1e9 {
             return Err(bad(
                 "simulation.duration",
-                s.duration.to_string(),
+                number(s.duration),
                 "at most 1e9 steps",
             ));
         }
@@ -430,7 +520,7 @@ impl Scenario {
         {
             return Err(bad(
                 "simulation.sample_interval",
-                s.sample_interval.to_string(),
+                number(s.sample_interval),
                 "> 0 and a whole number of steps",
             ));
         }
@@ -440,14 +530,14 @@ impl Scenario {
             None => {
                 return Err(bad(
                     "simulation.sample_interval",
-                    s.sample_interval.to_string(),
+                    number(s.sample_interval),
                     "a whole fraction of the duration (duration = N·sample_interval, N >= 1)",
                 ))
             }
             Some(n) if n > MAX_SAMPLES => {
                 return Err(bad(
                     "simulation.sample_interval",
-                    s.sample_interval.to_string(),
+                    number(s.sample_interval),
                     "at most 1000000 samples over the duration",
                 ))
             }
@@ -465,23 +555,8 @@ impl Scenario {
             {
                 return Err(bad(
                     "simulation.control_rate",
-                    rate.to_string(),
+                    number(rate),
                     "> 0 Hz with a period that is a whole number of steps",
-                ));
-            }
-        }
-        for (name, p) in self.mismatch.entries() {
-            let drag = name.starts_with('k');
-            let ok = p.is_finite() && if drag { p >= -100.0 } else { p > -100.0 };
-            if !ok {
-                return Err(bad(
-                    &format!("mismatch.{name}"),
-                    p.to_string(),
-                    if drag {
-                        "finite and >= -100 (percent)"
-                    } else {
-                        "finite and > -100 (percent)"
-                    },
                 ));
             }
         }
@@ -497,9 +572,7 @@ impl Scenario {
             value,
             allowed: allowed.into(),
         };
-        let vehicle = self
-            .vehicle()
-            .map_err(|(f, a)| invalid(&f, "none".into(), &a))?;
+        let vehicle = self.vehicle_in(&path)?;
         let drag: DragModel = self.vehicle.drag_model;
         let model = PaperModel::new(vehicle, drag);
         let plant = PaperModel::new(self.mismatch.apply(&vehicle), drag);
