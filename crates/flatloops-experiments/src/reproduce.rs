@@ -8,7 +8,8 @@
 
 use crate::output::{fly, ScenarioRun};
 use crate::scenario::{Scenario, ScenarioError};
-use crate::schema::{files, write_atomic};
+use crate::schema::atomic::write_atomic_named;
+use crate::schema::files;
 use crate::table::RmseTable;
 use flatloops_sim::simulate::ControlMode;
 use rayon::prelude::*;
@@ -306,7 +307,7 @@ impl Reproduction {
                 (files::CSV, table.csv()),
             ] {
                 let path = files::table(dir, stem, ext);
-                write_atomic(&path, text.as_bytes())?;
+                write_atomic_named(&path, text.as_bytes())?;
                 written.push(path);
             }
         }

@@ -31,6 +31,7 @@
 //! ```
 
 use crate::schema::columns::time_series_header;
+use crate::schema::number::Finite;
 use flatloops::control::flatness::{euler_zyx, flat_state};
 use flatloops::control::{FlatReference, RigidState};
 use flatloops::quadrotor::attitude::body_to_euler_rate;
@@ -56,17 +57,17 @@ pub fn paper_csv(samples: &[PaperSample], paper_rate: f64, cert_rate: f64) -> St
                 .chain(s.x_virt.iter())
                 .chain(s.u.iter())
         {
-            let _ = write!(out, ",{v:e}");
+            let _ = write!(out, ",{:e}", Finite(*v));
         }
         let _ = writeln!(
             out,
             ",{:e},{:e},{:e},{:e},{:e},{:e}",
-            s.v_paper,
-            s.v_paper_dot,
-            v0p * (-paper_rate * s.t).exp(),
-            s.v_cert,
-            s.v_cert_dot,
-            v0c * (-cert_rate * s.t).exp()
+            Finite(s.v_paper),
+            Finite(s.v_paper_dot),
+            Finite(v0p * (-paper_rate * s.t).exp()),
+            Finite(s.v_cert),
+            Finite(s.v_cert_dot),
+            Finite(v0c * (-cert_rate * s.t).exp())
         );
     }
     out
@@ -108,7 +109,7 @@ pub fn four_input_csv(
             .chain(r.iter())
             .chain([w.thrust, w.torque[0], w.torque[1], w.torque[2]].iter())
         {
-            let _ = write!(out, ",{v:e}");
+            let _ = write!(out, ",{:e}", Finite(*v));
         }
         out.push('\n');
     }

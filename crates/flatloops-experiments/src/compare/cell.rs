@@ -10,7 +10,7 @@ use flatloops::Vehicle;
 use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback};
 use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
 use flatloops_sim::plant::rigid::{Actuation, RotorTruth, TruthPlant};
-use flatloops_sim::simulate::ControlMode;
+use flatloops_sim::simulate::{ControlMode, Outcome};
 
 /// What a cell's flight keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -156,8 +156,7 @@ impl<'a> Cell<'a> {
                 .fold(0.0, f64::max),
         };
         let completed = flight.outcome.is_completed();
-        let finite = s.finite;
-        CompareRow {
+        let mut row = CompareRow {
             flight: self.flight.name.clone(),
             disturbance: self.disturbance.to_string(),
             controller: self.controller.to_string(),
@@ -175,12 +174,34 @@ impl<'a> Cell<'a> {
             max_tilt,
             flown: s.duration,
             completed,
-            finite,
-            ok: completed && finite && max_tilt <= TILT_LIMIT + TILT_MARGIN,
+            finite: s.finite,
+            ok: false,
             feedback: self.disturb.feedback.name().to_string(),
             seed: self.disturb.seed,
             estimate_rmse: s.estimate_position_rmse,
-        }
+            stop: None,
+        };
+        // A metric that is not a number is no result: the row is a stopped
+        // flight, and says which metric and where the flight was.
+        let bad_metrics: Vec<&str> = row
+            .metrics()
+            .iter()
+            .filter(|(_, v)| !v.is_finite())
+            .map(|(n, _)| *n)
+            .collect();
+        row.finite &= bad_metrics.is_empty();
+        row.ok = completed && row.finite && max_tilt <= TILT_LIMIT + TILT_MARGIN;
+        row.stop = match &flight.outcome {
+            Outcome::Stopped(stop) => Some(stop.to_string()),
+            Outcome::Completed if !bad_metrics.is_empty() => Some(format!(
+                "flight ended at t = {} s with {} not finite; final state = {:?}",
+                flatloops_sim::setting::number(s.duration),
+                bad_metrics.join(", "),
+                flight.samples.last().map(|smp| smp.state)
+            )),
+            Outcome::Completed => None,
+        };
+        row
     }
 
     /// Flies the cell and returns its row.

@@ -101,6 +101,7 @@ pub use cell::{Cell, Log};
 
 use crate::controllers::{ControllerTables, TableError};
 use crate::scenario::{percent_factor, Mismatch};
+use crate::schema::atomic::write_atomic_named;
 use crate::schema::{files, write_atomic};
 use flatloops::control::{AnyController, ControllerSettings, CONTROLLER_NAMES};
 use flatloops::params::Preset;
@@ -335,8 +336,10 @@ pub enum CompareError {
         message: String,
     },
     /// A field is out of its allowed range.
-    #[error("`{field}` = {value} is out of range (allowed: {allowed})")]
+    #[error("{}`{field}` = {value} is out of range (allowed: {allowed})", file_prefix(.path))]
     Invalid {
+        /// The file (empty when the spec was not read from one).
+        path: String,
         /// The field's path in the spec, e.g. `flights[1].path.period`.
         field: String,
         /// The value as written.
@@ -366,11 +369,24 @@ pub enum CompareError {
     Setup(String),
 }
 
-fn invalid(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> CompareError {
+fn invalid(
+    field: impl Into<String>,
+    value: impl flatloops_sim::setting::Shown,
+    allowed: &'static str,
+) -> CompareError {
     CompareError::Invalid {
+        path: String::new(),
         field: field.into(),
-        value: value.to_string(),
+        value: value.shown(),
         allowed,
+    }
+}
+
+fn file_prefix(path: &str) -> String {
+    if path.is_empty() {
+        String::new()
+    } else {
+        format!("{path}: ")
     }
 }
 
@@ -385,6 +401,17 @@ impl CompareSpec {
             CompareError::Settings { error, .. } => CompareError::Settings {
                 path: path.to_string(),
                 error,
+            },
+            CompareError::Invalid {
+                field,
+                value,
+                allowed,
+                ..
+            } => CompareError::Invalid {
+                path: path.to_string(),
+                field,
+                value,
+                allowed,
             },
             e => e,
         })?;
@@ -639,6 +666,7 @@ impl CompareSpec {
             }
             if let Some(w) = &d.wind {
                 w.validate().map_err(|e| CompareError::Invalid {
+                    path: String::new(),
                     field: format!("disturbances[{i}].wind.{}", e.field),
                     value: e.value,
                     allowed: e.allowed,
@@ -652,6 +680,7 @@ impl CompareSpec {
                 }) = f.validate()
                 {
                     return Err(CompareError::Invalid {
+                        path: String::new(),
                         field: format!("disturbances[{i}].{field}"),
                         value,
                         allowed,
@@ -692,6 +721,7 @@ impl CompareSpec {
         }
         if let Some(sn) = &self.sensors {
             let sensor = |e: flatloops_sim::sensors::SensorError| CompareError::Invalid {
+                path: String::new(),
                 field: format!("sensors.{}", e.field),
                 value: e.value,
                 allowed: e.allowed,
@@ -707,6 +737,7 @@ impl CompareSpec {
             }) = es.validate()
             {
                 return Err(CompareError::Invalid {
+                    path: String::new(),
                     field: format!("estimator.{field}"),
                     value,
                     allowed,
@@ -771,6 +802,34 @@ pub struct CompareRow {
     pub seed: u64,
     /// RMS of |p̂ − p| of the estimate the controller saw \[m\] (0 on the true state).
     pub estimate_rmse: f64,
+    /// Why the flight is no result, if it is not: when it stopped, why,
+    /// and the state there (or which metric went non-finite).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<String>,
+}
+
+impl CompareRow {
+    /// The row's numeric results by column name (angles in rad).
+    pub fn metrics(&self) -> [(&'static str, f64); 16] {
+        [
+            ("position_rmse", self.position_rmse),
+            ("position_max", self.position_max),
+            ("attitude_rmse", self.attitude_rmse),
+            ("attitude_max", self.attitude_max),
+            ("peak_thrust", self.peak_thrust),
+            ("peak_torque_x", self.peak_torque[0]),
+            ("peak_torque_y", self.peak_torque[1]),
+            ("peak_torque_z", self.peak_torque[2]),
+            ("thrust_effort", self.thrust_effort),
+            ("torque_effort", self.torque_effort),
+            ("saturation_time", self.saturation_time),
+            ("thrust_limited_time", self.thrust_limited_time),
+            ("tilt_limited_time", self.tilt_limited_time),
+            ("max_tilt", self.max_tilt),
+            ("flown", self.flown),
+            ("estimate_rmse", self.estimate_rmse),
+        ]
+    }
 }
 
 /// The result of [`run_compare`]: one row per flight, in the order
@@ -855,7 +914,7 @@ pub fn write_report(
 ) -> std::io::Result<[PathBuf; 2]> {
     let md = files::table(dir, files::COMPARE, files::MARKDOWN);
     let csv = files::table(dir, files::COMPARE, files::CSV);
-    write_atomic(&md, report.markdown().as_bytes())?;
-    write_atomic(&csv, report.csv().as_bytes())?;
+    write_atomic_named(&md, report.markdown().as_bytes())?;
+    write_atomic_named(&csv, report.csv().as_bytes())?;
     Ok([md, csv])
 }

@@ -1,6 +1,7 @@
 //! The comparison as CSV and Markdown.
 
 use super::CompareReport;
+use crate::schema::number::Finite as F;
 use std::fmt::Write as _;
 
 const DEG: f64 = 180.0 / core::f64::consts::PI;
@@ -26,9 +27,12 @@ impl CompareReport {
             .iter()
             .filter(|r| !(r.completed && r.finite))
             .map(|r| {
+                let why = r.stop.clone().unwrap_or_else(|| {
+                    format!("stopped at t = {} s (finite: {})", r.flown, r.finite)
+                });
                 format!(
-                    "flight `{}` / `{}` / `{}` stopped at t = {} s (finite: {})",
-                    r.flight, r.disturbance, r.controller, r.flown, r.finite
+                    "flight `{}` / `{}` / `{}`: {why}",
+                    r.flight, r.disturbance, r.controller
                 )
             })
             .collect()
@@ -58,26 +62,26 @@ impl CompareReport {
                 r.controller
             );
             if ext {
-                let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, r.estimate_rmse);
+                let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, F(r.estimate_rmse));
             }
             let _ = writeln!(
                 out,
                 ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
-                r.flown,
+                F(r.position_rmse),
+                F(r.position_max),
+                F(r.attitude_rmse * DEG),
+                F(r.attitude_max * DEG),
+                F(r.peak_thrust),
+                F(r.peak_torque[0]),
+                F(r.peak_torque[1]),
+                F(r.peak_torque[2]),
+                F(r.thrust_effort),
+                F(r.torque_effort),
+                F(r.saturation_time),
+                F(r.thrust_limited_time),
+                F(r.tilt_limited_time),
+                F(r.max_tilt * DEG),
+                F(r.flown),
                 r.completed,
                 r.finite,
                 r.ok
@@ -158,26 +162,26 @@ impl CompareReport {
                 let _ = write!(
                     out,
                     " {} | {} | {:.3e} |",
-                    r.feedback, r.seed, r.estimate_rmse
+                    r.feedback, r.seed, F(r.estimate_rmse)
                 );
             }
             let _ = writeln!(
                 out,
                 " {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
-                r.position_rmse,
-                r.position_max,
-                r.attitude_rmse * DEG,
-                r.attitude_max * DEG,
-                r.peak_thrust,
-                r.peak_torque[0],
-                r.peak_torque[1],
-                r.peak_torque[2],
-                r.thrust_effort,
-                r.torque_effort,
-                r.saturation_time,
-                r.thrust_limited_time,
-                r.tilt_limited_time,
-                r.max_tilt * DEG,
+                F(r.position_rmse),
+                F(r.position_max),
+                F(r.attitude_rmse * DEG),
+                F(r.attitude_max * DEG),
+                F(r.peak_thrust),
+                F(r.peak_torque[0]),
+                F(r.peak_torque[1]),
+                F(r.peak_torque[2]),
+                F(r.thrust_effort),
+                F(r.torque_effort),
+                F(r.saturation_time),
+                F(r.thrust_limited_time),
+                F(r.tilt_limited_time),
+                F(r.max_tilt * DEG),
                 ok
             );
         }

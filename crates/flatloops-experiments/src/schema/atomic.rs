@@ -132,6 +132,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     result
 }
 
+/// [`write_atomic`], its error naming the file (a refusal to replace a
+/// special file names it already): for writers whose callers only know the
+/// folder.
+pub fn write_atomic_named(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    write_atomic(path, bytes).map_err(|e| {
+        if NotRegularFile::of(&e).is_some() {
+            e
+        } else {
+            io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+        }
+    })
+}
+
 /// The name of the `n`-th temporary file of process `pid`:
 /// `.flatloops-<pid>-<n>.tmp`, at most [`TEMPORARY_NAME_MAX`] bytes whatever
 /// the target's name.

@@ -14,6 +14,7 @@
 pub mod atomic;
 pub mod columns;
 pub mod files;
+pub mod number;
 pub mod verdict;
 
 pub use atomic::write_atomic;
