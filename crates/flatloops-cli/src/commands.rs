@@ -12,6 +12,11 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
     move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
 }
 
+/// A write error of a writer that names the file itself.
+fn written(e: std::io::Error) -> Failure {
+    Failure::Run(format!("cannot write {e}"))
+}
+
 /// `--out` must be a folder or not exist yet, and every file the command
 /// may write there must be replaceable (a regular file, or nothing: never a
 /// FIFO, a device, a folder or a link to one); checked before anything is
@@ -43,7 +48,7 @@ fn out_folder(out: &Path) -> Result<(), Failure> {
 
 /// Writes a flight's files and reports how it ended.
 fn finish_flight(out: &Path, r: &ScenarioRun) -> Result<Option<String>, Failure> {
-    write_flight(out, r).map_err(io(out))?;
+    write_flight(out, r).map_err(written)?;
     Ok(r.outcome
         .result()
         .err()
@@ -128,8 +133,7 @@ pub fn compare(
         e => Failure::Usage(e.to_string()),
     })?;
     bar.finish_and_clear();
-    write_report(out, &rep)
-        .map_err(|e| Failure::Run(format!("cannot write {}: {e}", out.display())))?;
+    write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());
     if with_report {
         report(out, "flatloops compare")?;
@@ -154,7 +158,7 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     for f in &rep.flights {
         stopped.extend(finish_flight(out, f)?);
     }
-    rep.write_tables(out).map_err(io(out))?;
+    rep.write_tables(out).map_err(written)?;
     for table in [&rep.table2, &rep.table3] {
         sayln!("{}", table.text());
     }
@@ -316,7 +320,7 @@ pub fn sweep(
     bar.finish_and_clear();
     let all = read_results(&results).map_err(|e| Failure::Run(e.to_string()))?;
     let summary =
-        write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(io(out))?;
+        write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(written)?;
     let secs = rep.elapsed.as_secs_f64();
     sayln!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
@@ -328,7 +332,11 @@ pub fn sweep(
         rep.ran as f64 / secs.max(1e-9)
     );
     sayln!("wrote {} and {}", results.display(), summary.display());
-    Ok(())
+    // A sweep of which no run flew to the end has no result to show.
+    match flatloops_experiments::sweep::nothing_finished(&all) {
+        None => Ok(()),
+        Some(why) => Err(Failure::Run(why)),
+    }
 }
 
 /// `flatloops merge OUT IN...`.

@@ -127,13 +127,31 @@ impl Shard {
     /// Shard `k` of `n`, checked.
     pub fn new(k: u64, n: u64) -> Result<Self, SweepError> {
         if n == 0 || k == 0 || k > n {
-            return Err(SweepError::spec(
-                "shard",
-                format!("{k}/{n}"),
-                "K/N with 1 <= K <= N",
-            ));
+            return Err(SweepError::Shard(format!("{k}/{n}")));
         }
         Ok(Self { k, n })
+    }
+
+    /// How many of the runs `0..len` belong to this shard.
+    ///
+    /// ```
+    /// use flatloops_experiments::sweep::Shard;
+    /// assert_eq!(Shard::new(2, 3).unwrap().count(7), 2); // runs 1 and 4
+    /// assert_eq!(Shard::new(1, 3).unwrap().count(1_000_000_000), 333_333_334);
+    /// ```
+    pub fn count(&self, len: u64) -> u64 {
+        let first = self.k - 1;
+        if len <= first {
+            0
+        } else {
+            (len - first - 1) / self.n + 1
+        }
+    }
+
+    /// The runs of `0..len` in this shard, in index order, one at a time.
+    pub fn indices(&self, len: u64) -> impl Iterator<Item = u64> {
+        let n = self.n;
+        (self.k - 1..len).step_by(usize::try_from(n).unwrap_or(usize::MAX))
     }
 
     /// Whether run `index` belongs to this shard.
@@ -147,7 +165,7 @@ impl std::str::FromStr for Shard {
     type Err = SweepError;
     /// Parses `"K/N"`.
     fn from_str(s: &str) -> Result<Self, SweepError> {
-        let bad = || SweepError::spec("shard", s, "K/N with 1 <= K <= N, e.g. 2/8");
+        let bad = || SweepError::Shard(s.to_string());
         let (k, n) = s.split_once('/').ok_or_else(bad)?;
         let k = k.trim().parse().map_err(|_| bad())?;
         let n = n.trim().parse().map_err(|_| bad())?;
@@ -366,11 +384,14 @@ where
         file.set_len(valid_len)
             .map_err(|e| SweepError::io(results, e))?;
     }
-    let total = (0..spec.len()).filter(|&i| shard.contains(i)).count() as u64;
-    let pending: Vec<u64> = (0..spec.len())
-        .filter(|&i| shard.contains(i) && !finished.contains(&i))
-        .collect();
-    let skipped = total - pending.len() as u64;
+    // The runs are never listed: a spec may hold 1e9 of them. The shard's
+    // runs are counted, and walked in index order, from the shard alone.
+    let total = shard.count(spec.len());
+    let skipped = finished.iter().filter(|&&i| shard.contains(i)).count() as u64;
+    let pending = shard
+        .indices(spec.len())
+        .filter(|i| !finished.contains(i))
+        .par_bridge();
 
     let file = Mutex::new(file);
     let write_error: Mutex<Option<SweepError>> = Mutex::new(None);
@@ -380,7 +401,7 @@ where
     let cancelled = || {
         stop.load(Ordering::Relaxed) || options.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
     };
-    pending.par_iter().for_each(|&index| {
+    pending.for_each(|index| {
         if cancelled() {
             return;
         }
@@ -494,10 +515,14 @@ fn merge_results<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<RunResult>, SweepEr
 }
 
 /// Joins the results files of shards (or of interrupted runs) into `out`,
-/// sorted by index, written atomically (temporary file, then rename). The
-/// same run in two inputs must be identical. Returns the number of runs.
+/// sorted by index, written atomically (temporary file, then rename; its
+/// folder is created if missing). The same run in two inputs must be
+/// identical. Returns the number of runs.
 pub fn merge<P: AsRef<Path>>(inputs: &[P], out: &Path) -> Result<usize, SweepError> {
     let all = merge_results(inputs)?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| SweepError::io(dir, e))?;
+    }
     let mut buf = String::new();
     for r in &all {
         buf.push_str(&r.to_line());

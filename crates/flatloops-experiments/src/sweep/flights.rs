@@ -234,7 +234,15 @@ impl FlightRunner {
                 None => Ok(None),
                 Some(v) => match v.as_f64() {
                     Some(x) if x.is_finite() && x >= lo && x <= hi => Ok(Some(x)),
-                    _ => Err(format!("parameter `{name}` = {v}: allowed {allowed}")),
+                    Some(x) => Err(format!(
+                        "parameter `{name}` = {}: allowed {allowed}",
+                        flatloops_sim::setting::number(x)
+                    )),
+                    None => Err(format!(
+                        "parameter `{name}` = {}: a {}, not a number (allowed a number {allowed})",
+                        v.quoted(),
+                        v.kind()
+                    )),
                 },
             }
         };
@@ -576,10 +584,12 @@ impl FlightRunner {
         let mut rec = RunRecord::ok(metrics);
         if !(row.completed && row.finite) {
             rec.status = RunStatus::Diverged;
-            rec.message = Some(format!(
-                "flight stopped at t = {:.3} s (finite: {})",
-                row.flown, row.finite
-            ));
+            rec.message = Some(row.stop.clone().unwrap_or_else(|| {
+                format!(
+                    "flight stopped at t = {:.3} s (finite: {})",
+                    row.flown, row.finite
+                )
+            }));
         }
         rec
     }

@@ -74,14 +74,35 @@ pub fn write_summary(
     spec: &SweepSpec,
     results: &[RunResult],
 ) -> std::io::Result<std::path::PathBuf> {
+    let nothing = nothing_finished(results)
+        .map(|why| format!("**{why}.**\n\n"))
+        .unwrap_or_default();
     let md = format!(
-        "# Sweep `{label}`\n\n{} runs in {RESULTS_FILE}.\n\n{}",
+        "# Sweep `{label}`\n\n{} runs in {RESULTS_FILE}.\n\n{nothing}{}",
         results.len(),
         to_markdown(&summarize(results, &spec.group_names(), &spec.limits))
     );
     let path = out.join(SUMMARY_FILE);
-    crate::schema::write_atomic(&path, md.as_bytes())?;
+    crate::schema::atomic::write_atomic_named(&path, md.as_bytes())?;
     Ok(path)
+}
+
+/// When runs are there and none of them flew to the end: what became of
+/// them (`No run finished: 12 of 12 runs diverged`), for the summary and
+/// the command's error; `None` when one finished, or there is none.
+pub fn nothing_finished(results: &[RunResult]) -> Option<String> {
+    if results.is_empty() || results.iter().any(|r| r.status == RunStatus::Ok) {
+        return None;
+    }
+    let n = results.len();
+    let count = |s| results.iter().filter(|r| r.status == s).count();
+    let (diverged, failed) = (count(RunStatus::Diverged), count(RunStatus::Failed));
+    let what = match (diverged, failed) {
+        (d, 0) => format!("{d} of {n} runs diverged"),
+        (0, f) => format!("{f} of {n} runs failed"),
+        (d, f) => format!("{d} of {n} runs diverged and {f} failed"),
+    };
+    Some(format!("No run finished: {what}"))
 }
 
 /// What can go wrong in a sweep.
@@ -100,6 +121,9 @@ pub enum SweepError {
         /// What is allowed.
         allowed: &'static str,
     },
+    /// The `--shard` flag is not `K/N` with `1 <= K <= N`.
+    #[error("--shard {0}: allowed K/N with 1 <= K <= N, e.g. 2/8")]
+    Shard(String),
     /// A `[controllers.<name>]` table names no controller or holds an
     /// unknown field or a value out of range.
     #[error("sweep spec {0}")]
@@ -157,12 +181,12 @@ pub enum SweepError {
 impl SweepError {
     pub(crate) fn spec(
         field: impl Into<String>,
-        value: impl ToString,
+        value: impl flatloops_sim::setting::Shown,
         allowed: &'static str,
     ) -> Self {
         SweepError::Spec {
             field: field.into(),
-            value: value.to_string(),
+            value: value.shown(),
             allowed,
         }
     }

@@ -50,6 +50,27 @@ impl ParamValue {
     }
 }
 
+impl ParamValue {
+    /// What kind of value it is, for messages: `boolean`, `number` or `text`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ParamValue::Bool(_) => "boolean",
+            ParamValue::Number(_) => "number",
+            ParamValue::Text(_) => "text",
+        }
+    }
+
+    /// The value as a message shows it: text in quotes, so `"10"` is not
+    /// taken for the number 10.
+    pub fn quoted(&self) -> String {
+        match self {
+            ParamValue::Text(s) => format!("{s:?}"),
+            ParamValue::Number(x) => flatloops_sim::setting::number(*x),
+            ParamValue::Bool(b) => b.to_string(),
+        }
+    }
+}
+
 impl std::fmt::Display for ParamValue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
