@@ -3,41 +3,12 @@
 //! A good file must give tables and files; each bad file must give a message
 //! naming the field, exit status 2, and write nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flatloops"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flatloops-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{bin, run_text, tmp};
 
 fn good() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/paper/test1.toml"
-    ))
-    .unwrap()
-    .replace("duration = 40.0", "duration = 2.0")
-}
-
-fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
-    let file = dir.join("s.toml");
-    std::fs::write(&file, text).unwrap();
-    let out = dir.join("out");
-    let o = bin()
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    (o, out)
+    common::test1_short()
 }
 
 #[test]

@@ -3,83 +3,15 @@
 //! sweeps, long names and stale temporaries. Each case ran against the
 //! binary as a process, on temporary folders.
 
+mod common;
+
+use common::*;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flatloops"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flatloops-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Waits for `child` at most `secs`; kills it and fails the test after that
-/// (a writer that opened a FIFO would block forever).
-fn wait_for(mut child: Child, secs: u64) -> ExitStatus {
-    let end = Instant::now() + Duration::from_secs(secs);
-    loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            return s;
-        }
-        if Instant::now() > end {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("the command did not finish within {secs} s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn output_within(cmd: &mut Command, secs: u64) -> Output {
-    let child = cmd
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let id = child.id();
-    let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
-    let end = Instant::now() + Duration::from_secs(secs);
-    while !waiter.is_finished() {
-        if Instant::now() > end {
-            // Ends the child we started, by its id.
-            let _ = Command::new("kill").arg("-9").arg(id.to_string()).status();
-            let _ = waiter.join();
-            panic!("the command did not finish within {secs} s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    waiter.join().unwrap()
-}
-
-fn mkfifo(path: &Path) {
-    let s = Command::new("mkfifo").arg(path).status().unwrap();
-    assert!(s.success(), "mkfifo {}", path.display());
-}
-
-fn is_fifo(path: &Path) -> bool {
-    use std::os::unix::fs::FileTypeExt;
-    std::fs::symlink_metadata(path)
-        .map(|m| m.file_type().is_fifo())
-        .unwrap_or(false)
-}
+use std::process::{Command, ExitStatus, Output, Stdio};
 
 fn scenario() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/paper/test1.toml"
-    ))
-    .unwrap()
-    .replace("duration = 40.0", "duration = 2.0")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    test1_short()
 }
 
 const RESULT_LINE: &str =
@@ -237,31 +169,17 @@ ky = [0.0, 40.0]
 max_tilt = 50.0
 "#;
 
-fn base_text() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/compare.toml"
-    ))
-    .unwrap()
-}
-
-fn sweep_cmd(spec: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> Command {
-    let mut c = bin();
-    c.arg("sweep").arg(spec).arg("--out").arg(out).args(extra);
-    c
-}
-
 #[test]
 fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let d = tmp("resume-inputs");
     let spec = d.join("s.toml");
     std::fs::write(&spec, SMALL).unwrap();
     let base = d.join("base.toml");
-    std::fs::write(&base, base_text()).unwrap();
+    std::fs::write(&base, compare_text()).unwrap();
     let out = d.join("out");
     let results = out.join("results.jsonl");
 
-    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let before = std::fs::read(&results).unwrap();
 
@@ -270,7 +188,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let other = d.join("other.toml");
     std::fs::write(
         &other,
-        base_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
+        compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
     )
     .unwrap();
     let o = output_within(
@@ -296,7 +214,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let before2 = std::fs::read(out2.join("results.jsonl")).unwrap();
     std::fs::write(
         &base,
-        base_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
+        compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
     )
     .unwrap();
     let o = output_within(
@@ -313,7 +231,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 
     // A spec whose runs keep their parameters but not their result.
     std::fs::write(&spec, SMALL.replace("duration = 1.0", "duration = 1.5")).unwrap();
-    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("sweep spec"), "{err}");
@@ -322,9 +240,9 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     // The same inputs resume (nothing left to fly), and so does a copy of
     // the built-in base file: the same contents give the same results.
     std::fs::write(&spec, SMALL).unwrap();
-    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    std::fs::write(&base, base_text()).unwrap();
+    std::fs::write(&base, compare_text()).unwrap();
     let o = output_within(
         &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), base.as_os_str()]),
         300,
@@ -353,7 +271,7 @@ ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
     .unwrap();
     let out = d.join("out");
     let results = out.join("results.jsonl");
-    let mut first = sweep_cmd(&spec, &out, &["--threads".as_ref(), "1".as_ref()])
+    let mut first = sweep_cmd(&spec, &out, &["--threads", "1"])
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -365,7 +283,7 @@ ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
         std::thread::sleep(Duration::from_millis(10));
     }
     let running = first.try_wait().unwrap().is_none();
-    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 300);
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
     let status = wait_for(first, 600);
     assert!(
         running,
@@ -605,7 +523,13 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
             .arg(&out),
         120,
     );
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    // 12: the message names the file that could not be written.
+    assert!(
+        err.contains(&format!("{}", out.join("flights").join("test1.").display())),
+        "{err}"
+    );
     let left: Vec<_> = std::fs::read_dir(out.join("flights"))
         .unwrap()
         .map(|e| e.unwrap().file_name())
@@ -623,7 +547,7 @@ fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
     let spec = d.join("s.toml");
     std::fs::write(&spec, SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0")).unwrap();
     let out = d.join("out");
-    let o = output_within(&mut sweep_cmd(&spec, &out, &[]), 120);
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 120);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -690,4 +614,284 @@ fn an_input_that_is_not_a_regular_file_exits_2_without_reading_it() {
         assert!(err.contains("not a regular file"), "{args:?}: {err}");
         assert!(!out.exists(), "nothing written");
     }
+}
+
+// ---- 5: no inf in any output; inputs bounded at validation ---------------
+
+fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, std::path::PathBuf) {
+    let file = d.join("spec.toml");
+    std::fs::write(&file, spec).unwrap();
+    let out = d.join("out");
+    let o = output_within(
+        bin()
+            .arg("compare")
+            .arg(&file)
+            .args(extra)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(&out),
+        120,
+    );
+    (o, out)
+}
+
+/// One hover of 0.5 s by the flatness controller, with `extra` lines
+/// at the top and `disturbance` lines in its one disturbance.
+fn hover_spec(extra: &str, disturbance: &str) -> String {
+    format!(
+        "vehicle = \"paper\"\ndrag_model = \"velocity\"\ncontrollers = [\"flatness\"]\n\
+         duration = 0.5\n{extra}\n[[flights]]\nname = \"hover\"\n\
+         path = {{ kind = \"hover\", position = [0.0, 0.0, 1.0] }}\n\
+         [[disturbances]]\nname = \"d\"\n{disturbance}\n"
+    )
+}
+
+#[test]
+fn huge_sensor_biases_and_winds_exit_2_naming_the_file_the_field_and_the_range() {
+    let d = tmp("huge-inputs");
+    for (extra, disturbance, field, range) in [
+        (
+            "feedback = [\"ekf\"]\n[sensors]\nposition_bias = [1e308, 0.0, 0.0]",
+            "",
+            "sensors.position_bias[0]",
+            "[-1e3, 1e3] m",
+        ),
+        (
+            "[sensors]\nrate_noise = [0.0, 1e200, 0.0]",
+            "",
+            "sensors.rate_noise[1]",
+            "[0, 1e3]",
+        ),
+        (
+            "",
+            "wind = { constant = [1e308, 0.0, 0.0] }",
+            "disturbances[0].wind.constant[0]",
+            "[-100, 100] m/s",
+        ),
+        (
+            "",
+            "wind = { gusts = [{ start = 0.1, duration = 0.2, amplitude = [0.0, -1e300, 0.0] }] }",
+            "disturbances[0].wind.gusts[0].amplitude[1]",
+            "[-100, 100] m/s",
+        ),
+        (
+            "",
+            "wind = { dryden = { altitude = 10.0, w20 = 1e30, airspeed = 3.0 } }",
+            "disturbances[0].wind.dryden.w20",
+            "[0, 100] m/s",
+        ),
+        (
+            "[estimator]\ntheta = 1e300",
+            "",
+            "estimator.theta",
+            "[0, 1e3]",
+        ),
+    ] {
+        let (o, out) = compare_in(&d, &hover_spec(extra, disturbance), &[]);
+        let err = refused(&o, &[field, range, "spec.toml"]);
+        assert!(!err.contains("00000000000"), "a number in full: {err}");
+        assert!(!out.exists(), "nothing written: {err}");
+    }
+}
+
+#[test]
+fn huge_initial_errors_and_mismatches_of_a_scenario_exit_2() {
+    let d = tmp("huge-scenario");
+    for (from, to, field) in [
+        (
+            "[initial_error]",
+            "[initial_error]\nvelocity = [0.0, 1e308, 0.0]",
+            "initial_error.velocity[1]",
+        ),
+        (
+            "[gains]",
+            "[mismatch]\nky = 1e300\n[gains]",
+            "mismatch.ky",
+        ),
+    ] {
+        let mut text = scenario();
+        if !text.contains("[initial_error]") {
+            text = text.replace("[gains]", "[initial_error]\n[gains]");
+        }
+        let (o, out) = run_text(&d, &text.replacen(from, to, 1));
+        let err = refused(&o, &[field]);
+        assert!(err.contains("e30"), "exponent form: {err}");
+        assert!(!out.exists(), "{err}");
+    }
+}
+
+// ---- 7: the plant after [mismatch] is checked ----------------------------
+
+#[test]
+fn a_plant_made_invalid_by_its_mismatch_exits_2_naming_the_field_and_the_mismatch() {
+    let d = tmp("plant-mismatch");
+    let text = scenario().replace("[gains]", "[mismatch]\nmass = 100.0\n[gains]");
+    let text = text.replacen("[vehicle]", "[vehicle]\nmass = 9000.0", 1);
+    let (o, out) = run_text(&d, &text);
+    refused(
+        &o,
+        &["vehicle.mass", "mismatch.mass = 100", "plant's mass = 18000"],
+    );
+    assert!(!out.exists());
+    // The issue's case: 1e308 kg is refused before any mismatch, shown short.
+    let text = text.replace("mass = 9000.0", "mass = 1e308");
+    let (o, _) = run_text(&d, &text);
+    let err = refused(&o, &["vehicle.mass", "1e308"]);
+    assert!(!err.contains("000000"), "{err}");
+}
+
+// ---- 10: a sweep of 1e9 runs is walked, not listed ------------------------
+
+fn rss_mib(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024)
+}
+
+#[test]
+fn a_sweep_of_a_billion_runs_starts_flying_without_listing_them() {
+    let d = tmp("billion");
+    let spec = d.join("spec.toml");
+    let values: Vec<String> = (0..1000).map(|i| format!("{}.0", i % 50)).collect();
+    let values = values.join(", ");
+    std::fs::write(
+        &spec,
+        format!(
+            "seed = 1\n[fixed]\nduration = 0.01\n[grid.parameters]\n\
+             mass = [{values}]\nixx = [{values}]\niyy = [{values}]\n"
+        ),
+    )
+    .unwrap();
+    let out = d.join("out");
+    let mut child = sweep_cmd(&spec, &out, &["--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let results = out.join("results.jsonl");
+    let end = Instant::now() + Duration::from_secs(120);
+    let mut peak = 0;
+    let started = loop {
+        if let Some(mib) = rss_mib(child.id()) {
+            peak = peak.max(mib);
+        }
+        let lines = std::fs::read_to_string(&results).map_or(0, |t| t.lines().count());
+        if lines >= 3 {
+            break true;
+        }
+        if child.try_wait().unwrap().is_some() || Instant::now() > end {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // Ends the child we started, by its id.
+    let _ = Command::new("kill").arg(child.id().to_string()).status();
+    let _ = child.wait();
+    assert!(started, "the sweep did not start flying");
+    assert!(peak < 1024, "{peak} MiB resident: the runs were listed");
+}
+
+// ---- 12: messages --------------------------------------------------------
+
+#[test]
+fn messages_say_missing_text_and_flag_for_what_they_are() {
+    let d = tmp("messages");
+    // A parameter with neither a value nor a preset is missing, not "none".
+    let text = scenario().replace("preset = \"paper\"", "mass = 40.0");
+    let (o, _) = run_text(&d, &text);
+    let err = refused(&o, &["vehicle.gravity", "missing", "preset"]);
+    assert!(!err.contains("none"), "{err}");
+    // Text where a number goes is a type problem.
+    let spec = d.join("sweep.toml");
+    std::fs::write(
+        &spec,
+        "seed = 1\n[fixed]\nduration = 0.1\n[grid.parameters]\nmass = [\"10\"]\n",
+    )
+    .unwrap();
+    let o = output_within(&mut sweep_cmd::<&str>(&spec, &d.join("o1"), &[]), 60);
+    refused(&o, &["`mass`", "\"10\"", "text, not a number"]);
+    // --shard is a flag.
+    std::fs::write(
+        &spec,
+        "seed = 1\n[fixed]\nduration = 0.1\n[grid.parameters]\nmass = [10.0]\n",
+    )
+    .unwrap();
+    for shard in ["0/3", "4/3", "x"] {
+        let o = output_within(&mut sweep_cmd(&spec, &d.join("o2"), &["--shard", shard]), 60);
+        let err = refused(&o, &["--shard", "K/N"]);
+        assert!(!err.contains("sweep spec"), "{err}");
+    }
+    assert!(!d.join("o1").exists() && !d.join("o2").exists());
+}
+
+#[test]
+fn compare_names_the_stopped_flights_time_and_state() {
+    let d = tmp("compare-stop");
+    let spec = hover_spec("", "").replace(
+        "path = { kind = \"hover\", position = [0.0, 0.0, 1.0] }",
+        "path = { kind = \"helix\", center = [0.0, 0.0], semi_axes = [1e5, 1e5], \
+         period = 0.01, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }",
+    );
+    let (o, out) = compare_in(&d, &spec, &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("`hover`") && err.contains("t = ") && err.contains("state"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    for bad in ["inf", "NaN"] {
+        assert!(!csv.contains(bad), "{csv}");
+    }
+}
+
+// ---- 13: a sweep in which nothing finished --------------------------------
+
+#[test]
+fn a_sweep_whose_runs_all_diverge_says_so_and_exits_1() {
+    let d = tmp("all-diverge");
+    let base = d.join("base.toml");
+    std::fs::write(
+        &base,
+        hover_spec("", "").replace(
+            "path = { kind = \"hover\", position = [0.0, 0.0, 1.0] }",
+            "path = { kind = \"helix\", center = [0.0, 0.0], semi_axes = [1e5, 1e5], \
+             period = 0.01, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }",
+        ),
+    )
+    .unwrap();
+    let spec = d.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "seed = 1\n[fixed]\nduration = 0.2\n[grid.parameters]\nmass = [0.0, 10.0]\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    let o = output_within(
+        &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), base.as_os_str()]),
+        120,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("No run finished: 2 of 2 runs diverged"), "{err}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("No run finished"), "{summary}");
+    for line in lines(&out.join("results.jsonl")) {
+        let message = line["message"].as_str().unwrap();
+        assert!(message.contains("state"), "{message}");
+    }
+}
+
+// ---- merge creates the folder of its output -------------------------------
+
+#[test]
+fn merge_creates_the_folder_of_its_output() {
+    let d = tmp("merge-folder");
+    let input = d.join("in.jsonl");
+    std::fs::write(&input, RESULT_LINE).unwrap();
+    let target = d.join("new").join("deeper").join("merged.jsonl");
+    let o = output_within(bin().arg("merge").arg(&target).arg(&input), 30);
+    ok(&o);
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), RESULT_LINE);
 }

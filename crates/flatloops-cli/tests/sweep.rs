@@ -3,19 +3,11 @@
 //! nothing), shards merged equal the whole sweep, and a bad spec exits 2
 //! writing nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flatloops"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flatloops-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{bin, lines, ok, sweep_cmd, tmp};
+use std::path::Path;
+use std::process::Output;
 
 /// Four one-second flights.
 const SMALL: &str = r#"
@@ -30,35 +22,7 @@ max_tilt = 50.0
 "#;
 
 fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Output {
-    bin()
-        .arg("sweep")
-        .arg(spec)
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
-fn ok(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// The results' lines as JSON, sorted by run index.
-fn lines(path: &Path) -> Vec<serde_json::Value> {
-    let mut v: Vec<serde_json::Value> = std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    v.sort_by_key(|r| r["index"].as_u64().unwrap());
-    v
+    sweep_cmd(spec, out, extra).output().unwrap()
 }
 
 #[test]

@@ -515,14 +515,11 @@ fn merge_results<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<RunResult>, SweepEr
 }
 
 /// Joins the results files of shards (or of interrupted runs) into `out`,
-/// sorted by index, written atomically (temporary file, then rename; its
-/// folder is created if missing). The same run in two inputs must be
+/// sorted by index, written atomically (temporary file, then rename; the
+/// atomic writer creates its folder if missing). The same run in two inputs must be
 /// identical. Returns the number of runs.
 pub fn merge<P: AsRef<Path>>(inputs: &[P], out: &Path) -> Result<usize, SweepError> {
     let all = merge_results(inputs)?;
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| SweepError::io(dir, e))?;
-    }
     let mut buf = String::new();
     for r in &all {
         buf.push_str(&r.to_line());

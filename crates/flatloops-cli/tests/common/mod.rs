@@ -1,0 +1,170 @@
+//! What the process-level tests share: the binary, temporary folders,
+//! bounded waits, the shipped files they start from, and reading outputs.
+//! Each test file uses part of it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The `flatloops` binary under test.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flatloops"))
+}
+
+/// A fresh, empty temporary folder for the test `name` of this test file.
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "flatloops-{}-{}-{name}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A shipped file of `scenarios/`, by its path there.
+pub fn shipped(path: &str) -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(path);
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The paper's test 1, shortened to 2 s.
+pub fn test1_short() -> String {
+    shipped("paper/test1.toml").replace("duration = 40.0", "duration = 2.0")
+}
+
+/// The built-in comparison spec, `scenarios/compare.toml`.
+pub fn compare_text() -> String {
+    shipped("compare.toml")
+}
+
+/// Standard error as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Standard output as text, after asserting the command succeeded.
+pub fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Asserts exit status 2 with every one of `must_mention` in the message;
+/// returns the message.
+pub fn refused(o: &Output, must_mention: &[&str]) -> String {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    for m in must_mention {
+        assert!(err.contains(m), "message lacks {m:?}: {err}");
+    }
+    err
+}
+
+/// The names in folder `d`, sorted (nothing when it is not there).
+pub fn names(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(d)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// `flatloops run FILE --out OUT` on `text` written to `dir/s.toml`, with
+/// `dir/out` as OUT.
+pub fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
+    let file = dir.join("s.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let o = bin()
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    (o, out)
+}
+
+/// `flatloops sweep SPEC --out OUT EXTRA…`, not yet run.
+pub fn sweep_cmd<S: AsRef<std::ffi::OsStr>>(spec: &Path, out: &Path, extra: &[S]) -> Command {
+    let mut c = bin();
+    c.arg("sweep").arg(spec).arg("--out").arg(out).args(extra);
+    c
+}
+
+/// A results file's lines as JSON, sorted by run index.
+pub fn lines(path: &Path) -> Vec<serde_json::Value> {
+    let mut v: Vec<serde_json::Value> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    v.sort_by_key(|r| r["index"].as_u64().unwrap());
+    v
+}
+
+/// Waits for `child` at most `secs`; kills it and fails the test after that
+/// (a writer that opened a FIFO would block forever).
+pub fn wait_for(mut child: Child, secs: u64) -> ExitStatus {
+    let end = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if Instant::now() > end {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the command did not finish within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Runs `cmd` with its output captured, failing the test (and killing the
+/// child, by its id) if it takes more than `secs`.
+pub fn output_within(cmd: &mut Command, secs: u64) -> Output {
+    let child = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let id = child.id();
+    let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
+    let end = Instant::now() + Duration::from_secs(secs);
+    while !waiter.is_finished() {
+        if Instant::now() > end {
+            let _ = Command::new("kill").arg("-9").arg(id.to_string()).status();
+            let _ = waiter.join();
+            panic!("the command did not finish within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    waiter.join().unwrap()
+}
+
+/// Makes a FIFO at `path`.
+pub fn mkfifo(path: &Path) {
+    let s = Command::new("mkfifo").arg(path).status().unwrap();
+    assert!(s.success(), "mkfifo {}", path.display());
+}
+
+/// Whether `path` is a FIFO (not following a link).
+pub fn is_fifo(path: &Path) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    std::fs::symlink_metadata(path)
+        .map(|m| m.file_type().is_fifo())
+        .unwrap_or(false)
+}
