@@ -1,0 +1,96 @@
+//! The parsers of every file kind the tool reads, as one function each,
+//! and the shipped files of each kind: what the file tests feed and mutate.
+#![allow(dead_code)]
+
+use flatloops_experiments::compare::CompareSpec;
+use flatloops_experiments::scenario::Scenario;
+use flatloops_experiments::sweep::flights::FlightRunner;
+use flatloops_experiments::sweep::{RunResult, SweepSpec};
+use std::path::Path;
+
+/// A kind of input file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A paper-form scenario (`flatloops run`).
+    Scenario,
+    /// A comparison spec (`flatloops compare`, `sweep --compare`).
+    Compare,
+    /// A sweep spec (`flatloops sweep`).
+    Sweep,
+    /// One line of a results file (`merge`, a resumed `sweep`).
+    Results,
+}
+
+pub const KINDS: [Kind; 4] = [Kind::Scenario, Kind::Compare, Kind::Sweep, Kind::Results];
+
+/// Parses and validates `text` as a file of `kind`, as the command does
+/// before it flies: the message, or `Ok`. A sweep spec is also checked
+/// against the built-in base comparison (its parameters, metrics and the
+/// values of its first runs; of a random sample, its first 200) when it
+/// holds at most 2000 runs.
+pub fn parse(kind: Kind, text: &str) -> Result<(), String> {
+    match kind {
+        Kind::Scenario => Scenario::from_toml(text, "s.toml")
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        Kind::Compare => CompareSpec::from_toml(text, "c.toml")
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        Kind::Sweep => {
+            let mut spec = SweepSpec::from_toml(text).map_err(|e| e.to_string())?;
+            // The same checks on fewer runs: a random sample's first 200.
+            if let Some(r) = &mut spec.random {
+                r.runs = r.runs.min(200);
+            }
+            if spec.len() <= 2000 {
+                FlightRunner::default().check(&spec)?;
+            }
+            Ok(())
+        }
+        Kind::Results => serde_json::from_str::<RunResult>(text)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+    }
+}
+
+fn scenarios() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios"))
+}
+
+/// The shipped files of `kind` as (name, text); for results, lines of the
+/// forms a sweep writes.
+pub fn shipped(kind: Kind) -> Vec<(String, String)> {
+    let read_dir = |dir: &Path, keep: &dyn Fn(&str) -> bool| {
+        let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                p.extension().is_some_and(|x| x == "toml")
+                    && keep(p.file_name().unwrap().to_str().unwrap())
+            })
+            .map(|p| {
+                (
+                    p.display().to_string(),
+                    std::fs::read_to_string(&p).unwrap(),
+                )
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    match kind {
+        Kind::Scenario => read_dir(&scenarios().join("paper"), &|n| n != "reproduce.toml"),
+        Kind::Compare => read_dir(scenarios(), &|n| n.starts_with("compare")),
+        Kind::Sweep => read_dir(&scenarios().join("sweeps"), &|_| true),
+        Kind::Results => vec![
+            (
+                "ok line".into(),
+                r#"{"index":3,"seed":42,"params":{"controller":"pid","mass":10.0,"noisy":true},"status":"ok","metrics":{"pos_rmse":0.01,"max_tilt":null}}"#.into(),
+            ),
+            (
+                "diverged line".into(),
+                r#"{"index":0,"seed":1,"params":{},"status":"diverged","message":"stopped at t = 1 s","metrics":{}}"#.into(),
+            ),
+        ],
+    }
+}
