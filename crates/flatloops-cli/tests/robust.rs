@@ -895,3 +895,38 @@ fn merge_creates_the_folder_of_its_output() {
     ok(&o);
     assert_eq!(std::fs::read_to_string(&target).unwrap(), RESULT_LINE);
 }
+
+// ---- random bytes at process level ---------------------------------------
+
+/// Three files of seeded random bytes (xorshift64), each fed to `run`,
+/// `compare`, `sweep` and `merge`: 12 cases, each exit 2 with a message and
+/// nothing written (the bulk of such cases runs in-process, in
+/// `crates/flatloops-experiments/tests/parsers_prop.rs`).
+#[test]
+fn random_bytes_given_to_any_command_exit_2_and_write_nothing() {
+    let d = tmp("random-bytes");
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    for case in 0..3 {
+        let bytes: Vec<u8> = (0..200 + 100 * case)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 56) as u8
+            })
+            .collect();
+        let file = d.join(format!("junk{case}"));
+        std::fs::write(&file, &bytes).unwrap();
+        let out = d.join("out");
+        for args in [
+            vec!["run".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
+            vec!["compare".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
+            vec!["sweep".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
+            vec!["merge".as_ref(), out.join("m.jsonl").as_os_str(), file.as_os_str()],
+        ] {
+            let o = output_within(bin().args(&args), 60);
+            let err = refused(&o, &[&file.display().to_string()]);
+            assert!(!out.exists(), "{args:?} wrote something: {err}");
+        }
+    }
+}

@@ -517,8 +517,24 @@ fn merge_results<P: AsRef<Path>>(inputs: &[P]) -> Result<Vec<RunResult>, SweepEr
 /// Joins the results files of shards (or of interrupted runs) into `out`,
 /// sorted by index, written atomically (temporary file, then rename; the
 /// atomic writer creates its folder if missing). The same run in two inputs must be
-/// identical. Returns the number of runs.
+/// identical, and every input must end with a whole line. Returns the number of runs.
 pub fn merge<P: AsRef<Path>>(inputs: &[P], out: &Path) -> Result<usize, SweepError> {
+    // A last line without its newline is a run cut off mid-write (or not a
+    // results file at all): merging would drop it unsaid.
+    for p in inputs {
+        let p = p.as_ref();
+        let text = std::fs::read(p).map_err(|e| SweepError::io(p, e))?;
+        let cut = text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        if !text[cut..].iter().all(u8::is_ascii_whitespace) {
+            return Err(SweepError::Corrupt {
+                path: p.display().to_string(),
+                line: text[..cut].iter().filter(|&&b| b == b'\n').count() + 1,
+                reason: "the last line has no newline: a run cut off mid-write; \
+                         finish its sweep (run it again) before merging"
+                    .to_string(),
+            });
+        }
+    }
     let all = merge_results(inputs)?;
     let mut buf = String::new();
     for r in &all {
