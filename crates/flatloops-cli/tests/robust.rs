@@ -7,8 +7,8 @@ mod common;
 
 use common::*;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 use std::process::{Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn scenario() -> String {
     test1_short()
@@ -703,11 +703,7 @@ fn huge_initial_errors_and_mismatches_of_a_scenario_exit_2() {
             "[initial_error]\nvelocity = [0.0, 1e308, 0.0]",
             "initial_error.velocity[1]",
         ),
-        (
-            "[gains]",
-            "[mismatch]\nky = 1e300\n[gains]",
-            "mismatch.ky",
-        ),
+        ("[gains]", "[mismatch]\nky = 1e300\n[gains]", "mismatch.ky"),
     ] {
         let mut text = scenario();
         if !text.contains("[initial_error]") {
@@ -730,7 +726,11 @@ fn a_plant_made_invalid_by_its_mismatch_exits_2_naming_the_field_and_the_mismatc
     let (o, out) = run_text(&d, &text);
     refused(
         &o,
-        &["vehicle.mass", "mismatch.mass = 100", "plant's mass = 18000"],
+        &[
+            "vehicle.mass",
+            "mismatch.mass = 100",
+            "plant's mass = 18000",
+        ],
     );
     assert!(!out.exists());
     // The case: 1e308 kg is refused before any mismatch, shown short.
@@ -818,7 +818,10 @@ fn messages_say_missing_text_and_flag_for_what_they_are() {
     )
     .unwrap();
     for shard in ["0/3", "4/3", "x"] {
-        let o = output_within(&mut sweep_cmd(&spec, &d.join("o2"), &["--shard", shard]), 60);
+        let o = output_within(
+            &mut sweep_cmd(&spec, &d.join("o2"), &["--shard", shard]),
+            60,
+        );
         let err = refused(&o, &["--shard", "K/N"]);
         assert!(!err.contains("sweep spec"), "{err}");
     }
@@ -874,7 +877,10 @@ fn a_sweep_whose_runs_all_diverge_says_so_and_exits_1() {
     );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("No run finished: 2 of 2 runs diverged"), "{err}");
+    assert!(
+        err.contains("No run finished: 2 of 2 runs diverged"),
+        "{err}"
+    );
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("No run finished"), "{summary}");
     for line in lines(&out.join("results.jsonl")) {
@@ -919,10 +925,29 @@ fn random_bytes_given_to_any_command_exit_2_and_write_nothing() {
         std::fs::write(&file, &bytes).unwrap();
         let out = d.join("out");
         for args in [
-            vec!["run".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
-            vec!["compare".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
-            vec!["sweep".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()],
-            vec!["merge".as_ref(), out.join("m.jsonl").as_os_str(), file.as_os_str()],
+            vec![
+                "run".as_ref(),
+                file.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            vec![
+                "compare".as_ref(),
+                file.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            vec![
+                "sweep".as_ref(),
+                file.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            vec![
+                "merge".as_ref(),
+                out.join("m.jsonl").as_os_str(),
+                file.as_os_str(),
+            ],
         ] {
             let o = output_within(bin().args(&args), 60);
             let err = refused(&o, &[&file.display().to_string()]);

@@ -3,9 +3,9 @@
 //! is documented in `docs/outputs.md`.
 
 use crate::scenario::Scenario;
-use crate::schema::verdict::{Lyapunov, LyapunovReport};
 use crate::schema::atomic::write_atomic_named;
 use crate::schema::files;
+use crate::schema::verdict::{Lyapunov, LyapunovReport};
 use flatloops::quadrotor::State;
 use flatloops_sim::flight::{PaperFlight, Sample};
 use flatloops_sim::metrics::MetricsReport;

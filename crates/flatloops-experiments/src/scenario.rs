@@ -40,6 +40,7 @@
 //! ky = 10.0                 # controller's by these percentages
 //! ```
 
+use core::f64::consts::TAU;
 use flatloops::control::{PaperController, PaperReference};
 use flatloops::params::Preset;
 use flatloops::quadrotor::{PaperModel, State};
@@ -48,7 +49,6 @@ use flatloops::{DragModel, Vehicle};
 use flatloops_sim::flight::{PaperFlight, Timing};
 use flatloops_sim::setting::number;
 use flatloops_sim::simulate::ControlMode;
-use core::f64::consts::TAU;
 use nalgebra::Vector6;
 use serde::{Deserialize, Serialize};
 
@@ -307,7 +307,11 @@ fn vehicle_field(v: &Vehicle, name: &str) -> f64 {
 fn check_vehicle(v: &Vehicle) -> Result<(), (&'static str, f64, &'static str)> {
     for (name, lo, hi, allowed) in VEHICLE_RANGES {
         let x = vehicle_field(v, name);
-        let above = if name.starts_with('k') { x >= lo } else { x > lo };
+        let above = if name.starts_with('k') {
+            x >= lo
+        } else {
+            x > lo
+        };
         if !(x.is_finite() && above && x <= hi) {
             return Err((name, x, allowed));
         }
@@ -411,12 +415,17 @@ impl Scenario {
         crate::schema::files::check_flight_name_len(&self.name)
             .map_err(|allowed| bad("name", format!("{} bytes long", self.name.len()), &allowed))?;
         let vehicle = self.vehicle_in(path)?;
-        check_vehicle(&vehicle).map_err(|(f, v, allowed)| {
-            bad(&format!("vehicle.{f}"), number(v), allowed)
-        })?;
+        check_vehicle(&vehicle)
+            .map_err(|(f, v, allowed)| bad(&format!("vehicle.{f}"), number(v), allowed))?;
         for (name, p) in self.mismatch.entries() {
             let (lo, hi, allowed) = mismatch_range(name);
-            let ok = p.is_finite() && p <= hi && if name.starts_with('k') { p >= lo } else { p > lo };
+            let ok = p.is_finite()
+                && p <= hi
+                && if name.starts_with('k') {
+                    p >= lo
+                } else {
+                    p > lo
+                };
             if !ok {
                 return Err(bad(&format!("mismatch.{name}"), number(p), allowed));
             }

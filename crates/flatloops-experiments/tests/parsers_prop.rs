@@ -26,7 +26,19 @@ use flatloops_experiments::scenario::Scenario;
 use proptest::prelude::*;
 
 const TOKENS: [&str; 14] = [
-    "1e308", "-1e308", "nan", "inf", "-1", "0", "\"x\"", "[", "]", "{", "=", "\n[zz]\n", "true",
+    "1e308",
+    "-1e308",
+    "nan",
+    "inf",
+    "-1",
+    "0",
+    "\"x\"",
+    "[",
+    "]",
+    "{",
+    "=",
+    "\n[zz]\n",
+    "true",
     "18446744073709551616",
 ];
 
@@ -35,7 +47,15 @@ fn mutate(kind: Kind) -> impl Strategy<Value = String> {
     let files = shipped(kind);
     (
         0..files.len(),
-        prop::collection::vec((0usize..4, any::<prop::sample::Index>(), 0usize..40, 0..TOKENS.len()), 1..4),
+        prop::collection::vec(
+            (
+                0usize..4,
+                any::<prop::sample::Index>(),
+                0usize..40,
+                0..TOKENS.len(),
+            ),
+            1..4,
+        ),
     )
         .prop_map(move |(f, edits)| {
             let mut b = files[f].1.clone().into_bytes();
@@ -134,7 +154,7 @@ proptest! {
     #[test]
     fn scenarios_within_the_accepted_ranges_fly_or_stop(
         position in prop::array::uniform3(within(-1e3, 1e3)),
-        attitude in prop::array::uniform3(within(-6.28, 6.28)),
+        attitude in prop::array::uniform3(within(-std::f64::consts::TAU, std::f64::consts::TAU)),
         velocity in prop::array::uniform3(within(-1e3, 1e3)),
         rates in prop::array::uniform3(within(-1e3, 1e3)),
         mismatch in prop::array::uniform3(within(-99.0, 1000.0)),

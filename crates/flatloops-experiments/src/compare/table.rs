@@ -162,7 +162,9 @@ impl CompareReport {
                 let _ = write!(
                     out,
                     " {} | {} | {:.3e} |",
-                    r.feedback, r.seed, F(r.estimate_rmse)
+                    r.feedback,
+                    r.seed,
+                    F(r.estimate_rmse)
                 );
             }
             let _ = writeln!(
