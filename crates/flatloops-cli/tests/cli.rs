@@ -100,7 +100,7 @@ fn negative_mass_is_named() {
     assert_rejected(
         "mass",
         &good().replace("preset = \"paper\"", "preset = \"paper\"\nmass = -40.0"),
-        &["vehicle.mass", "-40", "> 0"],
+        &["vehicle.mass", "-40", "(0, 1e4] kg"],
     );
 }
 
@@ -109,7 +109,7 @@ fn non_positive_gain_is_named() {
     assert_rejected(
         "gain",
         &good().replace("k1 = [2.0, 2.0, 2.0", "k1 = [2.0, 0.0, 2.0"),
-        &["gains.k1[1]", "> 0"],
+        &["gains.k1[1]", "(0, 1e6]"],
     );
 }
 
@@ -268,12 +268,7 @@ fn compare_flies_the_default_spec_and_writes_the_table() {
 fn bad_compare_spec_exits_2_and_writes_nothing() {
     let d = tmp("compare-bad");
     let spec = d.join("c.toml");
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/compare.toml"
-    ))
-    .unwrap()
-    .replacen("duration = 20.0", "duration = -1.0", 1);
+    let text = common::compare_text().replacen("duration = 20.0", "duration = -1.0", 1);
     std::fs::write(&spec, text).unwrap();
     let out = d.join("out");
     let o = bin()
@@ -296,13 +291,9 @@ fn compare_with_a_flight_that_goes_non_finite_does_not_exit_0() {
     // finite); the command must not report success.
     let d = tmp("compare-nonfinite");
     let spec = d.join("c.toml");
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/compare.toml"
-    ))
-    .unwrap()
-    .replacen("duration = 20.0", "duration = 0.05", 1)
-    .replacen("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]", 1);
+    let text = common::compare_text()
+        .replacen("duration = 20.0", "duration = 0.05", 1)
+        .replacen("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]", 1);
     std::fs::write(&spec, text).unwrap();
     let out = d.join("out");
     let o = bin()
@@ -373,12 +364,7 @@ fn compare_series_writes_each_flight_in_the_time_series_form() {
 #[test]
 fn compare_controller_tables() {
     let d = tmp("compare-tables");
-    let base = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/compare.toml"
-    ))
-    .unwrap()
-    .replace("duration = 20.0", "duration = 0.2");
+    let base = common::compare_text().replace("duration = 20.0", "duration = 0.2");
     for (table, needle) in [
         (
             "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",

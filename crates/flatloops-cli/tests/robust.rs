@@ -157,18 +157,6 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
 
 // ---- 2: a resume with changed inputs is refused -------------------------
 
-/// Four one-second flights.
-const SMALL: &str = r#"
-seed = 11
-[fixed]
-duration = 1.0
-[grid.parameters]
-controller = ["flatness", "pid"]
-ky = [0.0, 40.0]
-[limits]
-max_tilt = 50.0
-"#;
-
 #[test]
 fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let d = tmp("resume-inputs");
@@ -191,10 +179,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
         compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
     )
     .unwrap();
-    let o = output_within(
-        &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), other.as_os_str()]),
-        300,
-    );
+    let o = sweep_with_base(&spec, &out, &other);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--compare"), "{err}");
@@ -206,10 +191,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 
     // Started with a base file whose contents then change.
     let out2 = d.join("out2");
-    let o = output_within(
-        &mut sweep_cmd(&spec, &out2, &["--compare".as_ref(), base.as_os_str()]),
-        300,
-    );
+    let o = sweep_with_base(&spec, &out2, &base);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let before2 = std::fs::read(out2.join("results.jsonl")).unwrap();
     std::fs::write(
@@ -217,10 +199,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
         compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
     )
     .unwrap();
-    let o = output_within(
-        &mut sweep_cmd(&spec, &out2, &["--compare".as_ref(), base.as_os_str()]),
-        300,
-    );
+    let o = sweep_with_base(&spec, &out2, &base);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -243,10 +222,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     std::fs::write(&base, compare_text()).unwrap();
-    let o = output_within(
-        &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), base.as_os_str()]),
-        300,
-    );
+    let o = sweep_with_base(&spec, &out, &base);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(std::fs::read(&results).unwrap(), before);
 }
@@ -617,23 +593,6 @@ fn an_input_that_is_not_a_regular_file_exits_2_without_reading_it() {
 }
 
 // ---- 5: no inf in any output; inputs bounded at validation ---------------
-
-fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, std::path::PathBuf) {
-    let file = d.join("spec.toml");
-    std::fs::write(&file, spec).unwrap();
-    let out = d.join("out");
-    let o = output_within(
-        bin()
-            .arg("compare")
-            .arg(&file)
-            .args(extra)
-            .arg("--no-report")
-            .arg("--out")
-            .arg(&out),
-        120,
-    );
-    (o, out)
-}
 
 /// One hover of 0.5 s by the flatness controller, with `extra` lines
 /// at the top and `disturbance` lines in its one disturbance.

@@ -5,21 +5,9 @@
 
 mod common;
 
-use common::{bin, lines, ok, sweep_cmd, tmp};
+use common::{bin, lines, ok, sweep_cmd, tmp, SMALL};
 use std::path::Path;
 use std::process::Output;
-
-/// Four one-second flights.
-const SMALL: &str = r#"
-seed = 11
-[fixed]
-duration = 1.0
-[grid.parameters]
-controller = ["flatness", "pid"]
-ky = [0.0, 40.0]
-[limits]
-max_tilt = 50.0
-"#;
 
 fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Output {
     sweep_cmd(spec, out, extra).output().unwrap()

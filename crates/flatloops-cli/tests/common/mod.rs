@@ -7,6 +7,18 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// Four one-second flights.
+pub const SMALL: &str = r#"
+seed = 11
+[fixed]
+duration = 1.0
+[grid.parameters]
+controller = ["flatness", "pid"]
+ky = [0.0, 40.0]
+[limits]
+max_tilt = 50.0
+"#;
+
 /// The `flatloops` binary under test.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_flatloops"))
@@ -94,6 +106,33 @@ pub fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
         .arg(&out)
         .output()
         .unwrap();
+    (o, out)
+}
+
+/// `flatloops sweep SPEC --out OUT --compare BASE`, run (at most 300 s).
+pub fn sweep_with_base(spec: &Path, out: &Path, base: &Path) -> Output {
+    output_within(
+        &mut sweep_cmd(spec, out, &["--compare".as_ref(), base.as_os_str()]),
+        300,
+    )
+}
+
+/// `flatloops compare DIR/spec.toml --no-report --out DIR/out EXTRA…` on
+/// `spec` written there (at most 120 s).
+pub fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, PathBuf) {
+    let file = d.join("spec.toml");
+    std::fs::write(&file, spec).unwrap();
+    let out = d.join("out");
+    let o = output_within(
+        bin()
+            .arg("compare")
+            .arg(&file)
+            .args(extra)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(&out),
+        120,
+    );
     (o, out)
 }
 
