@@ -643,7 +643,7 @@ fn huge_sensor_biases_and_winds_exit_2_naming_the_file_the_field_and_the_range()
             "[estimator]\ntheta = 1e300",
             "",
             "estimator.theta",
-            "[0, 1e3]",
+            "[0, 1e9]",
         ),
     ] {
         let (o, out) = compare_in(&d, &hover_spec(extra, disturbance), &[]);

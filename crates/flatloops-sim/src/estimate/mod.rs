@@ -170,11 +170,11 @@ impl Default for EstimatorSettings {
 impl EstimatorSettings {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), EstimateError> {
-        if !(self.theta.is_finite() && (0.0..=1e3).contains(&self.theta)) {
+        if !(self.theta.is_finite() && (0.0..=1e9).contains(&self.theta)) {
             return Err(EstimateError::Setting {
                 field: "theta".into(),
                 value: crate::setting::number(self.theta),
-                allowed: "in [0, 1e3]",
+                allowed: "in [0, 1e9]",
             });
         }
         self.process_noise.validate("process_noise", false)?;
