@@ -1,6 +1,6 @@
 //! The comparison as CSV and Markdown.
 
-use super::CompareReport;
+use super::{CompareReport, CompareRow};
 use crate::schema::number::Finite as F;
 use std::fmt::Write as _;
 
@@ -10,6 +10,36 @@ const CSV_HEADER: &str = "flight,disturbance,controller,position_rmse_m,position
 attitude_rmse_deg,attitude_max_deg,peak_thrust_n,peak_torque_x_nm,peak_torque_y_nm,\
 peak_torque_z_nm,thrust_effort_n2s,torque_effort_n2m2s,saturation_s,thrust_limited_s,\
 tilt_limited_s,max_tilt_deg,flown_s,completed,finite,ok";
+
+/// The metrics of a row in the tables' column order, angles in degrees:
+/// position RMSE and max, attitude RMSE and max, peak thrust, peak torque
+/// x/y/z, thrust and torque effort, rotor saturation, thrust- and
+/// tilt-limited time, max tilt, time flown.
+fn metrics(r: &CompareRow) -> [f64; 15] {
+    [
+        r.position_rmse,
+        r.position_max,
+        r.attitude_rmse * DEG,
+        r.attitude_max * DEG,
+        r.peak_thrust,
+        r.peak_torque[0],
+        r.peak_torque[1],
+        r.peak_torque[2],
+        r.thrust_effort,
+        r.torque_effort,
+        r.saturation_time,
+        r.thrust_limited_time,
+        r.tilt_limited_time,
+        r.max_tilt * DEG,
+        r.flown,
+    ]
+}
+
+/// Which CSV metric columns are written in exponent form (the others with
+/// four decimals).
+const CSV_EXPONENT: [bool; 15] = [
+    true, true, true, true, true, true, true, true, true, true, false, false, false, false, false,
+];
 
 fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
@@ -64,28 +94,14 @@ impl CompareReport {
             if ext {
                 let _ = write!(out, ",{},{},{:.6e}", r.feedback, r.seed, F(r.estimate_rmse));
             }
-            let _ = writeln!(
-                out,
-                ",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{}",
-                F(r.position_rmse),
-                F(r.position_max),
-                F(r.attitude_rmse * DEG),
-                F(r.attitude_max * DEG),
-                F(r.peak_thrust),
-                F(r.peak_torque[0]),
-                F(r.peak_torque[1]),
-                F(r.peak_torque[2]),
-                F(r.thrust_effort),
-                F(r.torque_effort),
-                F(r.saturation_time),
-                F(r.thrust_limited_time),
-                F(r.tilt_limited_time),
-                F(r.max_tilt * DEG),
-                F(r.flown),
-                r.completed,
-                r.finite,
-                r.ok
-            );
+            for (v, exp) in metrics(r).iter().zip(CSV_EXPONENT) {
+                let _ = if exp {
+                    write!(out, ",{:.6e}", F(*v))
+                } else {
+                    write!(out, ",{:.4}", F(*v))
+                };
+            }
+            let _ = writeln!(out, ",{},{},{}", r.completed, r.finite, r.ok);
         }
         out
     }
@@ -167,24 +183,12 @@ impl CompareReport {
                     F(r.estimate_rmse)
                 );
             }
+            let m = metrics(r);
             let _ = writeln!(
                 out,
                 " {:.3e} | {:.3e} | {:.3} | {:.3} | {:.4} | {:.3}/{:.3}/{:.3} | {:.4e} | {:.4e} | {:.3} | {:.3} | {:.3} | {:.2} | {} |",
-                F(r.position_rmse),
-                F(r.position_max),
-                F(r.attitude_rmse * DEG),
-                F(r.attitude_max * DEG),
-                F(r.peak_thrust),
-                F(r.peak_torque[0]),
-                F(r.peak_torque[1]),
-                F(r.peak_torque[2]),
-                F(r.thrust_effort),
-                F(r.torque_effort),
-                F(r.saturation_time),
-                F(r.thrust_limited_time),
-                F(r.tilt_limited_time),
-                F(r.max_tilt * DEG),
-                ok
+                F(m[0]), F(m[1]), F(m[2]), F(m[3]), F(m[4]), F(m[5]), F(m[6]), F(m[7]),
+                F(m[8]), F(m[9]), F(m[10]), F(m[11]), F(m[12]), F(m[13]), ok
             );
         }
         out
