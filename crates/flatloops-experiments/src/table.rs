@@ -38,13 +38,11 @@ impl RmseTable {
         s.push_str("\n|---|");
         s.push_str(&"---:|".repeat(12));
         s.push('\n');
-        for (label, v) in &self.rows {
-            let _ = write!(s, "| {label} |");
-            for x in v {
-                let _ = write!(s, " {} |", fmt_scaled(*x));
-            }
-            s.push('\n');
-        }
+        self.write_rows(
+            &mut s,
+            |l| format!("| {l} |"),
+            |x| format!(" {} |", fmt_scaled(x)),
+        );
         for n in &self.notes {
             let _ = write!(s, "\n{n}\n");
         }
@@ -58,13 +56,7 @@ impl RmseTable {
             let _ = write!(s, ",rmse_x{i}_e-3");
         }
         s.push('\n');
-        for (label, v) in &self.rows {
-            s.push_str(label);
-            for x in v {
-                let _ = write!(s, ",{:e}", x * 1e3);
-            }
-            s.push('\n');
-        }
+        self.write_rows(&mut s, str::to_owned, |x| format!(",{:e}", x * 1e3));
         s
     }
 
@@ -75,14 +67,29 @@ impl RmseTable {
             let _ = write!(s, " {:>9}", format!("x{i}"));
         }
         s.push('\n');
-        for (label, v) in &self.rows {
-            let _ = write!(s, "{label:>8}");
+        self.write_rows(
+            &mut s,
+            |l| format!("{l:>8}"),
+            |x| format!(" {:>9}", fmt_scaled(x)),
+        );
+        s
+    }
+
+    /// One line per row: the label, then the twelve values, as each
+    /// rendering writes them.
+    fn write_rows(
+        &self,
+        s: &mut String,
+        label: impl Fn(&str) -> String,
+        cell: impl Fn(f64) -> String,
+    ) {
+        for (l, v) in &self.rows {
+            s.push_str(&label(l));
             for x in v {
-                let _ = write!(s, " {:>9}", fmt_scaled(*x));
+                s.push_str(&cell(*x));
             }
             s.push('\n');
         }
-        s
     }
 }
 
