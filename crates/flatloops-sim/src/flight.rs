@@ -173,6 +173,7 @@ fn diverged(t: f64, reason: StopReason) -> Halt {
 }
 
 impl PaperLoop<'_> {
+    #[inline(always)]
     fn control_at(&self, t: f64, x: &State) -> Result<PaperOutput, Halt> {
         let f = self.flight;
         let out = f

@@ -35,7 +35,7 @@ pub trait Blocks<const N: usize, const B: usize> {
         x: &[SVector<S, N>],
         w: &SVector<S, N>,
     ) -> Option<SVector<S, N>> {
-        self.gain(i, x).solve(&(w - self.drift(i, x)))
+        generic_inverse(self, i, x, w)
     }
 }
 
