@@ -2,6 +2,9 @@
 //! value is reported with its field's path, and a small comparison flies,
 //! renders and is deterministic.
 
+mod common;
+
+use common::invalid_compare_field;
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
 
 const SMALL: &str = r#"
@@ -20,13 +23,6 @@ name = "nominal"
 name = "mass+20%"
 mass = 20.0
 "#;
-
-fn field_of(text: &str) -> String {
-    match CompareSpec::from_toml(text, "test.toml") {
-        Err(CompareError::Invalid { field, .. }) => field,
-        other => panic!("expected an Invalid error, got {other:?}"),
-    }
-}
 
 #[test]
 fn shipped_default_is_valid() {
@@ -75,9 +71,7 @@ fn bad_values_name_their_field() {
         ),
     ];
     for (from, to, field) in cases {
-        let text = SMALL.replacen(from, to, 1);
-        assert_ne!(text, SMALL, "{from} not found");
-        assert_eq!(field_of(&text), field, "{to}");
+        assert_eq!(invalid_compare_field(SMALL, from, to), field, "{to}");
     }
     // The message names the field, the value and the range.
     let e = CompareSpec::from_toml(&SMALL.replacen("mass = 20.0", "mass = 300.0", 1), "t")
@@ -144,33 +138,19 @@ fn small_comparison_flies_renders_and_is_deterministic() {
 #[test]
 fn hostile_timing_sizes_and_names_are_refused() {
     let cases = [
+        ("duration = 1.0", "duration = 1.0\nstep = 1e-300", "step"),
+        ("duration = 1.0", "duration = 1.0005", "duration"),
         (
-            SMALL.replace("duration = 1.0", "duration = 1.0\nstep = 1e-300"),
-            "step",
-        ),
-        (
-            SMALL.replace("duration = 1.0", "duration = 1.0005"),
-            "duration",
-        ),
-        (
-            SMALL.replace("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]"),
+            "semi_axes = [2.0, 2.0]",
+            "semi_axes = [1e300, 2.0]",
             "flights[0].path.semi_axes[0]",
         ),
-        (
-            SMALL.replace("period = 20.0", "period = 1e-9"),
-            "flights[0].path.period",
-        ),
-        (
-            SMALL.replace("name = \"circle\"", "name = \"../x\""),
-            "flights[0].name",
-        ),
-        (
-            SMALL.replace("name = \"circle\"", "name = \".hidden\""),
-            "flights[0].name",
-        ),
+        ("period = 20.0", "period = 1e-9", "flights[0].path.period"),
+        ("name = \"circle\"", "name = \"../x\"", "flights[0].name"),
+        ("name = \"circle\"", "name = \".hidden\"", "flights[0].name"),
     ];
-    for (text, field) in cases {
-        assert_eq!(field_of(&text), field, "{text}");
+    for (from, to, field) in cases {
+        assert_eq!(invalid_compare_field(SMALL, from, to), field, "{to}");
     }
 }
 

@@ -17,6 +17,9 @@
 //!   to within a small bound; with noise the EKF- and H∞-fed flights stay
 //!   finite and their position error stays below a stated bound.
 
+mod common;
+
+use common::invalid_compare_field;
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
 use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
@@ -40,6 +43,17 @@ struct OpenLoop {
     hover: f64,
     a: f64,
     b: f64,
+}
+
+impl OpenLoop {
+    /// Hover thrust alone: no modulation, no torque.
+    fn holding(hover: f64) -> Self {
+        Self {
+            hover,
+            a: 0.0,
+            b: 0.0,
+        }
+    }
 }
 
 impl FlightController for OpenLoop {
@@ -81,6 +95,15 @@ fn rotors() -> Actuation {
     }
 }
 
+/// The paper's vehicle and its truth plant with velocity drag.
+fn paper_plant(actuation: Actuation) -> (Vehicle, TruthPlant) {
+    let v = Vehicle::paper();
+    (
+        v,
+        TruthPlant::new(v, DragModel::Velocity, actuation).unwrap(),
+    )
+}
+
 fn run(
     plant: &TruthPlant,
     ctl: &mut dyn FlightController,
@@ -111,6 +134,29 @@ fn flatness(v: Vehicle) -> FlatnessController {
     FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v)).unwrap()
 }
 
+/// A constant wind `w` and nothing else.
+fn constant_wind(w: [f64; 3]) -> DisturbSettings {
+    DisturbSettings {
+        wind: WindSettings {
+            constant: w,
+            ..WindSettings::default()
+        },
+        ..DisturbSettings::default()
+    }
+}
+
+/// Rotor `rotor` losing `fraction` of its thrust from `time` on.
+fn fault(rotor: usize, fraction: f64, time: f64) -> DisturbSettings {
+    DisturbSettings {
+        rotor_fault: Some(RotorFault {
+            rotor,
+            fraction,
+            time,
+        }),
+        ..DisturbSettings::default()
+    }
+}
+
 fn noise() -> SensorSettings {
     SensorSettings {
         position_noise: [0.02; 3],
@@ -122,8 +168,7 @@ fn noise() -> SensorSettings {
 
 #[test]
 fn default_settings_fly_the_plain_flight_bit_for_bit() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let r = circle();
     let x0 = plant.initial_state(&r.at(0.0));
     let s = RunSettings {
@@ -131,34 +176,17 @@ fn default_settings_fly_the_plain_flight_bit_for_bit() {
         ..RunSettings::default()
     };
     let plain = fly(&plant, &mut flatness(v), &|t| r.at(t), &x0, &s).unwrap();
-    let same = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        2.0,
-        10,
-        &DisturbSettings::default(),
-    );
+    let nominal = DisturbSettings::default();
+    let same = run(&plant, &mut flatness(v), &r, 2.0, 10, &nominal);
     assert_eq!(plain, same);
 }
 
 #[test]
 fn constant_wind_drives_a_hovering_body_to_the_wind_speed() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
+    let (v, plant) = paper_plant(Actuation::Wrench);
     let w = [3.0, -2.0, 0.5];
-    let d = DisturbSettings {
-        wind: WindSettings {
-            constant: w,
-            ..WindSettings::default()
-        },
-        ..DisturbSettings::default()
-    };
-    let mut ctl = OpenLoop {
-        hover: v.mass * v.gravity,
-        a: 0.0,
-        b: 0.0,
-    };
+    let d = constant_wind(w);
+    let mut ctl = OpenLoop::holding(v.mass * v.gravity);
     let held = run(&plant, &mut ctl, &hover_ref(), 5.0, 100, &d);
     // The same with the controller evaluated at every RK4 stage.
     let x0 = plant.initial_state(&hover_ref().at(0.0));
@@ -192,15 +220,8 @@ fn pid_holds_position_in_a_constant_wind() {
     // The wind force K w is a constant disturbance: the PID's integrator
     // removes the steady offset; the flatness controller (no integrator) is
     // left with a bounded one. Both are reported.
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
-    let d = DisturbSettings {
-        wind: WindSettings {
-            constant: [4.0, 0.0, 0.0],
-            ..WindSettings::default()
-        },
-        ..DisturbSettings::default()
-    };
+    let (v, plant) = paper_plant(rotors());
+    let d = constant_wind([4.0, 0.0, 0.0]);
     let mut pid = PidController::new(v, PidSettings::default()).unwrap();
     let f = run(&plant, &mut pid, &hover_ref(), 30.0, 100, &d);
     let last = f.samples.last().unwrap();
@@ -219,23 +240,11 @@ fn pid_holds_position_in_a_constant_wind() {
 
 #[test]
 fn rotor_fault_removes_the_fraction_of_thrust_from_its_time() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let mg = v.mass * v.gravity;
     let (p, tf) = (0.25, 0.5);
-    let d = DisturbSettings {
-        rotor_fault: Some(RotorFault {
-            rotor: 2,
-            fraction: p,
-            time: tf,
-        }),
-        ..DisturbSettings::default()
-    };
-    let mut ctl = OpenLoop {
-        hover: mg,
-        a: 0.0,
-        b: 0.0,
-    };
+    let d = fault(2, p, tf);
+    let mut ctl = OpenLoop::holding(mg);
     let f = run(&plant, &mut ctl, &hover_ref(), 1.0, 1, &d);
     let mut before = 0;
     let mut after = 0;
@@ -262,8 +271,7 @@ fn rotor_fault_removes_the_fraction_of_thrust_from_its_time() {
 
 #[test]
 fn delay_shifts_the_applied_command_by_n_steps() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, Actuation::Wrench).unwrap();
+    let (v, plant) = paper_plant(Actuation::Wrench);
     let mg = v.mass * v.gravity;
     let mk = || OpenLoop {
         hover: mg,
@@ -271,14 +279,8 @@ fn delay_shifts_the_applied_command_by_n_steps() {
         b: 0.5,
     };
     let n = 7;
-    let base = run(
-        &plant,
-        &mut mk(),
-        &hover_ref(),
-        0.5,
-        1,
-        &DisturbSettings::default(),
-    );
+    let nominal = DisturbSettings::default();
+    let base = run(&plant, &mut mk(), &hover_ref(), 0.5, 1, &nominal);
     let d = DisturbSettings {
         sensors: SensorSettings {
             delay_steps: n,
@@ -328,53 +330,27 @@ fn noisy(seed: u64, feedback: Feedback) -> DisturbSettings {
 
 #[test]
 fn same_seed_same_bits_other_seed_other_bits() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let r = circle();
-    let a = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        3.0,
-        10,
-        &noisy(1, Feedback::Ekf),
-    );
-    let b = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        3.0,
-        10,
-        &noisy(1, Feedback::Ekf),
-    );
-    let c = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        3.0,
-        10,
-        &noisy(2, Feedback::Ekf),
-    );
+    let fly = |seed, feedback| {
+        run(
+            &plant,
+            &mut flatness(v),
+            &r,
+            3.0,
+            10,
+            &noisy(seed, feedback),
+        )
+    };
+    let a = fly(1, Feedback::Ekf);
+    let b = fly(1, Feedback::Ekf);
+    let c = fly(2, Feedback::Ekf);
     assert!(a.outcome.is_completed());
     assert_eq!(a, b);
     assert_ne!(a.samples.last(), c.samples.last());
     // Turbulence alone (true-state feedback) is seeded too.
-    let d = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        3.0,
-        10,
-        &noisy(1, Feedback::True),
-    );
-    let e = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        3.0,
-        10,
-        &noisy(3, Feedback::True),
-    );
+    let d = fly(1, Feedback::True);
+    let e = fly(3, Feedback::True);
     assert_ne!(d.samples.last(), e.samples.last());
 }
 
@@ -398,17 +374,10 @@ fn paper_state_round_trips() {
 
 #[test]
 fn ekf_without_noise_flies_like_the_true_state() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let r = circle();
-    let truth = run(
-        &plant,
-        &mut flatness(v),
-        &r,
-        10.0,
-        10,
-        &DisturbSettings::default(),
-    );
+    let nominal = DisturbSettings::default();
+    let truth = run(&plant, &mut flatness(v), &r, 10.0, 10, &nominal);
     for fb in [Feedback::Ekf, Feedback::Hinf] {
         let d = DisturbSettings {
             feedback: fb,
@@ -438,8 +407,7 @@ fn ekf_without_noise_flies_like_the_true_state() {
 
 #[test]
 fn noisy_estimates_stay_finite_and_bounded() {
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let r = circle();
     for fb in [Feedback::Ekf, Feedback::Hinf] {
         for seed in [1, 2] {
@@ -474,13 +442,6 @@ fn noise_spec_validates_and_names_bad_fields() {
         Some(&[Feedback::True, Feedback::Ekf, Feedback::Hinf][..])
     );
     assert!(spec.extended() && !CompareSpec::default_spec().extended());
-    let field = |from: &str, to: &str| -> String {
-        assert!(NOISE_SPEC.contains(from), "{from}");
-        match CompareSpec::from_toml(&NOISE_SPEC.replacen(from, to, 1), "t.toml") {
-            Err(CompareError::Invalid { field, .. }) => field,
-            other => panic!("{to}: expected Invalid, got {other:?}"),
-        }
-    };
     let cases = [
         (
             "rotor = 1",
@@ -530,7 +491,7 @@ fn noise_spec_validates_and_names_bad_fields() {
         ),
     ];
     for (from, to, want) in cases {
-        assert_eq!(field(from, to), want, "{to}");
+        assert_eq!(invalid_compare_field(NOISE_SPEC, from, to), want, "{to}");
     }
     // Unknown fields are parse errors naming the key.
     for (from, to) in [
@@ -593,9 +554,8 @@ fn rotors_as_built_scale_the_produced_wrench() {
     // k_m' = 1.2 k_m and arms l' = 0.95 l produce U1' = 0.9 U1,
     // τx' = 0.9·0.95 τx, τz' = (k_m'/k_f) Σ sᵢfᵢ = 1.2 τz.
     use flatloops_sim::plant::RotorTruth;
-    let v = Vehicle::paper();
+    let (v, plant) = paper_plant(rotors());
     let af = Airframe::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
     let built = Airframe {
         arm_length: 0.95 * af.arm_length,
         thrust_coefficient: 0.9 * af.thrust_coefficient,
@@ -632,8 +592,7 @@ fn rotors_as_built_scale_the_produced_wrench() {
 #[test]
 fn bad_disturbance_settings_name_their_field() {
     use flatloops_sim::disturb::DisturbError;
-    let v = Vehicle::paper();
-    let plant = TruthPlant::new(v, DragModel::Velocity, rotors()).unwrap();
+    let (v, plant) = paper_plant(rotors());
     let r = hover_ref();
     let x0 = plant.initial_state(&r.at(0.0));
     let field = |settings: &RunSettings, d: &DisturbSettings| {
@@ -653,15 +612,7 @@ fn bad_disturbance_settings_name_their_field() {
     let mut d = noisy(1, Feedback::Hinf);
     d.estimator.theta = -1.0;
     assert_eq!(field(&held, &d), "estimator.theta");
-    let d = DisturbSettings {
-        rotor_fault: Some(RotorFault {
-            rotor: 0,
-            fraction: 0.1,
-            time: 0.0,
-        }),
-        ..DisturbSettings::default()
-    };
-    assert_eq!(field(&held, &d), "rotor_fault.rotor");
+    assert_eq!(field(&held, &fault(0, 0.1, 0.0)), "rotor_fault.rotor");
     let continuous = RunSettings {
         control: flatloops_sim::simulate::ControlMode::Continuous,
         ..RunSettings::default()

@@ -103,34 +103,31 @@ proptest! {
             }
         }
     }
+}
 
-    #[test]
-    fn mutated_scenarios_never_panic(text in mutate(Kind::Scenario)) {
-        if let Err(e) = parse(Kind::Scenario, &text) {
-            prop_assert!(!e.trim().is_empty());
+/// One property test per file kind: no mutation of a shipped file of that
+/// kind panics, and every refusal has a message.
+macro_rules! mutations_never_panic {
+    ($($name:ident: $kind:expr;)*) => {
+        proptest! {
+            #![proptest_config(config(400))]
+            $(
+                #[test]
+                fn $name(text in mutate($kind)) {
+                    if let Err(e) = parse($kind, &text) {
+                        prop_assert!(!e.trim().is_empty());
+                    }
+                }
+            )*
         }
-    }
+    };
+}
 
-    #[test]
-    fn mutated_compare_specs_never_panic(text in mutate(Kind::Compare)) {
-        if let Err(e) = parse(Kind::Compare, &text) {
-            prop_assert!(!e.trim().is_empty());
-        }
-    }
-
-    #[test]
-    fn mutated_sweep_specs_never_panic(text in mutate(Kind::Sweep)) {
-        if let Err(e) = parse(Kind::Sweep, &text) {
-            prop_assert!(!e.trim().is_empty());
-        }
-    }
-
-    #[test]
-    fn mutated_results_lines_never_panic(text in mutate(Kind::Results)) {
-        if let Err(e) = parse(Kind::Results, &text) {
-            prop_assert!(!e.trim().is_empty());
-        }
-    }
+mutations_never_panic! {
+    mutated_scenarios_never_panic: Kind::Scenario;
+    mutated_compare_specs_never_panic: Kind::Compare;
+    mutated_sweep_specs_never_panic: Kind::Sweep;
+    mutated_results_lines_never_panic: Kind::Results;
 }
 
 /// No NaN or infinity written as a number in `text` (JSON writes `null`).

@@ -2,7 +2,7 @@
 //! and the shipped files of each kind: what the file tests feed and mutate.
 #![allow(dead_code)]
 
-use flatloops_experiments::compare::CompareSpec;
+use flatloops_experiments::compare::{CompareError, CompareSpec};
 use flatloops_experiments::scenario::Scenario;
 use flatloops_experiments::sweep::flights::FlightRunner;
 use flatloops_experiments::sweep::{RunResult, SweepSpec};
@@ -92,5 +92,15 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
                 r#"{"index":0,"seed":1,"params":{},"status":"diverged","message":"stopped at t = 1 s","metrics":{}}"#.into(),
             ),
         ],
+    }
+}
+
+/// The field a comparison spec's validation names when the first `from` in
+/// `base` (which must be there) becomes `to`; panics on any other outcome.
+pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
+    assert!(base.contains(from), "{from} not found");
+    match CompareSpec::from_toml(&base.replacen(from, to, 1), "t.toml") {
+        Err(CompareError::Invalid { field, .. }) => field,
+        other => panic!("{to}: expected an Invalid error, got {other:?}"),
     }
 }
