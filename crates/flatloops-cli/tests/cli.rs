@@ -5,7 +5,8 @@
 
 mod common;
 
-use common::{bin, run_text, tmp};
+use common::{assert_out_refused, bin, compare_cmd, compare_in, run_text, tmp};
+use std::path::Path;
 
 fn good() -> String {
     common::test1_short()
@@ -175,25 +176,12 @@ fn too_many_samples_are_refused_not_allocated() {
 
 #[test]
 fn out_that_is_a_file_exits_2_before_flying() {
-    let d = tmp("outfile");
-    let file = d.join("s.toml");
-    std::fs::write(&file, good()).unwrap();
-    let out = d.join("taken");
-    std::fs::write(&out, "keep me").unwrap();
-    for args in [
-        vec!["run".as_ref(), file.as_os_str()],
-        vec!["reproduce".as_ref()],
-        vec!["compare".as_ref()],
-    ] {
-        let o = bin().args(&args).arg("--out").arg(&out).output().unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains("--out") && err.contains("not a folder"),
-            "{err}"
-        );
-        assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
-    }
+    assert_out_refused(
+        "outfile",
+        &good(),
+        Path::to_path_buf,
+        &["--out", "not a folder"],
+    );
 }
 
 #[test]
@@ -271,13 +259,7 @@ fn bad_compare_spec_exits_2_and_writes_nothing() {
     let text = common::compare_text().replacen("duration = 20.0", "duration = -1.0", 1);
     std::fs::write(&spec, text).unwrap();
     let out = d.join("out");
-    let o = bin()
-        .arg("compare")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = compare_cmd(&spec, &out, &[]).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("duration"), "{err}");
@@ -290,19 +272,10 @@ fn compare_with_a_flight_that_goes_non_finite_does_not_exit_0() {
     // flight's errors overflow at once. Its row is written (flown 1 ms, not
     // finite); the command must not report success.
     let d = tmp("compare-nonfinite");
-    let spec = d.join("c.toml");
     let text = common::compare_text()
         .replacen("duration = 20.0", "duration = 0.05", 1)
         .replacen("semi_axes = [2.0, 2.0]", "semi_axes = [1e300, 2.0]", 1);
-    std::fs::write(&spec, text).unwrap();
-    let out = d.join("out");
-    let o = bin()
-        .arg("compare")
-        .arg(&spec)
-        .args(["--no-report", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let (o, out) = compare_in(&d, &text, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     match o.status.code() {
         // Refused as a bad spec: nothing written.
@@ -328,23 +301,14 @@ fn absurd_trajectory_size_is_named() {
 #[test]
 fn compare_series_writes_each_flight_in_the_time_series_form() {
     let d = tmp("compare-series");
-    let spec = d.join("small.toml");
-    std::fs::write(
-        &spec,
+    let (o, out) = compare_in(
+        &d,
         "vehicle = \"paper\"\ndrag_model = \"velocity\"\ncontrollers = [\"pid\", \"se3\"]\n\
          duration = 0.5\n[[flights]]\nname = \"hover\"\n\
          path = { kind = \"hover\", position = [0.0, 0.0, 1.0] }\n\
          [[disturbances]]\nname = \"nominal\"\n",
-    )
-    .unwrap();
-    let out = d.join("out");
-    let o = bin()
-        .arg("compare")
-        .arg(&spec)
-        .args(["--no-report", "--series", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+        &["--series"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for name in [
         "compare_0000_hover_nominal_pid",
@@ -379,18 +343,14 @@ fn compare_controller_tables() {
             "spec.toml: [controllers.mpc] ``: not a controller of the registry (allowed: flatness, pid, se3, backstepping",
         ),
     ] {
-        let spec = d.join("spec.toml");
-        std::fs::write(&spec, format!("{base}\n{table}")).unwrap();
-        let out = d.join("out");
-        let o = bin().arg("compare").arg(&spec).arg("--out").arg(&out).arg("--no-report").output().unwrap();
+        let (o, out) = compare_in(&d, &format!("{base}\n{table}"), &[]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{table}: {err}");
         assert!(err.contains(needle), "{table}: {err}");
         assert!(!out.exists(), "{table}: nothing may be written");
     }
-    let spec = d.join("spec.toml");
-    std::fs::write(
-        &spec,
+    let (o, out) = compare_in(
+        &d,
         r#"
 vehicle = "crazyflie"
 drag_model = "velocity"
@@ -403,18 +363,8 @@ name = "nominal"
 [controllers.se3]
 kp = [5.0, 5.0, 5.0]
 "#,
-    )
-    .unwrap();
-    let out = d.join("out");
-    let o = bin()
-        .arg("compare")
-        .arg(&spec)
-        .arg("--out")
-        .arg(&out)
-        .arg("--no-report")
-        .arg("--series")
-        .output()
-        .unwrap();
+        &["--series"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("flights/compare_0000_circle_nominal_se3.json")).unwrap(),

@@ -14,6 +14,19 @@ fn scenario() -> String {
     test1_short()
 }
 
+/// `flatloops run FILE --no-report --out OUT`, run (at most 120 s).
+fn run_no_report(file: &Path, out: &Path) -> Output {
+    output_within(
+        bin()
+            .arg("run")
+            .arg(file)
+            .arg("--no-report")
+            .arg("--out")
+            .arg(out),
+        120,
+    )
+}
+
 const RESULT_LINE: &str =
     "{\"index\":0,\"seed\":1,\"params\":{},\"status\":\"ok\",\"metrics\":{}}\n";
 
@@ -116,17 +129,27 @@ fn with_closed_stdout(args: &[&std::ffi::OsStr]) -> (ExitStatus, String) {
     (status, reader.join().unwrap())
 }
 
+/// Runs `args` with a closed stdout: it exits 0, does not panic, and writes
+/// each of `files` into `out`. The stderr, for more checks.
+fn assert_closed_stdout_writes(args: &[&std::ffi::OsStr], out: &Path, files: &[&str]) -> String {
+    let (status, err) = with_closed_stdout(args);
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for f in files {
+        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
+    }
+    err
+}
+
 #[test]
 fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
     let d = tmp("reproduce-epipe");
     let out = d.join("out");
-    let (status, err) =
-        with_closed_stdout(&["reproduce".as_ref(), "--out".as_ref(), out.as_os_str()]);
-    assert_eq!(status.code(), Some(0), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for f in ["table2.csv", "table3.csv", "table3.md", "report.html"] {
-        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
-    }
+    assert_closed_stdout_writes(
+        &["reproduce".as_ref(), "--out".as_ref(), out.as_os_str()],
+        &out,
+        &["table2.csv", "table3.csv", "table3.md", "report.html"],
+    );
     assert_eq!(std::fs::read_dir(out.join("flights")).unwrap().count(), 30);
     assert!(std::fs::read_dir(out.join("figures")).unwrap().count() > 0);
 }
@@ -135,13 +158,11 @@ fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
 fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
     let d = tmp("compare-epipe");
     let out = d.join("out");
-    let (status, err) =
-        with_closed_stdout(&["compare".as_ref(), "--out".as_ref(), out.as_os_str()]);
-    assert_eq!(status.code(), Some(0), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for f in ["compare.csv", "compare.md", "report.html"] {
-        assert!(out.join(f).is_file(), "{f} missing; stderr: {err}");
-    }
+    assert_closed_stdout_writes(
+        &["compare".as_ref(), "--out".as_ref(), out.as_os_str()],
+        &out,
+        &["compare.csv", "compare.md", "report.html"],
+    );
     let file = d.join("s.toml");
     std::fs::write(&file, scenario()).unwrap();
     let out = d.join("run");
@@ -166,23 +187,19 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     std::fs::write(&base, compare_text()).unwrap();
     let out = d.join("out");
     let results = out.join("results.jsonl");
+    let sweep = |out: &Path| output_within(&mut sweep_cmd::<&str>(&spec, out, &[]), 300);
+    // The built-in base file but for the drag model.
+    let position_drag =
+        || compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\"");
 
-    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
+    let o = sweep(&out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let before = std::fs::read(&results).unwrap();
 
-    // Another base file than the first invocation's (the built-in one): the
-    // same but for the drag model.
+    // Another base file than the first invocation's (the built-in one).
     let other = d.join("other.toml");
-    std::fs::write(
-        &other,
-        compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
-    )
-    .unwrap();
-    let o = sweep_with_base(&spec, &out, &other);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--compare"), "{err}");
+    std::fs::write(&other, position_drag()).unwrap();
+    refused(&sweep_with_base(&spec, &out, &other), &["--compare"]);
     assert_eq!(
         std::fs::read(&results).unwrap(),
         before,
@@ -194,32 +211,22 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let o = sweep_with_base(&spec, &out2, &base);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let before2 = std::fs::read(out2.join("results.jsonl")).unwrap();
-    std::fs::write(
-        &base,
-        compare_text().replace("drag_model = \"velocity\"", "drag_model = \"position\""),
-    )
-    .unwrap();
-    let o = sweep_with_base(&spec, &out2, &base);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--compare") && err.contains("base.toml"),
-        "{err}"
+    std::fs::write(&base, position_drag()).unwrap();
+    refused(
+        &sweep_with_base(&spec, &out2, &base),
+        &["--compare", "base.toml"],
     );
     assert_eq!(std::fs::read(out2.join("results.jsonl")).unwrap(), before2);
 
     // A spec whose runs keep their parameters but not their result.
     std::fs::write(&spec, SMALL.replace("duration = 1.0", "duration = 1.5")).unwrap();
-    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("sweep spec"), "{err}");
+    refused(&sweep(&out), &["sweep spec"]);
     assert_eq!(std::fs::read(&results).unwrap(), before);
 
     // The same inputs resume (nothing left to fly), and so does a copy of
     // the built-in base file: the same contents give the same results.
     std::fs::write(&spec, SMALL).unwrap();
-    let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 300);
+    let o = sweep(&out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     std::fs::write(&base, compare_text()).unwrap();
     let o = sweep_with_base(&spec, &out, &base);
@@ -347,15 +354,7 @@ fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
     for p in stale.iter().chain([&alive, &other]) {
         std::fs::write(p, "x").unwrap();
     }
-    let o = output_within(
-        bin()
-            .arg("run")
-            .arg(&file)
-            .arg("--no-report")
-            .arg("--out")
-            .arg(&out),
-        120,
-    );
+    let o = run_no_report(&file, &out);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     for p in &stale {
         assert!(!p.exists(), "{} should be swept", p.display());
@@ -383,15 +382,7 @@ fn paper_form_through_the_singularity(rates: &str) -> Output {
         );
     let file = d.join("s.toml");
     std::fs::write(&file, text).unwrap();
-    output_within(
-        bin()
-            .arg("run")
-            .arg(&file)
-            .arg("--no-report")
-            .arg("--out")
-            .arg(d.join("out")),
-        120,
-    )
+    run_no_report(&file, &d.join("out"))
 }
 
 fn stop_angle(err: &str) -> f64 {
@@ -490,15 +481,7 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
     )
     .unwrap();
     let out = disk.0.join("out");
-    let o = output_within(
-        bin()
-            .arg("run")
-            .arg(&file)
-            .arg("--no-report")
-            .arg("--out")
-            .arg(&out),
-        120,
-    );
+    let o = run_no_report(&file, &out);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     // 12: the message names the file that could not be written.
@@ -537,23 +520,12 @@ fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
 
 #[test]
 fn out_under_a_regular_file_exits_2_before_flying() {
-    let d = tmp("out-under-file");
-    let file = d.join("s.toml");
-    std::fs::write(&file, scenario()).unwrap();
-    let taken = d.join("taken");
-    std::fs::write(&taken, "keep me").unwrap();
-    let out = taken.join("sub").join("out");
-    for args in [
-        vec!["run".as_ref(), file.as_os_str()],
-        vec!["reproduce".as_ref()],
-        vec!["compare".as_ref()],
-    ] {
-        let o = output_within(bin().args(&args).arg("--out").arg(&out), 120);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("--out") && err.contains("taken"), "{err}");
-        assert_eq!(std::fs::read_to_string(&taken).unwrap(), "keep me");
-    }
+    assert_out_refused(
+        "out-under-file",
+        &scenario(),
+        |taken| taken.join("sub").join("out"),
+        &["--out", "taken"],
+    );
 }
 
 #[test]

@@ -117,23 +117,50 @@ pub fn sweep_with_base(spec: &Path, out: &Path, base: &Path) -> Output {
     )
 }
 
-/// `flatloops compare DIR/spec.toml --no-report --out DIR/out EXTRA…` on
+/// `flatloops compare SPEC EXTRA… --out OUT`, not yet run.
+pub fn compare_cmd(spec: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.arg("compare").arg(spec).args(extra).arg("--out").arg(out);
+    c
+}
+
+/// `flatloops compare DIR/spec.toml EXTRA… --out DIR/out --no-report` on
 /// `spec` written there (at most 120 s).
 pub fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, PathBuf) {
     let file = d.join("spec.toml");
     std::fs::write(&file, spec).unwrap();
     let out = d.join("out");
-    let o = output_within(
-        bin()
-            .arg("compare")
-            .arg(&file)
-            .args(extra)
-            .arg("--no-report")
-            .arg("--out")
-            .arg(&out),
-        120,
-    );
+    let o = output_within(compare_cmd(&file, &out, extra).arg("--no-report"), 120);
     (o, out)
+}
+
+/// `run`, `reproduce` and `compare` with `--out` at `out_at(taken)`, where
+/// `taken` is a regular file in a fresh folder `name`: each exits 2 before
+/// flying (a scenario `scenario` for `run`), naming every one of
+/// `must_mention`, and leaves the file as it was.
+pub fn assert_out_refused(
+    name: &str,
+    scenario: &str,
+    out_at: impl Fn(&Path) -> PathBuf,
+    must_mention: &[&str],
+) {
+    let d = tmp(name);
+    let file = d.join("s.toml");
+    std::fs::write(&file, scenario).unwrap();
+    let taken = d.join("taken");
+    std::fs::write(&taken, "keep me").unwrap();
+    let out = out_at(&taken);
+    for args in [
+        vec!["run".as_ref(), file.as_os_str()],
+        vec!["reproduce".as_ref()],
+        vec!["compare".as_ref()],
+    ] {
+        let o = output_within(bin().args(&args).arg("--out").arg(&out), 120);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(must_mention.iter().all(|m| err.contains(m)), "{err}");
+        assert_eq!(std::fs::read_to_string(&taken).unwrap(), "keep me");
+    }
 }
 
 /// `flatloops sweep SPEC --out OUT EXTRA…`, not yet run.
