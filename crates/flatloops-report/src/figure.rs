@@ -339,15 +339,12 @@ impl<'a> Figure<'a> {
             if let Some(x) = s.col(columns::STATE[i - 1]) {
                 lines.push(Line::new(ACTUAL, 2, decimate(t, x, self.max_points)));
             }
-            line_panel(
+            time_panel(
                 area,
                 &format!("x{i} = {sym}"),
-                "t [s]",
                 &format!("{sym} [{unit}]"),
                 &lines,
-                false,
-                time_range(t),
-                None,
+                t,
             )?;
         }
         Ok(())
@@ -382,16 +379,7 @@ impl<'a> Figure<'a> {
             } else {
                 format!("{name} [{unit}]")
             };
-            line_panel(
-                area,
-                &format!("u{} = {name}", j + 1),
-                "t [s]",
-                &y,
-                &lines,
-                false,
-                time_range(t),
-                None,
-            )?;
+            time_panel(area, &format!("u{} = {name}", j + 1), &y, &lines, t)?;
         }
         Ok(())
     }
@@ -800,6 +788,29 @@ fn tick(v: f64) -> String {
     } else {
         format!("{v:.1e}")
     }
+}
+
+/// A linear panel over the time samples `t`.
+fn time_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    lines: &[Line],
+    t: &[f64],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    line_panel(
+        area,
+        title,
+        "t [s]",
+        y_desc,
+        lines,
+        false,
+        time_range(t),
+        None,
+    )
 }
 
 /// One panel: title, axes with descriptions, lines. With `log_y` the values
