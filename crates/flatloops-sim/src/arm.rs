@@ -1,9 +1,10 @@
 //! Flights of the two-link arm under the generic successive-loops chain,
-//! flown by [`crate::simulate`].
+//! flown by [`crate::simulate`] as a [`crate::chain`] flight.
 
-use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Stage, StopReason, Stopped};
+use crate::chain::fly_chain;
+use crate::simulate::{Clock, ControlMode, Stopped};
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{block_rate, vector_jet, SuccessiveLoops, Taylor};
+use flatloops::chain::{vector_jet, SuccessiveLoops, Taylor};
 use nalgebra::{SVector, Vector2};
 
 /// One logged instant of an arm flight.
@@ -47,7 +48,6 @@ pub fn fly_arm(
     h: f64,
     secs: f64,
 ) -> Result<Vec<ArmSample>, Stopped<SVector<f64, 4>>> {
-    let x0 = SVector::<f64, 4>::new(q0[0], q0[1], qd0[0], qd0[1]);
     let clock = Clock {
         steps: (secs / h).round() as usize,
         step: h,
@@ -55,92 +55,16 @@ pub fn fly_arm(
         steps_per_update: 1,
     };
     let mut log = Vec::with_capacity(clock.steps + 1);
-    let mut system = ArmLoop {
-        arm,
-        ctl,
-        reference,
-    };
-    let (_, outcome) = simulate(&mut system, &clock, x0, |s| log.push(*s));
-    outcome.result()?;
-    Ok(log)
-}
-
-/// The arm and its chain as the simulator's closed loop.
-struct ArmLoop<'a> {
-    arm: &'a TwoLinkArm,
-    ctl: &'a SuccessiveLoops<2, 2>,
-    reference: &'a dyn Fn(f64) -> JointSetpoint,
-}
-
-fn split(x: &SVector<f64, 4>) -> (Vector2<f64>, Vector2<f64>) {
-    (Vector2::new(x[0], x[1]), Vector2::new(x[2], x[3]))
-}
-
-impl ArmLoop<'_> {
-    fn torque(&self, t: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Halt> {
-        let (q, qd) = split(x);
-        match self.ctl.control(self.arm, &[q, qd], &(self.reference)(t)) {
-            Ok(out) => Ok(out.u),
-            Err(_) => Err(Halt {
-                t,
-                reason: StopReason::SingularInput,
-            }),
-        }
-    }
-}
-
-impl ClosedLoop<4> for ArmLoop<'_> {
-    type Command = Vector2<f64>;
-    type Applied = Vector2<f64>;
-    type Sample = ArmSample;
-
-    fn initial_command(&self) -> Vector2<f64> {
-        Vector2::zeros()
-    }
-
-    fn update(&mut self, t: f64, _dt: f64, x: &SVector<f64, 4>) -> Result<Vector2<f64>, Halt> {
-        self.torque(t, x)
-    }
-
-    fn before_step(
-        &mut self,
-        _k: usize,
-        t: f64,
-        x: &SVector<f64, 4>,
-        _held: &Vector2<f64>,
-        _due: bool,
-    ) -> Result<Option<ArmSample>, Halt> {
-        let (q, qd) = split(x);
-        let tau = self.torque(t, x)?;
-        Ok(Some(ArmSample { t, q, qd, tau }))
-    }
-
-    fn actuate(&self, _t: f64, _x: &SVector<f64, 4>, tau: &Vector2<f64>) -> Vector2<f64> {
-        *tau
-    }
-
-    fn derivative(
-        &self,
-        _t: f64,
-        x: &SVector<f64, 4>,
-        tau: &Vector2<f64>,
-    ) -> Result<SVector<f64, 4>, Halt> {
-        let (q, qd) = split(x);
-        let qdd = block_rate(self.arm, 1, &[q, qd], tau);
-        Ok(SVector::<f64, 4>::new(qd[0], qd[1], qdd[0], qdd[1]))
-    }
-
-    fn stage(
-        &mut self,
-        t: f64,
-        _dt: f64,
-        x: &SVector<f64, 4>,
-    ) -> Result<Stage<4, Vector2<f64>, Vector2<f64>>, Halt> {
-        let tau = self.torque(t, x)?;
-        Ok(Stage {
-            derivative: self.derivative(t, x, &tau)?,
-            command: tau,
-            applied: tau,
+    let outcome = fly_chain::<_, 2, 2, 3, 4>(arm, ctl, reference, [q0, qd0], &clock, 1, |s| {
+        log.push(ArmSample {
+            t: s.t,
+            q: s.x[0],
+            qd: s.x[1],
+            tau: s.u,
         })
-    }
+    });
+    outcome
+        .map(|[q, qd]| SVector::<f64, 4>::new(q[0], q[1], qd[0], qd[1]))
+        .result()?;
+    Ok(log)
 }

@@ -19,6 +19,7 @@
 
 pub mod arm;
 pub mod bench;
+pub mod chain;
 pub mod disturb;
 pub mod estimate;
 pub mod flight;
