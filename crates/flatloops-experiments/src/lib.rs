@@ -27,6 +27,7 @@
 pub mod bench;
 pub mod compare;
 pub mod controllers;
+pub mod flexjoint;
 pub mod output;
 pub mod reproduce;
 pub mod scenario;

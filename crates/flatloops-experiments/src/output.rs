@@ -2,7 +2,7 @@
 //! as Markdown and CSV, named and laid out by [`crate::schema`]. The format
 //! is documented in `docs/outputs.md`.
 
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, Simulation};
 use crate::schema::atomic::write_atomic_named;
 use crate::schema::files;
 use crate::schema::verdict::{Lyapunov, LyapunovReport};
@@ -62,14 +62,14 @@ pub fn time_series_csv(r: &ScenarioRun) -> String {
 }
 
 #[derive(Serialize)]
-struct Conditions<'a> {
+struct Conditions {
     vehicle: flatloops::Vehicle,
     plant_vehicle: flatloops::Vehicle,
     drag_model: flatloops::DragModel,
     k1: [f64; 6],
     k2: [f64; 6],
     step: f64,
-    control: &'a str,
+    control: &'static str,
     control_rate_hz: Option<f64>,
     sample_interval: f64,
     duration: f64,
@@ -82,7 +82,7 @@ struct Summary<'a> {
     description: &'a str,
     version: &'a str,
     status: String,
-    conditions: Conditions<'a>,
+    conditions: Conditions,
     metrics: &'a MetricsReport,
     lyapunov: &'a LyapunovReport,
     scenario: &'a Scenario,
@@ -93,21 +93,12 @@ pub fn summary_json(r: &ScenarioRun) -> String {
     let sc = &r.scenario;
     let vehicle = sc.vehicle().unwrap_or_default();
     let sim = &sc.simulation;
-    let (control, rate) = match sim.control {
-        ControlMode::Continuous => ("continuous (control evaluated at every RK4 stage)", None),
-        ControlMode::Held => (
-            "held (zero-order hold at the control rate)",
-            sim.control_rate,
-        ),
-    };
+    let ControlText { control, rate } = ControlText::of(sim);
     let summary = Summary {
         name: &sc.name,
         description: &sc.description,
         version: env!("CARGO_PKG_VERSION"),
-        status: match &r.outcome {
-            Outcome::Completed => "completed".into(),
-            Outcome::Stopped(stop) => format!("stopped: {stop}"),
-        },
+        status: outcome_status(&r.outcome),
         conditions: Conditions {
             vehicle,
             plant_vehicle: sc.mismatch.apply(&vehicle),
@@ -119,16 +110,10 @@ pub fn summary_json(r: &ScenarioRun) -> String {
             control_rate_hz: rate,
             sample_interval: sim.sample_interval,
             duration: sim.duration,
-            rmse_samples: format!(
-                "{} samples at t = k·{} s, k = 0..{}, {}",
+            rmse_samples: sampled_over(
                 r.metrics.samples,
                 sim.sample_interval,
-                r.metrics.samples.saturating_sub(1),
-                if !r.outcome.is_completed() {
-                    "until the flight stopped"
-                } else {
-                    "both ends included"
-                }
+                r.outcome.is_completed(),
             ),
         },
         metrics: &r.metrics,
@@ -140,11 +125,70 @@ pub fn summary_json(r: &ScenarioRun) -> String {
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
 pub fn write_flight(dir: &Path, r: &ScenarioRun) -> std::io::Result<[PathBuf; 2]> {
-    let csv = files::flight_csv(dir, &r.scenario.name);
-    let json = files::flight_json(dir, &r.scenario.name);
-    write_atomic_named(&csv, time_series_csv(r).as_bytes())?;
-    write_atomic_named(&json, summary_json(r).as_bytes())?;
-    Ok([csv, json])
+    write_flight_files(dir, &r.scenario.name, &time_series_csv(r), &summary_json(r))
+}
+
+/// Writes a flight's time series `csv` and summary `json` as
+/// `DIR/flights/<name>.csv` and `.json`, each atomically; returns the paths.
+pub fn write_flight_files(
+    dir: &Path,
+    name: &str,
+    csv: &str,
+    json: &str,
+) -> std::io::Result<[PathBuf; 2]> {
+    let csv_path = files::flight_csv(dir, name);
+    let json_path = files::flight_json(dir, name);
+    write_atomic_named(&csv_path, csv.as_bytes())?;
+    write_atomic_named(&json_path, json.as_bytes())?;
+    Ok([csv_path, json_path])
+}
+
+/// A summary's `status`: `completed`, or `stopped: ` and the stop (time,
+/// reason, last finite state).
+pub fn outcome_status<S: core::fmt::Debug>(outcome: &Outcome<S>) -> String {
+    match outcome {
+        Outcome::Completed => "completed".into(),
+        Outcome::Stopped(stop) => format!("stopped: {stop}"),
+    }
+}
+
+/// A summary's description of the samples the metrics are taken over.
+pub fn sampled_over(samples: usize, interval: f64, completed: bool) -> String {
+    format!(
+        "{} samples at t = k·{} s, k = 0..{}, {}",
+        samples,
+        interval,
+        samples.saturating_sub(1),
+        if completed {
+            "both ends included"
+        } else {
+            "until the flight stopped"
+        }
+    )
+}
+
+/// A summary's description of the control mode and its rate.
+pub struct ControlText {
+    /// How the control reaches the plant.
+    pub control: &'static str,
+    /// The control rate \[Hz\] of held control.
+    pub rate: Option<f64>,
+}
+
+impl ControlText {
+    /// The description of `sim`'s control.
+    pub fn of(sim: &Simulation) -> Self {
+        match sim.control {
+            ControlMode::Continuous => Self {
+                control: "continuous (control evaluated at every RK4 stage)",
+                rate: None,
+            },
+            ControlMode::Held => Self {
+                control: "held (zero-order hold at the control rate)",
+                rate: sim.control_rate,
+            },
+        }
+    }
 }
 
 /// The Lyapunov verdicts of `flights` for the terminal: a heading, then one

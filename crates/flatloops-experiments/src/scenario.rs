@@ -341,6 +341,115 @@ fn whole_multiple(ratio: f64) -> Option<usize> {
     ((ratio - r).abs() <= WHOLE * ratio.max(1.0) && r >= 1.0).then_some(r as usize)
 }
 
+/// Checks a flight name (it names output files); on failure, the value
+/// found and what is allowed.
+pub fn check_name(name: &str) -> Result<(), (String, String)> {
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err((
+            format!("{name:?}"),
+            "non-empty, of letters, digits, '-' and '_'".to_string(),
+        ));
+    }
+    crate::schema::files::check_flight_name_len(name)
+        .map_err(|allowed| (format!("{} bytes long", name.len()), allowed))
+}
+
+impl Simulation {
+    /// Checks the timing; on failure, the field (within `[simulation]`),
+    /// the value found and what is allowed.
+    pub fn check(&self) -> Result<(), (&'static str, String, &'static str)> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(("step", number(self.step), "finite and > 0"));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err((
+                "duration",
+                number(self.duration),
+                "finite and > 0",
+            ));
+        }
+        if whole_multiple(self.duration / self.step).is_none() {
+            return Err((
+                "duration",
+                number(self.duration),
+                "a whole number (>= 1) of steps",
+            ));
+        }
+        if self.duration / self.step > 1e9 {
+            return Err((
+                "duration",
+                number(self.duration),
+                "at most 1e9 steps",
+            ));
+        }
+        if !(self.sample_interval.is_finite() && self.sample_interval > 0.0)
+            || whole_multiple(self.sample_interval / self.step).is_none()
+        {
+            return Err((
+                "sample_interval",
+                number(self.sample_interval),
+                "> 0 and a whole number of steps",
+            ));
+        }
+        // The metrics are taken at t = kΔ, k = 0..N with NΔ the duration, and
+        // every sample is kept in memory and written to the CSV.
+        match whole_multiple(self.duration / self.sample_interval) {
+            None => {
+                return Err((
+                    "sample_interval",
+                    number(self.sample_interval),
+                    "a whole fraction of the duration (duration = N·sample_interval, N >= 1)",
+                ))
+            }
+            Some(n) if n > MAX_SAMPLES => {
+                return Err((
+                    "sample_interval",
+                    number(self.sample_interval),
+                    "at most 1000000 samples over the duration",
+                ))
+            }
+            Some(_) => {}
+        }
+        if self.control == ControlMode::Held {
+            let rate = self.control_rate.ok_or_else(|| {
+                (
+                    "control_rate",
+                    "none".to_string(),
+                    "given (Hz) when control = \"held\"",
+                )
+            })?;
+            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * self.step)).is_none()
+            {
+                return Err((
+                    "control_rate",
+                    number(rate),
+                    "> 0 Hz with a period that is a whole number of steps",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The flight's timing in steps (call after [`Simulation::check`]).
+    pub fn timing(&self) -> Timing {
+        let step_count = |x: f64| whole_multiple(x / self.step).unwrap_or(1);
+        Timing {
+            steps: step_count(self.duration),
+            step: self.step,
+            control: self.control,
+            steps_per_update: match self.control {
+                ControlMode::Continuous => 1,
+                ControlMode::Held => step_count(1.0 / self.control_rate.unwrap_or(1.0 / self.step)),
+            },
+            steps_per_sample: step_count(self.sample_interval),
+        }
+    }
+}
+
 impl Scenario {
     /// Parses TOML text; `path` names the source in messages.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
@@ -354,12 +463,15 @@ impl Scenario {
 
     /// Reads and validates a scenario file.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
-        let p = path.display().to_string();
-        let text = crate::schema::files::read_input(path).map_err(|source| ScenarioError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        Self::from_toml(&text, &p)
+        match RunFile::load(path)? {
+            RunFile::Paper(s) => Ok(s),
+            RunFile::FlexibleJoint(_) => Err(ScenarioError::Invalid {
+                path: path.display().to_string(),
+                field: "kind".into(),
+                value: "\"flexible_joint\"".into(),
+                allowed: "absent: a paper-form scenario is needed here".into(),
+            }),
+        }
     }
 
     /// The controller's vehicle (preset with overrides); a parameter with
@@ -400,20 +512,7 @@ impl Scenario {
             value,
             allowed: allowed.into(),
         };
-        if self.name.is_empty()
-            || !self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(bad(
-                "name",
-                format!("{:?}", self.name),
-                "non-empty, of letters, digits, '-' and '_'",
-            ));
-        }
-        crate::schema::files::check_flight_name_len(&self.name)
-            .map_err(|allowed| bad("name", format!("{} bytes long", self.name.len()), &allowed))?;
+        check_name(&self.name).map_err(|(value, allowed)| bad("name", value, &allowed))?;
         let vehicle = self.vehicle_in(path)?;
         check_vehicle(&vehicle)
             .map_err(|(f, v, allowed)| bad(&format!("vehicle.{f}"), number(v), allowed))?;
@@ -499,76 +598,9 @@ impl Scenario {
                 }
             }
         }
-        let s = &self.simulation;
-        if !(s.step.is_finite() && s.step > 0.0) {
-            return Err(bad("simulation.step", number(s.step), "finite and > 0"));
-        }
-        if !(s.duration.is_finite() && s.duration > 0.0) {
-            return Err(bad(
-                "simulation.duration",
-                number(s.duration),
-                "finite and > 0",
-            ));
-        }
-        if whole_multiple(s.duration / s.step).is_none() {
-            return Err(bad(
-                "simulation.duration",
-                number(s.duration),
-                "a whole number (>= 1) of steps",
-            ));
-        }
-        if s.duration / s.step > 1e9 {
-            return Err(bad(
-                "simulation.duration",
-                number(s.duration),
-                "at most 1e9 steps",
-            ));
-        }
-        if !(s.sample_interval.is_finite() && s.sample_interval > 0.0)
-            || whole_multiple(s.sample_interval / s.step).is_none()
-        {
-            return Err(bad(
-                "simulation.sample_interval",
-                number(s.sample_interval),
-                "> 0 and a whole number of steps",
-            ));
-        }
-        // The metrics are taken at t = kΔ, k = 0..N with NΔ the duration, and
-        // every sample is kept in memory and written to the CSV.
-        match whole_multiple(s.duration / s.sample_interval) {
-            None => {
-                return Err(bad(
-                    "simulation.sample_interval",
-                    number(s.sample_interval),
-                    "a whole fraction of the duration (duration = N·sample_interval, N >= 1)",
-                ))
-            }
-            Some(n) if n > MAX_SAMPLES => {
-                return Err(bad(
-                    "simulation.sample_interval",
-                    number(s.sample_interval),
-                    "at most 1000000 samples over the duration",
-                ))
-            }
-            Some(_) => {}
-        }
-        if s.control == ControlMode::Held {
-            let rate = s.control_rate.ok_or_else(|| {
-                bad(
-                    "simulation.control_rate",
-                    "none".into(),
-                    "given (Hz) when control = \"held\"",
-                )
-            })?;
-            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * s.step)).is_none()
-            {
-                return Err(bad(
-                    "simulation.control_rate",
-                    number(rate),
-                    "> 0 Hz with a period that is a whole number of steps",
-                ));
-            }
-        }
+        self.simulation
+            .check()
+            .map_err(|(f, v, allowed)| bad(&format!("simulation.{f}"), v, allowed))?;
         Ok(())
     }
 
@@ -599,12 +631,6 @@ impl Scenario {
             err[6 + i] = ie.velocity[i];
             err[9 + i] = ie.rates[i];
         }
-        let s = &self.simulation;
-        let step_count = |x: f64| whole_multiple(x / s.step).unwrap_or(1);
-        let steps_per_update = match s.control {
-            ControlMode::Continuous => 1,
-            ControlMode::Held => step_count(1.0 / s.control_rate.unwrap_or(1.0 / s.step)),
-        };
         Ok(PaperFlight {
             plant,
             controller,
@@ -613,13 +639,49 @@ impl Scenario {
                 attitude: self.attitude,
             },
             initial_error: err,
-            timing: Timing {
-                steps: step_count(s.duration),
-                step: s.step,
-                control: s.control,
-                steps_per_update,
-                steps_per_sample: step_count(s.sample_interval),
-            },
+            timing: self.simulation.timing(),
         })
+    }
+}
+
+/// A file `flatloops run` flies: a paper-form scenario (no `kind`), or
+/// another system named by its `kind`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunFile {
+    /// A paper-form scenario ([`Scenario`]).
+    Paper(Scenario),
+    /// `kind = "flexible_joint"`: the flexible-joint arm
+    /// ([`crate::flexjoint`]).
+    FlexibleJoint(crate::flexjoint::FlexScenario),
+}
+
+impl RunFile {
+    /// Parses and validates TOML text; `path` names the source in messages.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
+        let kind = toml::from_str::<toml::Table>(text)
+            .ok()
+            .and_then(|t| t.get("kind").cloned());
+        match kind {
+            None => Scenario::from_toml(text, path).map(RunFile::Paper),
+            Some(toml::Value::String(k)) if k == "flexible_joint" => {
+                crate::flexjoint::FlexScenario::from_toml(text, path).map(RunFile::FlexibleJoint)
+            }
+            Some(k) => Err(ScenarioError::Invalid {
+                path: path.into(),
+                field: "kind".into(),
+                value: k.to_string(),
+                allowed: "\"flexible_joint\", or absent for a paper-form scenario".into(),
+            }),
+        }
+    }
+
+    /// Reads and validates a file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
+        let p = path.display().to_string();
+        let text = crate::schema::files::read_input(path).map_err(|source| ScenarioError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_toml(&text, &p)
     }
 }

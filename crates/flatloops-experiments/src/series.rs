@@ -30,7 +30,7 @@
 //! assert_eq!(lines.count(), 11);
 //! ```
 
-use crate::schema::columns::time_series_header;
+use crate::schema::columns::{chain_series_header, time_series_header};
 use crate::schema::number::Finite;
 use flatloops::control::flatness::{euler_zyx, flat_state};
 use flatloops::control::{FlatReference, RigidState};
@@ -50,24 +50,22 @@ pub fn paper_csv(samples: &[PaperSample], paper_rate: f64, cert_rate: f64) -> St
         .first()
         .map_or((0.0, 0.0), |s| (s.v_paper, s.v_cert));
     for s in samples {
-        let _ = write!(out, "{}", s.t);
-        for v in
+        let lyapunov = [
+            s.v_paper,
+            s.v_paper_dot,
+            v0p * (-paper_rate * s.t).exp(),
+            s.v_cert,
+            s.v_cert_dot,
+            v0c * (-cert_rate * s.t).exp(),
+        ];
+        row(
+            &mut out,
+            s.t,
             s.x.iter()
                 .chain(s.x_ref.iter())
                 .chain(s.x_virt.iter())
                 .chain(s.u.iter())
-        {
-            let _ = write!(out, ",{:e}", Finite(*v));
-        }
-        let _ = writeln!(
-            out,
-            ",{:e},{:e},{:e},{:e},{:e},{:e}",
-            Finite(s.v_paper),
-            Finite(s.v_paper_dot),
-            Finite(v0p * (-paper_rate * s.t).exp()),
-            Finite(s.v_cert),
-            Finite(s.v_cert_dot),
-            Finite(v0c * (-cert_rate * s.t).exp())
+                .chain(lyapunov.iter()),
         );
     }
     out
@@ -103,15 +101,30 @@ pub fn four_input_csv(
         let x = twelve_state(&s.state.rigid);
         let r = twelve_state(&flat_state(vehicle, drag, &reference(s.t)));
         let w = &s.command.wrench;
-        let _ = write!(out, "{}", s.t);
-        for v in x
-            .iter()
-            .chain(r.iter())
-            .chain([w.thrust, w.torque[0], w.torque[1], w.torque[2]].iter())
-        {
-            let _ = write!(out, ",{:e}", Finite(*v));
-        }
-        out.push('\n');
+        let u = [w.thrust, w.torque[0], w.torque[1], w.torque[2]];
+        row(&mut out, s.t, x.iter().chain(r.iter()).chain(u.iter()));
     }
     out
+}
+
+/// A chain flight's series (the flexible-joint arm): per row `(t, x, x_ref,
+/// u)` with `states` entries in x and x_ref and `inputs` in u.
+pub fn chain_csv(states: usize, inputs: usize, rows: &[(f64, &[f64], &[f64], &[f64])]) -> String {
+    let mut out = String::with_capacity(rows.len() * 40 * (2 * states + inputs + 1));
+    out.push_str(&chain_series_header(states, inputs));
+    out.push('\n');
+    for (t, x, x_ref, u) in rows {
+        row(&mut out, *t, x.iter().chain(x_ref.iter()).chain(u.iter()));
+    }
+    out
+}
+
+/// One row: the time, then every value (non-finite ones as the schema
+/// writes them).
+fn row<'a>(out: &mut String, t: f64, values: impl Iterator<Item = &'a f64>) {
+    let _ = write!(out, "{t}");
+    for v in values {
+        let _ = write!(out, ",{:e}", Finite(*v));
+    }
+    out.push('\n');
 }

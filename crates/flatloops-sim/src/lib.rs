@@ -22,6 +22,7 @@ pub mod bench;
 pub mod chain;
 pub mod disturb;
 pub mod estimate;
+pub mod flexjoint;
 pub mod flight;
 pub mod integrate;
 pub mod metrics;

@@ -55,9 +55,20 @@ pub const V_CERT: LyapunovColumns = LyapunovColumns {
 /// The header of a time series with `inputs` input columns, and with the
 /// virtual setpoints and the Lyapunov columns when `paper_form`.
 pub fn time_series_header(inputs: usize, paper_form: bool) -> String {
+    header(STATE.len(), inputs, paper_form)
+}
+
+/// The header of a chain flight's time series (the flexible-joint arm):
+/// `t`, `states` state columns, their setpoints and `inputs` inputs.
+pub fn chain_series_header(states: usize, inputs: usize) -> String {
+    header(states, inputs, false)
+}
+
+fn header(states: usize, inputs: usize, paper_form: bool) -> String {
+    let states = states.min(STATE.len());
     let mut cols: Vec<&str> = vec![TIME];
-    cols.extend(STATE);
-    cols.extend(REFERENCE);
+    cols.extend(&STATE[..states]);
+    cols.extend(&REFERENCE[..states]);
     if paper_form {
         cols.extend(VIRTUAL);
     }
@@ -106,5 +117,10 @@ mod tests {
         assert_eq!(h.split(',').count(), 1 + 12 + 12 + 6 + 6 + 6);
         let h4 = time_series_header(4, false);
         assert!(h4.ends_with(",x12_ref,u1,u2,u3,u4"));
+        let arm = chain_series_header(8, 2);
+        assert_eq!(
+            arm,
+            "t,x1,x2,x3,x4,x5,x6,x7,x8,x1_ref,x2_ref,x3_ref,x4_ref,x5_ref,x6_ref,x7_ref,x8_ref,u1,u2"
+        );
     }
 }
