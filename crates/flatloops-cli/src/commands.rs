@@ -5,7 +5,8 @@ use crate::say::{say, sayln};
 use crate::Failure;
 use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
 use flatloops_experiments::reproduce::Experiment;
-use flatloops_experiments::scenario::Scenario;
+use flatloops_experiments::flexjoint::FlexScenario;
+use flatloops_experiments::scenario::{RunFile, Scenario};
 use std::path::Path;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
@@ -174,11 +175,32 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
     }
 }
 
-/// `flatloops run`.
+/// `flatloops run`: a paper-form scenario, or another system by its `kind`.
 pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure> {
     out_folder(out)?;
-    let sc = Scenario::load(scenario).map_err(|e| Failure::Usage(e.to_string()))?;
-    let r = fly(&sc).map_err(|e| Failure::Usage(e.to_string()))?;
+    match RunFile::load(scenario).map_err(|e| Failure::Usage(e.to_string()))? {
+        RunFile::Paper(sc) => run_paper(&sc, out, with_report),
+        RunFile::FlexibleJoint(sc) => run_flexible_joint(&sc, out, with_report),
+    }
+}
+
+/// `flatloops run` of a flexible-joint scenario.
+fn run_flexible_joint(sc: &FlexScenario, out: &Path, with_report: bool) -> Result<(), Failure> {
+    use flatloops_experiments::flexjoint::{fly, write_flight};
+    let r = fly(sc).map_err(|e| Failure::Usage(e.to_string()))?;
+    write_flight(out, &r).map_err(written)?;
+    let m = &r.metrics;
+    sayln!("{}: {}", sc.name, sc.description);
+    sayln!("{:>6} {:>14} {:>14}", "state", "RMSE", "final |e|");
+    for (i, (rmse, last)) in m.rmse.iter().zip(&m.final_error).enumerate() {
+        sayln!("{:>6} {rmse:14.6e} {last:14.6e}", format!("x{}", i + 1));
+    }
+    finish_run(out, with_report, r.outcome.result().err().map(|e| format!("flight `{}` stopped: {e}", sc.name)))
+}
+
+/// `flatloops run` of a paper-form scenario.
+fn run_paper(sc: &Scenario, out: &Path, with_report: bool) -> Result<(), Failure> {
+    let r = fly(sc).map_err(|e| Failure::Usage(e.to_string()))?;
     let stopped = finish_flight(out, &r)?;
     let m = &r.metrics;
     sayln!("{}: {}", sc.name, sc.description);
@@ -192,6 +214,11 @@ pub fn run(scenario: &Path, out: &Path, with_report: bool) -> Result<(), Failure
         sayln!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
     }
     print_verdicts(std::slice::from_ref(&r));
+    finish_run(out, with_report, stopped)
+}
+
+/// The end of `flatloops run`: the report, and the status of the flight.
+fn finish_run(out: &Path, with_report: bool, stopped: Option<String>) -> Result<(), Failure> {
     if with_report {
         report(out, "flatloops run")?;
     }
