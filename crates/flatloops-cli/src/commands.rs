@@ -3,9 +3,9 @@
 
 use crate::say::{say, sayln};
 use crate::Failure;
+use flatloops_experiments::flexjoint::FlexScenario;
 use flatloops_experiments::output::{fly, write_flight, ScenarioRun};
 use flatloops_experiments::reproduce::Experiment;
-use flatloops_experiments::flexjoint::FlexScenario;
 use flatloops_experiments::scenario::{RunFile, Scenario};
 use std::path::Path;
 
@@ -195,7 +195,14 @@ fn run_flexible_joint(sc: &FlexScenario, out: &Path, with_report: bool) -> Resul
     for (i, (rmse, last)) in m.rmse.iter().zip(&m.final_error).enumerate() {
         sayln!("{:>6} {rmse:14.6e} {last:14.6e}", format!("x{}", i + 1));
     }
-    finish_run(out, with_report, r.outcome.result().err().map(|e| format!("flight `{}` stopped: {e}", sc.name)))
+    finish_run(
+        out,
+        with_report,
+        r.outcome
+            .result()
+            .err()
+            .map(|e| format!("flight `{}` stopped: {e}", sc.name)),
+    )
 }
 
 /// `flatloops run` of a paper-form scenario.

@@ -50,9 +50,10 @@ fn two_link_scenario_writes_its_files_and_converges() {
         }
     }
 
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(flights.join("flexible_joint.json")).unwrap())
-            .unwrap();
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(flights.join("flexible_joint.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(json["status"], "completed");
     assert_eq!(json["conditions"]["parameters"]["links"], 2);
     assert_eq!(json["metrics"]["samples"], 801);
@@ -73,7 +74,10 @@ fn one_link_scenario_with_held_control_converges() {
     let e0 = |r: &[f64]| (r[1] - r[5]).abs();
     // Under a 1 kHz hold the error decays to a small floor, not to zero.
     let first = e0(&rows[0]);
-    let last = rows[rows.len() - 100..].iter().map(|r| e0(r)).fold(0.0, f64::max);
+    let last = rows[rows.len() - 100..]
+        .iter()
+        .map(|r| e0(r))
+        .fold(0.0, f64::max);
     assert!((first - 0.1).abs() < 1e-12);
     assert!(last < 2e-3, "{last}");
     let _ = std::fs::remove_dir_all(&d);
@@ -91,7 +95,12 @@ fn bad_files_are_refused_naming_the_field() {
             "system.stiffness[1]",
         ),
         ("gain", "k2 = [6.0, 6.0]", "k2 = [6.0]", "gains.k2"),
-        ("unknown", "links = 2", "links = 2\ndamping = 1.0", "damping"),
+        (
+            "unknown",
+            "links = 2",
+            "links = 2\ndamping = 1.0",
+            "damping",
+        ),
         (
             "error",
             "link_angle = [0.1, -0.1]",

@@ -318,7 +318,11 @@ impl FlexScenario {
         }
         for (q, sig) in reference.iter().enumerate() {
             sig.check().map_err(|(f, v)| {
-                bad(&format!("reference[{q}].{f}"), number(v), "finite (period > 0)")
+                bad(
+                    &format!("reference[{q}].{f}"),
+                    number(v),
+                    "finite (period > 0)",
+                )
             })?;
         }
         let ie = &self.initial_error;
@@ -326,7 +330,12 @@ impl FlexScenario {
         let initial_error = [
             vector("initial_error.link_angle", &ie.link_angle, z.clone(), ANGLE)?,
             vector("initial_error.link_rate", &ie.link_rate, z.clone(), RATE)?,
-            vector("initial_error.motor_angle", &ie.motor_angle, z.clone(), ANGLE)?,
+            vector(
+                "initial_error.motor_angle",
+                &ie.motor_angle,
+                z.clone(),
+                ANGLE,
+            )?,
             vector("initial_error.motor_rate", &ie.motor_rate, z, RATE)?,
         ];
         self.simulation
@@ -393,7 +402,10 @@ impl FlexMetrics {
             samples: rows.len(),
             rmse: sq.iter().map(|s| (s / n).sqrt()).collect(),
             final_error: rows.last().map_or_else(Vec::new, |r| {
-                r.x.iter().zip(&r.x_ref).map(|(x, x_ref)| (x - x_ref).abs()).collect()
+                r.x.iter()
+                    .zip(&r.x_ref)
+                    .map(|(x, x_ref)| (x - x_ref).abs())
+                    .collect()
             }),
             peak_u,
         }

@@ -366,11 +366,7 @@ impl Simulation {
             return Err(("step", number(self.step), "finite and > 0"));
         }
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err((
-                "duration",
-                number(self.duration),
-                "finite and > 0",
-            ));
+            return Err(("duration", number(self.duration), "finite and > 0"));
         }
         if whole_multiple(self.duration / self.step).is_none() {
             return Err((
@@ -380,11 +376,7 @@ impl Simulation {
             ));
         }
         if self.duration / self.step > 1e9 {
-            return Err((
-                "duration",
-                number(self.duration),
-                "at most 1e9 steps",
-            ));
+            return Err(("duration", number(self.duration), "at most 1e9 steps"));
         }
         if !(self.sample_interval.is_finite() && self.sample_interval > 0.0)
             || whole_multiple(self.sample_interval / self.step).is_none()
@@ -422,7 +414,8 @@ impl Simulation {
                     "given (Hz) when control = \"held\"",
                 )
             })?;
-            if !(rate.is_finite() && rate > 0.0) || whole_multiple(1.0 / (rate * self.step)).is_none()
+            if !(rate.is_finite() && rate > 0.0)
+                || whole_multiple(1.0 / (rate * self.step)).is_none()
             {
                 return Err((
                     "control_rate",

@@ -29,9 +29,7 @@
 //! assert!(last.errors[0].amax() < 1e-2);
 //! ```
 
-use crate::simulate::{
-    simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage, StopReason,
-};
+use crate::simulate::{simulate, Clock, ClosedLoop, ControlMode, Halt, Outcome, Stage, StopReason};
 use flatloops::chain::{block_rate, Blocks, ChainError, ChainOutput, SuccessiveLoops, Taylor};
 use nalgebra::SVector;
 
@@ -107,7 +105,9 @@ fn stack<const N: usize, const B: usize, const D: usize>(x: &BlockStates<N, B>) 
     SVector::from_fn(|k, _| x[k / N][k % N])
 }
 
-fn unstack<const N: usize, const B: usize, const D: usize>(x: &SVector<f64, D>) -> BlockStates<N, B> {
+fn unstack<const N: usize, const B: usize, const D: usize>(
+    x: &SVector<f64, D>,
+) -> BlockStates<N, B> {
     const { assert!(D == N * B, "the state stacks B blocks of dimension N") };
     core::array::from_fn(|i| SVector::from_fn(|j, _| x[i * N + j]))
 }

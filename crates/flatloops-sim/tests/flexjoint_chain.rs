@@ -142,5 +142,9 @@ fn two_link_motor_errors_follow_the_closed_form_and_tracking_converges() {
     assert!(worst < TOL, "deviation from the closed form {worst:e}");
     let last = last.unwrap();
     assert_eq!(last.t, 8.0);
-    assert!(last.errors.iter().all(|e| e.amax() < 1e-6), "{:?}", last.errors);
+    assert!(
+        last.errors.iter().all(|e| e.amax() < 1e-6),
+        "{:?}",
+        last.errors
+    );
 }
