@@ -47,7 +47,7 @@
 
 use crate::output::{outcome_status, sampled_over, write_flight_files, ControlText};
 use crate::scenario::{check_name, ScenarioError, Simulation};
-use crate::series::chain_csv;
+use crate::series::{chain_csv, ChainRow};
 use core::f64::consts::{FRAC_PI_2, TAU};
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::SuccessiveLoops;
@@ -577,7 +577,7 @@ pub fn summary_json(r: &FlexRun) -> String {
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
 pub fn write_flight(dir: &Path, r: &FlexRun) -> std::io::Result<[PathBuf; 2]> {
-    let rows: Vec<(f64, &[f64], &[f64], &[f64])> = r
+    let rows: Vec<ChainRow<'_>> = r
         .rows
         .iter()
         .map(|s| (s.t, &s.x[..], &s.x_ref[..], &s.u[..]))

@@ -107,9 +107,12 @@ pub fn four_input_csv(
     out
 }
 
+/// One row of a chain flight: `(t, x, x_ref, u)`.
+pub type ChainRow<'a> = (f64, &'a [f64], &'a [f64], &'a [f64]);
+
 /// A chain flight's series (the flexible-joint arm): per row `(t, x, x_ref,
 /// u)` with `states` entries in x and x_ref and `inputs` in u.
-pub fn chain_csv(states: usize, inputs: usize, rows: &[(f64, &[f64], &[f64], &[f64])]) -> String {
+pub fn chain_csv(states: usize, inputs: usize, rows: &[ChainRow<'_>]) -> String {
     let mut out = String::with_capacity(rows.len() * 40 * (2 * states + inputs + 1));
     out.push_str(&chain_series_header(states, inputs));
     out.push('\n');
