@@ -48,10 +48,10 @@
 use crate::output::{outcome_status, sampled_over, write_flight_files, ControlText};
 use crate::scenario::{check_name, ScenarioError, Simulation};
 use crate::series::{chain_csv, ChainRow};
-use core::f64::consts::{FRAC_PI_2, TAU};
+use core::f64::consts::TAU;
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::SuccessiveLoops;
-use flatloops::flexjoint::{FlexibleJoint, RigidLinks, SingleLink};
+use flatloops::flexjoint::{FlexibleJoint, RigidLinks, SingleLink, TWO_LINK_REFERENCE};
 use flatloops::trajectory::Signal;
 use flatloops_sim::chain::{BlockStates, ChainSample};
 use flatloops_sim::flexjoint::fly_flexible_joint;
@@ -148,25 +148,6 @@ pub struct FlexScenario {
 
 /// The example's gains per block (`examples/flexible_joint.rs`).
 const DEFAULT_GAINS: [f64; 4] = [3.0, 4.0, 6.0, 8.0];
-
-/// The example's reference: link 1 about 30° above the downward vertical,
-/// link 2 bent.
-fn default_reference() -> [Signal; 2] {
-    [
-        Signal::Sine {
-            offset: -FRAC_PI_2 + 0.5,
-            amplitude: 0.3,
-            period: 2.5,
-            phase: 0.0,
-        },
-        Signal::Sine {
-            offset: 0.6,
-            amplitude: 0.4,
-            period: 1.7,
-            phase: 1.0,
-        },
-    ]
-}
 
 /// A parameter's allowed range: (lowest, lowest allowed, highest, text).
 type Range = (f64, bool, f64, &'static str);
@@ -308,7 +289,7 @@ impl FlexScenario {
         let reference = self
             .reference
             .clone()
-            .unwrap_or_else(|| default_reference()[..n].to_vec());
+            .unwrap_or_else(|| TWO_LINK_REFERENCE[..n].to_vec());
         if reference.len() != n {
             return Err(bad(
                 "reference",

@@ -10,7 +10,7 @@
 //! cascade left out would miss it by orders of magnitude.
 
 use flatloops::chain::SuccessiveLoops;
-use flatloops::flexjoint::FlexibleJoint;
+use flatloops::flexjoint::{FlexibleJoint, TWO_LINK_REFERENCE};
 use flatloops::trajectory::Signal;
 use flatloops_sim::chain::ChainSample;
 use flatloops_sim::flexjoint::fly_flexible_joint;
@@ -92,20 +92,7 @@ fn two_link_motor_errors_follow_the_closed_form_and_tracking_converges() {
         Vector2::new(8.0, 7.5),
     ];
     let ctl = SuccessiveLoops::new(k).unwrap();
-    let reference = [
-        Signal::Sine {
-            offset: -1.07,
-            amplitude: 0.3,
-            period: 2.5,
-            phase: 0.0,
-        },
-        Signal::Sine {
-            offset: 0.6,
-            amplitude: 0.4,
-            period: 1.7,
-            phase: 1.0,
-        },
-    ];
+    let reference = TWO_LINK_REFERENCE;
     let e0: [SVector<f64, 2>; 4] = [
         Vector2::new(0.1, -0.1),
         Vector2::new(0.0, 0.2),

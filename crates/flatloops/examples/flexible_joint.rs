@@ -11,8 +11,7 @@
 
 use core::f64::consts::FRAC_PI_2;
 use flatloops::chain::{vector_jet, SuccessiveLoops};
-use flatloops::flexjoint::FlexibleJoint;
-use flatloops::trajectory::Signal;
+use flatloops::flexjoint::{FlexibleJoint, TWO_LINK_REFERENCE};
 use nalgebra::{SVector, Vector2};
 
 type State = [SVector<f64, 2>; 4];
@@ -28,21 +27,7 @@ fn main() {
         Vector2::new(8.0, 8.0),
     ])
     .expect("positive gains");
-    // q₁*(t): link 1 about 30° above the downward vertical, link 2 bent.
-    let reference = [
-        Signal::Sine {
-            offset: -FRAC_PI_2 + 0.5,
-            amplitude: 0.3,
-            period: 2.5,
-            phase: 0.0,
-        },
-        Signal::Sine {
-            offset: 0.6,
-            amplitude: 0.4,
-            period: 1.7,
-            phase: 1.0,
-        },
-    ];
+    let reference = TWO_LINK_REFERENCE;
     let control = |t: f64, x: &State| {
         let d = reference.map(|s| s.derivatives(t));
         let jet: [SVector<f64, 2>; 5] = core::array::from_fn(|k| Vector2::new(d[0][k], d[1][k]));

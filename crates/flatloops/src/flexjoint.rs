@@ -78,6 +78,7 @@
 use crate::arm::TwoLinkArm;
 use crate::chain::{solve, Blocks, Gain, Scalar};
 use crate::math::sin_cos;
+use crate::trajectory::Signal;
 use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector1, Vector2};
 
 /// The rigid-arm part of a flexible-joint arm: `D(q) q̈ + C(q, q̇) q̇ + g(q)`,
@@ -249,6 +250,24 @@ impl FlexibleJoint<TwoLinkArm, 2> {
         }
     }
 }
+
+/// The reference the example, the shipped scenario and the tests fly by
+/// default: link 1 about 30° above the downward vertical, link 2 bent, each
+/// swinging on its own period \[rad\].
+pub const TWO_LINK_REFERENCE: [Signal; 2] = [
+    Signal::Sine {
+        offset: -core::f64::consts::FRAC_PI_2 + 0.5,
+        amplitude: 0.3,
+        period: 2.5,
+        phase: 0.0,
+    },
+    Signal::Sine {
+        offset: 0.6,
+        amplitude: 0.4,
+        period: 1.7,
+        phase: 1.0,
+    },
+];
 
 impl<L: RigidLinks<N>, const N: usize> FlexibleJoint<L, N> {
     /// Checks that every stiffness and motor inertia is finite and > 0; on
