@@ -63,14 +63,14 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{attitude_from_thrust, command, BodyThrust, NominalModel};
+use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
     each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
 };
 use crate::params::{DragModel, Preset, Vehicle};
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 
 /// Gains and limits of [`BacksteppingController`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -178,23 +178,21 @@ impl BacksteppingController {
             request_finite,
         } = self.model.body_thrust(a, x, r.yaw[0]);
 
-        // Attitude setpoint and its feed-forward motion.
-        let rd = attitude_from_thrust(&(a / a.norm()), r.yaw[0]);
-        let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
+        // Attitude setpoint, its feed-forward motion and the error.
         let ff = self.model.feed_forward(r);
-        let rtrd = rot.transpose() * rd;
-        let w_d = rtrd * ff.omega;
+        let AttitudeError {
+            eta,
+            eps,
+            eps_dot,
+            w_d,
+            w_d_dot,
+            ..
+        } = AttitudeError::towards_thrust(x, &rot, &a, r.yaw[0], &ff);
 
         // Rotational backstepping.
-        let qe = qd.inverse() * x.attitude;
-        let sgn = if qe.w >= 0.0 { 1.0 } else { -1.0 };
-        let eta = sgn * qe.w;
-        let eps = Vector3::new(qe.i, qe.j, qe.k) * sgn;
-        let w_e = x.omega - w_d;
         let alpha3 = w_d - k3.component_mul(&eps);
         let e4 = x.omega - alpha3;
-        let eps_dot = (w_e * eta + eps.cross(&w_e)) * 0.5;
-        let alpha3_dot = -w_e.cross(&w_d) + rtrd * ff.omega_dot - k3.component_mul(&eps_dot);
+        let alpha3_dot = w_d_dot - k3.component_mul(&eps_dot);
         let jw = self.model.j * x.omega;
         let torque = x.omega.cross(&jw) + self.model.j * (alpha3_dot - eps - k4.component_mul(&e4));
         Eval {

@@ -32,7 +32,7 @@ use super::settings::{vehicle_ok, FlightLimits, SettingsError};
 use crate::chain::{derivatives, values, vector_jet, Scalar, Taylor};
 use crate::math::{sin_cos, sqrt};
 use crate::params::{DragModel, Vehicle};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use num_traits::Zero;
 
 /// The limiting rule of the module doc for a controller's [`FlightLimits`],
@@ -321,6 +321,62 @@ pub fn attitude_feed_forward(
         rotation: rot,
         omega,
         omega_dot,
+    }
+}
+
+/// The attitude error of a body-frame tracking law (backstepping,
+/// sliding mode) towards a desired attitude R_d that moves with the
+/// reference's feed-forward rate: `q_e = q_d⁻¹ ⊗ q` = (η, ε) with the sign
+/// chosen so η ≥ 0 (shortest rotation), `w_d = RᵀR_d Ω_d`, `ω_e = ω − w_d`,
+///
+/// ```text
+/// ε̇   = ½(η ω_e + ε × ω_e)                    (exact, along the measured state)
+/// ẇ_d = −ω_e × w_d + RᵀR_d Ω̇_d                (R_d moving at Ω_d)
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeError {
+    /// Scalar part η ≥ 0 of the error quaternion \[–\].
+    pub eta: f64,
+    /// Vector part ε of the error quaternion \[–\] (sin of half the angle times the axis).
+    pub eps: Vector3<f64>,
+    /// ε̇ \[1/s\].
+    pub eps_dot: Vector3<f64>,
+    /// The desired body rate w_d in the body frame \[rad/s\].
+    pub w_d: Vector3<f64>,
+    /// Its body-frame rate ẇ_d \[rad/s²\].
+    pub w_d_dot: Vector3<f64>,
+    /// The rate error ω_e = ω − w_d \[rad/s\].
+    pub omega_e: Vector3<f64>,
+}
+
+impl AttitudeError {
+    /// The error of the state `x` (with rotation `rot` = R) towards the
+    /// attitude of thrust direction `a/|a|` and yaw `psi`
+    /// ([`attitude_from_thrust`]), moving with the feed-forward `ff`.
+    pub fn towards_thrust(
+        x: &RigidState,
+        rot: &Matrix3<f64>,
+        a: &Vector3<f64>,
+        psi: f64,
+        ff: &AttitudeFeedForward,
+    ) -> Self {
+        let rd = attitude_from_thrust(&(a / a.norm()), psi);
+        let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
+        let rtrd = rot.transpose() * rd;
+        let w_d = rtrd * ff.omega;
+        let qe = qd.inverse() * x.attitude;
+        let sgn = if qe.w >= 0.0 { 1.0 } else { -1.0 };
+        let eta = sgn * qe.w;
+        let eps = Vector3::new(qe.i, qe.j, qe.k) * sgn;
+        let omega_e = x.omega - w_d;
+        Self {
+            eta,
+            eps,
+            eps_dot: (omega_e * eta + eps.cross(&omega_e)) * 0.5,
+            w_d,
+            w_d_dot: -omega_e.cross(&w_d) + rtrd * ff.omega_dot,
+            omega_e,
+        }
     }
 }
 

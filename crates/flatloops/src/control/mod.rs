@@ -5,6 +5,7 @@
 pub mod baseline;
 pub mod flight;
 pub mod paper;
+pub mod paper_smc;
 pub mod registry;
 pub mod settings;
 
@@ -15,6 +16,7 @@ pub use flight::{
     Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
 pub use paper::{PaperController, PaperReference};
+pub use paper_smc::PaperSmcController;
 pub use settings::FlightLimits;
 
 registry::controllers! {
@@ -26,4 +28,6 @@ registry::controllers! {
     se3 => Se3(Se3Controller, Se3Settings),
     /// Recursive backstepping ([`backstepping::BacksteppingController`]).
     backstepping => Backstepping(BacksteppingController, BacksteppingSettings),
+    /// Sliding mode with a boundary layer, the paper's Remark 1 ([`smc::SmcController`]).
+    smc => Smc(SmcController, SmcSettings),
 }
