@@ -53,9 +53,11 @@
 //!
 //! Units 1/s. Linearised, the translational error obeys
 //! `s² + (k1 + k2)s + k1k2 + 1` and the attitude error
-//! `s² + (k3/2 + k4)s + (k3k4 + 1)/2`, so these match the natural
-//! frequencies of the SE(3) defaults (≈ 2 and ≈ 9 rad/s on the paper
-//! vehicle, ≈ 2.5 and ≈ 22 rad/s on the Crazyflie).
+//! `s² + (k3/2 + k4)s + (k3k4 + 1)/2`: natural frequencies ≈ 2 and
+//! ≈ 9 rad/s on the paper vehicle (those of the SE(3) row chosen for it),
+//! ≈ 2.5 and ≈ 22 rad/s on the Crazyflie (chosen here to match SE(3) with
+//! k_R = 544, k_Ω = 46.64, RotorPy 2.x's attitude gains; RotorPy 3.0.0's
+//! Crazyflie row, now the SE(3) default, has ω_n = 17.6 rad/s).
 //! [`BacksteppingSettings::for_vehicle`] picks the row of the preset nearest
 //! to the vehicle ([`Preset::nearest`]); the drag model is the controller's
 //! model of the vehicle, given to [`BacksteppingController::new`] with it.

@@ -40,7 +40,7 @@
 //! | Crazyflie ([`Preset::Crazyflie`]) | 2 | 4, 4, 5 | 2, 2, 3 | 0.2, 0.2, 0 | 10, 10, 5 | 50, 50, 25 | 10, 10, 5 | 0.5, 0.5, 0 |
 //!
 //! Units: K_pp 1/s, K_vp 1/s, K_vi 1/s², K_vd –, K_att 1/s, K_ωp 1/s,
-//! K_ωi 1/s², K_ωd –. The ratios follow PX4's defaults (position ≈ ½
+//! K_ωi 1/s², K_ωd –. The gains are chosen here; their ratios follow PX4's defaults (position ≈ ½
 //! velocity bandwidth, attitude ≈ ¼ rate bandwidth); the velocity limits
 //! are PX4's `MPC_XY_VEL_MAX` = 12 m/s and 3 m/s vertically; `rate_max`
 //! is PX4's 220°/s (roll, pitch) and 200°/s (yaw) on the paper vehicle and

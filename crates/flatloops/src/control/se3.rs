@@ -30,8 +30,22 @@
 //!
 //! | vehicle | k_p (x, y, z) | k_v (x, y, z) | k_R | k_Ω | source |
 //! |---|---|---|---|---|---|
-//! | Crazyflie ([`Preset::Crazyflie`]) | 6.5, 6.5, 15 | 4, 4, 9 | 544 | 46.64 | RotorPy's Crazyflie defaults |
+//! | Crazyflie ([`Preset::Crazyflie`]) | 6.5, 6.5, 15 | 4, 4, 9 | 310 | 57 | RotorPy 3.0.0's Crazyflie (below) |
 //! | paper 40 kg ([`Preset::Paper`]) | 4, 4, 6 | 4, 4, 5 | 100 | 20 | chosen here: attitude ω_n = 10 rad/s, ζ = 1, keeping torques inside a thrust-to-weight-2 vehicle's authority |
+//!
+//! The Crazyflie row is RotorPy 3.0.0 (the release on PyPI,
+//! `rotorpy/controllers/quadrotor_control.py`, `SE3Control.__init__`):
+//! `kp_pos = [6.5, 6.5, 15]`, `kd_pos = [4.0, 4.0, 9]` for every vehicle, and
+//! `kp_att = quad_params.get("kp_att", 310)`, `kd_att = quad_params.get("kd_att", 57.0)`,
+//! which `rotorpy/vehicles/crazyflie_params.py` sets to 310 and 57.0. The
+//! attitude gains k_R = 544, k_Ω = 46.64 are what RotorPy 2.x hard-coded in
+//! `SE3Control` for every vehicle, and what 3.0.0 keeps for its Hummingbird
+//! (`hummingbird_params.py`); they are not its Crazyflie's. Linearised, the
+//! attitude error obeys `s² + k_Ω s + k_R`: poles at −5.9 and −51.1 rad/s
+//! for the Crazyflie row (ω_n = 17.6 rad/s, ζ = 1.6). Both rows fly the
+//! presets through their rotors with and without motor lag, the Crazyflie
+//! also behind RotorPy's 72 ms (`tau_m = 0.072`), in
+//! `flatloops-sim/tests/motor_lag.rs`.
 //!
 //! [`Se3Settings::for_vehicle`] picks the row of the preset nearest to the
 //! vehicle ([`Preset::nearest`]). The drag model is the controller's model
@@ -80,8 +94,8 @@ impl Se3Settings {
     pub fn for_vehicle(vehicle: &Vehicle) -> Self {
         let (kp, kv, kr, kw) = match Preset::nearest(vehicle) {
             Preset::Paper => ([4.0, 4.0, 6.0], [4.0, 4.0, 5.0], 100.0, 20.0),
-            // RotorPy's Crazyflie gains.
-            Preset::Crazyflie => ([6.5, 6.5, 15.0], [4.0, 4.0, 9.0], 544.0, 46.64),
+            // RotorPy 3.0.0's SE3Control with its Crazyflie parameters.
+            Preset::Crazyflie => ([6.5, 6.5, 15.0], [4.0, 4.0, 9.0], 310.0, 57.0),
         };
         Self {
             kp,
