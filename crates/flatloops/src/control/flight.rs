@@ -93,6 +93,11 @@ pub enum Fallback {
     /// The law produced a non-finite value (from a non-finite state or
     /// reference, or an overflow).
     NonFinite,
+    /// An optimisation-based law's solver stopped before its tolerance (at
+    /// its iteration limit) or failed; the controller's documentation says
+    /// what it then sends (for `nmpc`: the first input of the
+    /// solver's best iterate, which satisfies every constraint).
+    NotConverged,
 }
 
 impl Fallback {
@@ -121,8 +126,9 @@ pub enum Status {
     Nominal,
     /// The law, with the named limits clamping it.
     Limited(Limited),
-    /// The law could not be evaluated; the command is a safe one (finite
-    /// thrust inside the limits, a damping or zero torque).
+    /// The law could not be evaluated as designed; the command is a safe
+    /// one (finite thrust inside the limits, a damping or zero torque, or,
+    /// for [`Fallback::NotConverged`], a feasible input of the solver).
     Fallback {
         /// Why.
         reason: Fallback,

@@ -30,4 +30,7 @@ registry::controllers! {
     backstepping => Backstepping(BacksteppingController, BacksteppingSettings),
     /// Sliding mode with a boundary layer, the paper's Remark 1 ([`smc::SmcController`]).
     smc => Smc(SmcController, SmcSettings),
+    /// Nonlinear MPC on the rotor thrusts, solved by PANOC
+    /// ([`nmpc::NmpcController`]; needs the `nmpc` feature).
+    nmpc if "nmpc" => Nmpc(NmpcController, NmpcSettings),
 }

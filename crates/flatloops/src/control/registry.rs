@@ -174,12 +174,14 @@ pub const fn same_name(a: &str, b: &str) -> bool {
 
 /// Generates the registry from the list of controllers; see the module doc.
 /// Each entry is `module => Variant(ControllerType, SettingsType)`, the
-/// types named inside `module`.
+/// types named inside `module`; `module if "feature" => …` compiles the
+/// entry only with that cargo feature of the core (a controller that needs
+/// `std`, such as `nmpc`), everything else unchanged.
 macro_rules! controllers {
-    ($( $(#[$doc:meta])* $m:ident => $v:ident($c:ident, $s:ident) ),+ $(,)?) => {
-        $( pub mod $m; )+
+    ($( $(#[$doc:meta])* $m:ident $(if $feat:literal)? => $v:ident($c:ident, $s:ident) ),+ $(,)?) => {
+        $( $(#[cfg(feature = $feat)])? pub mod $m; )+
 
-        $(const _: () = assert!(
+        $($(#[cfg(feature = $feat)])? const _: () = assert!(
             $crate::control::registry::same_name(
                 stringify!($m),
                 <$m::$c as $crate::control::registry::Controller>::NAME,
@@ -188,14 +190,15 @@ macro_rules! controllers {
         );)+
 
         /// The names of every controller in the registry, in table order.
-        pub const CONTROLLER_NAMES: [&str; [$(stringify!($m)),+].len()] = [$(stringify!($m)),+];
+        pub const CONTROLLER_NAMES: [&str; [$($(#[cfg(feature = $feat)])? stringify!($m)),+].len()] =
+            [$($(#[cfg(feature = $feat)])? stringify!($m)),+];
 
         /// The settings of one controller of the registry.
         #[derive(Debug, Clone, Copy, PartialEq)]
         #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         #[cfg_attr(feature = "serde", serde(rename_all = "snake_case", deny_unknown_fields))]
         pub enum ControllerSettings {
-            $( $(#[$doc])* $v($m::$s), )+
+            $( $(#[$doc])* $(#[cfg(feature = $feat)])? $v($m::$s), )+
         }
 
         /// One controller of the registry, with static dispatch.
@@ -203,7 +206,7 @@ macro_rules! controllers {
         #[allow(clippy::large_enum_variant)]
         #[derive(Debug, Clone, Copy, PartialEq)]
         pub enum AnyController {
-            $( $(#[$doc])* $v($m::$c), )+
+            $( $(#[$doc])* $(#[cfg(feature = $feat)])? $v($m::$c), )+
         }
 
         /// Settings a file gives, per controller (a table each, all
@@ -219,6 +222,7 @@ macro_rules! controllers {
         pub struct ControllerTable {
             $(
                 $(#[$doc])*
+                $(#[cfg(feature = $feat)])?
                 #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
                 pub $m: Option<$m::$s>,
             )+
@@ -227,7 +231,7 @@ macro_rules! controllers {
         impl ControllerSettings {
             /// The controller's name.
             pub const fn name(&self) -> &'static str {
-                match self { $( Self::$v(_) => stringify!($m), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(_) => stringify!($m), )+ }
             }
 
             /// The defaults of controller `name` for `vehicle`; `None` if no
@@ -235,7 +239,7 @@ macro_rules! controllers {
             pub fn for_vehicle(name: &str, vehicle: &Vehicle) -> Option<Self> {
                 use $crate::control::settings::Settings;
                 match name {
-                    $( stringify!($m) => Some(Self::$v(<$m::$s as Settings>::for_vehicle(vehicle))), )+
+                    $( $(#[cfg(feature = $feat)])? stringify!($m) => Some(Self::$v(<$m::$s as Settings>::for_vehicle(vehicle))), )+
                     _ => None,
                 }
             }
@@ -244,14 +248,14 @@ macro_rules! controllers {
             /// [`CONTROLLER_NAMES`].
             pub fn all_for_vehicle(vehicle: &Vehicle) -> [Self; CONTROLLER_NAMES.len()] {
                 use $crate::control::settings::Settings;
-                [$( Self::$v(<$m::$s as Settings>::for_vehicle(vehicle)), )+]
+                [$( $(#[cfg(feature = $feat)])? Self::$v(<$m::$s as Settings>::for_vehicle(vehicle)), )+]
             }
 
             /// Checks every field; the error names the field, the value and
             /// the allowed range.
             pub fn validate(&self) -> Result<(), SettingsError> {
                 use $crate::control::settings::Settings;
-                match self { $( Self::$v(s) => Settings::validate(s), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(s) => Settings::validate(s), )+ }
             }
 
             /// The controller with these settings, whose nominal model is
@@ -259,12 +263,12 @@ macro_rules! controllers {
             pub fn build(&self, vehicle: Vehicle, drag: DragModel) -> Result<AnyController, SettingsError> {
                 use $crate::control::registry::Controller;
                 Ok(match *self {
-                    $( Self::$v(s) => AnyController::$v(<$m::$c as Controller>::from_settings(vehicle, drag, s)?), )+
+                    $( $(#[cfg(feature = $feat)])? Self::$v(s) => AnyController::$v(<$m::$c as Controller>::from_settings(vehicle, drag, s)?), )+
                 })
             }
         }
 
-        $(impl From<$m::$s> for ControllerSettings {
+        $($(#[cfg(feature = $feat)])? impl From<$m::$s> for ControllerSettings {
             fn from(s: $m::$s) -> Self {
                 Self::$v(s)
             }
@@ -274,22 +278,22 @@ macro_rules! controllers {
             /// The settings in use.
             pub fn settings(&self) -> ControllerSettings {
                 use $crate::control::registry::Controller;
-                match self { $( Self::$v(c) => ControllerSettings::$v(*Controller::settings(c)), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(c) => ControllerSettings::$v(*Controller::settings(c)), )+ }
             }
         }
 
         impl FlightController for AnyController {
             #[inline]
             fn name(&self) -> &'static str {
-                match self { $( Self::$v(c) => c.name(), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(c) => c.name(), )+ }
             }
             #[inline]
             fn reset(&mut self) {
-                match self { $( Self::$v(c) => c.reset(), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(c) => c.reset(), )+ }
             }
             #[inline]
             fn control(&mut self, t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
-                match self { $( Self::$v(c) => c.control(t, dt, x, r), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(c) => c.control(t, dt, x, r), )+ }
             }
         }
 
@@ -300,7 +304,7 @@ macro_rules! controllers {
             pub fn get(&self, name: &str, vehicle: &Vehicle) -> Option<ControllerSettings> {
                 use $crate::control::settings::Settings;
                 match name {
-                    $( stringify!($m) => Some(ControllerSettings::$v(
+                    $( $(#[cfg(feature = $feat)])? stringify!($m) => Some(ControllerSettings::$v(
                         self.$m.unwrap_or_else(|| <$m::$s as Settings>::for_vehicle(vehicle)),
                     )), )+
                     _ => None,
@@ -309,13 +313,13 @@ macro_rules! controllers {
 
             /// Sets the table of `settings`' controller.
             pub fn set(&mut self, settings: ControllerSettings) {
-                match settings { $( ControllerSettings::$v(s) => self.$m = Some(s), )+ }
+                match settings { $( $(#[cfg(feature = $feat)])? ControllerSettings::$v(s) => self.$m = Some(s), )+ }
             }
 
             /// Checks every table that is set.
             pub fn validate(&self) -> Result<(), SettingsError> {
                 use $crate::control::settings::Settings;
-                $( if let Some(s) = &self.$m { Settings::validate(s)?; } )+
+                $( $(#[cfg(feature = $feat)])? if let Some(s) = &self.$m { Settings::validate(s)?; } )+
                 Ok(())
             }
         }
