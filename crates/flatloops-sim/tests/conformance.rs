@@ -448,8 +448,13 @@ proptest! {
                     "{}: thrust {} ({:?})", ctl.name(), w.thrust, cmd.status
                 );
                 if let Status::Fallback { reason, .. } = cmd.status {
-                    // Finite inputs: only the attitude can be the reason.
-                    prop_assert_eq!(reason, Fallback::SingularAttitude, "{}", ctl.name());
+                    // Finite inputs: only the attitude can be the reason, or
+                    // an optimiser stopped at its iteration limit (whose
+                    // command is still checked above).
+                    prop_assert!(
+                        matches!(reason, Fallback::SingularAttitude | Fallback::NotConverged),
+                        "{}: {:?}", ctl.name(), reason
+                    );
                 }
             }
         }

@@ -65,9 +65,13 @@
 //! position time constant of the other controllers), `w_p = 20 1/m²`,
 //! `w_v = 2 s²/m²`, `w_tilt = 1`, `w_heading = 1`, `w_rate = 0.01 s²`,
 //! `w_u = 0.1`, terminal 10, the rotor box of the preset airframe nearest
-//! the vehicle ([`Preset::nearest`]: paper 0 … 2, Crazyflie 0 … 2.41 hover
-//! shares), PANOC tolerance 10⁻⁴ on ‖γ·FPR‖, 100 iterations, L-BFGS memory
-//! 10, warm start on.
+//! the vehicle ([`Preset::nearest`]) with its lower end raised to 0.05 (so
+//! the collective thrust is never zero) and its upper end lowered by 2 %
+//! (paper 1.96, Crazyflie 2.36 hover shares): a plan exactly on a rotor's
+//! limit is above it after `B⁻¹B` by round-off, and the mixer then
+//! redistributes collective and yaw by far more than that, PANOC tolerance 10⁻³ on ‖γ·FPR‖ (z is in hover
+//! shares: 0.1 % of the hover thrust), 300 iterations, L-BFGS memory 10,
+//! warm start on.
 
 pub mod model;
 
@@ -112,7 +116,8 @@ pub struct NmpcSettings {
     pub w_input: f64,
     /// Factor on the last stage's ℓ \[–\], ≥ 0.
     pub terminal: f64,
-    /// Least rotor thrust, in multiples of the hover share m·g/4 \[–\], ≥ 0.
+    /// Least rotor thrust, in multiples of the hover share m·g/4 \[–\], > 0
+    /// (zero collective thrust is never commanded).
     pub rotor_min_ratio: f64,
     /// Most rotor thrust, in multiples of m·g/4 \[–\], > `rotor_min_ratio`.
     pub rotor_max_ratio: f64,
@@ -157,11 +162,11 @@ impl Settings for NmpcSettings {
             w_rate: [0.01; 3],
             w_input: 0.1,
             terminal: 10.0,
-            rotor_min_ratio: a.thrust_min / share,
-            rotor_max_ratio: a.thrust_max / share,
+            rotor_min_ratio: (a.thrust_min / share).max(0.05),
+            rotor_max_ratio: 0.98 * a.thrust_max / share,
             warm_start: true,
-            tolerance: 1e-4,
-            max_iterations: 100,
+            tolerance: 1e-3,
+            max_iterations: 300,
             lbfgs_memory: 10,
         }
     }
@@ -184,7 +189,7 @@ impl Settings for NmpcSettings {
         each3(field3!(w_rate), self.w_rate, non_negative)?;
         positive("w_input", self.w_input)?;
         non_negative("terminal", self.terminal)?;
-        non_negative("rotor_min_ratio", self.rotor_min_ratio)?;
+        positive("rotor_min_ratio", self.rotor_min_ratio)?;
         if !(self.rotor_max_ratio.is_finite() && self.rotor_max_ratio > self.rotor_min_ratio) {
             return Err(SettingsError::new(
                 "rotor_max_ratio",
