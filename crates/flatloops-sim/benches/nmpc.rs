@@ -3,11 +3,12 @@
 //! both presets, through the rotors, 1 kHz plant with the controller's own
 //! 50 Hz solves, defaults (N = 20, h = 0.02 s).
 //!
-//! Before the divan benchmarks, `main` flies both flights once and prints
-//! the per-solve median and worst of the iterations and the wall time, and
-//! the position RMSE; the benchmark then times single solves at the states
-//! met along the flight (each from the controller as it was there, so warm
-//! starts are as in flight).
+//! Before the divan benchmarks, `main` flies both presets from the helix
+//! and from 0.77 m off it and prints the per-solve median and worst of the
+//! iterations and the wall time, and the position RMSE; the benchmark then
+//! times single solves at the states met along the flight from the offset
+//! (each from the controller as it was there, so warm starts are as in
+//! flight).
 //!
 //! Run with `cargo bench -p flatloops-sim --bench nmpc`.
 
@@ -39,8 +40,9 @@ fn preset(name: &str) -> (Vehicle, Airframe) {
 /// One solve point: the controller just before a solve, and its inputs.
 type Point = (NmpcController, f64, RigidState, FlatReference);
 
-/// Flies 20 s; the solve points, the reports and the position RMSE.
-fn fly(name: &str) -> (Vec<Point>, Vec<(usize, f64, bool)>, f64) {
+/// Flies 20 s from the reference's state moved by `offset` \[m\]; the solve
+/// points, the reports and the position RMSE.
+fn fly(name: &str, offset: [f64; 3]) -> (Vec<Point>, Vec<(usize, f64, bool)>, f64) {
     let (v, a) = preset(name);
     let mut c =
         NmpcController::new(v, DragModel::Velocity, NmpcSettings::for_vehicle(&v)).unwrap();
@@ -53,7 +55,9 @@ fn fly(name: &str) -> (Vec<Point>, Vec<(usize, f64, bool)>, f64) {
         },
     )
     .unwrap();
-    let mut x = plant.initial_state(&reference(0.0)).to_vector();
+    let mut x0 = plant.initial_state(&reference(0.0));
+    x0.rigid.position += nalgebra::Vector3::from(offset);
+    let mut x = x0.to_vector();
     let (mut points, mut reports, mut sq) = (Vec::new(), Vec::new(), 0.0);
     let n = 20_000;
     for i in 0..n {
@@ -80,15 +84,20 @@ fn median_max<T: Copy + PartialOrd>(mut v: Vec<T>) -> (T, T) {
 }
 
 fn main() {
-    println!("| vehicle | solves | iterations median / worst | solve time median / worst | not converged | position RMSE |");
-    println!("|---|---|---|---|---|---|");
-    for name in ["paper", "crazyflie"] {
-        let (_, reports, rmse) = fly(name);
+    println!("| vehicle | start | solves | iterations median / worst | solve time median / worst | not converged | position RMSE |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, start, offset) in [
+        ("paper", "on the helix", [0.0; 3]),
+        ("paper", "0.77 m off", [0.5, -0.5, 0.3]),
+        ("crazyflie", "on the helix", [0.0; 3]),
+        ("crazyflie", "0.77 m off", [0.5, -0.5, 0.3]),
+    ] {
+        let (_, reports, rmse) = fly(name, offset);
         let (im, iw) = median_max(reports.iter().map(|r| r.0).collect());
         let (tm, tw) = median_max(reports.iter().map(|r| r.1).collect());
         let nc = reports.iter().filter(|r| !r.2).count();
         println!(
-            "| {name} | {} | {im} / {iw} | {:.3} ms / {:.3} ms | {nc} | {rmse:.2e} m |",
+            "| {name} | {start} | {} | {im} / {iw} | {:.3} ms / {:.3} ms | {nc} | {rmse:.2e} m |",
             reports.len(),
             tm * 1e3,
             tw * 1e3
@@ -99,7 +108,7 @@ fn main() {
 
 #[divan::bench(args = ["paper", "crazyflie"], sample_count = 200, sample_size = 1)]
 fn solve_along_the_helix(b: divan::Bencher, name: &str) {
-    let (points, _, _) = fly(name);
+    let (points, _, _) = fly(name, [0.5, -0.5, 0.3]);
     let mut i = 0;
     b.with_inputs(|| {
         i = (i + 1) % points.len();

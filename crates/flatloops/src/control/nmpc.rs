@@ -22,6 +22,7 @@
 //!      z_min ≤ z_k ≤ z_max                 (per rotor, the only constraint)
 //! ℓ = Σ w_p,i (p − p_r)ᵢ² + Σ w_v,i (v − ṗ_r)ᵢ² + w_tilt |b₃ − b₃,r|²
 //!     + w_heading (b₁·n_r)² + Σ w_rate,i (ω − Ω_r)ᵢ²
+//!     + w_tilt_limit max(0, cos tilt_max − b₃·e₃)²
 //! ```
 //!
 //! with `s_k = 1` and `s_N = terminal`. Single shooting: the thrusts are the
@@ -64,7 +65,8 @@
 //! (`period` 0.02 s), N = 20 (0.4 s, two to three times the closed-loop
 //! position time constant of the other controllers), `w_p = 20 1/m²`,
 //! `w_v = 2 s²/m²`, `w_tilt = 1`, `w_heading = 1`, `w_rate = 0.01 s²`,
-//! `w_u = 0.1`, terminal 10, the rotor box of the preset airframe nearest
+//! `w_u = 0.1`, terminal 10, the tilt limit π/4 of the other controllers
+//! held softly with the weight 10⁴, the rotor box of the preset airframe nearest
 //! the vehicle ([`Preset::nearest`]) with its lower end raised to 0.05 (so
 //! the collective thrust is never zero) and its upper end lowered by 2 %
 //! (paper 1.96, Crazyflie 2.36 hover shares): a plan exactly on a rotor's
@@ -116,6 +118,12 @@ pub struct NmpcSettings {
     pub w_input: f64,
     /// Factor on the last stage's ℓ \[–\], ≥ 0.
     pub terminal: f64,
+    /// Tilt limit of the body z axis from the vertical \[rad\], in (0, π/2):
+    /// a soft constraint, `w_tilt_limit·max(0, cos tilt_max − b₃·e₃)²` in ℓ.
+    /// Default π/4, the other controllers' limit.
+    pub tilt_max: f64,
+    /// Weight of the tilt-limit penalty \[–\], ≥ 0.
+    pub w_tilt_limit: f64,
     /// Least rotor thrust, in multiples of the hover share m·g/4 \[–\], > 0
     /// (zero collective thrust is never commanded).
     pub rotor_min_ratio: f64,
@@ -162,6 +170,8 @@ impl Settings for NmpcSettings {
             w_rate: [0.01; 3],
             w_input: 0.1,
             terminal: 10.0,
+            tilt_max: core::f64::consts::FRAC_PI_4,
+            w_tilt_limit: 1e4,
             rotor_min_ratio: (a.thrust_min / share).max(0.05),
             rotor_max_ratio: 0.98 * a.thrust_max / share,
             warm_start: true,
@@ -189,6 +199,10 @@ impl Settings for NmpcSettings {
         each3(field3!(w_rate), self.w_rate, non_negative)?;
         positive("w_input", self.w_input)?;
         non_negative("terminal", self.terminal)?;
+        if !(self.tilt_max > 0.0 && self.tilt_max < core::f64::consts::FRAC_PI_2) {
+            return Err(SettingsError::new("tilt_max", self.tilt_max, "in (0, pi/2) rad"));
+        }
+        non_negative("w_tilt_limit", self.w_tilt_limit)?;
         positive("rotor_min_ratio", self.rotor_min_ratio)?;
         if !(self.rotor_max_ratio.is_finite() && self.rotor_max_ratio > self.rotor_min_ratio) {
             return Err(SettingsError::new(
@@ -258,10 +272,13 @@ impl Plan<'_> {
             g[3 + i] = 2.0 * s.w_velocity[i] * ev;
             g[10 + i] = 2.0 * s.w_rate[i] * ew;
         }
-        let eb = RigidBody::b3(&q) - hz.b3[k];
+        let b3 = RigidBody::b3(&q);
+        let eb = b3 - hz.b3[k];
         let hd = RigidBody::b1(&q).dot(&hz.n[k]);
-        c += s.w_tilt * eb.norm_squared() + s.w_heading * hd * hd;
-        let gq = model::b3_adjoint(&q, &(eb * (2.0 * s.w_tilt)))
+        let over = (self.ctl.cos_tilt_max - b3[2]).max(0.0);
+        c += s.w_tilt * eb.norm_squared() + s.w_heading * hd * hd + s.w_tilt_limit * over * over;
+        let a3 = eb * (2.0 * s.w_tilt) - Vector3::new(0.0, 0.0, 2.0 * s.w_tilt_limit * over);
+        let gq = model::b3_adjoint(&q, &a3)
             + model::b1_adjoint(&q, &(hz.n[k] * (2.0 * s.w_heading * hd)));
         g.fixed_rows_mut::<4>(6).copy_from(&gq);
         (scale * c, g * scale)
@@ -336,6 +353,8 @@ pub struct NmpcController {
     s: NmpcSettings,
     /// m·g/4 \[N\].
     share: f64,
+    /// cos `tilt_max`.
+    cos_tilt_max: f64,
     inv_allocation: nalgebra::Matrix4<f64>,
     /// The plan: 4N thrusts in hover shares.
     plan: [f64; 4 * MAX_HORIZON],
@@ -384,6 +403,7 @@ impl NmpcController {
             drag,
             s: settings,
             share: 0.25 * vehicle.mass * vehicle.gravity,
+            cos_tilt_max: settings.tilt_max.cos(),
             inv_allocation: *mixer.inverse(),
             plan: [0.0; 4 * MAX_HORIZON],
             solved_at: None,
@@ -748,10 +768,25 @@ mod tests {
         (c, x, r)
     }
 
+    /// The same, tilted past the tilt limit, so that its penalty acts.
+    fn tilted() -> (NmpcController, RigidState, FlatReference) {
+        let (mut c, mut x, r) = setup();
+        c.s.tilt_max = 0.3;
+        c.cos_tilt_max = c.s.tilt_max.cos();
+        x.attitude = UnitQuaternion::from_euler_angles(0.5, -0.2, 0.3);
+        (c, x, r)
+    }
+
     /// The gradient PANOC is given against central differences of the cost.
     #[test]
     fn cost_gradient_matches_central_differences() {
-        let (c, x, r) = setup();
+        for (c, x, r) in [setup(), tilted()] {
+            check_gradient(&c, &x, &r);
+        }
+    }
+
+    fn check_gradient(c: &NmpcController, x: &RigidState, r: &FlatReference) {
+        let (x, r) = (*x, *r);
         let n = 4 * c.s.horizon;
         let z: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * ((i as f64) * 0.77).sin()).collect();
         let (_, g) = c.cost_and_gradient(&x, &r, &z);
@@ -788,6 +823,7 @@ mod tests {
                 "rotor_max_ratio",
             ),
             (NmpcSettings { max_iterations: 0, ..ok }, "max_iterations"),
+            (NmpcSettings { tilt_max: 1.6, ..ok }, "tilt_max"),
         ];
         for (s, f) in cases {
             assert_eq!(s.validate().unwrap_err().field, f);
