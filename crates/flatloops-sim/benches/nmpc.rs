@@ -44,8 +44,7 @@ type Point = (NmpcController, f64, RigidState, FlatReference);
 /// points, the reports and the position RMSE.
 fn fly(name: &str, offset: [f64; 3]) -> (Vec<Point>, Vec<(usize, f64, bool)>, f64) {
     let (v, a) = preset(name);
-    let mut c =
-        NmpcController::new(v, DragModel::Velocity, NmpcSettings::for_vehicle(&v)).unwrap();
+    let mut c = NmpcController::new(v, DragModel::Velocity, NmpcSettings::for_vehicle(&v)).unwrap();
     let plant = TruthPlant::new(
         v,
         DragModel::Velocity,

@@ -81,14 +81,20 @@ fn the_plan_predicts_the_plant_to_round_off() {
                 torque: Vector3::new(w[1], w[2], w[3]),
             };
             let act = p.step(&mut x, &wrench, k as f64 * s.period, s.period);
-            assert!(!act.saturated.iter().any(|&b| b), "rotor saturated at step {k}");
+            assert!(
+                !act.saturated.iter().any(|&b| b),
+                "rotor saturated at step {k}"
+            );
             let xp = &predicted[k + 1];
             for i in 0..13 {
                 let scale = 1.0 + xp[i].abs();
                 worst = worst.max((x[i] - xp[i]).abs() / scale);
             }
         }
-        println!("m = {}: plan vs plant over {} steps: {worst:e}", v.mass, s.horizon);
+        println!(
+            "m = {}: plan vs plant over {} steps: {worst:e}",
+            v.mass, s.horizon
+        );
         assert!(worst < 1e-12, "{worst:e}");
         // The move is a real one: the plan goes somewhere.
         let end = predicted.last().unwrap();
@@ -122,7 +128,10 @@ fn plans_stay_inside_the_rotor_box() {
                 for f in c.plan() {
                     for &fi in f.iter() {
                         let tol = 1e-12 * hi;
-                        assert!(fi >= lo - tol && fi <= hi + tol, "{fi} outside [{lo}, {hi}]");
+                        assert!(
+                            fi >= lo - tol && fi <= hi + tol,
+                            "{fi} outside [{lo}, {hi}]"
+                        );
                         at_bound += usize::from(fi <= lo + tol || fi >= hi - tol);
                     }
                 }
@@ -171,11 +180,17 @@ fn cold_and_warm_starts_reach_the_same_optimum() {
             v.mass, w.iterations, w.cost, c.iterations, c.cost
         );
         assert!(w.converged && c.converged, "{w:?} {c:?}");
-        assert!((w.cost - c.cost).abs() <= 1e-6 * w.cost.abs().max(1e-12), "{w:?} {c:?}");
+        assert!(
+            (w.cost - c.cost).abs() <= 1e-6 * w.cost.abs().max(1e-12),
+            "{w:?} {c:?}"
+        );
         let share = 0.25 * v.mass * v.gravity;
         let first_w = warm.plan().next().unwrap();
         let first_c = cold.plan().next().unwrap();
-        assert!((first_w - first_c).amax() < 1e-3 * share, "{first_w} {first_c}");
+        assert!(
+            (first_w - first_c).amax() < 1e-3 * share,
+            "{first_w} {first_c}"
+        );
     }
 }
 

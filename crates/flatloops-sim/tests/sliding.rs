@@ -170,6 +170,9 @@ fn tracks_the_nominal_circle_as_the_model_based_controllers_do() {
         println!("circle, m = {}: position RMSE {rmse:?}", v.mass);
         let best = rmse[1..].iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
         let worst = rmse[1..].iter().map(|r| r.1).fold(0.0, f64::max);
-        assert!(rmse[0].1 < 2.0 * worst && rmse[0].1 > 0.3 * best, "{rmse:?}");
+        assert!(
+            rmse[0].1 < 2.0 * worst && rmse[0].1 > 0.3 * best,
+            "{rmse:?}"
+        );
     }
 }

@@ -177,8 +177,7 @@ fn remark_1_outside_the_layer_the_difference_is_measured() {
             let du = Vector6::new(dw[0], dw[1], dw[2], dtau[0], dtau[1], dtau[2]);
             let diff = u - u_sl;
             for i in 0..6 {
-                worst_formula =
-                    worst_formula.max((diff[i] - du[i]).abs() / (1.0 + u_sl[i].abs()));
+                worst_formula = worst_formula.max((diff[i] - du[i]).abs() / (1.0 + u_sl[i].abs()));
             }
             max_du = max_du.max(diff.amax());
         },
@@ -214,8 +213,8 @@ fn chattering_grows_as_the_layer_shrinks() {
     let steps = 10_000;
     let mut rows = Vec::new();
     for phi in [1.0, 0.1, 0.01, 0.001, 1e-5] {
-        let c = PaperSmcController::new(model(), Vector6::from(K1), k, Vector6::repeat(phi))
-            .unwrap();
+        let c =
+            PaperSmcController::new(model(), Vector6::from(K1), k, Vector6::repeat(phi)).unwrap();
         let (mut tv, mut prev, mut sq, mut n) = (0.0, None::<Input>, 0.0, 0usize);
         fly(
             steps,
