@@ -200,7 +200,11 @@ impl Settings for NmpcSettings {
         positive("w_input", self.w_input)?;
         non_negative("terminal", self.terminal)?;
         if !(self.tilt_max > 0.0 && self.tilt_max < core::f64::consts::FRAC_PI_2) {
-            return Err(SettingsError::new("tilt_max", self.tilt_max, "in (0, pi/2) rad"));
+            return Err(SettingsError::new(
+                "tilt_max",
+                self.tilt_max,
+                "in (0, pi/2) rad",
+            ));
         }
         non_negative("w_tilt_limit", self.w_tilt_limit)?;
         positive("rotor_min_ratio", self.rotor_min_ratio)?;
@@ -328,7 +332,8 @@ impl Plan<'_> {
         let mut lambda = self.stage(n, &xs[n]).1;
         for k in (0..n).rev() {
             let (gx, gf) = m.step_adjoint(&xs[k], &self.thrusts(z, k), h, &lambda);
-            let d = Vector4::new(z[4 * k], z[4 * k + 1], z[4 * k + 2], z[4 * k + 3]) - self.hz.z_ref;
+            let d =
+                Vector4::new(z[4 * k], z[4 * k + 1], z[4 * k + 2], z[4 * k + 3]) - self.hz.z_ref;
             let gz = gf * self.ctl.share + d * (2.0 * self.ctl.s.w_input);
             grad[4 * k..4 * k + 4].copy_from_slice(gz.as_slice());
             lambda = gx;
@@ -339,10 +344,13 @@ impl Plan<'_> {
     }
 }
 
+/// The solver's workspace with the problem shape it was made for (4N, the
+/// L-BFGS memory, the tolerance's bits).
+type Workspace = Option<((usize, usize, u64), PANOCCache<f64>)>;
+
 thread_local! {
     /// The solver's workspace, allocated once per thread and problem shape.
-    static CACHE: RefCell<Option<((usize, usize, u64), PANOCCache<f64>)>> =
-        const { RefCell::new(None) };
+    static CACHE: RefCell<Workspace> = const { RefCell::new(None) };
 }
 
 /// NMPC controller (module doc).
@@ -507,7 +515,11 @@ impl NmpcController {
             hz.p[k] = p;
             hz.v[k] = vel;
             let n = thrust_acc.norm();
-            hz.b3[k] = if n > 1e-9 * v.gravity { thrust_acc / n } else { Vector3::z() };
+            hz.b3[k] = if n > 1e-9 * v.gravity {
+                thrust_acc / n
+            } else {
+                Vector3::z()
+            };
             hz.n[k] = Vector3::new(-psi.sin(), psi.cos(), 0.0);
             if k == 0 {
                 thrust0 = v.mass * n;
@@ -546,11 +558,13 @@ impl NmpcController {
         let result = CACHE.with(|cell| {
             let mut slot = cell.borrow_mut();
             if slot.as_ref().map(|(k, _)| *k) != Some(key) {
-                *slot = Some((key, PANOCCache::new(n, self.s.tolerance, self.s.lbfgs_memory)));
+                *slot = Some((
+                    key,
+                    PANOCCache::new(n, self.s.tolerance, self.s.lbfgs_memory),
+                ));
             }
             let (_, cache) = slot.as_mut().expect("just set");
-            let mut opt =
-                PANOCOptimizer::new(problem, cache).with_max_iter(self.s.max_iterations);
+            let mut opt = PANOCOptimizer::new(problem, cache).with_max_iter(self.s.max_iterations);
             opt.solve(&mut z[..n])
         });
         let seconds = start.elapsed().as_secs_f64();
@@ -581,7 +595,12 @@ impl NmpcController {
 
     /// The wrench of the plan's input k.
     fn wrench_of(&self, plan: &[f64], k: usize) -> (Wrench, Limited) {
-        let z = Vector4::new(plan[4 * k], plan[4 * k + 1], plan[4 * k + 2], plan[4 * k + 3]);
+        let z = Vector4::new(
+            plan[4 * k],
+            plan[4 * k + 1],
+            plan[4 * k + 2],
+            plan[4 * k + 3],
+        );
         let tol = 1e-9 * self.s.rotor_max_ratio;
         let on_bound = z
             .iter()
@@ -618,7 +637,11 @@ impl NmpcController {
 
     /// Solves at (t, x, r) and returns the new plan, its status and report,
     /// leaving `self` unchanged.
-    fn replan(&self, x: &RigidState, r: &FlatReference) -> ([f64; 4 * MAX_HORIZON], Status, SolveReport) {
+    fn replan(
+        &self,
+        x: &RigidState,
+        r: &FlatReference,
+    ) -> ([f64; 4 * MAX_HORIZON], Status, SolveReport) {
         let z_ref = self.horizon_of(r).z_ref;
         let mut z = self.initial_guess(&z_ref);
         let (report, finite) = self.solve(x, r, &mut z);
@@ -788,7 +811,9 @@ mod tests {
     fn check_gradient(c: &NmpcController, x: &RigidState, r: &FlatReference) {
         let (x, r) = (*x, *r);
         let n = 4 * c.s.horizon;
-        let z: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * ((i as f64) * 0.77).sin()).collect();
+        let z: Vec<f64> = (0..n)
+            .map(|i| 1.0 + 0.1 * ((i as f64) * 0.77).sin())
+            .collect();
         let (_, g) = c.cost_and_gradient(&x, &r, &z);
         for i in 0..n {
             let e = 1e-6;
@@ -822,8 +847,20 @@ mod tests {
                 },
                 "rotor_max_ratio",
             ),
-            (NmpcSettings { max_iterations: 0, ..ok }, "max_iterations"),
-            (NmpcSettings { tilt_max: 1.6, ..ok }, "tilt_max"),
+            (
+                NmpcSettings {
+                    max_iterations: 0,
+                    ..ok
+                },
+                "max_iterations",
+            ),
+            (
+                NmpcSettings {
+                    tilt_max: 1.6,
+                    ..ok
+                },
+                "tilt_max",
+            ),
         ];
         for (s, f) in cases {
             assert_eq!(s.validate().unwrap_err().field, f);

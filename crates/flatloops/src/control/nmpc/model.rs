@@ -327,7 +327,11 @@ mod tests {
                 xp[i] += e;
                 xm[i] -= e;
                 let fd = (m.derivative(&xp, &w) - m.derivative(&xm, &w)).dot(&a) / (2.0 * e);
-                assert!((fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()), "x[{i}]: {fd} {}", gx[i]);
+                assert!(
+                    (fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "x[{i}]: {fd} {}",
+                    gx[i]
+                );
             }
             for i in 0..4 {
                 let e = 1e-7;
@@ -336,7 +340,11 @@ mod tests {
                 wp[i] += e;
                 wm[i] -= e;
                 let fd = (m.derivative(&x, &wp) - m.derivative(&x, &wm)).dot(&a) / (2.0 * e);
-                assert!((fd - gw[i]).abs() < 1e-5 * (1.0 + fd.abs()), "w[{i}]: {fd} {}", gw[i]);
+                assert!(
+                    (fd - gw[i]).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "w[{i}]: {fd} {}",
+                    gw[i]
+                );
             }
         }
     }
@@ -381,7 +389,11 @@ mod tests {
                 xp[i] += e;
                 xm[i] -= e;
                 let fd = (m.step(&xp, &f, h) - m.step(&xm, &f, h)).dot(&l) / (2.0 * e);
-                assert!((fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()), "x[{i}]: {fd} {}", gx[i]);
+                assert!(
+                    (fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "x[{i}]: {fd} {}",
+                    gx[i]
+                );
             }
             for i in 0..4 {
                 let e = 1e-7;
@@ -390,7 +402,11 @@ mod tests {
                 fp[i] += e;
                 fm[i] -= e;
                 let fd = (m.step(&x, &fp, h) - m.step(&x, &fm, h)).dot(&l) / (2.0 * e);
-                assert!((fd - gf[i]).abs() < 1e-5 * (1.0 + fd.abs()), "f[{i}]: {fd} {}", gf[i]);
+                assert!(
+                    (fd - gf[i]).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "f[{i}]: {fd} {}",
+                    gf[i]
+                );
             }
         }
     }
