@@ -12,12 +12,13 @@ use flatloops::trajectory::Jet;
 use flatloops::{DragModel, Vehicle};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// At rest, level, 100 m below the reference: every law asks for far more
-/// than the thrust limit.
+/// Level, 100 m below the reference and falling at 50 m/s: every law asks
+/// for far more than the thrust limit (sliding mode's switching term alone
+/// is bounded by K, its −λė term is not).
 fn far_below() -> (RigidState, FlatReference) {
     let x = RigidState {
         position: Vector3::zeros(),
-        velocity: Vector3::zeros(),
+        velocity: Vector3::new(0.0, 0.0, -50.0),
         attitude: UnitQuaternion::identity(),
         omega: Vector3::zeros(),
     };
@@ -52,8 +53,15 @@ fn every_controller_limits_the_thrust_to_its_vehicle_weight() {
                 let (x, r) = far_below();
                 let cmd = ctl.control(0.0, 1e-3, &x, &r);
                 let t = cmd.wrench.thrust;
+                // NMPC's limit is its rotor box, per rotor in multiples of
+                // the weight's share m g / 4: all four at the top.
+                let limit = match default {
+                    #[cfg(feature = "nmpc")]
+                    ControllerSettings::Nmpc(n) => n.rotor_max_ratio * weight,
+                    _ => 2.0 * weight,
+                };
                 assert!(
-                    (t - 2.0 * weight).abs() <= 1e-12 * weight,
+                    (t - limit).abs() <= 1e-12 * weight,
                     "{}: {t} N for m g = {weight} N",
                     ctl.name()
                 );
