@@ -281,8 +281,8 @@ fn compare_flies_the_default_spec_and_writes_the_table() {
     let rows: Vec<&str> = lines.collect();
     assert_eq!(
         rows.len(),
-        4 * 8 * 4,
-        "flights x disturbances x controllers"
+        4 * 8 * 6,
+        "flights x disturbances x controllers (six families)"
     );
     for r in rows {
         let v = r.split(',').nth(ok).unwrap();

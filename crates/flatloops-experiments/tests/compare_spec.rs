@@ -114,7 +114,7 @@ fn unknown_and_missing_fields_are_parse_errors() {
 fn small_comparison_flies_renders_and_is_deterministic() {
     let spec = CompareSpec::from_toml(SMALL, "small").unwrap();
     let a = run_compare(&spec).unwrap();
-    assert_eq!(a.rows.len(), 2 * 4);
+    assert_eq!(a.rows.len(), 2 * flatloops::control::CONTROLLER_NAMES.len());
     for r in &a.rows {
         assert!(r.ok && r.finite && r.completed, "{r:?}");
         assert!(r.position_max < 0.5, "{r:?}");
@@ -207,7 +207,11 @@ fn compare_series_give_the_per_axis_errors_back() {
         );
     }
     assert_eq!(names[0], "compare_0000_circle_nominal_flatness.csv");
-    assert_eq!(names[4], "compare_0004_circle_mass+20%_flatness.csv");
+    let n = flatloops::control::CONTROLLER_NAMES.len();
+    assert_eq!(
+        names[n],
+        format!("compare_{n:04}_circle_mass+20%_flatness.csv")
+    );
     for (name, row) in names.iter().zip(&written.rows) {
         let text = std::fs::read_to_string(dir.join("flights").join(name)).unwrap();
         let mut lines = text.lines();

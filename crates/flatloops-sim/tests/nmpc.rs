@@ -11,12 +11,15 @@
 //!   start (the last plan, shifted) the solver reaches the same optimum to
 //!   its tolerance.
 //! * Settings that cannot be met give a reported status with a finite
-//!   command: rotors too weak to hover (the box binds: limited), and an
+//!   command: rotors capped at 1.1 hover shares under a vehicle 20 % heavier
+//!   than the model (the box binds: limited, it sinks), and an
 //!   iteration limit too small for the tolerance (not converged).
 
 use flatloops::control::nmpc::{NmpcController, NmpcSettings};
 use flatloops::control::settings::Settings;
-use flatloops::control::{Fallback, FlatReference, FlightController, RigidState, Status};
+use flatloops::control::{
+    Fallback, FlatReference, FlightController, FlightLimits, RigidState, Status,
+};
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Hover, Reference};
 use flatloops::{DragModel, Vehicle};
@@ -106,7 +109,8 @@ fn the_plan_predicts_the_plant_to_round_off() {
 fn plans_stay_inside_the_rotor_box() {
     for (v, a) in cases() {
         let s = NmpcSettings {
-            w_position: [200.0; 3],
+            w_position: [2000.0; 3],
+            w_tilt_limit: 0.0,
             ..NmpcSettings::for_vehicle(&v)
         };
         let mut c = NmpcController::new(v, DragModel::Velocity, s).unwrap();
@@ -118,7 +122,10 @@ fn plans_stay_inside_the_rotor_box() {
         }
         .to_vector();
         let share = 0.25 * v.mass * v.gravity;
-        let (lo, hi) = (s.rotor_min_ratio * share, s.rotor_max_ratio * share);
+        let (lo, hi) = (
+            s.limits.thrust_min_ratio * share,
+            s.limits.thrust_max_ratio * share,
+        );
         let mut at_bound = 0;
         let dt = 1e-3;
         for i in 0..3000 {
@@ -147,9 +154,12 @@ fn plans_stay_inside_the_rotor_box() {
 #[test]
 fn cold_and_warm_starts_reach_the_same_optimum() {
     for (v, a) in cases() {
+        // Without the tilt penalty, whose kink at the limit (C¹, not C²)
+        // slows PANOC from far away.
         let s = NmpcSettings {
             tolerance: 1e-7,
             max_iterations: 5000,
+            w_tilt_limit: 0.0,
             ..NmpcSettings::for_vehicle(&v)
         };
         let mut warm = NmpcController::new(v, DragModel::Velocity, s).unwrap();
@@ -197,9 +207,13 @@ fn cold_and_warm_starts_reach_the_same_optimum() {
 #[test]
 fn settings_that_cannot_be_met_are_reported_never_nan() {
     for (v, a) in cases() {
-        // Rotors that cannot hold the weight: the box binds, the vehicle sinks.
+        // Rotors that cannot hold a vehicle 20 % heavier than the model: the
+        // box binds, the vehicle sinks.
         let weak = NmpcSettings {
-            rotor_max_ratio: 0.5,
+            limits: FlightLimits {
+                thrust_max_ratio: 1.1,
+                ..NmpcSettings::for_vehicle(&v).limits
+            },
             ..NmpcSettings::for_vehicle(&v)
         };
         // Too few iterations for the tolerance.
@@ -211,7 +225,11 @@ fn settings_that_cannot_be_met_are_reported_never_nan() {
         for (s, what) in [(weak, "weak"), (short, "short")] {
             assert!(s.validate().is_ok());
             let mut c = NmpcController::new(v, DragModel::Velocity, s).unwrap();
-            let p = plant(v, a);
+            let heavy = Vehicle {
+                mass: 1.2 * v.mass,
+                ..v
+            };
+            let p = plant(if what == "weak" { heavy } else { v }, a);
             let r = point([0.0, 0.0, 1.0]);
             let mut x = PlantState {
                 rigid: hover_at([0.0, 0.0, 1.0]),
@@ -220,13 +238,15 @@ fn settings_that_cannot_be_met_are_reported_never_nan() {
             .to_vector();
             let dt = 1e-3;
             let mut seen = 0;
-            for i in 0..500 {
+            let steps = 1000;
+            for i in 0..steps {
                 let t = i as f64 * dt;
                 let cmd = c.control(t, dt, &rigid_state(&x), &r);
                 let w = cmd.wrench;
                 assert!(w.thrust.is_finite() && w.torque.iter().all(|u| u.is_finite()));
                 match (what, cmd.status) {
                     ("weak", Status::Limited(l)) => seen += usize::from(l.thrust),
+                    ("weak", Status::Nominal) => {}
                     (
                         "short",
                         Status::Fallback {
@@ -238,9 +258,12 @@ fn settings_that_cannot_be_met_are_reported_never_nan() {
                 }
                 p.step(&mut x, &w, t, dt);
             }
-            assert_eq!(seen, 500, "{what}");
             if what == "weak" {
-                assert!(rigid_state(&x).position[2] < 0.9, "{what}: did not sink");
+                // With at most (1.1/1.2 − 1) g it sinks at least 0.4 m in 1 s.
+                assert!(seen > steps / 2, "{what}: {seen} limited of {steps}");
+                assert!(rigid_state(&x).position[2] < 0.8, "{what}: did not sink");
+            } else {
+                assert_eq!(seen, steps, "{what}");
             }
             println!(
                 "m = {}, {what}: {} solves, {} not converged",

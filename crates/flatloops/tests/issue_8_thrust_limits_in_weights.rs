@@ -57,7 +57,7 @@ fn every_controller_limits_the_thrust_to_its_vehicle_weight() {
                 // the weight's share m g / 4: all four at the top.
                 let limit = match default {
                     #[cfg(feature = "nmpc")]
-                    ControllerSettings::Nmpc(n) => n.rotor_max_ratio * weight,
+                    ControllerSettings::Nmpc(n) => n.limits.thrust_max_ratio * weight,
                     _ => 2.0 * weight,
                 };
                 assert!(

@@ -82,7 +82,7 @@ thrust_max_ratio = 1.6
         file.controllers.get("pid", &v),
         ControllerSettings::for_vehicle("pid", &v)
     );
-    assert_eq!(file.controllers.get("nmpc", &v), None);
+    assert_eq!(file.controllers.get("lqr", &v), None);
     assert!(file.controllers.validate().is_ok());
 }
 

@@ -66,7 +66,7 @@
 //! position time constant of the other controllers), `w_p = 20 1/m²`,
 //! `w_v = 2 s²/m²`, `w_tilt = 1`, `w_heading = 1`, `w_rate = 0.01 s²`,
 //! `w_u = 0.1`, terminal 10, the tilt limit π/4 of the other controllers
-//! held softly with the weight 10⁴, the rotor box of the preset airframe nearest
+//! held softly with the weight 10⁴, the rotor box (`limits`) of the preset airframe nearest
 //! the vehicle ([`Preset::nearest`]) with its lower end raised to 0.05 (so
 //! the collective thrust is never zero) and its upper end lowered by 2 %
 //! (paper 1.96, Crazyflie 2.36 hover shares): a plan exactly on a rotor's
@@ -82,7 +82,9 @@ use super::flight::{
     Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
 use super::registry::Controller;
-use super::settings::{each3, field3, non_negative, positive, Settings, SettingsError};
+use super::settings::{
+    each3, field3, non_negative, positive, FlightLimits, Settings, SettingsError,
+};
 use crate::params::{DragModel, Preset, Vehicle};
 use crate::quadrotor::mixer::Airframe;
 use model::{RigidBody, State};
@@ -118,17 +120,14 @@ pub struct NmpcSettings {
     pub w_input: f64,
     /// Factor on the last stage's ℓ \[–\], ≥ 0.
     pub terminal: f64,
-    /// Tilt limit of the body z axis from the vertical \[rad\], in (0, π/2):
-    /// a soft constraint, `w_tilt_limit·max(0, cos tilt_max − b₃·e₃)²` in ℓ.
-    /// Default π/4, the other controllers' limit.
-    pub tilt_max: f64,
     /// Weight of the tilt-limit penalty \[–\], ≥ 0.
     pub w_tilt_limit: f64,
-    /// Least rotor thrust, in multiples of the hover share m·g/4 \[–\], > 0
-    /// (zero collective thrust is never commanded).
-    pub rotor_min_ratio: f64,
-    /// Most rotor thrust, in multiples of m·g/4 \[–\], > `rotor_min_ratio`.
-    pub rotor_max_ratio: f64,
+    /// The limits, as for every controller: `tilt_max` \[rad\] is a soft
+    /// constraint, `w_tilt_limit·max(0, cos tilt_max − b₃·e₃)²` in ℓ;
+    /// `thrust_min_ratio` and `thrust_max_ratio` bound each rotor's thrust in
+    /// multiples of its share of the weight m·g/4 (so the collective thrust
+    /// in multiples of m·g when all four are equal), the box of the problem.
+    pub limits: FlightLimits,
     /// Whether a solve starts from the last plan, shifted \[–\].
     pub warm_start: bool,
     /// PANOC's tolerance on ‖γ·FPR‖ \[–\], > 0.
@@ -170,10 +169,12 @@ impl Settings for NmpcSettings {
             w_rate: [0.01; 3],
             w_input: 0.1,
             terminal: 10.0,
-            tilt_max: core::f64::consts::FRAC_PI_4,
             w_tilt_limit: 1e4,
-            rotor_min_ratio: (a.thrust_min / share).max(0.05),
-            rotor_max_ratio: 0.98 * a.thrust_max / share,
+            limits: FlightLimits {
+                tilt_max: core::f64::consts::FRAC_PI_4,
+                thrust_min_ratio: (a.thrust_min / share).max(0.05),
+                thrust_max_ratio: 0.98 * a.thrust_max / share,
+            },
             warm_start: true,
             tolerance: 1e-3,
             max_iterations: 300,
@@ -199,22 +200,8 @@ impl Settings for NmpcSettings {
         each3(field3!(w_rate), self.w_rate, non_negative)?;
         positive("w_input", self.w_input)?;
         non_negative("terminal", self.terminal)?;
-        if !(self.tilt_max > 0.0 && self.tilt_max < core::f64::consts::FRAC_PI_2) {
-            return Err(SettingsError::new(
-                "tilt_max",
-                self.tilt_max,
-                "in (0, pi/2) rad",
-            ));
-        }
         non_negative("w_tilt_limit", self.w_tilt_limit)?;
-        positive("rotor_min_ratio", self.rotor_min_ratio)?;
-        if !(self.rotor_max_ratio.is_finite() && self.rotor_max_ratio > self.rotor_min_ratio) {
-            return Err(SettingsError::new(
-                "rotor_max_ratio",
-                self.rotor_max_ratio,
-                "finite and > rotor_min_ratio (multiples of m g / 4)",
-            ));
-        }
+        self.limits.validate()?;
         positive("tolerance", self.tolerance)?;
         if self.max_iterations == 0 {
             return Err(SettingsError::new("max_iterations", 0.0, ">= 1"));
@@ -411,7 +398,7 @@ impl NmpcController {
             drag,
             s: settings,
             share: 0.25 * vehicle.mass * vehicle.gravity,
-            cos_tilt_max: settings.tilt_max.cos(),
+            cos_tilt_max: settings.limits.tilt_max.cos(),
             inv_allocation: *mixer.inverse(),
             plan: [0.0; 4 * MAX_HORIZON],
             solved_at: None,
@@ -527,7 +514,12 @@ impl NmpcController {
         }
         hz.omega = attitude_feed_forward(r, v, Some(self.drag)).omega;
         let f = self.inv_allocation * Vector4::new(thrust0, 0.0, 0.0, 0.0) / self.share;
-        hz.z_ref = f.map(|c| c.clamp(self.s.rotor_min_ratio, self.s.rotor_max_ratio));
+        hz.z_ref = f.map(|c| {
+            c.clamp(
+                self.s.limits.thrust_min_ratio,
+                self.s.limits.thrust_max_ratio,
+            )
+        });
         hz
     }
 
@@ -541,8 +533,8 @@ impl NmpcController {
             hz: &hz,
         };
         let n = 4 * self.s.horizon;
-        let lo = [self.s.rotor_min_ratio; 4 * MAX_HORIZON];
-        let hi = [self.s.rotor_max_ratio; 4 * MAX_HORIZON];
+        let lo = [self.s.limits.thrust_min_ratio; 4 * MAX_HORIZON];
+        let hi = [self.s.limits.thrust_max_ratio; 4 * MAX_HORIZON];
         let bounds = Rectangle::new(Some(&lo[..n]), Some(&hi[..n]));
         let df = |u: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
             plan.gradient(u, g);
@@ -601,10 +593,10 @@ impl NmpcController {
             plan[4 * k + 2],
             plan[4 * k + 3],
         );
-        let tol = 1e-9 * self.s.rotor_max_ratio;
-        let on_bound = z
-            .iter()
-            .any(|&c| c <= self.s.rotor_min_ratio + tol || c >= self.s.rotor_max_ratio - tol);
+        let tol = 1e-9 * self.s.limits.thrust_max_ratio;
+        let on_bound = z.iter().any(|&c| {
+            c <= self.s.limits.thrust_min_ratio + tol || c >= self.s.limits.thrust_max_ratio - tol
+        });
         let w = self.model.wrench(&(z * self.share));
         (
             Wrench {
@@ -794,8 +786,8 @@ mod tests {
     /// The same, tilted past the tilt limit, so that its penalty acts.
     fn tilted() -> (NmpcController, RigidState, FlatReference) {
         let (mut c, mut x, r) = setup();
-        c.s.tilt_max = 0.3;
-        c.cos_tilt_max = c.s.tilt_max.cos();
+        c.s.limits.tilt_max = 0.3;
+        c.cos_tilt_max = c.s.limits.tilt_max.cos();
         x.attitude = UnitQuaternion::from_euler_angles(0.5, -0.2, 0.3);
         (c, x, r)
     }
@@ -842,10 +834,13 @@ mod tests {
             (NmpcSettings { w_input: 0.0, ..ok }, "w_input"),
             (
                 NmpcSettings {
-                    rotor_max_ratio: ok.rotor_min_ratio,
+                    limits: FlightLimits {
+                        thrust_max_ratio: 1.0,
+                        ..ok.limits
+                    },
                     ..ok
                 },
-                "rotor_max_ratio",
+                "limits.thrust_max_ratio",
             ),
             (
                 NmpcSettings {
@@ -856,10 +851,13 @@ mod tests {
             ),
             (
                 NmpcSettings {
-                    tilt_max: 1.6,
+                    limits: FlightLimits {
+                        tilt_max: 1.6,
+                        ..ok.limits
+                    },
                     ..ok
                 },
-                "tilt_max",
+                "limits.tilt_max",
             ),
         ];
         for (s, f) in cases {
