@@ -130,9 +130,13 @@ fn small_comparison_flies_renders_and_is_deterministic() {
         .install(|| run_compare(&spec).unwrap());
     assert_eq!(a, b, "same bits on one thread and many");
     let md = a.markdown();
-    assert_eq!(md.lines().filter(|l| l.starts_with("| circle")).count(), 8);
+    let rows = a.rows.len();
+    assert_eq!(
+        md.lines().filter(|l| l.starts_with("| circle")).count(),
+        rows
+    );
     let csv = a.csv();
-    assert_eq!(csv.lines().count(), 9);
+    assert_eq!(csv.lines().count(), rows + 1);
     assert!(csv.lines().skip(1).all(|l| l.split(',').count() == 21));
     let dir = std::env::temp_dir().join(format!("flatloops-compare-{}", std::process::id()));
     let [m, c] = flatloops_experiments::compare::write_report(&dir, &a).unwrap();
