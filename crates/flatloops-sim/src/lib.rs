@@ -29,4 +29,5 @@ pub mod rng;
 pub mod sensors;
 pub mod setting;
 pub mod simulate;
+pub mod task;
 pub mod wind;
