@@ -42,6 +42,7 @@
 
 mod engine;
 pub mod flights;
+mod folder;
 mod spec;
 mod summary;
 
@@ -49,6 +50,7 @@ pub use engine::{
     merge, read_results, run_sweep, InputDigest, Progress, RunRecord, RunResult, RunStatus, Shard,
     SweepOptions, SweepReport,
 };
+pub use folder::{sweep_folder, FolderOptions, FolderReport};
 pub use spec::{Distribution, GridSpec, ParamValue, RandomSpec, RunSpec, SweepSpec, MAX_RUNS};
 pub use summary::{
     is_finite, percentile, summarize, to_markdown, within_limits, GroupSummary, MetricSummary,
@@ -146,6 +148,11 @@ pub enum SweepError {
         /// The results file.
         path: String,
     },
+    /// The runs cannot be flown on the base comparison (a parameter the
+    /// flight runner does not read, a value it refuses) or the worker
+    /// threads could not be started.
+    #[error("sweep runs: {0}")]
+    Runs(String),
     /// Two inputs of a merge hold different results for one run.
     #[error("run {index} differs between merged inputs")]
     Conflict {
