@@ -163,6 +163,45 @@ impl Status {
             _ => None,
         }
     }
+
+    /// The status as bit flags, for arrays of statuses: 1 thrust limited,
+    /// 2 tilt limited, 4 fallback at a singular attitude, 8 fallback on a
+    /// non-finite value; 0 is [`Nominal`](Self::Nominal).
+    ///
+    /// ```
+    /// use flatloops::control::{Fallback, Limited, Status};
+    /// let tilt = Limited { thrust: false, tilt: true };
+    /// assert_eq!(Status::Nominal.code(), 0);
+    /// assert_eq!(Status::Limited(tilt).code(), 2);
+    /// assert_eq!(Status::Fallback { reason: Fallback::NonFinite, limited: tilt }.code(), 10);
+    /// assert_eq!(Status::Limited(tilt).describe(), "limited: tilt");
+    /// ```
+    #[inline]
+    pub const fn code(&self) -> u8 {
+        let l = self.limited();
+        let fallback = match self.fallback() {
+            None => 0,
+            Some(Fallback::SingularAttitude) => 4,
+            Some(Fallback::NonFinite) => 8,
+        };
+        (l.thrust as u8) | ((l.tilt as u8) << 1) | fallback
+    }
+
+    /// A short description: `nominal`, `limited: thrust`, `limited: tilt`,
+    /// `limited: thrust, tilt`, `fallback: singular attitude` or
+    /// `fallback: non-finite` (a fallback's own limits are in
+    /// [`code`](Self::code)).
+    pub const fn describe(&self) -> &'static str {
+        match *self {
+            Self::Nominal => "nominal",
+            Self::Limited(Limited { thrust: true, tilt: true }) => "limited: thrust, tilt",
+            Self::Limited(Limited { thrust: true, .. }) => "limited: thrust",
+            Self::Limited(Limited { tilt: true, .. }) => "limited: tilt",
+            Self::Limited(_) => "limited",
+            Self::Fallback { reason: Fallback::SingularAttitude, .. } => "fallback: singular attitude",
+            Self::Fallback { reason: Fallback::NonFinite, .. } => "fallback: non-finite",
+        }
+    }
 }
 
 /// The output of one controller step.
