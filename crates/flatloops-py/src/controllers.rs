@@ -1,14 +1,17 @@
 //! The registry's controllers as one Python class, `Controller`, which the
 //! package subclasses once per registry name (`flatloops.controllers`).
 
-use crate::convert::{reference, rigid};
+use crate::convert::{floats, reference, reference_of, rigid};
 use crate::errors::{bad_value, scenario_error};
 use crate::flights::json_loads;
 use flatloops::control::{AnyController, Command, FlightController, CONTROLLER_NAMES};
 use flatloops::params::Preset;
 use flatloops::DragModel;
 use numpy::ndarray::{Array1, Array2, Axis};
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayLikeDyn};
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayLikeDyn,
+    PyReadwriteArray1,
+};
 use pyo3::prelude::*;
 
 /// A preset by name.
@@ -146,18 +149,74 @@ impl Controller {
         &mut self,
         py: Python<'py>,
         t: f64,
-        state: PyArrayLike1<'py, f64, AllowTypeChange>,
-        reference: PyArrayLike2<'py, f64, AllowTypeChange>,
+        state: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
         dt: Option<f64>,
     ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>, &'static str)> {
-        let x = rigid(state.as_slice()?)?;
-        let r = crate::convert::reference(reference.as_array())?;
+        let x = rigid(&floats(state)?)?;
+        let r = reference_of(reference)?;
         let c = self.ctl.control(t, dt.unwrap_or(self.period), &x, &r);
         Ok((
             c.wrench.thrust,
             PyArray1::from_slice(py, c.wrench.torque.as_slice()),
             c.status.describe(),
         ))
+    }
+
+    /// [`control`](Self::control) writing `[thrust, τx, τy, τz]` into
+    /// `out` (a float64 array of 4) and returning the status as bit flags
+    /// (as [`control_many`](Self::control_many)): the call for tight loops,
+    /// which allocates nothing.
+    #[pyo3(signature = (t, state, reference, out, dt=None))]
+    fn control_into<'py>(
+        &mut self,
+        t: f64,
+        state: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+        mut out: PyReadwriteArray1<'py, f64>,
+        dt: Option<f64>,
+    ) -> PyResult<u8> {
+        let x = rigid(&floats(state)?)?;
+        let r = reference_of(reference)?;
+        let out = out.as_slice_mut()?;
+        if out.len() != 4 {
+            return Err(bad_value(
+                "out",
+                "a float64 array of 4 [thrust, τx, τy, τz]",
+            ));
+        }
+        let c = self.ctl.control(t, dt.unwrap_or(self.period), &x, &r);
+        out[0] = c.wrench.thrust;
+        out[1..].copy_from_slice(c.wrench.torque.as_slice());
+        Ok(c.status.code())
+    }
+
+    /// Seconds per call of the same step in a Rust loop of `n` calls on a
+    /// copy of this controller (the figure the Python call is compared
+    /// with in docs/performance.md).
+    fn time_rust_step(
+        &self,
+        py: Python<'_>,
+        t: f64,
+        state: PyArrayLike1<'_, f64, AllowTypeChange>,
+        reference: PyArrayLike2<'_, f64, AllowTypeChange>,
+        n: u32,
+    ) -> PyResult<f64> {
+        let x = rigid(state.as_slice()?)?;
+        let r = crate::convert::reference(reference.as_array())?;
+        let (mut ctl, dt) = (self.ctl, self.period);
+        Ok(py.detach(|| {
+            let start = std::time::Instant::now();
+            for _ in 0..n {
+                std::hint::black_box(ctl.control(
+                    std::hint::black_box(t),
+                    dt,
+                    std::hint::black_box(&x),
+                    std::hint::black_box(&r),
+                ));
+            }
+            start.elapsed().as_secs_f64() / f64::from(n.max(1))
+        }))
     }
 
     /// The commands at N states: `states` (N, 13) or (N, 17), `references`
@@ -199,7 +258,11 @@ impl Controller {
             .collect::<PyResult<Vec<_>>>()?;
         let rs = references.as_array();
         let refs = match rs.ndim() {
-            2 => vec![reference(rs.view().into_dimensionality().map_err(|e| bad_value("references", &e.to_string()))?)?],
+            2 => vec![reference(
+                rs.view()
+                    .into_dimensionality()
+                    .map_err(|e| bad_value("references", &e.to_string()))?,
+            )?],
             3 if rs.shape()[0] == n => rs
                 .axis_iter(Axis(0))
                 .map(|r| {

@@ -12,7 +12,40 @@ use flatloops::trajectory::Jet;
 use flatloops_sim::plant::rigid::{rigid_state, PlantVector};
 use nalgebra::Vector3;
 use numpy::ndarray::{Array2, ArrayView2};
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayMethods,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
+
+/// The entries of a 1-D array-like of floats: a float64 numpy array is
+/// copied as it is (the fast path of a control step), anything else goes
+/// through `numpy.asarray(x, dtype=float64)`.
+pub fn floats(x: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(a) = x.cast::<PyArray1<f64>>() {
+        if let Ok(v) = a.to_vec() {
+            return Ok(v);
+        }
+    }
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> = x.extract()?;
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// A reference from a (5, 4) array-like (see [`reference`]), with the
+/// fast path of [`floats`].
+pub fn reference_of(x: &Bound<'_, PyAny>) -> PyResult<FlatReference> {
+    if let Ok(a) = x.cast::<PyArray2<f64>>() {
+        if a.shape() == [5, 4] {
+            if let Ok(v) = a.to_vec() {
+                let view = ArrayView2::from_shape((5, 4), &v)
+                    .map_err(|e| bad_value("reference", &e.to_string()))?;
+                return reference(view);
+            }
+        }
+    }
+    let a: PyArrayLike2<'_, f64, AllowTypeChange> = x.extract()?;
+    reference(a.as_array())
+}
 
 /// The plant state vector of a 13- or 17-entry slice (rotors 0 if absent).
 pub fn plant_vector(x: &[f64]) -> PyResult<PlantVector> {
@@ -60,11 +93,14 @@ pub fn reference(r: ArrayView2<'_, f64>) -> PyResult<FlatReference> {
 
 /// The (5, 4) array of a reference.
 pub fn reference_array(r: &FlatReference) -> Array2<f64> {
-    Array2::from_shape_fn((5, 4), |(k, j)| {
-        if j < 3 {
-            r.position.d[k][j]
-        } else {
-            r.yaw[k]
-        }
-    })
+    Array2::from_shape_fn(
+        (5, 4),
+        |(k, j)| {
+            if j < 3 {
+                r.position.d[k][j]
+            } else {
+                r.yaw[k]
+            }
+        },
+    )
 }

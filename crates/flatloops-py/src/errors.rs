@@ -91,9 +91,12 @@ pub fn from_compare(e: CompareError) -> PyErr {
             value,
             allowed,
         } => scenario_error(message, Some(field), Some(value), Some(allowed.into())),
-        CompareError::Controller { controller, .. } => {
-            scenario_error(message, Some(format!("controllers.{controller}")), None, None)
-        }
+        CompareError::Controller { controller, .. } => scenario_error(
+            message,
+            Some(format!("controllers.{controller}")),
+            None,
+            None,
+        ),
         CompareError::Settings { error, .. } => {
             let field = if error.field.is_empty() {
                 format!("controllers.{}", error.table)

@@ -119,8 +119,11 @@ pub fn run(py: Python<'_>, toml: &str, label: &str) -> PyResult<FlightResult> {
             columns(s.iter().map(|x| -> [f64; 6] { x.x_virt.into() })),
         )
         .unbind(),
-        inputs: PyArray2::from_owned_array(py, columns(s.iter().map(|x| -> [f64; 6] { x.u.into() })))
-            .unbind(),
+        inputs: PyArray2::from_owned_array(
+            py,
+            columns(s.iter().map(|x| -> [f64; 6] { x.u.into() })),
+        )
+        .unbind(),
         v: PyArray1::from_iter(py, s.iter().map(|x| x.v_paper)).unbind(),
         v_cert: PyArray1::from_iter(py, s.iter().map(|x| x.v_cert)).unbind(),
         summary: json_loads(py, &summary_json(&r))?.unbind(),
@@ -174,7 +177,8 @@ pub fn compare(
         .detach(|| run_compare_writing(&spec, series_dir))
         .map_err(from_compare)?;
     if let Some(dir) = &out {
-        write_report(dir, &rep).map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
+        write_report(dir, &rep)
+            .map_err(|e| PyOSError::new_err(format!("{}: {e}", dir.display())))?;
     }
     let rows = serde_json::to_string(&rep.rows).map_err(|e| PyOSError::new_err(e.to_string()))?;
     Ok(CompareResult {

@@ -31,10 +31,15 @@ fn from_json<T: for<'de> Deserialize<'de>>(what: &str, json: &str) -> PyResult<T
 /// The parameters of a preset vehicle, as a dict (mass [kg], gravity
 /// [m/s²], kx, ky, kz, ixx, iyy, izz [kg·m²]) and its airframe.
 #[pyfunction]
-pub fn vehicle<'py>(py: Python<'py>, name: &str) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+pub fn vehicle<'py>(
+    py: Python<'py>,
+    name: &str,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let p = preset(name)?;
-    let v = serde_json::to_string(&p.vehicle()).map_err(|e| bad_value("vehicle", &e.to_string()))?;
-    let a = serde_json::to_string(&airframe(p)).map_err(|e| bad_value("airframe", &e.to_string()))?;
+    let v =
+        serde_json::to_string(&p.vehicle()).map_err(|e| bad_value("vehicle", &e.to_string()))?;
+    let a =
+        serde_json::to_string(&airframe(p)).map_err(|e| bad_value("airframe", &e.to_string()))?;
     Ok((json_loads(py, &v)?, json_loads(py, &a)?))
 }
 
@@ -73,7 +78,8 @@ impl Trajectory {
             )
         };
         path.check().map_err(|e| bad("path", e, Path::ALLOWED))?;
-        yaw.check().map_err(|e| bad("yaw", e, "finite, periods > 0"))?;
+        yaw.check()
+            .map_err(|e| bad("yaw", e, "finite, periods > 0"))?;
         Ok(Self {
             inner: FlatTrajectory { path, yaw },
         })
@@ -122,12 +128,20 @@ impl Plant {
         let p = preset(vehicle)?;
         let drag = crate::controllers::drag_model(drag_model)?;
         let actuation = match actuation {
-            "rotors" => Actuation::Rotors { airframe: airframe(p), motor_lag: false },
-            "rotors_lag" => Actuation::Rotors { airframe: airframe(p), motor_lag: true },
+            "rotors" => Actuation::Rotors {
+                airframe: airframe(p),
+                motor_lag: false,
+            },
+            "rotors_lag" => Actuation::Rotors {
+                airframe: airframe(p),
+                motor_lag: true,
+            },
             "wrench" => Actuation::Wrench,
             other => {
                 return Err(scenario_error(
-                    format!("actuation `{other}`: allowed \"rotors\", \"rotors_lag\" or \"wrench\""),
+                    format!(
+                        "actuation `{other}`: allowed \"rotors\", \"rotors_lag\" or \"wrench\""
+                    ),
                     Some("actuation".into()),
                     Some(other.into()),
                     Some("\"rotors\", \"rotors_lag\" or \"wrench\"".into()),
@@ -169,7 +183,10 @@ impl Plant {
         if !(h.is_finite() && h > 0.0) {
             return Err(bad_value(&format!("h = {h}"), "a finite step > 0 s"));
         }
-        let w = Wrench { thrust, torque: Vector3::new(tq[0], tq[1], tq[2]) };
+        let w = Wrench {
+            thrust,
+            torque: Vector3::new(tq[0], tq[1], tq[2]),
+        };
         self.inner.step(&mut x, &w, t, h);
         Ok(PyArray1::from_slice(py, x.as_slice()))
     }
@@ -271,14 +288,24 @@ impl Task {
             }
         };
         let inner = Tracking::new(s).map_err(|e| {
-            scenario_error(e.to_string(), Some(e.field.clone()), Some(e.value.clone()), Some(e.allowed.clone()))
+            scenario_error(
+                e.to_string(),
+                Some(e.field.clone()),
+                Some(e.value.clone()),
+                Some(e.allowed.clone()),
+            )
         })?;
         Ok(Self { inner })
     }
 
     /// Starts an episode from the reference's start moved by `offset` [m];
     /// `seed` seeds turbulence and sensor noise. Returns the observation.
-    fn reset<'py>(&mut self, py: Python<'py>, seed: u64, offset: [f64; 3]) -> Bound<'py, PyArray1<f64>> {
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+        offset: [f64; 3],
+    ) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.inner.reset(seed, offset))
     }
 
@@ -295,7 +322,12 @@ impl Task {
             .try_into()
             .map_err(|_| bad_value("action", "4 entries in [-1, 1]"))?;
         let r = self.inner.step(&a);
-        Ok((PyArray1::from_slice(py, &r.observation), r.reward, r.terminated, r.truncated))
+        Ok((
+            PyArray1::from_slice(py, &r.observation),
+            r.reward,
+            r.terminated,
+            r.truncated,
+        ))
     }
 
     /// The true state (13,).
@@ -326,6 +358,11 @@ impl Task {
         self.inner.settings().duration
     }
 
+    /// The bound b of each observation entry (18,): the observation lies in [−b, b].
+    fn observation_bound<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.observation_bound())
+    }
+
     /// The thrust at action 1 [N] and the torques at action 1 [N·m].
     #[getter]
     fn ranges(&self) -> (f64, [f64; 3]) {
@@ -344,7 +381,10 @@ impl Task {
         if tq.len() != 3 {
             return Err(bad_value("torque", "3 entries [N·m]"));
         }
-        let w = Wrench { thrust, torque: Vector3::new(tq[0], tq[1], tq[2]) };
+        let w = Wrench {
+            thrust,
+            torque: Vector3::new(tq[0], tq[1], tq[2]),
+        };
         Ok(PyArray1::from_slice(py, &self.inner.action_of(&w)))
     }
 }

@@ -21,7 +21,9 @@
 //!
 //! `[p − p_r (3, m), v − v_r (3, m/s), R row-major (9), ω (3, rad/s)]`:
 //! position and velocity errors against the reference in the inertial frame,
-//! the body-to-inertial rotation matrix and the body rates. With
+//! the body-to-inertial rotation matrix and the body rates, each clipped to
+//! [`Tracking::observation_bound`] (±2·`max_error`, ±50 m/s, ±1, ±100 rad/s;
+//! a non-finite entry reads 0, on the step that terminates the episode). With
 //! [`SensorSettings`] other than perfect, position, attitude and rates are
 //! what the sensors give ([`crate::sensors`]: noise, bias, sample and hold,
 //! the attitude as ZYX angles and the rates as Euler-angle rates, mapped back
@@ -175,10 +177,9 @@ impl TaskSettings {
         self.sensors
             .validate()
             .map_err(|e| TaskError::new("sensors", e, "valid sensor settings"))?;
-        self.reference
-            .path
-            .check()
-            .map_err(|(f, v)| TaskError::new("reference.path", format!("{f} = {v}"), "a valid path"))?;
+        self.reference.path.check().map_err(|(f, v)| {
+            TaskError::new("reference.path", format!("{f} = {v}"), "a valid path")
+        })?;
         Ok(())
     }
 
@@ -284,9 +285,7 @@ impl Tracking {
         .map_err(|e| TaskError::new("vehicle", e, "a valid vehicle and airframe"))?;
         let sensors = Sensors::new(&settings.sensors, settings.period, 0)
             .map_err(|e| TaskError::new("sensors", e, "valid sensor settings"))?;
-        let x = plant
-            .initial_state(&settings.reference.at(0.0))
-            .to_vector();
+        let x = plant.initial_state(&settings.reference.at(0.0)).to_vector();
         Ok(Self {
             settings,
             plant,
@@ -426,8 +425,7 @@ impl Tracking {
         let ev = (truth.velocity - r.position.vel()).norm();
         let finite = self.x.iter().all(|v| v.is_finite());
         let upright = truth.attitude.transform_vector(&Vector3::z())[2] > 0.0;
-        let reward =
-            -(ep + 0.1 * ev + 0.01 * truth.omega.norm()) * self.settings.period / 0.01;
+        let reward = -(ep + 0.1 * ev + 0.01 * truth.omega.norm()) * self.settings.period / 0.01;
         let terminated = !finite || !upright || ep > self.settings.max_error;
         let truncated = !terminated && self.t >= self.settings.duration - 0.5 * h;
         StepResult {
@@ -437,6 +435,16 @@ impl Tracking {
             truncated,
             wrench,
         }
+    }
+
+    /// The bound of each observation entry: the observation lies in
+    /// `[−b, b]` entry by entry.
+    pub fn observation_bound(&self) -> [f64; OBSERVATION_DIM] {
+        let mut b = [1.0; OBSERVATION_DIM];
+        b[..3].fill(2.0 * self.settings.max_error);
+        b[3..6].fill(50.0);
+        b[15..].fill(100.0);
+        b
     }
 
     /// The observation of the current state (see the module documentation).
@@ -467,6 +475,9 @@ impl Tracking {
             }
         }
         o[15..].copy_from_slice(seen.omega.as_slice());
+        for (v, b) in o.iter_mut().zip(self.observation_bound()) {
+            *v = if v.is_finite() { v.clamp(-b, b) } else { 0.0 };
+        }
         o
     }
 }
@@ -498,9 +509,17 @@ mod tests {
         let last = loop {
             let c = ctl.control(task.time(), 1e-3, &task.state(), &task.reference());
             let step = task.step(&task.action_of(&c.wrench));
-            assert!(!step.terminated, "lost the reference at t = {}", task.time());
+            assert!(
+                !step.terminated,
+                "lost the reference at t = {}",
+                task.time()
+            );
             if step.truncated {
-                break step.observation[..3].iter().map(|e| e * e).sum::<f64>().sqrt();
+                break step.observation[..3]
+                    .iter()
+                    .map(|e| e * e)
+                    .sum::<f64>()
+                    .sqrt();
             }
         };
         assert!((task.time() - 5.0).abs() < 1e-9);
@@ -539,6 +558,21 @@ mod tests {
         let a = run(&mut task, 3);
         assert_eq!(a, run(&mut task, 3));
         assert_ne!(a, run(&mut task, 4));
+    }
+
+    #[test]
+    fn observations_stay_within_their_bounds() {
+        let mut task = Tracking::new(TaskSettings::crazyflie_hover()).unwrap();
+        task.reset(0, [0.0; 3]);
+        let b = task.observation_bound();
+        for _ in 0..500 {
+            let step = task.step(&[1.0, 1.0, -1.0, 1.0]);
+            assert!(step.observation.iter().zip(b).all(|(o, b)| o.abs() <= b));
+            if step.terminated {
+                return;
+            }
+        }
+        panic!("full thrust and torque should end the episode");
     }
 
     #[test]

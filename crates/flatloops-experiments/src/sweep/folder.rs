@@ -112,7 +112,8 @@ mod tests {
     use super::*;
 
     fn temp(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("flatloops-folder-{name}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("flatloops-folder-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         dir
     }
@@ -128,13 +129,19 @@ mod tests {
     #[test]
     fn one_thread_and_two_give_the_same_results_and_a_resume_flies_nothing() {
         let spec = SweepSpec::from_toml(
-            "seed = 3\n[random]\nruns = 6\n[random.parameters]\nmass = { uniform = [-10.0, 10.0] }\n",
+            "seed = 3\n[random]\nruns = 6\n[random.parameters]\nmass = { dist = \"uniform\", low = -10.0, high = 10.0 }\n",
         )
         .unwrap();
         let base = short_base();
         let (a, b) = (temp("a"), temp("b"));
-        let one = FolderOptions { threads: Some(1), ..FolderOptions::default() };
-        let two = FolderOptions { threads: Some(2), ..FolderOptions::default() };
+        let one = FolderOptions {
+            threads: Some(1),
+            ..FolderOptions::default()
+        };
+        let two = FolderOptions {
+            threads: Some(2),
+            ..FolderOptions::default()
+        };
         let ra = sweep_folder(&spec, &base, &a, &one).unwrap();
         let rb = sweep_folder(&spec, &base, &b, &two).unwrap();
         assert_eq!(ra.report.ran, 6);
@@ -153,7 +160,10 @@ mod tests {
             SweepSpec::from_toml("[grid]\n[grid.parameters]\nnot_a_parameter = [1.0]\n").unwrap();
         let out = temp("bad");
         let e = sweep_folder(&spec, &short_base(), &out, &FolderOptions::default()).unwrap_err();
-        assert!(matches!(e, SweepError::Runs(ref m) if m.contains("not_a_parameter")), "{e}");
+        assert!(
+            matches!(e, SweepError::Runs(ref m) if m.contains("not_a_parameter")),
+            "{e}"
+        );
         assert!(!out.exists());
     }
 }

@@ -5,8 +5,9 @@ on its rotors (the plant every realistic flight of flatloops flies).
 imported, and through the ``gymnasium.envs`` entry point when flatloops is
 installed) or ``QuadrotorEnv(...)`` directly.
 
-Observation, ``Box(-inf, inf, (18,), float64)``:
-    ``[p - p_ref (3) m, v - v_ref (3) m/s, R (9, row-major, body to world), omega (3) rad/s]``.
+Observation, ``Box(-b, b, (18,), float64)``:
+    ``[p - p_ref (3) m, v - v_ref (3) m/s, R (9, row-major, body to world), omega (3) rad/s]``,
+    clipped to b = (2 max_error, 50 m/s, 1, 100 rad/s).
     With ``sensors``, position, attitude and rates are what the sensors give
     (noise, bias, sample and hold); the velocity is given exactly.
 
@@ -100,7 +101,8 @@ class QuadrotorEnv(gymnasium.Env):
         self.task = Task(json.dumps(settings))
         self.max_offset = float(max_offset)
         self.render_mode = render_mode
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(18,), dtype=np.float64)
+        bound = self.task.observation_bound()
+        self.observation_space = spaces.Box(-bound, bound, shape=(18,), dtype=np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):

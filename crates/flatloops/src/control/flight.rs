@@ -194,12 +194,21 @@ impl Status {
     pub const fn describe(&self) -> &'static str {
         match *self {
             Self::Nominal => "nominal",
-            Self::Limited(Limited { thrust: true, tilt: true }) => "limited: thrust, tilt",
+            Self::Limited(Limited {
+                thrust: true,
+                tilt: true,
+            }) => "limited: thrust, tilt",
             Self::Limited(Limited { thrust: true, .. }) => "limited: thrust",
             Self::Limited(Limited { tilt: true, .. }) => "limited: tilt",
             Self::Limited(_) => "limited",
-            Self::Fallback { reason: Fallback::SingularAttitude, .. } => "fallback: singular attitude",
-            Self::Fallback { reason: Fallback::NonFinite, .. } => "fallback: non-finite",
+            Self::Fallback {
+                reason: Fallback::SingularAttitude,
+                ..
+            } => "fallback: singular attitude",
+            Self::Fallback {
+                reason: Fallback::NonFinite,
+                ..
+            } => "fallback: non-finite",
         }
     }
 }
