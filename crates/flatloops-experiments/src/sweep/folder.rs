@@ -157,7 +157,8 @@ mod tests {
     #[test]
     fn a_parameter_the_runner_does_not_read_is_refused_before_anything_is_written() {
         let spec =
-            SweepSpec::from_toml("[grid]\n[grid.parameters]\nnot_a_parameter = [1.0]\n").unwrap();
+            SweepSpec::from_toml("seed = 1\n[grid]\n[grid.parameters]\nnot_a_parameter = [1.0]\n")
+                .unwrap();
         let out = temp("bad");
         let e = sweep_folder(&spec, &short_base(), &out, &FolderOptions::default()).unwrap_err();
         assert!(
