@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 import flatloops
+import flatloops.gym  # noqa: F401  (registers flatloops/Quadrotor-v0)
 from flatloops.controllers import Flatness, Pid
 
 
@@ -64,7 +65,6 @@ def main():
         print(f"  N = {n:>6}: {t / n * 1e6:8.3f}")
 
     import gymnasium
-    import flatloops.gym  # noqa: F401
 
     ours = gymnasium.make("flatloops/Quadrotor-v0").unwrapped
     hover = ours.action_of(*c.control(0.0, ours.state(), ours.reference())[:2])
@@ -72,7 +72,6 @@ def main():
     print(f"\nenv steps/s, flatloops/Quadrotor-v0 (defaults: 100 Hz, RK4 at 1 kHz): {r_ours:,.0f}")
     try:
         from rotorpy.learning.quadrotor_environments import QuadrotorEnv as RotorPyEnv
-        import rotorpy
         from importlib.metadata import version
     except ImportError:
         print("rotorpy not installed: no comparison")

@@ -13,6 +13,7 @@ Where the tests go:
 
 import os
 import pathlib
+import shutil
 import subprocess
 
 import pytest
@@ -25,8 +26,9 @@ def target_dir() -> pathlib.Path:
 
 
 def _built(path: pathlib.Path, cargo_args) -> pathlib.Path:
-    if not path.exists():
-        subprocess.run(["cargo", "build", "--release", *cargo_args], cwd=ROOT, check=True)
+    """Builds (or finds up to date: a second or so) a release program of the workspace."""
+    if shutil.which("cargo"):
+        subprocess.run(["cargo", "build", "--release", "--quiet", *cargo_args], cwd=ROOT, check=True)
     assert path.exists(), f"{path} was not built"
     return path
 
