@@ -31,6 +31,7 @@ def test_check_env_is_clean(kwargs):
 
 
 def test_registered_and_made_by_id():
+    assert gymnasium.make("flatloops.gym:" + ENV_ID).spec.id == ENV_ID
     env = gymnasium.make(ENV_ID)
     obs, info = env.reset(seed=0)
     assert obs.shape == (18,) and env.action_space.shape == (4,)

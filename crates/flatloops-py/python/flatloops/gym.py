@@ -1,9 +1,11 @@
 """A Gymnasium environment: track a reference with the rigid-body truth plant
 on its rotors (the plant every realistic flight of flatloops flies).
 
-``gymnasium.make("flatloops/Quadrotor-v0")`` (registered when this module is
-imported, and through the ``gymnasium.envs`` entry point when flatloops is
-installed) or ``QuadrotorEnv(...)`` directly.
+``gymnasium.make("flatloops/Quadrotor-v0")`` once this module is imported,
+``gymnasium.make("flatloops.gym:flatloops/Quadrotor-v0")`` without importing
+it first (Gymnasium imports the module named before the colon), or
+``QuadrotorEnv(...)`` directly. Gymnasium releases before 1.0 also register it
+through the package's ``gymnasium.envs`` entry point.
 
 Observation, ``Box(-b, b, (18,), float64)``:
     ``[p - p_ref (3) m, v - v_ref (3) m/s, R (9, row-major, body to world), omega (3) rad/s]``,
