@@ -178,8 +178,8 @@ impl<'a> Figure<'a> {
                 (1200, 90 + 320 * rows as u32),
             );
         }
-        if has(columns::STATE[0]) && has(columns::STATE[1]) {
-            if has(columns::STATE[2]) {
+        if quadrotor_states(s) {
+            {
                 push(
                     FigureKind::Path3d,
                     format!("{name}: 3-D path"),
@@ -320,7 +320,16 @@ impl<'a> Figure<'a> {
         let panels = grid.split_evenly((2, 3));
         for (j, area) in panels.iter().enumerate() {
             let i = first + j;
-            let (sym, unit) = STATES[i - 1];
+            // A series with all twelve states is the quadrotor's; any other
+            // (a chain instance: an arm's block states) gets plain names.
+            let (sym, unit) = if quadrotor_states(s) {
+                (STATES[i - 1].0.to_owned(), STATES[i - 1].1)
+            } else {
+                (format!("x{i}"), "–")
+            };
+            if s.col(columns::STATE[i - 1]).is_none() {
+                continue;
+            }
             let mut lines = Vec::new();
             let set_col = if virt {
                 s.col(columns::VIRTUAL[i - 7])
@@ -563,6 +572,12 @@ impl<'a> Figure<'a> {
         }
         Ok(())
     }
+}
+
+/// Whether the series holds the quadrotor's twelve states (positions,
+/// angles and their rates), so that the paths and the named panels apply.
+fn quadrotor_states(s: &FlightSeries) -> bool {
+    columns::STATE.iter().all(|c| s.col(c).is_some())
 }
 
 /// Name and unit of input j (0-based) of a K-input flight.

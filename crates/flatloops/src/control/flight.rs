@@ -172,7 +172,8 @@ impl Status {
 
     /// The status as bit flags, for arrays of statuses: 1 thrust limited,
     /// 2 tilt limited, 4 fallback at a singular attitude, 8 fallback on a
-    /// non-finite value; 0 is [`Nominal`](Self::Nominal).
+    /// non-finite value, 16 a solver that did not converge; 0 is
+    /// [`Nominal`](Self::Nominal).
     ///
     /// ```
     /// use flatloops::control::{Fallback, Limited, Status};
@@ -181,6 +182,8 @@ impl Status {
     /// assert_eq!(Status::Limited(tilt).code(), 2);
     /// assert_eq!(Status::Fallback { reason: Fallback::NonFinite, limited: tilt }.code(), 10);
     /// assert_eq!(Status::Limited(tilt).describe(), "limited: tilt");
+    /// let stalled = Status::Fallback { reason: Fallback::NotConverged, limited: Limited::default() };
+    /// assert_eq!((stalled.code(), stalled.describe()), (16, "fallback: not converged"));
     /// ```
     #[inline]
     pub const fn code(&self) -> u8 {
@@ -189,13 +192,14 @@ impl Status {
             None => 0,
             Some(Fallback::SingularAttitude) => 4,
             Some(Fallback::NonFinite) => 8,
+            Some(Fallback::NotConverged) => 16,
         };
         (l.thrust as u8) | ((l.tilt as u8) << 1) | fallback
     }
 
     /// A short description: `nominal`, `limited: thrust`, `limited: tilt`,
-    /// `limited: thrust, tilt`, `fallback: singular attitude` or
-    /// `fallback: non-finite` (a fallback's own limits are in
+    /// `limited: thrust, tilt`, `fallback: singular attitude`,
+    /// `fallback: non-finite` or `fallback: not converged` (a fallback's own limits are in
     /// [`code`](Self::code)).
     pub const fn describe(&self) -> &'static str {
         match *self {
@@ -215,6 +219,10 @@ impl Status {
                 reason: Fallback::NonFinite,
                 ..
             } => "fallback: non-finite",
+            Self::Fallback {
+                reason: Fallback::NotConverged,
+                ..
+            } => "fallback: not converged",
         }
     }
 }
