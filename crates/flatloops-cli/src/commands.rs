@@ -9,10 +9,6 @@ use flatloops_experiments::reproduce::Experiment;
 use flatloops_experiments::scenario::{RunFile, Scenario};
 use std::path::Path;
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
-    move |e| Failure::Run(format!("cannot write {}: {e}", path.display()))
-}
-
 /// A write error of a writer that names the file itself.
 fn written(e: std::io::Error) -> Failure {
     Failure::Run(format!("cannot write {e}"))
@@ -289,10 +285,7 @@ pub fn sweep(
     series: bool,
 ) -> Result<(), Failure> {
     use flatloops_experiments::compare::CompareSpec;
-    use flatloops_experiments::sweep::{
-        flights::FlightRunner, read_results, run_sweep, write_summary, InputDigest, SweepError,
-        SweepOptions, SweepSpec, RESULTS_FILE,
-    };
+    use flatloops_experiments::sweep::{sweep_folder, FolderOptions, SweepError, SweepSpec};
     let text = flatloops_experiments::schema::files::read_input(spec_path)
         .map_err(|e| Failure::Usage(format!("{}: {e}", spec_path.display())))?;
     let usage = |e: String| Failure::Usage(format!("{}: {e}", spec_path.display()));
@@ -301,60 +294,33 @@ pub fn sweep(
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
         None => CompareSpec::default_spec(),
     };
-    // What a resume must find unchanged: the spec and the base file, by
-    // their parsed contents (comments and layout do not change a result).
-    let inputs = [
-        InputDigest::of(
-            "spec",
-            format!("the sweep spec ({})", spec_path.display()),
-            &spec,
-        ),
-        InputDigest::of(
-            "base",
-            match compare {
-                Some(p) => format!("the base file (--compare {})", p.display()),
-                None => "the base file (--compare not given: the built-in one)".to_string(),
-            },
-            &base,
-        ),
-    ];
-    let runner = if series {
-        FlightRunner::new(base).with_series(out)
-    } else {
-        FlightRunner::new(base)
-    };
-    runner.check(&spec).map_err(usage)?;
     out_folder(out)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Failure::Usage(format!("--threads: {e}")))?;
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let results = out.join(RESULTS_FILE);
+    let options = FolderOptions {
+        spec_label: spec_path.display().to_string(),
+        base_label: match compare {
+            Some(p) => format!("--compare {}", p.display()),
+            None => "--compare not given: the built-in one".to_string(),
+        },
+        threads,
+        shard,
+        series,
+    };
     let bar = progress_bar(0, "sweep");
     let progress = |p: flatloops_experiments::sweep::Progress| {
         bar.set_length(p.total);
         bar.set_position(p.done);
     };
-    let options = SweepOptions {
-        shard,
-        cancel: None,
-        progress: Some(&progress),
-        inputs: &inputs,
-    };
-    let rep = pool
-        .install(|| run_sweep(&spec, &results, &options, |r, seed| runner.run(r, seed)))
-        .map_err(|e| match e {
-            SweepError::Mismatch { .. }
-            | SweepError::Corrupt { .. }
-            | SweepError::InputsChanged { .. }
-            | SweepError::Busy { .. } => Failure::Usage(e.to_string()),
-            e => Failure::Run(e.to_string()),
-        })?;
+    let done = sweep_folder(&spec, &base, out, &options, Some(&progress)).map_err(|e| match e {
+        SweepError::Runs(why) => usage(why),
+        SweepError::Mismatch { .. }
+        | SweepError::Corrupt { .. }
+        | SweepError::InputsChanged { .. }
+        | SweepError::Busy { .. } => Failure::Usage(e.to_string()),
+        e => Failure::Run(e.to_string()),
+    })?;
     bar.finish_and_clear();
-    let all = read_results(&results).map_err(|e| Failure::Run(e.to_string()))?;
-    let summary =
-        write_summary(out, &spec_path.display().to_string(), &spec, &all).map_err(written)?;
+    let (rep, all) = (&done.report, &done.results);
+    let (results, summary) = (&done.results_path, &done.summary_path);
     let secs = rep.elapsed.as_secs_f64();
     sayln!(
         "{} runs in shard {}: {} already done, {} flown in {:.2} s ({:.1} flights/s)",
@@ -367,7 +333,7 @@ pub fn sweep(
     );
     sayln!("wrote {} and {}", results.display(), summary.display());
     // A sweep of which no run flew to the end has no result to show.
-    match flatloops_experiments::sweep::nothing_finished(&all) {
+    match flatloops_experiments::sweep::nothing_finished(all) {
         None => Ok(()),
         Some(why) => Err(Failure::Run(why)),
     }

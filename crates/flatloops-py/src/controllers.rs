@@ -225,7 +225,7 @@ impl Controller {
     /// the controller itself is left unchanged. Returns `(thrust (N,),
     /// torque (N, 3), status (N,) uint8)`, the status as bit flags (1 thrust
     /// limited, 2 tilt limited, 4 fallback at a singular attitude, 8
-    /// fallback on a non-finite value).
+    /// fallback on a non-finite value, 16 a solver that did not converge).
     #[pyo3(signature = (t, states, references, dt=None))]
     #[allow(clippy::type_complexity)]
     fn control_many<'py>(

@@ -260,7 +260,7 @@ pub fn sweep(
         series,
     };
     let rep = py
-        .detach(|| sweep_folder(&spec, &base, &out, &options))
+        .detach(|| sweep_folder(&spec, &base, &out, &options, None))
         .map_err(from_sweep)?;
     let lines: Vec<String> = rep.results.iter().map(|r| r.to_line()).collect();
     let results = json_loads(py, &format!("[{}]", lines.join(",")))?;

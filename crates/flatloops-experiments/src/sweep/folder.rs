@@ -6,7 +6,9 @@
 //! the command line (the Python package): the same runner, the same input
 //! digests and the same files, so the same spec gives the same bits.
 
-use super::engine::{read_results, run_sweep, InputDigest, RunResult, SweepOptions, SweepReport};
+use super::engine::{
+    read_results, run_sweep, InputDigest, Progress, RunResult, SweepOptions, SweepReport,
+};
 use super::flights::FlightRunner;
 use super::{write_summary, Shard, SweepError, SweepSpec, RESULTS_FILE};
 use crate::compare::CompareSpec;
@@ -45,11 +47,13 @@ pub struct FolderReport {
 /// and writes its summary. Errors, before anything is flown, name a
 /// parameter the runner does not read ([`SweepError::Runs`]), a folder the
 /// writers cannot use, or a results file begun from other inputs.
+/// `progress`, if given, is called after each run is written.
 pub fn sweep_folder(
     spec: &SweepSpec,
     base: &CompareSpec,
     out: &Path,
     options: &FolderOptions,
+    progress: Option<&(dyn Fn(Progress) + Sync)>,
 ) -> Result<FolderReport, SweepError> {
     // What a resume must find unchanged: the spec and the base file, by
     // their parsed contents (comments and layout do not change a result).
@@ -88,7 +92,7 @@ pub fn sweep_folder(
     let run_options = SweepOptions {
         shard: options.shard,
         cancel: None,
-        progress: None,
+        progress,
         inputs: &inputs,
     };
     let report = pool.install(|| {
@@ -142,12 +146,12 @@ mod tests {
             threads: Some(2),
             ..FolderOptions::default()
         };
-        let ra = sweep_folder(&spec, &base, &a, &one).unwrap();
-        let rb = sweep_folder(&spec, &base, &b, &two).unwrap();
+        let ra = sweep_folder(&spec, &base, &a, &one, None).unwrap();
+        let rb = sweep_folder(&spec, &base, &b, &two, None).unwrap();
         assert_eq!(ra.report.ran, 6);
         assert_eq!(ra.results, rb.results);
         assert!(ra.summary_path.is_file());
-        let again = sweep_folder(&spec, &base, &a, &one).unwrap();
+        let again = sweep_folder(&spec, &base, &a, &one, None).unwrap();
         assert_eq!((again.report.ran, again.report.skipped), (0, 6));
         for d in [a, b] {
             std::fs::remove_dir_all(d).unwrap();
@@ -160,7 +164,8 @@ mod tests {
             SweepSpec::from_toml("seed = 1\n[grid]\n[grid.parameters]\nnot_a_parameter = [1.0]\n")
                 .unwrap();
         let out = temp("bad");
-        let e = sweep_folder(&spec, &short_base(), &out, &FolderOptions::default()).unwrap_err();
+        let e =
+            sweep_folder(&spec, &short_base(), &out, &FolderOptions::default(), None).unwrap_err();
         assert!(
             matches!(e, SweepError::Runs(ref m) if m.contains("not_a_parameter")),
             "{e}"
