@@ -77,6 +77,9 @@ pub fn from_scenario(e: Scenario) -> PyErr {
             allowed,
             ..
         } => scenario_error(message, Some(field), Some(value), Some(allowed)),
+        Scenario::Missing { field, hint, .. } => {
+            scenario_error(message, Some(field), None, Some(hint))
+        }
     }
 }
 
@@ -90,6 +93,7 @@ pub fn from_compare(e: CompareError) -> PyErr {
             field,
             value,
             allowed,
+            ..
         } => scenario_error(message, Some(field), Some(value), Some(allowed.into())),
         CompareError::Controller { controller, .. } => scenario_error(
             message,
