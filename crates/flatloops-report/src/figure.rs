@@ -103,6 +103,9 @@ pub struct Figure<'a> {
     pub size: (u32, u32),
     source: Source<'a>,
     max_points: usize,
+    /// The series holds a chain instance's block states (its summary
+    /// states their order), not the quadrotor's.
+    block_states: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -131,6 +134,10 @@ impl<'a> Figure<'a> {
         let s = &flight.series;
         let has = |c: &str| s.col(c).is_some();
         let name = &flight.name;
+        let blocks = flight
+            .summary
+            .as_ref()
+            .is_some_and(|j| j.pointer("/conditions/state_order").is_some());
         let mut out = Vec::new();
         let mut push = |kind: FigureKind, title: String, caption: &str, size| {
             out.push(Figure {
@@ -141,6 +148,7 @@ impl<'a> Figure<'a> {
                 size,
                 source: Source::Flight(s),
                 max_points,
+                block_states: blocks,
             })
         };
         if !has(columns::TIME) {
@@ -178,8 +186,8 @@ impl<'a> Figure<'a> {
                 (1200, 90 + 320 * rows as u32),
             );
         }
-        if quadrotor_states(s) {
-            {
+        if !blocks && has(columns::STATE[0]) && has(columns::STATE[1]) {
+            if has(columns::STATE[2]) {
                 push(
                     FigureKind::Path3d,
                     format!("{name}: 3-D path"),
@@ -227,6 +235,7 @@ impl<'a> Figure<'a> {
                     size: (1100, 560),
                     source: Source::Compare(table),
                     max_points: 0,
+                    block_states: false,
                 }
             })
             .collect()
@@ -320,16 +329,16 @@ impl<'a> Figure<'a> {
         let panels = grid.split_evenly((2, 3));
         for (j, area) in panels.iter().enumerate() {
             let i = first + j;
-            // A series with all twelve states is the quadrotor's; any other
-            // (a chain instance: an arm's block states) gets plain names.
-            let (sym, unit) = if quadrotor_states(s) {
-                (STATES[i - 1].0.to_owned(), STATES[i - 1].1)
-            } else {
+            // A chain instance's block states (an arm's angles and rates)
+            // have no quadrotor names.
+            let (sym, unit) = if self.block_states {
+                if s.col(columns::STATE[i - 1]).is_none() {
+                    continue;
+                }
                 (format!("x{i}"), "–")
+            } else {
+                (STATES[i - 1].0.to_owned(), STATES[i - 1].1)
             };
-            if s.col(columns::STATE[i - 1]).is_none() {
-                continue;
-            }
             let mut lines = Vec::new();
             let set_col = if virt {
                 s.col(columns::VIRTUAL[i - 7])
@@ -572,12 +581,6 @@ impl<'a> Figure<'a> {
         }
         Ok(())
     }
-}
-
-/// Whether the series holds the quadrotor's twelve states (positions,
-/// angles and their rates), so that the paths and the named panels apply.
-fn quadrotor_states(s: &FlightSeries) -> bool {
-    columns::STATE.iter().all(|c| s.col(c).is_some())
 }
 
 /// Name and unit of input j (0-based) of a K-input flight.

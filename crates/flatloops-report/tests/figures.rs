@@ -219,3 +219,40 @@ fn decimation_keeps_peaks_and_ends() {
     assert_eq!(d.last(), Some(&(9999.0, 0.0)));
     let _ = Figure::for_compare; // the API used by the report
 }
+
+#[test]
+fn a_chain_instance_flight_gets_plain_state_panels_and_no_paths() {
+    // A flexible-joint flight's block states x1…x4 (angles and rates of one
+    // link and its motor): x1–x3 are not a position, so no path is drawn;
+    // the summary's `conditions.state_order` says what the states are.
+    let mut s = String::from("t,x1,x2,x3,x4,x1_ref,x2_ref,x3_ref,x4_ref,u1\n");
+    for i in 0..50 {
+        let t = i as f64 * 0.02;
+        s += &format!("{t},{t},1,{t},1,{t},1,{t},1,0.5\n");
+    }
+    let dir = common::one_flight("chain", "arm", &s);
+    fs::write(
+        dir.join("flights/arm.json"),
+        r#"{"conditions": {"state_order": "x = [q1, dq1/dt, q2, dq2/dt]"}}"#,
+    )
+    .unwrap();
+    let files = write_figures(&dir).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "arm_states_1_6.svg",
+            "arm_states_1_6.png",
+            "arm_inputs.svg",
+            "arm_inputs.png"
+        ]
+    );
+    let svg = fs::read_to_string(dir.join("figures/arm_states_1_6.svg"))
+        .or_else(|_| fs::read_to_string(&files[0]))
+        .unwrap();
+    assert!(svg.contains("x1") && !svg.contains("φ"), "plain names");
+    fs::remove_dir_all(&dir).unwrap();
+}
