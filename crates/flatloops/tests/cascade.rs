@@ -317,6 +317,7 @@ impl Quad {
                 thrust_min_ratio: 0.01,
                 thrust_max_ratio: 50.0,
             },
+            ..FlatnessSettings::default()
         };
         Self {
             vehicle,

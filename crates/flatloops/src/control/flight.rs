@@ -35,6 +35,17 @@ impl RigidState {
     }
 }
 
+/// An estimate of the forces the controller's model leaves out, handed to
+/// a controller by [`FlightController::set_disturbance`] before its
+/// [`FlightController::control`] call.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disturbance {
+    /// Force on the centre of mass, inertial frame \[N\].
+    pub force: Vector3<f64>,
+    /// Torque about the centre of mass, body frame \[N·m\].
+    pub torque: Vector3<f64>,
+}
+
 /// The flat-output reference of a quadrotor: position and yaw with their
 /// derivatives up to the 4th order.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -201,4 +212,8 @@ pub trait FlightController {
     /// One control step at time `t` \[s\]; `dt` \[s\] is the control period
     /// (used by integrators and filters).
     fn control(&mut self, t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command;
+    /// The current estimate of the unmodelled force and torque, kept until
+    /// the next call; a controller that does not compensate ignores it (the
+    /// default). [`FlightController::reset`] clears it.
+    fn set_disturbance(&mut self, _estimate: &Disturbance) {}
 }

@@ -12,7 +12,8 @@ use crate::params::{DragModel, Vehicle};
 use settings::SettingsError;
 
 pub use flight::{
-    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
+    Command, Disturbance, Fallback, FlatReference, FlightController, Limited, RigidState, Status,
+    Wrench,
 };
 pub use paper::{PaperController, PaperReference};
 pub use settings::FlightLimits;

@@ -291,6 +291,10 @@ macro_rules! controllers {
             fn control(&mut self, t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
                 match self { $( Self::$v(c) => c.control(t, dt, x, r), )+ }
             }
+            #[inline]
+            fn set_disturbance(&mut self, estimate: &$crate::control::Disturbance) {
+                match self { $( Self::$v(c) => c.set_disturbance(estimate), )+ }
+            }
         }
 
         impl ControllerTable {

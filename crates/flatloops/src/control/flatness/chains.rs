@@ -15,13 +15,16 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The translational chain `ṗ = v_el`, `v̇_el = A/m + z`, with z the thrust
 /// acceleration `(U1/m)·R(η)e₃ − g e₃` of eq. (13): f₀ = 0, g₀ = g₁ = I,
-/// f₁ = A/m.
+/// f₁ = A/m (+ F̂/m with a force estimate F̂, see [`Translational::disturbance`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Translational {
     /// The vehicle whose mass and drag coefficients enter A/m.
     pub vehicle: Vehicle,
     /// What the aerodynamic force depends on.
     pub drag: DragModel,
+    /// Estimated unmodelled acceleration F̂/m \[m/s²\], inertial, taken as
+    /// constant over the step; zero without compensation.
+    pub disturbance: Vector3<f64>,
 }
 
 impl Translational {
@@ -30,6 +33,7 @@ impl Translational {
         Self {
             vehicle: *vehicle,
             drag,
+            disturbance: Vector3::zeros(),
         }
     }
 
@@ -46,7 +50,33 @@ impl Blocks<3, 2> for Translational {
         if i == 0 {
             Vector3::zeros()
         } else {
-            self.drag_acceleration(&x[0], &x[1])
+            let a = self.drag_acceleration(&x[0], &x[1]);
+            a + self.disturbance.map(S::constant)
+        }
+    }
+    #[inline]
+    fn gain<S: Scalar>(&self, _: usize, _: &[Vector3<S>]) -> Gain<S, 3> {
+        Gain::Identity
+    }
+}
+
+/// The translational chain with an integral block in front: `ξ̇ = p`
+/// (the reference's block-0 jet is `[0, p_r, ṗ_r, …]`, so that e₀ = ξ is
+/// the integral of the position error and ė₀ = p − p_r), then `ṗ = v_el`,
+/// `v̇_el = A/m + z` as in [`Translational`]. The chain's virtual controls
+/// are `p* = p_r − K₀ξ`, `v_el* = ṗ* − K₁(p − p*)`, and z* as before, with
+/// the error dynamics `ė₀ = −K₀e₀ + e₁`, `ė₁ = −K₁e₁ + e₂`, `ė₂ = −K₂e₂`:
+/// at an equilibrium under a constant unmodelled force, p = p_r.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IntegralTranslational(pub Translational);
+
+impl Blocks<3, 3> for IntegralTranslational {
+    #[inline]
+    fn drift<S: Scalar>(&self, i: usize, x: &[Vector3<S>]) -> Vector3<S> {
+        if i == 0 {
+            Vector3::zeros()
+        } else {
+            self.0.drift(i - 1, &x[1..])
         }
     }
     #[inline]

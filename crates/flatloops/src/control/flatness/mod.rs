@@ -30,6 +30,22 @@
 //! (U1, φ_d, θ_d), which is also where the thrust and tilt limits live; both
 //! chains are plain instances of the generic law.
 //!
+//! # Rejecting what the model leaves out
+//!
+//! Two options of [`Rejection`], both off by default:
+//!
+//! * **compensation** — an estimate F̂ (inertial force, N) and τ̂ (body
+//!   torque, N·m), handed over each step by
+//!   [`FlightController::set_disturbance`], enters the inversion: the
+//!   velocity block's drift is `(A + F̂)/m`, so
+//!   `v* = ẋ₂* − (A + F̂)/m − K₂e₂`, and `τ_B = W⁻ᵀτ_η − τ̂`. With the exact
+//!   constant disturbance the closed loop has the disturbance-free error
+//!   dynamics, so the steady error is zero to round-off.
+//! * **integral action** — an augmented first block `ξ̇ = p − p_r` with gain
+//!   K₀ ([`IntegralTranslational`]), ξ integrated by the controller over its
+//!   period (explicit Euler), clamped to `±integral_limit` per axis and
+//!   cleared by `reset()`.
+//!
 //! # Exact derivatives of the desired attitude
 //!
 //! The rotational chain needs η_d, η̇_d and η̈_d, so the stage needs v*, v̇*
@@ -96,9 +112,9 @@ mod settings;
 mod tests;
 mod thrust;
 
-pub use chains::{EulerRotational, Translational};
+pub use chains::{EulerRotational, IntegralTranslational, Translational};
 pub use flat_output::{flat_attitude, flat_state};
-pub use settings::{DerivativeMode, FlatnessSettings, SettingsError};
+pub use settings::{DerivativeMode, FlatnessSettings, Rejection, SettingsError};
 pub use thrust::{InversionLimits, InversionReport, ThrustInversion};
 // The attitude helpers live with the attitude kinematics; re-exported here
 // where the controller's users have found them.
@@ -106,7 +122,8 @@ pub use crate::quadrotor::attitude::{euler_zyx, euler_zyx_trig, quaternion_zyx, 
 
 use crate::chain::{derivatives, vector_jet, Scalar, Stage, SuccessiveLoops, Taylor};
 use crate::control::flight::{
-    Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
+    Command, Disturbance, Fallback, FlatReference, FlightController, Limited, RigidState, Status,
+    Wrench,
 };
 use crate::control::registry::Controller;
 use crate::control::settings::vehicle_ok;
@@ -146,6 +163,9 @@ pub struct FlatnessOutput {
     pub e_rate: Vector3<f64>,
     /// Generalized torque τ_η \[N·m\].
     pub tau_eta: Vector3<f64>,
+    /// The integral of the position error ξ used in this step \[m·s\]
+    /// (zero without integral action).
+    pub integral: Vector3<f64>,
 }
 
 /// The realizable successive-loops controller (see the module documentation).
@@ -156,9 +176,15 @@ pub struct FlatnessController {
     rotational: EulerRotational,
     position_loops: SuccessiveLoops<3, 2>,
     attitude_loops: SuccessiveLoops<3, 2>,
+    /// The chain with the integral block, when integral action is on.
+    integral_loops: Option<SuccessiveLoops<3, 3>>,
     settings: FlatnessSettings,
     limits: InversionLimits,
     last: FlatnessOutput,
+    /// ξ = ∫(p − p_r) dt, clamped \[m·s\].
+    integral: Vector3<f64>,
+    /// The last estimate handed over by `set_disturbance`.
+    disturbance: Disturbance,
 }
 
 impl FlatnessController {
@@ -178,6 +204,15 @@ impl FlatnessController {
         let attitude_loops =
             SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
                 .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
+        let integral_loops = if settings.rejection.integral() {
+            let k = [settings.rejection.k_integral, settings.k_position, settings.k_velocity];
+            Some(
+                SuccessiveLoops::new(k.map(v3))
+                    .map_err(|_| SettingsError::new("rejection.k_integral", f64::NAN, "> 0"))?,
+            )
+        } else {
+            None
+        };
         let (thrust_min, thrust_max) = settings.limits.thrust_bounds(vehicle.mass * vehicle.gravity);
         Ok(Self {
             vehicle,
@@ -185,6 +220,7 @@ impl FlatnessController {
             rotational: EulerRotational::new(vehicle),
             position_loops,
             attitude_loops,
+            integral_loops,
             settings,
             limits: InversionLimits {
                 tilt_max: settings.limits.tilt_max,
@@ -193,6 +229,8 @@ impl FlatnessController {
                 floor: 1e-9 * vehicle.mass * vehicle.gravity,
             },
             last: FlatnessOutput::default(),
+            integral: Vector3::zeros(),
+            disturbance: Disturbance::default(),
         })
     }
 
@@ -216,7 +254,22 @@ impl FlatnessController {
         &self.last
     }
 
-    /// One evaluation of the four stages at time `t` (no internal state).
+    /// The disturbance estimate in use (zero unless compensation is on).
+    pub fn disturbance(&self) -> Disturbance {
+        if self.settings.rejection.compensate {
+            self.disturbance
+        } else {
+            Disturbance::default()
+        }
+    }
+
+    /// The integral of the position error ξ \[m·s\] (zero without integral action).
+    pub fn integral(&self) -> Vector3<f64> {
+        self.integral
+    }
+
+    /// One evaluation of the four stages at the current integral ξ and
+    /// disturbance estimate (nothing is changed).
     pub fn evaluate(&self, x: &RigidState, r: &FlatReference) -> FlatnessOutput {
         let rot = x.attitude.to_rotation_matrix();
         let (eta, trig) = euler_zyx_trig(rot.matrix());
@@ -226,23 +279,56 @@ impl FlatnessController {
 
         // Stage 1: the translational chain through the thrust stage, with
         // the attitude moving as η̇ = W⁻¹ω.
-        let y: Vector3<Jet> =
-            Vector3::from_fn(|i, _| Taylor::from_derivatives(&[eta[i], eta_dot[i]]));
-        let free = Vector3::new(Jet::zero(), Jet::zero(), Taylor::from_derivatives(&r.yaw));
-        let reference = vector_jet::<3, 5>(&r.position.d);
-        let x_tr = [x.position, x.velocity];
-        let up = match self.position_loops.through_stage(
-            &self.translational,
-            &stage,
-            &x_tr,
-            &y,
-            &free,
-            &reference,
-        ) {
-            Ok(o) => o,
-            Err(_) => return self.fallback(x, f64::NAN),
+        let dist = self.disturbance();
+        let translational = Translational {
+            disturbance: dist.force / self.vehicle.mass,
+            ..self.translational
         };
-        let mut v = up.virtual_input;
+        let free = Vector3::new(Jet::zero(), Jet::zero(), Taylor::from_derivatives(&r.yaw));
+        let upper = match &self.integral_loops {
+            None => {
+                let y: Vector3<Jet> =
+                    Vector3::from_fn(|i, _| Taylor::from_derivatives(&[eta[i], eta_dot[i]]));
+                let reference = vector_jet::<3, 5>(&r.position.d);
+                self.position_loops
+                    .through_stage(
+                        &translational,
+                        &stage,
+                        &[x.position, x.velocity],
+                        &y,
+                        &free,
+                        &reference,
+                    )
+                    .map(|up| (up.virtual_input, up.errors[0], up.errors[1]))
+            }
+            Some(loops) => {
+                // One block more: jets one order longer, and the integral
+                // block's reference [0, p_r, ṗ_r, …] (see IntegralTranslational).
+                let y: Vector3<Taylor<5>> =
+                    Vector3::from_fn(|i, _| Taylor::from_derivatives(&[eta[i], eta_dot[i]]));
+                let free5 = free.map(|s| s.resize::<5>());
+                let d = &r.position.d;
+                let reference: Vector3<Taylor<6>> = Vector3::from_fn(|i, _| {
+                    Taylor::from_derivatives(&[0.0, d[0][i], d[1][i], d[2][i], d[3][i], d[4][i]])
+                });
+                loops
+                    .through_stage(
+                        &IntegralTranslational(translational),
+                        &stage,
+                        &[self.integral, x.position, x.velocity],
+                        &y,
+                        &free5,
+                        &reference,
+                    )
+                    .map(|up| {
+                        let v = up.virtual_input.map(|s| s.resize::<4>());
+                        (v, x.position - d[0], up.errors[2])
+                    })
+            }
+        };
+        let Ok((mut v, e_position, e_velocity)) = upper else {
+            return self.fallback(x, f64::NAN);
+        };
         if let DerivativeMode::FeedForward = self.settings.derivatives {
             // v_r = p̈_r − A(p_r, ṗ_r)/m from the reference alone.
             let d = &r.position.d;
@@ -283,8 +369,8 @@ impl FlatnessController {
         };
         let tau_eta = out_att.u;
 
-        // Stage 4: body torques τ_B = W⁻ᵀ τ_η.
-        let tau_b = w_inv.transpose() * tau_eta;
+        // Stage 4: body torques τ_B = W⁻ᵀ τ_η, less the estimated torque.
+        let tau_b = w_inv.transpose() * tau_eta - dist.torque;
         let out = FlatnessOutput {
             wrench: Wrench {
                 thrust: u1,
@@ -296,11 +382,12 @@ impl FlatnessController {
             thrust_requested: report.thrust_requested,
             eta,
             eta_d: [0, 1, 2].map(|k| derivatives(&eta_d, k)),
-            e_position: up.errors[0],
-            e_velocity: up.errors[1],
+            e_position,
+            e_velocity,
             e_attitude: out_att.errors[0],
             e_rate: out_att.errors[1],
             tau_eta,
+            integral: self.integral,
         };
         if out.wrench.thrust.is_finite() && tau_b.iter().all(|v| v.is_finite()) {
             out
@@ -342,10 +429,25 @@ impl FlightController for FlatnessController {
 
     fn reset(&mut self) {
         self.last = FlatnessOutput::default();
+        self.integral = Vector3::zeros();
+        self.disturbance = Disturbance::default();
     }
 
-    fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+    fn set_disturbance(&mut self, estimate: &Disturbance) {
+        self.disturbance = *estimate;
+    }
+
+    fn control(&mut self, _t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.last = self.evaluate(x, r);
+        if self.integral_loops.is_some() && dt > 0.0 {
+            // Explicit Euler over the control period, clamped (anti-windup);
+            // a non-finite error leaves ξ as it was.
+            let e = x.position - r.position.d[0];
+            if e.iter().all(|v| v.is_finite()) {
+                let lim = self.settings.rejection.integral_limit;
+                self.integral = (self.integral + e * dt).map(|v| v.clamp(-lim, lim));
+            }
+        }
         let limited = self.last.limited;
         // A non-finite position, velocity or reference position surfaces as
         // a degenerate, thrust-limited thrust vector: only then are the

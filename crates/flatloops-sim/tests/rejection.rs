@@ -1,0 +1,299 @@
+//! Disturbance rejection in the realizable successive-loops controller:
+//! compensation of a disturbance estimate and integral action.
+//!
+//! All flights hover at p_r = (0, 0, 1) m with the default gains
+//! K₁ = 2, K₂ = 4 (1/s), on the wrench-actuated plant (the commanded thrust
+//! and torques act exactly).
+//!
+//! **Steady error without rejection.** A constant unmodelled acceleration
+//! a_d leaves the translational channel at ė₁ = −K₁e₁ + e₂,
+//! ė₂ = −K₂e₂ + a_d, whose equilibrium is `e₁ = a_d/(K₁K₂)`:
+//!
+//! * constant wind w on the velocity-drag plant: the force is `F = K w`
+//!   (relative-velocity drag, K the plant's drag coefficients), so
+//!   `e₁ = K w/(m K₁ K₂)`;
+//! * true mass m_t = 1.2 m against the model m: at hover the applied thrust
+//!   U1 = m(v* + g) gives `p̈ = (m/m_t)(v* + g) − g`, zero when
+//!   v* = g(m_t/m − 1); with v* = −K₁K₂e₁ at rest,
+//!   `e_z = −g(m_t/m − 1)/(K₁K₂) = −0.2 g/8`.
+//!
+//! **Compensation with the exact estimate.** With F̂ = K w the model plus
+//! the estimate is the plant, so the error dynamics are the disturbance-free
+//! ones and the hover error decays to round-off. Under the mass error the
+//! equivalent force depends on the thrust, but at hover it is the constant
+//! `F̂ = (m − m_t) g e₃` (the model's thrust balance then equals the
+//! plant's), so the steady error is again zero to round-off. A constant body
+//! torque τ_d added to the command is compensated by τ̂ = τ_d exactly.
+//!
+//! **Integral action.** With the block ξ̇ = p − p_r in front (gain K₀), the
+//! equilibrium has ξ̇ = 0, i.e. p = p_r, and ξ = −a_d/(K₀K₁K₂); the error
+//! dynamics have poles −K₀, −K₁, −K₂. With the clamp |ξ| ≤ L active at the
+//! equilibrium the chain still takes ξ̇ = p − p_r in its exact derivatives
+//! (ṗ* = ṗ_r − K₀e), so with a = g(m_t/m − 1) the steady error solves
+//! `−K₀(K₁ + K₂)e − K₁K₂(e − K₀L) = a`, i.e.
+//! `e_z = (K₀K₁K₂L − a)/(K₁K₂ + K₀(K₁ + K₂))`.
+
+use flatloops::control::flatness::{
+    DerivativeMode, FlatnessController, FlatnessSettings, Rejection,
+};
+use flatloops::control::{Command, Disturbance, FlatReference, FlightController, RigidState};
+use flatloops::trajectory::{Hover, Path, Signal};
+use flatloops::{DragModel, Vehicle};
+use flatloops_sim::disturb::{fly_disturbed, DisturbSettings};
+use flatloops_sim::plant::realizable::{fly, FlatTrajectory, Flight, RunSettings};
+use flatloops_sim::plant::rigid::{Actuation, TruthPlant};
+use flatloops_sim::simulate::ControlMode;
+use flatloops_sim::wind::WindSettings;
+use nalgebra::Vector3;
+
+const WIND: [f64; 3] = [4.0, -3.0, 1.0];
+const TORQUE: [f64; 3] = [2e-3, -1.5e-3, 1e-3];
+const K1K2: f64 = 8.0;
+
+fn hover() -> FlatTrajectory {
+    FlatTrajectory {
+        path: Path::Hover(Hover {
+            position: [0.0, 0.0, 1.0],
+        }),
+        yaw: Signal::Constant { value: 0.0 },
+    }
+}
+
+/// The flatness controller fed a fixed estimate, with a fixed body torque
+/// added to its command (what a torque disturbance on the wrench-actuated
+/// plant amounts to). Records the largest |ξ| seen.
+struct Fed {
+    inner: FlatnessController,
+    estimate: Disturbance,
+    torque: Vector3<f64>,
+    max_integral: f64,
+}
+
+impl FlightController for Fed {
+    fn name(&self) -> &'static str {
+        "fed"
+    }
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+    fn control(&mut self, t: f64, dt: f64, x: &RigidState, r: &FlatReference) -> Command {
+        self.inner.set_disturbance(&self.estimate);
+        let mut c = self.inner.control(t, dt, x, r);
+        c.wrench.torque += self.torque;
+        let xi = self.inner.integral().amax();
+        self.max_integral = self.max_integral.max(xi);
+        c
+    }
+}
+
+fn fed(model: Vehicle, rejection: Rejection, estimate: Disturbance, torque: [f64; 3]) -> Fed {
+    let settings = FlatnessSettings {
+        rejection,
+        ..FlatnessSettings::for_vehicle(&model)
+    };
+    Fed {
+        inner: FlatnessController::new(model, DragModel::Velocity, settings).unwrap(),
+        estimate,
+        torque: Vector3::from(torque),
+        max_integral: 0.0,
+    }
+}
+
+/// Hover for `duration` on `plant` under the constant wind `wind`
+/// (continuous-time control, so nothing but the disturbance and RK4 acts).
+fn fly_hover(plant: &TruthPlant, ctl: &mut Fed, wind: [f64; 3], duration: f64) -> Flight {
+    let reference = hover();
+    let x0 = plant.initial_state(&reference.at(0.0));
+    let settings = RunSettings {
+        duration,
+        control: ControlMode::Continuous,
+        ..RunSettings::default()
+    };
+    let disturb = DisturbSettings {
+        wind: WindSettings {
+            constant: wind,
+            ..WindSettings::default()
+        },
+        ..DisturbSettings::default()
+    };
+    let model = *ctl.inner.vehicle();
+    let f = fly_disturbed(
+        plant,
+        &model,
+        ctl,
+        &|t| reference.at(t),
+        &x0,
+        &settings,
+        &disturb,
+    )
+    .unwrap();
+    assert!(f.outcome.is_completed());
+    f
+}
+
+fn final_error(f: &Flight) -> Vector3<f64> {
+    let s = f.samples.last().unwrap();
+    s.state.rigid.position - Vector3::new(0.0, 0.0, 1.0)
+}
+
+fn plant(vehicle: Vehicle) -> TruthPlant {
+    TruthPlant::new(vehicle, DragModel::Velocity, Actuation::Wrench).unwrap()
+}
+
+fn heavy() -> (Vehicle, Vehicle) {
+    let model = Vehicle::paper();
+    let truth = Vehicle {
+        mass: 1.2 * model.mass,
+        ..model
+    };
+    (model, truth)
+}
+
+/// Wind and torque: without compensation the error is the closed form
+/// K w/(m K₁K₂) to 1e-6 m with feed-forward derivatives (with exact ones
+/// the model's derivatives of v* assume an acceleration the wind cancels,
+/// and the horizontal error is about twice as large); with the exact
+/// estimate it is below 1e-10 m after 20 s (transients decay as e^{−2t}).
+#[test]
+fn exact_estimate_removes_the_steady_error_of_wind_and_torque() {
+    let v = Vehicle::paper();
+    let p = plant(v);
+    let k = Vector3::new(v.kx, v.ky, v.kz);
+    let force = k.component_mul(&Vector3::from(WIND));
+
+    let mut plain = fed(v, Rejection::OFF, Disturbance::default(), [0.0; 3]);
+    plain.inner = FlatnessController::new(
+        v,
+        DragModel::Velocity,
+        FlatnessSettings {
+            derivatives: DerivativeMode::FeedForward,
+            ..FlatnessSettings::for_vehicle(&v)
+        },
+    )
+    .unwrap();
+    let e = final_error(&fly_hover(&p, &mut plain, WIND, 20.0));
+    let expected = force / (v.mass * K1K2);
+    assert!((e - expected).amax() < 1e-6, "plain {e:?} vs {expected:?}");
+    assert!(expected.amax() > 1e-2, "the disturbance is not negligible");
+
+    let estimate = Disturbance {
+        force,
+        torque: Vector3::from(TORQUE),
+    };
+    let on = Rejection {
+        compensate: true,
+        ..Rejection::OFF
+    };
+    let mut comp = fed(v, on, estimate, TORQUE);
+    let e = final_error(&fly_hover(&p, &mut comp, WIND, 20.0));
+    assert!(e.amax() < 1e-10, "compensated {e:?}");
+
+    // The torque alone, uncompensated, does leave an error (so the check
+    // above is not vacuous).
+    let mut torque_only = fed(
+        v,
+        on,
+        Disturbance {
+            force,
+            ..Disturbance::default()
+        },
+        TORQUE,
+    );
+    let e = final_error(&fly_hover(&p, &mut torque_only, WIND, 20.0));
+    assert!(
+        e.amax() > 1e-7,
+        "torque disturbance without its estimate {e:?}"
+    );
+}
+
+/// Mass 20 % above the model: plain −0.2 g/(K₁K₂) = −0.245 m to 1e-6 m;
+/// with F̂ = (m − m_t) g e₃ below 1e-10 m after 20 s.
+#[test]
+fn exact_estimate_removes_the_steady_error_of_a_mass_error() {
+    let (model, truth) = heavy();
+    let p = plant(truth);
+    let mut plain = fed(model, Rejection::OFF, Disturbance::default(), [0.0; 3]);
+    let e = final_error(&fly_hover(&p, &mut plain, [0.0; 3], 20.0));
+    let expected = -0.2 * model.gravity / K1K2;
+    assert!((e.z - expected).abs() < 1e-6, "plain {e:?} vs {expected}");
+
+    let estimate = Disturbance {
+        force: Vector3::new(0.0, 0.0, (model.mass - truth.mass) * model.gravity),
+        torque: Vector3::zeros(),
+    };
+    let on = Rejection {
+        compensate: true,
+        ..Rejection::OFF
+    };
+    let mut comp = fed(model, on, estimate, [0.0; 3]);
+    let e = final_error(&fly_hover(&p, &mut comp, [0.0; 3], 20.0));
+    assert!(e.amax() < 1e-10, "compensated {e:?}");
+}
+
+/// Integral action, K₀ = 1/s, control held at 1 kHz: the 20 % mass error's
+/// 0.245 m is below 1 mm from t = 10 s on (poles −1, −2, −4), and the
+/// integral settles at ξ = −0.2 g/(K₀K₁K₂).
+#[test]
+fn integral_action_removes_the_steady_error_of_a_mass_error() {
+    let (model, truth) = heavy();
+    let p = plant(truth);
+    let integral = Rejection {
+        k_integral: [1.0; 3],
+        ..Rejection::OFF
+    };
+    let mut ctl = fed(model, integral, Disturbance::default(), [0.0; 3]);
+    let reference = hover();
+    let x0 = p.initial_state(&reference.at(0.0));
+    let settings = RunSettings {
+        duration: 20.0,
+        ..RunSettings::default()
+    };
+    let f = fly(&p, &mut ctl, &|t| reference.at(t), &x0, &settings).unwrap();
+    assert!(f.outcome.is_completed());
+    let worst_late = f
+        .samples
+        .iter()
+        .filter(|s| s.t >= 10.0)
+        .map(|s| (s.state.rigid.position - Vector3::new(0.0, 0.0, 1.0)).norm())
+        .fold(0.0, f64::max);
+    assert!(worst_late < 1e-3, "error after 10 s: {worst_late}");
+    let xi = ctl.inner.integral();
+    let expected = -0.2 * model.gravity / K1K2;
+    assert!(
+        (xi.z - expected).abs() < 1e-3,
+        "ξ = {xi:?}, expected {expected}"
+    );
+    // Early on the error is the uncompensated size: the test is not vacuous.
+    let early = f
+        .samples
+        .iter()
+        .map(|s| (s.state.rigid.position.z - 1.0).abs())
+        .fold(0.0, f64::max);
+    assert!(early > 0.05, "largest error {early}");
+}
+
+/// Anti-windup: with the clamp L = 0.02 m·s, |ξ| never exceeds L, and the
+/// steady error is the clamped closed form of the module documentation to
+/// 1e-6 m (−0.131 m against the unclamped 0); `reset`
+/// clears ξ.
+#[test]
+fn integral_is_clamped_and_reset() {
+    let (model, truth) = heavy();
+    let p = plant(truth);
+    let limit = 0.02;
+    let integral = Rejection {
+        k_integral: [1.0; 3],
+        integral_limit: limit,
+        ..Rejection::OFF
+    };
+    let mut ctl = fed(model, integral, Disturbance::default(), [0.0; 3]);
+    let e = final_error(&fly_hover(&p, &mut ctl, [0.0; 3], 20.0));
+    assert!(ctl.max_integral <= limit, "max |ξ| = {}", ctl.max_integral);
+    assert_eq!(ctl.inner.integral().z, -limit);
+    let a = 0.2 * model.gravity;
+    // K₀ = 1: K₀K₁K₂ = K₁K₂ and K₀(K₁ + K₂) = 6.
+    let expected = (K1K2 * limit - a) / (K1K2 + 6.0);
+    assert!((e.z - expected).abs() < 1e-6, "{e:?} vs {expected}");
+    ctl.reset();
+    assert_eq!(ctl.inner.integral(), Vector3::zeros());
+}
