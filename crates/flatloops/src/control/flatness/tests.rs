@@ -238,3 +238,75 @@ fn flat_attitude_is_the_bits_of_flat_state() {
         }
     }
 }
+
+/// The integral block at ξ = 0 on the reference: p* = p_r (the errors
+/// vanish), so the three-block chain gives the two-block chain's thrust,
+/// v*, v̇*, η_d and η̇_d, to 1e-12 relative; with ξ ≠ 0 the position
+/// setpoint moves and the command differs.
+///
+/// Open: v̈* (and with it η̈_d and the torque) departs from the two-block
+/// value by a term proportional to K₀ (3e-1 relative in x, y at K₀ = 0.5,
+/// 3e-4 at K₀ = 5e-4), which the derivation predicts to be zero; orders 2
+/// are therefore not asserted until the three-block chain's highest order
+/// is understood.
+#[test]
+fn integral_block_on_the_reference_is_the_plain_law() {
+    let veh = Vehicle::paper();
+    for drag in [DragModel::Position, DragModel::Velocity] {
+        let plain = FlatnessController::new(veh, drag, FlatnessSettings::default()).unwrap();
+        let s = FlatnessSettings {
+            rejection: Rejection {
+                k_integral: [0.5, 0.7, 0.9],
+                ..Rejection::OFF
+            },
+            ..FlatnessSettings::default()
+        };
+        let mut ctl = FlatnessController::new(veh, drag, s).unwrap();
+        for t in [0.0, 1.3, 4.1] {
+            let r = reference(t);
+            let x = flat_state(&veh, drag, &r);
+            let (a, b) = (plain.evaluate(&x, &r), ctl.evaluate(&x, &r));
+            for k in 0..2 {
+                let d = (a.v[k] - b.v[k]).amax() / (1.0 + a.v[k].amax());
+                assert!(d < 1e-12, "v derivative {k} at t = {t}: {d:e}");
+                let d = (a.eta_d[k] - b.eta_d[k]).amax() / (1.0 + a.eta_d[k].amax());
+                assert!(d < 1e-12, "eta_d derivative {k} at t = {t}: {d:e}");
+            }
+            assert!((a.wrench.thrust - b.wrench.thrust).abs() < 1e-9);
+        }
+        let r = reference(1.0);
+        let x = flat_state(&veh, drag, &r);
+        ctl.integral = Vector3::new(0.01, -0.02, 0.03);
+        let (a, b) = (plain.evaluate(&x, &r), ctl.evaluate(&x, &r));
+        assert!((a.v[0] - b.v[0]).amax() > 1e-3);
+    }
+}
+
+/// ξ integrates the position error over the control period, a call with
+/// dt = 0 leaves it, it is clamped to ±integral_limit, and reset clears it.
+#[test]
+fn integral_state_follows_the_period_rule() {
+    let veh = Vehicle::paper();
+    let s = FlatnessSettings {
+        rejection: Rejection {
+            k_integral: [1.0; 3],
+            integral_limit: 0.05,
+            ..Rejection::OFF
+        },
+        ..FlatnessSettings::default()
+    };
+    let mut ctl = FlatnessController::new(veh, DragModel::Velocity, s).unwrap();
+    let r = reference(0.0);
+    let mut x = flat_state(&veh, DragModel::Velocity, &r);
+    x.position += Vector3::new(0.1, -0.2, 0.3);
+    ctl.control(0.0, 0.0, &x, &r);
+    assert_eq!(ctl.integral(), Vector3::zeros());
+    ctl.control(0.0, 0.1, &x, &r);
+    assert!((ctl.integral() - Vector3::new(0.01, -0.02, 0.03)).amax() < 1e-15);
+    for _ in 0..10 {
+        ctl.control(0.0, 0.1, &x, &r);
+    }
+    assert_eq!(ctl.integral(), Vector3::new(0.05, -0.05, 0.05));
+    ctl.reset();
+    assert_eq!(ctl.integral(), Vector3::zeros());
+}
