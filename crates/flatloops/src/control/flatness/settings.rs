@@ -69,7 +69,7 @@ impl Rejection {
             "rejection.k_integral[2]",
         ];
         each3(NAMES, self.k_integral, non_negative)?;
-        if self.integral() && self.k_integral.iter().any(|&k| k == 0.0) {
+        if self.integral() && self.k_integral.contains(&0.0) {
             let i = self.k_integral.iter().position(|&k| k == 0.0).unwrap_or(0);
             return Err(SettingsError::new(
                 NAMES[i],
