@@ -311,7 +311,10 @@ fn fill_states<Sys, const N: usize, const B: usize, const L: usize>(
                 1 => rate_coefficient::<Sys, N, B, 1, L>(sys, i, xs, &next),
                 2 => rate_coefficient::<Sys, N, B, 2, L>(sys, i, xs, &next),
                 3 => rate_coefficient::<Sys, N, B, 3, L>(sys, i, xs, &next),
-                _ => rate_coefficient::<Sys, N, B, L, L>(sys, i, xs, &next),
+                4 => rate_coefficient::<Sys, N, B, 4, L>(sys, i, xs, &next),
+                // Coefficient m − 1 on the caller's jets (the coefficients
+                // above it do not reach it).
+                _ => block_rate(sys, i, &xs[..=i], &next).map(|s| s.c[m - 1]),
             };
             for c in 0..N {
                 xs[i][c].c[m] = rate[c] / m as f64;

@@ -239,16 +239,13 @@ fn flat_attitude_is_the_bits_of_flat_state() {
     }
 }
 
-/// The integral block at ξ = 0 on the reference: p* = p_r (the errors
-/// vanish), so the three-block chain gives the two-block chain's thrust,
-/// v*, v̇*, η_d and η̇_d, to 1e-12 relative; with ξ ≠ 0 the position
-/// setpoint moves and the command differs.
-///
-/// Open: v̈* (and with it η̈_d and the torque) departs from the two-block
-/// value by a term proportional to K₀ (3e-1 relative in x, y at K₀ = 0.5,
-/// 3e-4 at K₀ = 5e-4), which the derivation predicts to be zero; orders 2
-/// are therefore not asserted until the three-block chain's highest order
-/// is understood.
+/// The integral block at ξ = 0 on the reference: p* = p_r with all its
+/// derivatives (the errors and their derivatives along the model's motion
+/// vanish), so the three-block chain gives the two-block chain's command,
+/// v*, v̇*, v̈*, η_d, η̇_d and η̈_d, to 1e-12 relative; with ξ ≠ 0 the
+/// position setpoint moves and the command differs. (Regression: jets of
+/// five coefficients once took the wrong coefficient of the rate for the
+/// fourth-order state, and v̈* was off by a term ∝ K₀.)
 #[test]
 fn integral_block_on_the_reference_is_the_plain_law() {
     let veh = Vehicle::paper();
@@ -266,13 +263,14 @@ fn integral_block_on_the_reference_is_the_plain_law() {
             let r = reference(t);
             let x = flat_state(&veh, drag, &r);
             let (a, b) = (plain.evaluate(&x, &r), ctl.evaluate(&x, &r));
-            for k in 0..2 {
+            for k in 0..3 {
                 let d = (a.v[k] - b.v[k]).amax() / (1.0 + a.v[k].amax());
                 assert!(d < 1e-12, "v derivative {k} at t = {t}: {d:e}");
                 let d = (a.eta_d[k] - b.eta_d[k]).amax() / (1.0 + a.eta_d[k].amax());
                 assert!(d < 1e-12, "eta_d derivative {k} at t = {t}: {d:e}");
             }
             assert!((a.wrench.thrust - b.wrench.thrust).abs() < 1e-9);
+            assert!((a.wrench.torque - b.wrench.torque).amax() < 1e-9);
         }
         let r = reference(1.0);
         let x = flat_state(&veh, drag, &r);
