@@ -34,6 +34,11 @@
 //! filter.predict(u_k),  u_k = [(U1/m) R(η̂) e₃ − g e₃ ;  W(η̂)ᵀ τ]
 //! ```
 //!
+//! With disturbance states in the filter (`estimator.disturbance`), the
+//! estimate of the force and torque is handed to the controller before its
+//! step ([`FlightController::set_disturbance`]); a controller uses it only
+//! if its own settings ask for compensation.
+//!
 //! where `(U1, τ)` is the applied command after the flight computer's own
 //! mixer (nominal airframe, rotor limits), i.e. what it believes the rotors
 //! produce: the filter never reads the truth plant's rotor states. The filter
@@ -80,7 +85,9 @@ use crate::sensors::{DelayLine, SensorError, SensorSettings, Sensors};
 use crate::simulate::ControlMode;
 use crate::wind::{wind_force, Wind, WindError, WindSettings};
 use flatloops::control::flatness::euler_zyx;
-use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
+use flatloops::control::{
+    Command, Disturbance, FlatReference, FlightController, RigidState, Wrench,
+};
 use flatloops::quadrotor::attitude::{body_to_euler_rate, euler_rate_to_body, rotation};
 use flatloops::quadrotor::mixer::Mixer;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
@@ -356,6 +363,13 @@ impl Runtime {
             f.predict(&paper_input(&w, &eta, &self.model))?;
         }
         Ok(a)
+    }
+
+    /// The filter's force and torque disturbance estimate, if it carries one.
+    #[inline]
+    pub(crate) fn disturbance(&self) -> Option<Disturbance> {
+        let (force, torque) = self.filter.as_ref()?.disturbance()?;
+        Some(Disturbance { force, torque })
     }
 
     /// RMS of |p̂ − p| over the control updates (0 without a filter).

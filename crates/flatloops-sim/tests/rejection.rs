@@ -297,3 +297,76 @@ fn integral_is_clamped_and_reset() {
     ctl.reset();
     assert_eq!(ctl.inner.integral(), Vector3::zeros());
 }
+
+/// The flight loop hands the EKF's disturbance estimate to the controller:
+/// hovering on the EKF (σ = 1 cm, 0.01 rad, 0.02 rad/s at 100 Hz) with the
+/// mass 20 % off and the 4 m/s wind, the last 5 s of a 30 s flight stay
+/// within 2 cm of the setpoint with compensation (plain: the 0.25 m of the
+/// mass error), and compensation without disturbance states changes nothing.
+#[test]
+fn ekf_disturbance_estimate_reaches_the_controller() {
+    use flatloops_sim::disturb::Feedback;
+    use flatloops_sim::estimate::disturbance::DisturbanceStates;
+    use flatloops_sim::estimate::EstimatorSettings;
+    use flatloops_sim::sensors::SensorSettings;
+    let (model, truth) = heavy();
+    let p = plant(truth);
+    let reference = hover();
+    let x0 = p.initial_state(&reference.at(0.0));
+    let settings = RunSettings {
+        duration: 30.0,
+        ..RunSettings::default()
+    };
+    let run = |compensate: bool, states: bool| {
+        let on = Rejection {
+            compensate,
+            ..Rejection::OFF
+        };
+        let mut ctl = fed(model, on, Disturbance::default(), [0.0; 3]);
+        let disturb = DisturbSettings {
+            seed: 3,
+            wind: WindSettings {
+                constant: WIND,
+                ..WindSettings::default()
+            },
+            sensors: SensorSettings {
+                position_noise: [0.01; 3],
+                attitude_noise: [0.01; 3],
+                rate_noise: [0.02; 3],
+                rate_hz: Some(100.0),
+                ..SensorSettings::default()
+            },
+            feedback: Feedback::Ekf,
+            estimator: EstimatorSettings {
+                disturbance: states.then(DisturbanceStates::default),
+                ..EstimatorSettings::default()
+            },
+            ..DisturbSettings::default()
+        };
+        // The bare controller: its estimate comes from the loop alone.
+        let f = fly_disturbed(
+            &p,
+            &model,
+            &mut ctl.inner,
+            &|t| reference.at(t),
+            &x0,
+            &settings,
+            &disturb,
+        )
+        .unwrap();
+        assert!(f.outcome.is_completed());
+        f.samples
+            .iter()
+            .filter(|s| s.t >= 25.0)
+            .map(|s| (s.state.rigid.position - Vector3::new(0.0, 0.0, 1.0)).norm())
+            .fold(0.0, f64::max)
+    };
+    let (plain, compensated, without_states) =
+        (run(false, true), run(true, true), run(true, false));
+    assert!(plain > 0.2, "plain {plain}");
+    assert!(compensated < 0.02, "compensated {compensated}");
+    assert!(
+        (without_states - run(false, false)).abs() < 1e-12,
+        "{without_states}"
+    );
+}

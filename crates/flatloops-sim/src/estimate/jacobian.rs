@@ -39,7 +39,7 @@ pub type StateJacobian = SMatrix<f64, 12, 12>;
 pub type InputJacobian = SMatrix<f64, 12, 6>;
 
 /// `∂W/∂φ` and `∂W/∂θ` (`W` does not depend on ψ).
-fn w_partials(t: &EulerTrig) -> [Matrix3<f64>; 2] {
+pub(crate) fn w_partials(t: &EulerTrig) -> [Matrix3<f64>; 2] {
     let (sphi, cphi, sth, cth) = (t.sphi, t.cphi, t.sth, t.cth);
     [
         Matrix3::new(

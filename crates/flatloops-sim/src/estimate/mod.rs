@@ -34,6 +34,16 @@
 //!
 //! Innovations of the attitude channels are wrapped to (−π, π].
 //!
+//! # Disturbance states (EKF)
+//!
+//! With [`EstimatorSettings::disturbance`] set, the EKF carries six more
+//! states, a force (inertial, N) and a torque (body, N·m) that the model
+//! leaves out, as random walks ([`disturbance`]): the same recursion on the
+//! 18-state model with `H = [H₁₂, 0]`. [`Filter::state`] and
+//! [`Filter::covariance`] stay the 12 rigid-body states (and their block);
+//! [`Filter::disturbance`] gives the estimate. The H∞ KF does not carry them
+//! (refused at construction).
+//!
 //! # Use in a loop
 //!
 //! At control step k: `correct(y_k)` when a fresh measurement is there,
@@ -57,15 +67,20 @@
 //! assert!(f.state().norm() < 1e-12);
 //! ```
 
+pub mod disturbance;
 pub mod jacobian;
 
 use crate::integrate::rk4_step;
 use crate::sensors::{
     measurement_matrix, Measurement, MeasurementMatrix, SensorSettings, MEASUREMENT_DIM,
 };
+use disturbance::{
+    augmented_derivative, augmented_jacobian, rigid_part, AugmentedMatrix, AugmentedState,
+    DisturbanceStates, AUGMENTED,
+};
 use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The 12 × 12 state covariance.
@@ -144,6 +159,9 @@ pub struct EstimatorSettings {
     pub process_noise: StateGroups,
     /// Initial standard deviations per group (`P₀ = diag(σ²)`).
     pub initial_std: StateGroups,
+    /// Force and torque disturbance states (EKF only); `None` (the default)
+    /// for the 12-state filter.
+    pub disturbance: Option<DisturbanceStates>,
 }
 
 impl Default for EstimatorSettings {
@@ -163,6 +181,7 @@ impl Default for EstimatorSettings {
                 velocity: 0.2,
                 rates: 0.1,
             },
+            disturbance: None,
         }
     }
 }
@@ -178,7 +197,18 @@ impl EstimatorSettings {
             });
         }
         self.process_noise.validate("process_noise", false)?;
-        self.initial_std.validate("initial_std", true)
+        self.initial_std.validate("initial_std", true)?;
+        if let Some(d) = &self.disturbance {
+            d.validate()?;
+            if self.kind == EstimatorKind::Hinf {
+                return Err(EstimateError::Setting {
+                    field: "disturbance".into(),
+                    value: "set".into(),
+                    allowed: "only with the EKF (kind = \"ekf\")",
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -222,6 +252,16 @@ pub struct Filter {
     h: MeasurementMatrix,
     x: State,
     p: Covariance,
+    /// The 18-state filter when disturbance states are on.
+    augmented: Option<Augmented>,
+}
+
+/// State, covariance and process noise of the 18-state filter.
+#[derive(Debug, Clone)]
+struct Augmented {
+    z: AugmentedState,
+    p: AugmentedMatrix,
+    q_dt: AugmentedMatrix,
 }
 
 impl Filter {
@@ -254,6 +294,20 @@ impl Filter {
         let r_var = measurement_std.map(|s| s.max(MIN_MEASUREMENT_STD).powi(2));
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();
+        let augmented = settings.disturbance.map(|d| {
+            let (qd, pd) = (d.process_variance(), d.initial_variance());
+            let q_aug =
+                AugmentedState::from_fn(|i, _| if i < 12 { q[i] * q[i] } else { qd[i - 12] });
+            let p_aug =
+                AugmentedState::from_fn(|i, _| if i < 12 { p0[i] * p0[i] } else { pd[i - 12] });
+            let mut z = AugmentedState::zeros();
+            z.fixed_rows_mut::<12>(0).copy_from(&x0);
+            Augmented {
+                z,
+                p: AugmentedMatrix::from_diagonal(&p_aug),
+                q_dt: AugmentedMatrix::from_diagonal(&(q_aug * dt)),
+            }
+        });
         Ok(Self {
             model,
             kind: settings.kind,
@@ -265,6 +319,7 @@ impl Filter {
             h: measurement_matrix(),
             x: x0,
             p: Covariance::from_diagonal(&p0.map(|s| s * s)),
+            augmented,
         })
     }
 
@@ -292,6 +347,18 @@ impl Filter {
         &self.p
     }
 
+    /// The estimated force (inertial, N) and torque (body, N·m)
+    /// disturbances, if the filter carries them.
+    #[inline]
+    pub fn disturbance(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        self.augmented.as_ref().map(|a| {
+            (
+                a.z.fixed_rows::<3>(12).into_owned(),
+                a.z.fixed_rows::<3>(15).into_owned(),
+            )
+        })
+    }
+
     /// Which filter this is.
     pub fn kind(&self) -> EstimatorKind {
         self.kind
@@ -299,6 +366,24 @@ impl Filter {
 
     /// Time update with the input `u` applied over the next step.
     pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+        if let Some(aug) = &mut self.augmented {
+            let model = self.model;
+            let j = augmented_jacobian(&model, &aug.z, u)?;
+            let z = rk4_step(
+                &mut |_, z: &AugmentedState| augmented_derivative(&model, z, u),
+                0.0,
+                &aug.z,
+                self.dt,
+            )?;
+            let ad = j * self.dt;
+            let phi = AugmentedMatrix::identity() + ad + ad * ad * 0.5;
+            aug.z = z;
+            aug.p = phi * aug.p * phi.transpose() + aug.q_dt;
+            aug.p = (aug.p + aug.p.transpose()) * 0.5;
+            self.x = rigid_part(&aug.z);
+            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            return Ok(());
+        }
         let (a, _) = jacobian::jacobians(&self.model, &self.x, u)?;
         let model = self.model;
         let x = rk4_step(
@@ -319,6 +404,21 @@ impl Filter {
         let mut innovation = y - self.h * self.x;
         for i in 3..6 {
             innovation[i] = wrap_pi(innovation[i]);
+        }
+        if let Some(aug) = &mut self.augmented {
+            let mut h = SMatrix::<f64, MEASUREMENT_DIM, AUGMENTED>::zeros();
+            h.fixed_view_mut::<MEASUREMENT_DIM, 12>(0, 0)
+                .copy_from(&self.h);
+            let s = h * aug.p * h.transpose() + self.r;
+            let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+            let k = s_chol.solve(&(h * aug.p)).transpose();
+            let ikh = AugmentedMatrix::identity() - k * h;
+            aug.z += k * innovation;
+            aug.p = ikh * aug.p * ikh.transpose() + k * self.r * k.transpose();
+            aug.p = (aug.p + aug.p.transpose()) * 0.5;
+            self.x = rigid_part(&aug.z);
+            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            return Ok(());
         }
         match self.kind {
             EstimatorKind::Ekf => {

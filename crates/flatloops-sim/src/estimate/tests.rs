@@ -12,6 +12,7 @@ use super::*;
 use crate::rng::{stream_rng, Stream};
 use crate::sensors::{measure_exact, Sensors};
 use flatloops::{DragModel, Vehicle};
+use nalgebra::Vector3;
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 use std::f64::consts::PI;
@@ -72,6 +73,7 @@ fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
             velocity: 0.2,
             rates: 0.1,
         },
+        disturbance: None,
     }
 }
 
@@ -295,4 +297,118 @@ fn wrap_angle_range() {
     assert_eq!(wrap_pi(-PI), PI);
     assert!((wrap_pi(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
     assert_eq!(wrap_pi(0.25), 0.25);
+}
+
+/// Disturbance states, paper vehicle (m = 40 kg, g = 10 m/s²) held at the
+/// model's hover thrust m g with level attitude, while the truth is 20 %
+/// heavier (m_t = 48 kg, drag scaled with the mass so that the drag per unit
+/// mass is the model's), in a constant wind force F_w = K w (w = (4, −3, 1)
+/// m/s) and a body torque τ_d that the applied torque −τ_d cancels. The
+/// truth's acceleration is then `A/m + g(m/m_t − 1)e₃ + F_w/m_t`, the model's
+/// `A/m + d/m`, so the force the filter must find is the constant
+/// `d = m g (m/m_t − 1) e₃ + (m/m_t) F_w = (3.67, −2.75, −65.7) N`, and the
+/// torque is τ_d = (2, −1.5, 1) N·m. Sensors: σ = 0.05 m, 0.01 rad,
+/// 0.02 rad/s at 100 Hz; default disturbance random walks (1 N/√s,
+/// 0.1 N·m/√s) from a zero estimate. Mean over 18–20 s: the force within
+/// 0.5 N of d (measured 0.07 N, 0.1 % of |d|), the torque within 0.15 N·m
+/// of τ_d (measured 0.10 N·m); at 10 s the vertical force is still 0.3 N
+/// short (the initial error is 6.6 σ₀).
+#[test]
+fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
+    let nominal = Vehicle::paper();
+    let model = PaperModel::new(nominal, DragModel::Velocity);
+    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
+    let truth_model = PaperModel::new(
+        Vehicle {
+            mass: mt,
+            kx: 1.2 * nominal.kx,
+            ky: 1.2 * nominal.ky,
+            kz: 1.2 * nominal.kz,
+            ..nominal
+        },
+        DragModel::Velocity,
+    );
+    let wind = Vector3::new(4.0, -3.0, 1.0);
+    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
+    let tau_d = Vector3::new(2.0, -1.5, 1.0);
+    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
+
+    // Truth input: thrust m g along e₃ on the heavier body, plus the wind;
+    // the applied torque −τ_d and the disturbance τ_d cancel.
+    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
+    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
+    // The filter's input: the model's thrust acceleration (zero) and −τ_d.
+    let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
+
+    let sensors = SensorSettings {
+        position_noise: [0.05; 3],
+        attitude_noise: [0.01; 3],
+        rate_noise: [0.02; 3],
+        ..Default::default()
+    };
+    let settings = EstimatorSettings {
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    };
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    let mut f = Filter::with_sensors(model, &settings, &sensors, DT, x).unwrap();
+    let mut rng = stream_rng(5, Stream::Sensors);
+    let std = sensors.noise_std();
+    let (mut force_sum, mut torque_sum, mut n) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    for k in 0..2000 {
+        let y = measure_exact(&x)
+            + Measurement::from_fn(|i, _| std[i] * rng.sample::<f64, _>(StandardNormal));
+        f.correct(&y).unwrap();
+        f.predict(&u_filter).unwrap();
+        x = crate::integrate::rk4_step(
+            &mut |_, x: &State| truth_model.derivative(x, &u_truth),
+            0.0,
+            &x,
+            DT,
+        )
+        .unwrap();
+        if k >= 1800 {
+            let (fd, td) = f.disturbance().unwrap();
+            force_sum += fd;
+            torque_sum += td;
+            n += 1.0;
+        }
+    }
+    let (force, torque) = (force_sum / n, torque_sum / n);
+    assert!(
+        (force - expected).amax() < 0.5,
+        "force {force:?} vs {expected:?}"
+    );
+    assert!(
+        (torque - tau_d).amax() < 0.15,
+        "torque {torque:?} vs {tau_d:?}"
+    );
+    assert!(expected.amax() > 60.0);
+}
+
+#[test]
+fn disturbance_states_are_validated() {
+    let bad = EstimatorSettings {
+        disturbance: Some(DisturbanceStates {
+            force_initial_std: 0.0,
+            ..DisturbanceStates::default()
+        }),
+        ..EstimatorSettings::default()
+    };
+    match bad.validate() {
+        Err(EstimateError::Setting { field, .. }) => {
+            assert_eq!(field, "disturbance.force_initial_std")
+        }
+        other => panic!("{other:?}"),
+    }
+    let hinf = EstimatorSettings {
+        kind: EstimatorKind::Hinf,
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    };
+    match hinf.validate() {
+        Err(EstimateError::Setting { field, .. }) => assert_eq!(field, "disturbance"),
+        other => panic!("{other:?}"),
+    }
 }

@@ -452,6 +452,9 @@ impl ClosedLoop<17> for TruthLoop<'_> {
                 let Ok(seen) = d.observe(&st.rigid) else {
                     return Err(halt(StopReason::Estimator));
                 };
+                if let Some(e) = d.disturbance() {
+                    ctl.set_disturbance(&e);
+                }
                 let c = ctl.control(t, dt, &seen, &st.reference);
                 if !command_finite(&c) {
                     return Err(halt(StopReason::NonFiniteCommand));
