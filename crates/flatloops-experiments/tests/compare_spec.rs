@@ -342,3 +342,35 @@ fn bad_controller_tables_name_file_table_and_field() {
         "{e}"
     );
 }
+
+/// The disturbance-rejection set: each file parses, carries the EKF's
+/// disturbance states, and flies the controller variants it names.
+#[test]
+fn shipped_rejection_specs_are_valid() {
+    let files = [
+        (
+            "compare_rejection.toml",
+            include_str!("../../../scenarios/compare_rejection.toml"),
+            vec!["flatness", "pid", "se3"],
+        ),
+        (
+            "compare_rejection_plain.toml",
+            include_str!("../../../scenarios/compare_rejection_plain.toml"),
+            vec!["flatness"],
+        ),
+        (
+            "compare_rejection_integral.toml",
+            include_str!("../../../scenarios/compare_rejection_integral.toml"),
+            vec!["flatness"],
+        ),
+    ];
+    for (name, text, controllers) in files {
+        let spec = CompareSpec::from_toml(text, name).unwrap();
+        assert_eq!(spec.controller_names(), controllers, "{name}");
+        assert!(
+            spec.estimator.is_some_and(|e| e.disturbance.is_some()),
+            "{name}"
+        );
+        assert_eq!(spec.disturbances.len(), 8, "{name}");
+    }
+}
