@@ -77,7 +77,7 @@ use flatloops::chain::{
 };
 use flatloops::control::flatness::{
     quaternion_zyx, DerivativeMode, EulerRotational, FlatnessController, FlatnessOutput,
-    FlatnessSettings, InversionLimits, ThrustInversion, Translational,
+    FlatnessSettings, InversionLimits, Rejection, ThrustInversion, Translational,
 };
 use flatloops::control::paper::PaperOutput;
 use flatloops::control::{FlatReference, FlightLimits, PaperController, RigidState};
@@ -369,7 +369,12 @@ impl Quad {
     /// The closed loop at (t, y); panics if a limit or the singular
     /// fallback was used.
     fn step(&self, t: f64, y: &Plant) -> Step {
-        let out = self.evaluate(t, y);
+        self.step_with(&self.ctl, t, y)
+    }
+
+    /// [`Quad::step`] with the controller `ctl` (e.g. one at another ξ).
+    fn step_with(&self, ctl: &FlatnessController, t: f64, y: &Plant) -> Step {
+        let out = ctl.evaluate(&Self::measured(y), &self.reference(t));
         assert!(
             !out.limited.any() && !out.singular,
             "t = {t}: limited {:?}, singular {}",
@@ -601,6 +606,98 @@ fn realizable_jets_match_finite_differences() {
     }
     eprintln!(
         "realizable: jets vs differences, worst relative error per order: v* {}, η_d {}",
+        sci(&worst[0]),
+        sci(&worst[1])
+    );
+}
+
+/// The integral block (K₀ = 0.6, 0.8, 1.0) off the reference: the plant
+/// `[p, v, η, η̇]` and `ξ̇ = p − p_r` flown by the controller at ξ, from
+/// the errors of (b) and ξ₀ = (0.2, −0.1, 0.15) m·s (the clamp, 10 m·s,
+/// never binds); v̇*, v̈* and η̇_d, η̈_d against five-point differences along
+/// that flow, same steps and tolerances as the two-block check. Worst
+/// relative errors: v̇* 4.5e-11, η̇_d 1.7e-10, v̈* 3.0e-9, η̈_d 5.5e-9.
+#[test]
+fn integral_block_jets_match_finite_differences() {
+    type Y = SVector<f64, 15>;
+    let mut c = Quad::new(DragModel::Velocity);
+    let settings = FlatnessSettings {
+        rejection: Rejection {
+            k_integral: [0.6, 0.8, 1.0],
+            integral_limit: 10.0,
+            ..Rejection::OFF
+        },
+        ..*c.ctl.settings()
+    };
+    c.ctl = FlatnessController::new(c.vehicle, c.drag, settings).unwrap();
+    let at = |y: &Y| {
+        let mut ctl = c.ctl;
+        ctl.set_integral(y.fixed_rows::<3>(12).into_owned());
+        ctl
+    };
+    let plant = |y: &Y| -> Plant { y.fixed_rows::<12>(0).into_owned() };
+    let rate = |t: f64, y: &Y| {
+        let s = c.step_with(&at(y), t, &plant(y));
+        let mut r = Y::zeros();
+        r.fixed_rows_mut::<12>(0).copy_from(&s.rate);
+        let e = part(y, 0) - c.reference(t).position.d[0];
+        r.fixed_rows_mut::<3>(12).copy_from(&e);
+        r
+    };
+    let eval = |t: f64, y: &Y| at(y).evaluate(&Quad::measured(&plant(y)), &c.reference(t));
+    // The initial state of (b), set up with the two-block controller.
+    let y0 = Quad::new(DragModel::Velocity).state_with_errors(
+        0.0,
+        &TR_E0.map(Vector3::from),
+        &ROT_E0.map(Vector3::from),
+    );
+    let mut y = Y::zeros();
+    y.fixed_rows_mut::<12>(0).copy_from(&y0);
+    y.fixed_rows_mut::<3>(12)
+        .copy_from(&Vector3::new(0.2, -0.1, 0.15));
+    let mut t = 0.0;
+    let step = [1e-3, 2e-3];
+    let tol = [1e-8, 1e-7];
+    let mut worst = [[0.0f64; 2]; 2];
+    for leg in [0.0, 0.25, 0.9, 1.1] {
+        y = rk4_flow(rate, t, &y, leg, (leg / DT) as usize + 1);
+        t += leg;
+        let out = eval(t, &y);
+        for k in 0..2 {
+            let h = step[k];
+            let samples: [FlatnessOutput; 5] = core::array::from_fn(|m| {
+                let s = (m as f64 - 2.0) * h;
+                let ys = if s == 0.0 {
+                    y
+                } else {
+                    rk4_flow(rate, t, &y, s, 20)
+                };
+                eval(t + s, &ys)
+            });
+            let psi = samples[2].eta_d[0][2];
+            let eta_d = samples.map(|o| {
+                let mut e = o.eta_d[0];
+                e[2] -= TAU * ((e[2] - psi) / TAU).round();
+                e
+            });
+            let v = samples.map(|o| o.v[0]);
+            let pairs = [
+                ("v*", out.v[k + 1], five_point(v, h)[k]),
+                ("η_d", out.eta_d[k + 1], five_point(eta_d, h)[k]),
+            ];
+            for (j, (what, jet, fd)) in pairs.into_iter().enumerate() {
+                let err = rel_err(&jet, &fd);
+                worst[j][k] = worst[j][k].max(err);
+                assert!(
+                    err <= tol[k],
+                    "t = {t}: {what} derivative {}: jet {jet} vs difference {fd} ({err:e})",
+                    k + 1
+                );
+            }
+        }
+    }
+    eprintln!(
+        "integral block: jets vs differences, worst relative error per order: v* {}, η_d {}",
         sci(&worst[0]),
         sci(&worst[1])
     );

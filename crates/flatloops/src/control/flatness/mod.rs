@@ -268,6 +268,15 @@ impl FlatnessController {
         self.integral
     }
 
+    /// Sets ξ (each component clamped to `±integral_limit`), e.g. to
+    /// resume a flight; ignored without integral action.
+    pub fn set_integral(&mut self, xi: Vector3<f64>) {
+        if self.integral_loops.is_some() {
+            let lim = self.settings.rejection.integral_limit;
+            self.integral = xi.map(|v| v.clamp(-lim, lim));
+        }
+    }
+
     /// One evaluation of the four stages at the current integral ξ and
     /// disturbance estimate (nothing is changed).
     pub fn evaluate(&self, x: &RigidState, r: &FlatReference) -> FlatnessOutput {
