@@ -412,3 +412,85 @@ fn disturbance_states_are_validated() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The 18-state EKF's NEES when the truth follows its model: the rigid body
+/// of `model()` with the force and torque disturbances as random walks of
+/// the filter's own densities (0.1 N/√s, 0.005 N·m/√s), drawn with the
+/// rigid-body process noise and the sensors' noise. Over 50 runs of 300
+/// steps the average of `eᵀP⁻¹e` (18 states) must lie in the two-sided
+/// 95 % χ²(18·50)/50 interval at ≥ 85 % of the steps, and its time average
+/// within 1.5 of 18 (measured: mean 17.8, inside at 99 % of the steps).
+#[test]
+fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
+    use super::disturbance::{augmented_derivative, AugmentedState};
+    let (runs, steps) = (50, 300);
+    let dist = DisturbanceStates {
+        force_noise: 0.1,
+        torque_noise: 0.005,
+        force_initial_std: 0.5,
+        torque_initial_std: 0.01,
+    };
+    let settings = EstimatorSettings {
+        disturbance: Some(dist),
+        ..estimator(EstimatorKind::Ekf, 0.0)
+    };
+    let m = model();
+    let p0 = settings.initial_std.diagonal();
+    let q = settings.process_noise.diagonal();
+    let (pd, qd) = (dist.initial_variance(), dist.process_variance());
+    let sd0 = AugmentedState::from_fn(|i, _| if i < 12 { p0[i] } else { pd[i - 12].sqrt() });
+    let sq =
+        AugmentedState::from_fn(|i, _| if i < 12 { q[i] } else { qd[i - 12].sqrt() }) * DT.sqrt();
+    let mut all = vec![vec![0.0; steps]; runs];
+    for (seed, out) in all.iter_mut().enumerate() {
+        let mut rng = stream_rng(seed as u64, Stream::Process);
+        let mut normal = move || -> f64 { rng.sample(StandardNormal) };
+        let x_hat = start_state();
+        let mut z = AugmentedState::zeros();
+        z.fixed_rows_mut::<12>(0).copy_from(&x_hat);
+        z += AugmentedState::from_fn(|i, _| sd0[i] * normal());
+        let mut sensors = Sensors::new(&sensor_settings(), DT, seed as u64).unwrap();
+        let mut f = Filter::with_sensors(m, &settings, &sensor_settings(), DT, x_hat).unwrap();
+        for (k, nees) in out.iter_mut().enumerate() {
+            let x: State = z.fixed_rows::<12>(0).into_owned();
+            f.correct(&sensors.sample(&x).measurement).unwrap();
+            let aug = f.augmented.as_ref().unwrap();
+            let mut e = z - aug.z;
+            for i in 3..6 {
+                e[i] = wrap_pi(e[i]);
+            }
+            *nees = e.dot(&aug.p.cholesky().unwrap().solve(&e));
+            let u = input(k);
+            f.predict(&u).unwrap();
+            z = rk4_step(
+                &mut |_, z: &AugmentedState| augmented_derivative(&m, z, &u),
+                0.0,
+                &z,
+                DT,
+            )
+            .unwrap()
+                + AugmentedState::from_fn(|i, _| sq[i] * normal());
+        }
+    }
+    let k = 18.0 * runs as f64;
+    let (lo, hi) = (
+        chi2_quantile(k, -1.96) / runs as f64,
+        chi2_quantile(k, 1.96) / runs as f64,
+    );
+    let (mut inside, mut total) = (0, 0.0);
+    for step in 0..steps {
+        let avg = all.iter().map(|r| r[step]).sum::<f64>() / runs as f64;
+        total += avg;
+        if (lo..=hi).contains(&avg) {
+            inside += 1;
+        }
+    }
+    let frac = inside as f64 / steps as f64;
+    let mean = total / steps as f64;
+    eprintln!("NEES (18 states): mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
+    assert!(
+        frac >= 0.85,
+        "inside at {frac:.3} of steps (mean {mean:.2})"
+    );
+    assert!((mean - 18.0).abs() < 1.5, "time-averaged NEES {mean:.3}");
+}
