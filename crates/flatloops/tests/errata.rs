@@ -27,13 +27,12 @@ mod common;
 
 use common::*;
 use flatloops::chain::{derivatives, values, Blocks};
-use flatloops::control::{PaperController, PaperReference};
+use flatloops::control::PaperController;
 use flatloops::lyapunov::{paper_claimed_rate, paper_v, paper_v_dot};
 use flatloops::quadrotor::attitude::{body_to_euler_rate, euler_rate_to_body};
 use flatloops::quadrotor::paper_form::split;
 use flatloops::quadrotor::rotational::{coriolis_matrix, euler_acceleration, inertia_matrix};
 use flatloops::quadrotor::{EulerTrig, Input, PaperModel, State};
-use flatloops::trajectory::{Attitude, EllipseHelix, Path, Signal};
 use flatloops::{DragModel, Vehicle};
 use nalgebra::{Matrix3, Vector3, Vector6};
 
@@ -278,37 +277,6 @@ fn eq12_corrected_form_agrees_with_newton_euler_printed_does_not() {
 }
 
 // ------------------------------------------------------- eqs. (28)–(29)
-
-fn reference() -> PaperReference {
-    PaperReference {
-        path: Path::Helix(EllipseHelix {
-            center: [0.5, -0.3],
-            semi_axes: [2.0, 1.5],
-            period: 12.0,
-            phase: 0.4,
-            climb_rate: 0.2,
-            start_height: 1.0,
-        }),
-        attitude: Attitude {
-            roll: Signal::Sine {
-                offset: 0.05,
-                amplitude: 0.2,
-                period: 5.0,
-                phase: 0.0,
-            },
-            pitch: Signal::Sine {
-                offset: -0.1,
-                amplitude: 0.15,
-                period: 7.0,
-                phase: 1.0,
-            },
-            yaw: Signal::Ramp {
-                offset: 0.3,
-                rate: 0.25,
-            },
-        },
-    }
-}
 
 fn controller() -> PaperController {
     let model = PaperModel::new(unequal(), DragModel::Position);

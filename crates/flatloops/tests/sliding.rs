@@ -27,44 +27,12 @@
 mod common;
 
 use common::*;
-use flatloops::control::{PaperController, PaperReference, PaperSmcController};
+use flatloops::control::{PaperController, PaperSmcController};
 use flatloops::quadrotor::paper_form::split;
 use flatloops::quadrotor::rotational::inertia_matrix;
 use flatloops::quadrotor::{EulerTrig, Input, PaperModel, State};
-use flatloops::trajectory::{Attitude, EllipseHelix, Path, Signal};
 use flatloops::DragModel;
 use nalgebra::{Vector3, Vector6};
-
-fn reference() -> PaperReference {
-    PaperReference {
-        path: Path::Helix(EllipseHelix {
-            center: [0.5, -0.3],
-            semi_axes: [2.0, 1.5],
-            period: 12.0,
-            phase: 0.4,
-            climb_rate: 0.2,
-            start_height: 1.0,
-        }),
-        attitude: Attitude {
-            roll: Signal::Sine {
-                offset: 0.05,
-                amplitude: 0.2,
-                period: 5.0,
-                phase: 0.0,
-            },
-            pitch: Signal::Sine {
-                offset: -0.1,
-                amplitude: 0.15,
-                period: 7.0,
-                phase: 1.0,
-            },
-            yaw: Signal::Ramp {
-                offset: 0.3,
-                rate: 0.25,
-            },
-        },
-    }
-}
 
 const K1: [f64; 6] = [1.0, 1.5, 2.0, 2.5, 3.0, 1.2];
 const K2: [f64; 6] = [3.0, 2.0, 4.0, 3.5, 2.5, 5.0];

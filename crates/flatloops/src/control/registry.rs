@@ -297,7 +297,7 @@ macro_rules! controllers {
             }
             #[inline]
             fn set_disturbance(&mut self, estimate: &$crate::control::Disturbance) {
-                match self { $( Self::$v(c) => c.set_disturbance(estimate), )+ }
+                match self { $( $(#[cfg(feature = $feat)])? Self::$v(c) => c.set_disturbance(estimate), )+ }
             }
         }
 

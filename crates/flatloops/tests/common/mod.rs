@@ -356,3 +356,37 @@ where
     }
     Ok(())
 }
+
+/// The paper-form reference of the errata and sliding-mode tests: an
+/// off-centre ellipse climbing at 0.2 m/s, roll and pitch swinging on their
+/// own periods, yaw ramping.
+pub fn reference() -> flatloops::control::PaperReference {
+    flatloops::control::PaperReference {
+        path: flatloops::trajectory::Path::Helix(flatloops::trajectory::EllipseHelix {
+            center: [0.5, -0.3],
+            semi_axes: [2.0, 1.5],
+            period: 12.0,
+            phase: 0.4,
+            climb_rate: 0.2,
+            start_height: 1.0,
+        }),
+        attitude: flatloops::trajectory::Attitude {
+            roll: flatloops::trajectory::Signal::Sine {
+                offset: 0.05,
+                amplitude: 0.2,
+                period: 5.0,
+                phase: 0.0,
+            },
+            pitch: flatloops::trajectory::Signal::Sine {
+                offset: -0.1,
+                amplitude: 0.15,
+                period: 7.0,
+                phase: 1.0,
+            },
+            yaw: flatloops::trajectory::Signal::Ramp {
+                offset: 0.3,
+                rate: 0.25,
+            },
+        },
+    }
+}
