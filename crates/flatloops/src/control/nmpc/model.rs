@@ -312,6 +312,29 @@ mod tests {
         x
     }
 
+    /// Checks `grad` against central differences of `f` at `x` with step
+    /// `e`, entry by entry, to `tol·(1 + |difference|)`.
+    fn check_gradient<const D: usize>(
+        what: &str,
+        x: &SVector<f64, D>,
+        grad: &SVector<f64, D>,
+        e: f64,
+        tol: f64,
+        f: impl Fn(&SVector<f64, D>) -> f64,
+    ) {
+        for i in 0..D {
+            let (mut xp, mut xm) = (*x, *x);
+            xp[i] += e;
+            xm[i] -= e;
+            let fd = (f(&xp) - f(&xm)) / (2.0 * e);
+            assert!(
+                (fd - grad[i]).abs() < tol * (1.0 + fd.abs()),
+                "{what}[{i}]: {fd} {}",
+                grad[i]
+            );
+        }
+    }
+
     #[test]
     fn derivative_adjoint_matches_central_differences() {
         for drag in [DragModel::Position, DragModel::Velocity] {
@@ -320,32 +343,8 @@ mod tests {
             let w = Vector4::new(0.3, 1e-4, -2e-4, 5e-5);
             let a = State::from_fn(|i, _| ((i as f64) * 0.7 - 1.1).cos());
             let (gx, gw) = m.derivative_adjoint(&x, &w, &a);
-            for i in 0..13 {
-                let e = 1e-6;
-                let mut xp = x;
-                let mut xm = x;
-                xp[i] += e;
-                xm[i] -= e;
-                let fd = (m.derivative(&xp, &w) - m.derivative(&xm, &w)).dot(&a) / (2.0 * e);
-                assert!(
-                    (fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()),
-                    "x[{i}]: {fd} {}",
-                    gx[i]
-                );
-            }
-            for i in 0..4 {
-                let e = 1e-7;
-                let mut wp = w;
-                let mut wm = w;
-                wp[i] += e;
-                wm[i] -= e;
-                let fd = (m.derivative(&x, &wp) - m.derivative(&x, &wm)).dot(&a) / (2.0 * e);
-                assert!(
-                    (fd - gw[i]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "w[{i}]: {fd} {}",
-                    gw[i]
-                );
-            }
+            check_gradient("x", &x, &gx, 1e-6, 1e-6, |x| m.derivative(x, &w).dot(&a));
+            check_gradient("w", &w, &gw, 1e-7, 1e-5, |w| m.derivative(&x, w).dot(&a));
         }
     }
 
@@ -382,32 +381,8 @@ mod tests {
             let h = 0.02;
             let l = State::from_fn(|i, _| ((i as f64) * 0.9 + 0.4).sin());
             let (gx, gf) = m.step_adjoint(&x, &f, h, &l);
-            for i in 0..13 {
-                let e = 1e-6;
-                let mut xp = x;
-                let mut xm = x;
-                xp[i] += e;
-                xm[i] -= e;
-                let fd = (m.step(&xp, &f, h) - m.step(&xm, &f, h)).dot(&l) / (2.0 * e);
-                assert!(
-                    (fd - gx[i]).abs() < 1e-6 * (1.0 + fd.abs()),
-                    "x[{i}]: {fd} {}",
-                    gx[i]
-                );
-            }
-            for i in 0..4 {
-                let e = 1e-7;
-                let mut fp = f;
-                let mut fm = f;
-                fp[i] += e;
-                fm[i] -= e;
-                let fd = (m.step(&x, &fp, h) - m.step(&x, &fm, h)).dot(&l) / (2.0 * e);
-                assert!(
-                    (fd - gf[i]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "f[{i}]: {fd} {}",
-                    gf[i]
-                );
-            }
+            check_gradient("x", &x, &gx, 1e-6, 1e-6, |x| m.step(x, &f, h).dot(&l));
+            check_gradient("f", &f, &gf, 1e-7, 1e-5, |f| m.step(&x, f, h).dot(&l));
         }
     }
 }
