@@ -120,6 +120,24 @@ fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f64 {
     (f.state() - truth).amax()
 }
 
+/// The run-averaged NEES of `dim` states over `steps` steps against the
+/// two-sided 95 % χ² band of the average of `runs.len()` runs: the band
+/// (lo, hi), the fraction of steps inside it and the time-averaged NEES.
+fn nees_band(runs: &[Vec<f64>], dim: f64, steps: usize) -> (f64, f64, f64, f64) {
+    let n = runs.len() as f64;
+    let k = dim * n;
+    let (lo, hi) = (chi2_quantile(k, -1.96) / n, chi2_quantile(k, 1.96) / n);
+    let (mut inside, mut total) = (0, 0.0);
+    for step in 0..steps {
+        let avg = runs.iter().map(|r| r[step]).sum::<f64>() / n;
+        total += avg;
+        if (lo..=hi).contains(&avg) {
+            inside += 1;
+        }
+    }
+    (lo, hi, inside as f64 / steps as f64, total / steps as f64)
+}
+
 #[test]
 fn filters_track_the_true_state_without_noise() {
     // 10 s at 100 Hz from errors of up to 0.3 (m, rad, m/s, rad/s).
@@ -175,22 +193,7 @@ fn ekf_nees_is_within_chi_square_bounds() {
     let (runs, steps) = (50, 300);
     let settings = estimator(EstimatorKind::Ekf, 0.0);
     let all: Vec<Vec<f64>> = (0..runs).map(|s| nees_run(&settings, s, steps)).collect();
-    let k = 12.0 * runs as f64;
-    let (lo, hi) = (
-        chi2_quantile(k, -1.96) / runs as f64,
-        chi2_quantile(k, 1.96) / runs as f64,
-    );
-    let mut inside = 0;
-    let mut total = 0.0;
-    for step in 0..steps {
-        let avg = all.iter().map(|r| r[step]).sum::<f64>() / runs as f64;
-        total += avg;
-        if (lo..=hi).contains(&avg) {
-            inside += 1;
-        }
-    }
-    let frac = inside as f64 / steps as f64;
-    let mean = total / steps as f64;
+    let (lo, hi, frac, mean) = nees_band(&all, 12.0, steps);
     eprintln!("NEES: mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
     assert!(
         frac >= 0.85,
@@ -472,21 +475,7 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
                 + AugmentedState::from_fn(|i, _| sq[i] * normal());
         }
     }
-    let k = 18.0 * runs as f64;
-    let (lo, hi) = (
-        chi2_quantile(k, -1.96) / runs as f64,
-        chi2_quantile(k, 1.96) / runs as f64,
-    );
-    let (mut inside, mut total) = (0, 0.0);
-    for step in 0..steps {
-        let avg = all.iter().map(|r| r[step]).sum::<f64>() / runs as f64;
-        total += avg;
-        if (lo..=hi).contains(&avg) {
-            inside += 1;
-        }
-    }
-    let frac = inside as f64 / steps as f64;
-    let mean = total / steps as f64;
+    let (lo, hi, frac, mean) = nees_band(&all, 18.0, steps);
     eprintln!("NEES (18 states): mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
     assert!(
         frac >= 0.85,
