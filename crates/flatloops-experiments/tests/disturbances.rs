@@ -222,7 +222,7 @@ fn pid_holds_position_in_a_constant_wind() {
     // left with a bounded one. Both are reported.
     let (v, plant) = paper_plant(rotors());
     let d = constant_wind([4.0, 0.0, 0.0]);
-    let mut pid = PidController::new(v, PidSettings::default()).unwrap();
+    let mut pid = PidController::new(v, DragModel::Velocity, PidSettings::default()).unwrap();
     let f = run(&plant, &mut pid, &hover_ref(), 30.0, 100, &d);
     let last = f.samples.last().unwrap();
     let offset = last.position_error.norm();

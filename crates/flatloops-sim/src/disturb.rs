@@ -59,7 +59,7 @@
 //! let vehicle = Vehicle::paper();
 //! let actuation = Actuation::Rotors { airframe: Airframe::paper(), motor_lag: false };
 //! let plant = TruthPlant::new(vehicle, DragModel::Velocity, actuation).unwrap();
-//! let mut ctl = PidController::new(vehicle, PidSettings::default()).unwrap();
+//! let mut ctl = PidController::new(vehicle, DragModel::Velocity, PidSettings::default()).unwrap();
 //! let reference = FlatTrajectory {
 //!     path: Path::Hover(Hover { position: [0.0, 0.0, 1.0] }),
 //!     yaw: Signal::Constant { value: 0.0 },

@@ -56,7 +56,7 @@ fn realizable_step_with_mixer_allocates_nothing() {
     )
     .unwrap();
     let mut flatness = FlatnessController::new(v, drag, FlatnessSettings::for_vehicle(&v)).unwrap();
-    let mut pid = PidController::new(v, PidSettings::default()).unwrap();
+    let mut pid = PidController::new(v, DragModel::Velocity, PidSettings::default()).unwrap();
     let mut se3 = Se3Controller::new(v, drag, Se3Settings::default()).unwrap();
     let mut back = BacksteppingController::new(v, drag, BacksteppingSettings::default()).unwrap();
     let controllers: [&mut dyn FlightController; 4] =

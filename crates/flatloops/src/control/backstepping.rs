@@ -219,23 +219,6 @@ struct Eval {
     e4: Vector3<f64>,
 }
 
-impl Controller for BacksteppingController {
-    const NAME: &'static str = "backstepping";
-    type Settings = BacksteppingSettings;
-
-    fn from_settings(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: BacksteppingSettings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, drag, settings)
-    }
-
-    fn settings(&self) -> &BacksteppingSettings {
-        &self.s
-    }
-}
-
 impl FlightController for BacksteppingController {
     fn name(&self) -> &'static str {
         Self::NAME

@@ -379,6 +379,11 @@ pub struct SolveStats {
 }
 
 impl NmpcController {
+    /// The settings in use.
+    pub fn settings(&self) -> &NmpcSettings {
+        &self.s
+    }
+
     /// A controller whose prediction model is `vehicle` with drag model
     /// `drag` and the airframe of the nearest preset.
     pub fn new(
@@ -672,23 +677,6 @@ fn to_state(x: &RigidState) -> State {
     s[9] = q.k;
     s.fixed_rows_mut::<3>(10).copy_from(&x.omega);
     s
-}
-
-impl Controller for NmpcController {
-    const NAME: &'static str = "nmpc";
-    type Settings = NmpcSettings;
-
-    fn from_settings(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: NmpcSettings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, drag, settings)
-    }
-
-    fn settings(&self) -> &NmpcSettings {
-        &self.s
-    }
 }
 
 impl FlightController for NmpcController {

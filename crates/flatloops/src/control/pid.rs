@@ -195,7 +195,13 @@ pub struct PidController {
 
 impl PidController {
     /// A controller with the nominal model `vehicle` and `settings`.
-    pub fn new(vehicle: Vehicle, settings: PidSettings) -> Result<Self, SettingsError> {
+    /// The loops know the hover thrust and the inertia but no drag, so
+    /// `_drag` is not used (it is there for the registry's one constructor).
+    pub fn new(
+        vehicle: Vehicle,
+        _drag: DragModel,
+        settings: PidSettings,
+    ) -> Result<Self, SettingsError> {
         settings.validate()?;
         Ok(Self {
             model: NominalModel::new(vehicle, None, settings.limits)?,
@@ -218,25 +224,6 @@ impl PidController {
 
 fn clamp_abs(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     v.map(|c| c.clamp(-max, max))
-}
-
-impl Controller for PidController {
-    const NAME: &'static str = "pid";
-    type Settings = PidSettings;
-
-    /// The loops know the hover thrust and the inertia but no drag, so
-    /// `drag` is not used.
-    fn from_settings(
-        vehicle: Vehicle,
-        _drag: DragModel,
-        settings: PidSettings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, settings)
-    }
-
-    fn settings(&self) -> &PidSettings {
-        &self.s
-    }
 }
 
 impl FlightController for PidController {

@@ -23,17 +23,18 @@
 //!
 //! The name of a controller is its module's name; it is its serde tag, its
 //! key in a [`ControllerTable`](super::ControllerTable), and its
-//! [`Controller::NAME`] (checked when the crate compiles).
+//! [`Controller::NAME`] (the registry line sets it).
 //!
 //! # How to add a controller
 //!
 //! 1. Write `control/hover.rs`: a settings struct (serde behind the
 //!    `serde` feature, `deny_unknown_fields`, `default`, a unit on every
 //!    field) implementing [`Settings`], and the controller implementing
-//!    [`FlightController`] and [`Controller`]:
+//!    [`FlightController`], with the inherent constructor
+//!    `new(Vehicle, DragModel, Settings)` and accessor `settings()` from
+//!    which the registry line implements [`Controller`]:
 //!
 //! ```
-//! use flatloops::control::registry::Controller;
 //! use flatloops::control::settings::{
 //!     each3, positive, vehicle_ok, FlightLimits, Settings, SettingsError,
 //! };
@@ -75,26 +76,23 @@
 //!     s: HoverSettings,
 //! }
 //!
-//! impl Controller for HoverController {
-//!     const NAME: &'static str = "hover"; // the module's name
-//!     type Settings = HoverSettings;
-//!     fn from_settings(
-//!         vehicle: Vehicle,
-//!         _drag: DragModel,
-//!         s: HoverSettings,
-//!     ) -> Result<Self, SettingsError> {
+//! impl HoverController {
+//!     /// The registry's one constructor: nominal model, drag model (unused
+//!     /// here), settings; checks the settings and the vehicle.
+//!     pub fn new(vehicle: Vehicle, _drag: DragModel, s: HoverSettings) -> Result<Self, SettingsError> {
 //!         s.validate()?;
 //!         vehicle_ok(&vehicle)?;
 //!         Ok(Self { vehicle, s })
 //!     }
-//!     fn settings(&self) -> &HoverSettings {
+//!     /// The settings in use.
+//!     pub fn settings(&self) -> &HoverSettings {
 //!         &self.s
 //!     }
 //! }
 //!
 //! impl FlightController for HoverController {
 //!     fn name(&self) -> &'static str {
-//!         Self::NAME
+//!         "hover"
 //!     }
 //!     fn reset(&mut self) {}
 //!     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, _r: &FlatReference) -> Command {
@@ -107,7 +105,7 @@
 //!
 //! // What the registry does with it:
 //! let v = Vehicle::crazyflie();
-//! let mut c = HoverController::from_settings(v, DragModel::Velocity, HoverSettings::for_vehicle(&v))?;
+//! let mut c = HoverController::new(v, DragModel::Velocity, HoverSettings::for_vehicle(&v))?;
 //! let bad = HoverSettings { k_rate: [1.0, -1.0, 1.0], ..Default::default() };
 //! assert_eq!(bad.validate().unwrap_err().field, "k_rate[1]");
 //! # let r = FlatReference { position: flatloops::trajectory::Jet::constant(Vector3::zeros()), yaw: [0.0; 5] };
@@ -127,7 +125,9 @@
 //! }
 //! ```
 //!
-//! That line declares the module, and `ControllerSettings::Hover`,
+//! That line declares the module, implements [`Controller`] for
+//! `HoverController` (its `NAME` is the module's name, `"hover"`), and
+//! `ControllerSettings::Hover`,
 //! `AnyController::Hover`, `ControllerTable::hover`, the name `"hover"` in
 //! [`CONTROLLER_NAMES`](super::CONTROLLER_NAMES) and the conformance test's
 //! checks follow from it.
@@ -155,23 +155,6 @@ pub trait Controller: FlightController + Sized {
     fn settings(&self) -> &Self::Settings;
 }
 
-/// `a == b`, in a constant.
-#[doc(hidden)]
-pub const fn same_name(a: &str, b: &str) -> bool {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    let mut i = 0;
-    while i < a.len() {
-        if a[i] != b[i] {
-            return false;
-        }
-        i += 1;
-    }
-    true
-}
-
 /// Generates the registry from the list of controllers; see the module doc.
 /// Each entry is `module => Variant(ControllerType, SettingsType)`, the
 /// types named inside `module`; `module if "feature" => …` compiles the
@@ -181,13 +164,23 @@ macro_rules! controllers {
     ($( $(#[$doc:meta])* $m:ident $(if $feat:literal)? => $v:ident($c:ident, $s:ident) ),+ $(,)?) => {
         $( $(#[cfg(feature = $feat)])? pub mod $m; )+
 
-        $($(#[cfg(feature = $feat)])? const _: () = assert!(
-            $crate::control::registry::same_name(
-                stringify!($m),
-                <$m::$c as $crate::control::registry::Controller>::NAME,
-            ),
-            concat!("the registry name of `", stringify!($c), "` must be `", stringify!($m), "`"),
-        );)+
+        // Each entry's registry trait, from its inherent constructor and
+        // settings accessor: the name is the module's, by construction.
+        $($(#[cfg(feature = $feat)])?
+        impl $crate::control::registry::Controller for $m::$c {
+            const NAME: &'static str = stringify!($m);
+            type Settings = $m::$s;
+            fn from_settings(
+                vehicle: $crate::params::Vehicle,
+                drag: $crate::params::DragModel,
+                settings: $m::$s,
+            ) -> Result<Self, SettingsError> {
+                <$m::$c>::new(vehicle, drag, settings)
+            }
+            fn settings(&self) -> &$m::$s {
+                <$m::$c>::settings(self)
+            }
+        })+
 
         /// The names of every controller in the registry, in table order.
         pub const CONTROLLER_NAMES: [&str; [$($(#[cfg(feature = $feat)])? stringify!($m)),+].len()] =

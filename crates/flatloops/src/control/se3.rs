@@ -143,23 +143,6 @@ impl Se3Controller {
     }
 }
 
-impl Controller for Se3Controller {
-    const NAME: &'static str = "se3";
-    type Settings = Se3Settings;
-
-    fn from_settings(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: Se3Settings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, drag, settings)
-    }
-
-    fn settings(&self) -> &Se3Settings {
-        &self.s
-    }
-}
-
 impl FlightController for Se3Controller {
     fn name(&self) -> &'static str {
         Self::NAME

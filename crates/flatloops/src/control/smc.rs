@@ -264,23 +264,6 @@ impl SmcController {
     }
 }
 
-impl Controller for SmcController {
-    const NAME: &'static str = "smc";
-    type Settings = SmcSettings;
-
-    fn from_settings(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: SmcSettings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, drag, settings)
-    }
-
-    fn settings(&self) -> &SmcSettings {
-        &self.s
-    }
-}
-
 impl FlightController for SmcController {
     fn name(&self) -> &'static str {
         Self::NAME

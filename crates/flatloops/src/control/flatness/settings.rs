@@ -1,12 +1,9 @@
-//! Settings of the realizable successive-loops controller, and its entry in
-//! the controller registry.
+//! Settings of the realizable successive-loops controller.
 
-use super::FlatnessController;
-use crate::control::registry::Controller;
 use crate::control::settings::{
     each3, field3, inherent_settings, non_negative, positive, FlightLimits,
 };
-use crate::params::{DragModel, Vehicle};
+use crate::params::Vehicle;
 
 pub use crate::control::settings::SettingsError;
 
@@ -146,23 +143,6 @@ impl Default for FlatnessSettings {
 }
 
 inherent_settings!(FlatnessSettings);
-
-impl Controller for FlatnessController {
-    const NAME: &'static str = "flatness";
-    type Settings = FlatnessSettings;
-
-    fn from_settings(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: FlatnessSettings,
-    ) -> Result<Self, SettingsError> {
-        Self::new(vehicle, drag, settings)
-    }
-
-    fn settings(&self) -> &FlatnessSettings {
-        self.settings()
-    }
-}
 
 #[cfg(test)]
 mod tests {
