@@ -33,10 +33,15 @@
 //! `−K₀(K₁ + K₂)e − K₁K₂(e − K₀L) = a`, i.e.
 //! `e_z = (K₀K₁K₂L − a)/(K₁K₂ + K₀(K₁ + K₂))`.
 
+use flatloops::control::backstepping::BacksteppingSettings;
 use flatloops::control::flatness::{
     DerivativeMode, FlatnessController, FlatnessSettings, Rejection,
 };
-use flatloops::control::{Command, Disturbance, FlatReference, FlightController, RigidState};
+use flatloops::control::se3::Se3Settings;
+use flatloops::control::smc::SmcSettings;
+use flatloops::control::{
+    Command, ControllerSettings, Disturbance, FlatReference, FlightController, RigidState,
+};
 use flatloops::trajectory::{Hover, Path, Signal};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::disturb::{fly_disturbed, DisturbSettings};
@@ -59,17 +64,20 @@ fn hover() -> FlatTrajectory {
     }
 }
 
-/// The flatness controller fed a fixed estimate, with a fixed body torque
-/// added to its command (what a torque disturbance on the wrench-actuated
-/// plant amounts to). Records the largest |ξ| seen.
-struct Fed {
-    inner: FlatnessController,
+/// A controller fed a fixed estimate, with a fixed body torque added to its
+/// command (what a torque disturbance on the wrench-actuated plant amounts
+/// to). Records the largest |ξ| seen (`integral` reads it; zero for a
+/// controller without one).
+struct Fed<C> {
+    inner: C,
+    model: Vehicle,
     estimate: Disturbance,
     torque: Vector3<f64>,
+    integral: fn(&C) -> f64,
     max_integral: f64,
 }
 
-impl FlightController for Fed {
+impl<C: FlightController> FlightController for Fed<C> {
     fn name(&self) -> &'static str {
         "fed"
     }
@@ -80,28 +88,40 @@ impl FlightController for Fed {
         self.inner.set_disturbance(&self.estimate);
         let mut c = self.inner.control(t, dt, x, r);
         c.wrench.torque += self.torque;
-        let xi = self.inner.integral().amax();
+        let xi = (self.integral)(&self.inner);
         self.max_integral = self.max_integral.max(xi);
         c
     }
 }
 
-fn fed(model: Vehicle, rejection: Rejection, estimate: Disturbance, torque: [f64; 3]) -> Fed {
+fn fed(
+    model: Vehicle,
+    rejection: Rejection,
+    estimate: Disturbance,
+    torque: [f64; 3],
+) -> Fed<FlatnessController> {
     let settings = FlatnessSettings {
         rejection,
         ..FlatnessSettings::for_vehicle(&model)
     };
     Fed {
         inner: FlatnessController::new(model, DragModel::Velocity, settings).unwrap(),
+        model,
         estimate,
         torque: Vector3::from(torque),
+        integral: |c| c.integral().amax(),
         max_integral: 0.0,
     }
 }
 
 /// Hover for `duration` on `plant` under the constant wind `wind`
 /// (continuous-time control, so nothing but the disturbance and RK4 acts).
-fn fly_hover(plant: &TruthPlant, ctl: &mut Fed, wind: [f64; 3], duration: f64) -> Flight {
+fn fly_hover<C: FlightController>(
+    plant: &TruthPlant,
+    ctl: &mut Fed<C>,
+    wind: [f64; 3],
+    duration: f64,
+) -> Flight {
     let reference = hover();
     let x0 = plant.initial_state(&reference.at(0.0));
     let settings = RunSettings {
@@ -116,7 +136,7 @@ fn fly_hover(plant: &TruthPlant, ctl: &mut Fed, wind: [f64; 3], duration: f64) -
         },
         ..DisturbSettings::default()
     };
-    let model = *ctl.inner.vehicle();
+    let model = ctl.model;
     let f = fly_disturbed(
         plant,
         &model,
@@ -369,4 +389,57 @@ fn ekf_disturbance_estimate_reaches_the_controller() {
         (without_states - run(false, false)).abs() < 1e-12,
         "{without_states}"
     );
+}
+
+/// The baselines' compensation option (SE(3), backstepping, sliding mode):
+/// under a 20 % mass error, a 4 m/s wind and a body torque, each leaves a
+/// steady hover error without it (> 1 cm: none has an integrator) and,
+/// fed the exact estimate F̂ = K w + (m − m_t) g e₃, τ̂ = τ_d, none is left
+/// after 30 s (< 1e-8 m): the model plus the estimate is the plant at hover.
+#[test]
+fn baselines_compensating_the_exact_estimate_hover_without_steady_error() {
+    let (model, truth) = heavy();
+    let p = plant(truth);
+    let k = Vector3::new(model.kx, model.ky, model.kz);
+    let estimate = Disturbance {
+        force: k.component_mul(&Vector3::from(WIND))
+            + Vector3::new(0.0, 0.0, (model.mass - truth.mass) * model.gravity),
+        torque: Vector3::from(TORQUE),
+    };
+    for name in ["se3", "backstepping", "smc"] {
+        let build = |on: bool| {
+            let settings = match ControllerSettings::for_vehicle(name, &model).unwrap() {
+                ControllerSettings::Se3(s) => ControllerSettings::Se3(Se3Settings {
+                    compensate_disturbance: on,
+                    ..s
+                }),
+                ControllerSettings::Backstepping(s) => {
+                    ControllerSettings::Backstepping(BacksteppingSettings {
+                        compensate_disturbance: on,
+                        ..s
+                    })
+                }
+                ControllerSettings::Smc(s) => ControllerSettings::Smc(SmcSettings {
+                    compensate_disturbance: on,
+                    ..s
+                }),
+                other => panic!("{} has no compensation option", other.name()),
+            };
+            Fed {
+                inner: settings.build(model, DragModel::Velocity).unwrap(),
+                model,
+                estimate,
+                torque: Vector3::from(TORQUE),
+                integral: |_| 0.0,
+                max_integral: 0.0,
+            }
+        };
+        let e_off = final_error(&fly_hover(&p, &mut build(false), WIND, 30.0));
+        assert!(
+            e_off.amax() > 1e-2,
+            "{name} without compensation: {e_off:?}"
+        );
+        let e_on = final_error(&fly_hover(&p, &mut build(true), WIND, 30.0));
+        assert!(e_on.amax() < 1e-8, "{name} compensating: {e_on:?}");
+    }
 }

@@ -66,7 +66,7 @@
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
 use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
     each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
@@ -90,6 +90,10 @@ pub struct BacksteppingSettings {
     /// Whether the translational part compensates the nominal drag of the
     /// controller's model \[–\]. Default true.
     pub compensate_drag: bool,
+    /// Whether the disturbance estimate handed over by
+    /// [`FlightController::set_disturbance`] enters the law: the thrust
+    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
+    pub compensate_disturbance: bool,
     /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
@@ -111,6 +115,7 @@ impl BacksteppingSettings {
             k3: [k3; 3],
             k4: [k4; 3],
             compensate_drag: true,
+            compensate_disturbance: false,
             limits: FlightLimits::DEFAULT,
         }
     }
@@ -141,7 +146,8 @@ impl BacksteppingController {
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
         let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?;
+        let model = NominalModel::new(vehicle, drag, settings.limits)?
+            .compensating(settings.compensate_disturbance);
         Ok(Self { model, s: settings })
     }
 
@@ -196,7 +202,8 @@ impl BacksteppingController {
         let e4 = x.omega - alpha3;
         let alpha3_dot = w_d_dot - k3.component_mul(&eps_dot);
         let jw = self.model.j * x.omega;
-        let torque = x.omega.cross(&jw) + self.model.j * (alpha3_dot - eps - k4.component_mul(&e4));
+        let torque = x.omega.cross(&jw) + self.model.j * (alpha3_dot - eps - k4.component_mul(&e4))
+            - self.model.torque_estimate();
         Eval {
             command: command(Wrench { thrust, torque }, limited, request_finite),
             e1,
@@ -224,7 +231,13 @@ impl FlightController for BacksteppingController {
         Self::NAME
     }
 
-    fn reset(&mut self) {}
+    fn reset(&mut self) {
+        self.model.set_estimate(&Disturbance::default());
+    }
+
+    fn set_disturbance(&mut self, estimate: &Disturbance) {
+        self.model.set_estimate(estimate);
+    }
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.evaluate(x, r).command

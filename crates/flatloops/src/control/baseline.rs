@@ -27,7 +27,9 @@
 //! a non-finite request (from a non-finite state or reference) becomes hover
 //! and the command is reported as a [`Fallback::NonFinite`].
 
-use super::flight::{Command, Fallback, FlatReference, Limited, RigidState, Status, Wrench};
+use super::flight::{
+    Command, Disturbance, Fallback, FlatReference, Limited, RigidState, Status, Wrench,
+};
 use super::settings::{vehicle_ok, FlightLimits, SettingsError};
 use crate::chain::{derivatives, values, vector_jet, Scalar, Taylor};
 use crate::math::{sin_cos, sqrt};
@@ -125,6 +127,10 @@ pub struct NominalModel {
     pub limiter: ThrustLimiter,
     /// J = diag(inertia) \[kg m²\].
     pub j: Matrix3<f64>,
+    /// The disturbance estimate compensated (F̂ off the thrust
+    /// acceleration, τ̂ off the torque): `None` if the controller does not
+    /// compensate, else the last one handed over (zero until then).
+    pub estimate: Option<Disturbance>,
 }
 
 /// A limited thrust-acceleration request and the thrust along the body axis.
@@ -156,11 +162,38 @@ impl NominalModel {
             drag,
             limiter: ThrustLimiter::new(limits),
             j: Matrix3::from_diagonal(&Vector3::from(vehicle.inertia())),
+            estimate: None,
         })
     }
 
+    /// The same model compensating the disturbance estimate if `compensate`
+    /// (see [`NominalModel::estimate`]).
+    pub fn compensating(self, compensate: bool) -> Self {
+        Self {
+            estimate: compensate.then(Disturbance::default),
+            ..self
+        }
+    }
+
+    /// Keeps `estimate` if the model compensates one (else ignores it): the
+    /// body of a compensating controller's
+    /// [`FlightController::set_disturbance`](super::flight::FlightController::set_disturbance).
+    pub fn set_estimate(&mut self, estimate: &Disturbance) {
+        if let Some(e) = &mut self.estimate {
+            *e = *estimate;
+        }
+    }
+
+    /// The body torque estimate τ̂ to take off the command \[N·m\] (zero
+    /// without compensation).
+    #[inline]
+    pub fn torque_estimate(&self) -> Vector3<f64> {
+        self.estimate.map_or(Vector3::zeros(), |e| e.torque)
+    }
+
     /// The thrust for a requested thrust acceleration `a` \[m/s²\] before
-    /// drag: the compensated drag acceleration at the state `x` is
+    /// drag: the compensated drag acceleration at the state `x` (and, when
+    /// compensating, the estimated force over the mass F̂/m) is
     /// subtracted, the result limited by the rule of the module doc and
     /// projected on the body axis `R e3`, the thrust clamped; `psi` is the
     /// desired yaw (both checked for being finite).
@@ -169,6 +202,9 @@ impl NominalModel {
         let (m, g) = (v.mass, v.gravity);
         if let Some(model) = self.drag {
             a -= v.drag_acceleration(model, &x.position, &x.velocity);
+        }
+        if let Some(e) = &self.estimate {
+            a -= e.force / m;
         }
         let request_finite = finite_request(&a, psi);
         let (accel, mut limited) = self.limiter.limit_thrust_accel(a, g);
@@ -390,6 +426,39 @@ pub fn rotation(x: &RigidState) -> Matrix3<f64> {
 mod tests {
     use super::*;
     use crate::trajectory::{EllipseHelix, Reference};
+
+    /// Compensation takes F̂/m off the thrust acceleration (so, level, the
+    /// thrust changes by −F̂_z exactly) and τ̂ off the torque; a model that
+    /// does not compensate ignores the estimate.
+    #[test]
+    fn compensation_subtracts_the_estimate_only_when_on() {
+        let v = Vehicle::paper();
+        let x = RigidState {
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            omega: Vector3::zeros(),
+        };
+        let a = Vector3::new(0.0, 0.0, v.gravity);
+        let d = Disturbance {
+            force: Vector3::new(0.0, 0.0, 30.0),
+            torque: Vector3::new(1.0, -2.0, 3.0),
+        };
+        let plain = NominalModel::new(v, None, FlightLimits::DEFAULT).unwrap();
+        let mut off = plain.compensating(false);
+        off.set_estimate(&d);
+        assert_eq!(off, plain);
+        assert_eq!(off.torque_estimate(), Vector3::zeros());
+        let mut on = plain.compensating(true);
+        assert_eq!(
+            on.body_thrust(a, &x, 0.0).thrust,
+            plain.body_thrust(a, &x, 0.0).thrust
+        );
+        on.set_estimate(&d);
+        let hover = plain.body_thrust(a, &x, 0.0).thrust;
+        assert!((on.body_thrust(a, &x, 0.0).thrust - (hover - 30.0)).abs() < 1e-12);
+        assert_eq!(on.torque_estimate(), d.torque);
+    }
 
     fn reference(t: f64) -> FlatReference {
         let h = EllipseHelix {

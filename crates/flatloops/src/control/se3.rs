@@ -57,7 +57,7 @@
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
 use super::baseline::{attitude_from_thrust, command, vee, BodyThrust, NominalModel};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
     each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
@@ -81,6 +81,10 @@ pub struct Se3Settings {
     /// Whether the position loop compensates the nominal drag of the
     /// controller's model \[–\]. Default true.
     pub compensate_drag: bool,
+    /// Whether the disturbance estimate handed over by
+    /// [`FlightController::set_disturbance`] enters the law: the thrust
+    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
+    pub compensate_disturbance: bool,
     /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
@@ -103,6 +107,7 @@ impl Se3Settings {
             kr: [kr; 3],
             kw: [kw; 3],
             compensate_drag: true,
+            compensate_disturbance: false,
             limits: FlightLimits::DEFAULT,
         }
     }
@@ -133,7 +138,8 @@ impl Se3Controller {
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
         let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?;
+        let model = NominalModel::new(vehicle, drag, settings.limits)?
+            .compensating(settings.compensate_disturbance);
         Ok(Self { model, s: settings })
     }
 
@@ -148,7 +154,13 @@ impl FlightController for Se3Controller {
         Self::NAME
     }
 
-    fn reset(&mut self) {}
+    fn reset(&mut self) {
+        self.model.set_estimate(&Disturbance::default());
+    }
+
+    fn set_disturbance(&mut self, estimate: &Disturbance) {
+        self.model.set_estimate(estimate);
+    }
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         let g = self.model.vehicle.gravity;
@@ -180,7 +192,8 @@ impl FlightController for Se3Controller {
         let jw = self.model.j * x.omega;
         let torque = self.model.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
             + x.omega.cross(&jw)
-            - self.model.j * (x.omega.cross(&w_d) - wd_dot);
+            - self.model.j * (x.omega.cross(&w_d) - wd_dot)
+            - self.model.torque_estimate();
         command(Wrench { thrust, torque }, limited, request_finite)
     }
 }

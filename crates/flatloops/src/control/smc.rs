@@ -70,7 +70,7 @@
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
 use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
 use super::settings::{
     each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
@@ -125,6 +125,10 @@ pub struct SmcSettings {
     /// Whether the translational loop compensates the nominal drag of the
     /// controller's model \[–\]. Default true.
     pub compensate_drag: bool,
+    /// Whether the disturbance estimate handed over by
+    /// [`FlightController::set_disturbance`] enters the law: the thrust
+    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
+    pub compensate_disturbance: bool,
     /// Thrust (multiples of m·g) and tilt (rad) limits.
     pub limits: FlightLimits,
 }
@@ -143,6 +147,7 @@ impl SmcSettings {
             k_attitude: [20.0; 3],
             phi_attitude: [1.0; 3],
             compensate_drag: true,
+            compensate_disturbance: false,
             limits: FlightLimits::DEFAULT,
         }
     }
@@ -196,7 +201,8 @@ impl SmcController {
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
         let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?;
+        let model = NominalModel::new(vehicle, drag, settings.limits)?
+            .compensating(settings.compensate_disturbance);
         Ok(Self {
             model,
             s: settings,
@@ -251,7 +257,8 @@ impl SmcController {
         });
         let jw = self.model.j * x.omega;
         let torque = x.omega.cross(&jw)
-            + self.model.j * (err.w_d_dot - lambda.component_mul(&err.eps_dot) - switching);
+            + self.model.j * (err.w_d_dot - lambda.component_mul(&err.eps_dot) - switching)
+            - self.model.torque_estimate();
         SmcOutput {
             command: command(Wrench { thrust, torque }, limited, request_finite),
             accel_request,
@@ -271,6 +278,11 @@ impl FlightController for SmcController {
 
     fn reset(&mut self) {
         self.last = SmcOutput::default();
+        self.model.set_estimate(&Disturbance::default());
+    }
+
+    fn set_disturbance(&mut self, estimate: &Disturbance) {
+        self.model.set_estimate(estimate);
     }
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
