@@ -140,7 +140,7 @@ fn merge_of_a_missing_file_or_into_a_folder_exits_2() {
     std::fs::write(&good, "").unwrap();
     for (out, input) in [
         (d.join("m.jsonl"), d.join("missing.jsonl")),
-        (d.clone(), good.clone()),
+        (d.to_path_buf(), good.clone()),
     ] {
         let o = bin().arg("merge").arg(&out).arg(&input).output().unwrap();
         let stderr = String::from_utf8_lossy(&o.stderr);

@@ -24,8 +24,9 @@ pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_flatloops"))
 }
 
-/// A fresh, empty temporary folder for the test `name` of this test file.
-pub fn tmp(name: &str) -> PathBuf {
+/// A fresh, empty temporary folder for the test `name` of this test file,
+/// removed when the test ends, kept when it fails (to look into).
+pub fn tmp(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!(
         "flatloops-{}-{}-{name}",
         env!("CARGO_CRATE_NAME"),
@@ -33,7 +34,38 @@ pub fn tmp(name: &str) -> PathBuf {
     ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
+}
+
+/// A temporary folder that removes itself on drop unless the test panics.
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// A shipped file of `scenarios/`, by its path there.
