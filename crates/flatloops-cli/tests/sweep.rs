@@ -97,7 +97,7 @@ fn bad_spec_exits_2_and_writes_nothing() {
         ),
         (
             "seed = 1\n[grid.parameters]\nfeedback = [\"ukf\"]\n",
-            "allowed true, ekf, hinf",
+            "allowed true, ekf, hinf, dkf",
         ),
         (
             "seed = 1\n[grid.parameters]\nfault_rotor = [2.0]\n",

@@ -18,8 +18,8 @@
 //!   computed at step k − N; before that, the hover wrench `m g` of the
 //!   controller's model.
 //! * **feedback** ([`Feedback`]): the controller sees the true state, or
-//!   the estimate of an EKF or an H∞ KF ([`crate::estimate`]) on the paper's
-//!   12-state model with the controller's (nominal) parameters, fed by the
+//!   the estimate of an EKF, an H∞ KF or the derivative-free KF
+//!   ([`crate::estimate`]) on the paper's 12-state model with the controller's (nominal) parameters, fed by the
 //!   noisy, biased, sampled-and-held measurements of `sensors`
 //!   ([`crate::sensors`]) of the true state.
 //!
@@ -108,15 +108,23 @@ pub enum Feedback {
     /// The nonlinear H∞ Kalman filter's estimate.
     #[serde(rename = "hinf")]
     Hinf,
+    /// The derivative-free nonlinear Kalman filter's estimate
+    /// ([`crate::estimate::dkf`]).
+    #[serde(rename = "dkf")]
+    Dkf,
 }
 
 impl Feedback {
-    /// The name used in tables and specs: `true`, `ekf`, `hinf`.
+    /// Every feedback source, in the order of the tables.
+    pub const ALL: [Self; 4] = [Self::True, Self::Ekf, Self::Hinf, Self::Dkf];
+
+    /// The name used in tables and specs: `true`, `ekf`, `hinf`, `dkf`.
     pub fn name(self) -> &'static str {
         match self {
             Self::True => "true",
             Self::Ekf => "ekf",
             Self::Hinf => "hinf",
+            Self::Dkf => "dkf",
         }
     }
 
@@ -126,6 +134,7 @@ impl Feedback {
             Self::True => None,
             Self::Ekf => Some(EstimatorKind::Ekf),
             Self::Hinf => Some(EstimatorKind::Hinf),
+            Self::Dkf => Some(EstimatorKind::Dkf),
         }
     }
 }

@@ -1,18 +1,36 @@
 //! A disturbed flight (Dryden wind, a gust, sensor noise at 100 Hz, a
-//! control delay, a rotor fault, the H∞ KF in the loop) allocates only
-//! while it is set up (the sample log, the delay line, the gust list): a 1 s
-//! and a 3 s flight allocate the same number of times, so the per-step loop
-//! allocates nothing.
+//! control delay, a rotor fault, the H∞ KF in the loop; or the DKF with
+//! disturbance states, compensated by the flatness controller) allocates
+//! only while it is set up (the sample log, the delay line, the gust list):
+//! a 1 s and a 3 s flight allocate the same number of times, so the
+//! per-step loop allocates nothing.
+
+use flatloops_sim::disturb::Feedback;
+use flatloops_sim::estimate::EstimatorSettings;
 
 mod counting;
 
 #[test]
 fn disturbed_flight_allocates_only_at_setup() {
+    allocations_do_not_grow(Feedback::Hinf, EstimatorSettings::default(), false);
+}
+
+#[test]
+fn dkf_flight_with_compensation_allocates_only_at_setup() {
+    use flatloops_sim::estimate::disturbance::DisturbanceStates;
+    let estimator = EstimatorSettings {
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    };
+    allocations_do_not_grow(Feedback::Dkf, estimator, true);
+}
+
+fn allocations_do_not_grow(feedback: Feedback, estimator: EstimatorSettings, compensate: bool) {
     use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
     use flatloops::quadrotor::mixer::Airframe;
     use flatloops::trajectory::{Path, Signal};
     use flatloops::{DragModel, Vehicle};
-    use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback, RotorFault};
+    use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, RotorFault};
     use flatloops_sim::plant::{Actuation, FlatTrajectory, RunSettings, TruthPlant};
     use flatloops_sim::sensors::SensorSettings;
     use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
@@ -29,7 +47,8 @@ fn disturbed_flight_allocates_only_at_setup() {
     };
     let d = DisturbSettings {
         seed: 3,
-        feedback: Feedback::Hinf,
+        feedback,
+        estimator,
         sensors: SensorSettings {
             position_noise: [0.02; 3],
             attitude_noise: [0.005; 3],
@@ -66,9 +85,9 @@ fn disturbed_flight_allocates_only_at_setup() {
             log_every: 1_000_000,
             ..RunSettings::default()
         };
-        let mut ctl =
-            FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v))
-                .unwrap();
+        let mut fs = FlatnessSettings::for_vehicle(&v);
+        fs.rejection.compensate = compensate;
+        let mut ctl = FlatnessController::new(v, DragModel::Velocity, fs).unwrap();
         let (f, n) = counting::allocations(|| {
             fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, &settings, &d).unwrap()
         });

@@ -60,7 +60,7 @@
 //! noise) for every feedback source and controller:
 //!
 //! ```toml
-//! feedback = ["true", "ekf", "hinf"]   # what the controller sees (default ["true"])
+//! feedback = ["true", "ekf", "hinf"]   # what the controller sees: true, ekf, hinf, dkf (default ["true"])
 //! seeds = [1, 2]                       # run seeds (default [0])
 //!
 //! [sensors]                            # flatloops_sim::sensors::SensorSettings (default perfect)
@@ -697,7 +697,11 @@ impl CompareSpec {
         }
         if let Some(fb) = &self.feedback {
             if fb.is_empty() {
-                return Err(invalid("feedback", "[]", "at least one of true, ekf, hinf"));
+                return Err(invalid(
+                    "feedback",
+                    "[]",
+                    "at least one of true, ekf, hinf, dkf",
+                ));
             }
             for (i, f) in fb.iter().enumerate() {
                 if fb[..i].contains(f) {
@@ -730,18 +734,31 @@ impl CompareSpec {
             sn.period_steps(self.control_period).map_err(sensor)?;
         }
         if let Some(es) = &self.estimator {
-            if let Err(flatloops_sim::estimate::EstimateError::Setting {
-                field,
-                value,
-                allowed,
-            }) = es.validate()
-            {
-                return Err(CompareError::Invalid {
-                    path: String::new(),
-                    field: format!("estimator.{field}"),
+            // Once per filter on the feedback axis (the kind comes from
+            // it), once as given if no filter flies.
+            let mut kinds: Vec<_> = self
+                .feedback_axis()
+                .into_iter()
+                .filter_map(Feedback::estimator)
+                .collect();
+            if kinds.is_empty() {
+                kinds.push(es.kind);
+            }
+            for kind in kinds {
+                let es = EstimatorSettings { kind, ..*es };
+                if let Err(flatloops_sim::estimate::EstimateError::Setting {
+                    field,
                     value,
                     allowed,
-                });
+                }) = es.validate()
+                {
+                    return Err(CompareError::Invalid {
+                        path: String::new(),
+                        field: format!("estimator.{field}"),
+                        value,
+                        allowed,
+                    });
+                }
             }
         }
         Ok(())

@@ -13,7 +13,7 @@
 //! | `controllers.<name>.<field>*` | number | multiplies the setting (every element of an array field) by the value | 1 |
 //! | `flight` | text | a flight name of the base spec | its first flight |
 //! | `duration` | number | flight duration \[s\], in (0, 3600], a whole number of steps | the base spec's |
-//! | `feedback` | text | what the controller sees: `true`, `ekf` or `hinf` | `true` |
+//! | `feedback` | text | what the controller sees: `true`, `ekf`, `hinf` or `dkf` | `true` |
 //! | `mass` | number | % change of the plant's mass, in \[−50, 100\] | 0 |
 //! | `ixx`, `iyy`, `izz` | number | % change of each inertia, in \[−50, 100\] | 0 |
 //! | `kx`, `ky`, `kz` | number | % change of each drag coefficient, in \[−100, 500\] | 0 |
@@ -269,10 +269,12 @@ impl FlightRunner {
         let settings = self.settings(run, controller)?;
         let feedback = match text("feedback")? {
             None => Feedback::True,
-            Some(name) => [Feedback::True, Feedback::Ekf, Feedback::Hinf]
+            Some(name) => Feedback::ALL
                 .into_iter()
                 .find(|f| f.name() == name)
-                .ok_or_else(|| format!("parameter `feedback` = {name}: allowed true, ekf, hinf"))?,
+                .ok_or_else(|| {
+                    format!("parameter `feedback` = {name}: allowed true, ekf, hinf, dkf")
+                })?,
         };
         let flight = match text("flight")? {
             None => &self.base.flights[0],

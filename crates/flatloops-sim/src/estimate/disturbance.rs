@@ -48,6 +48,10 @@ pub struct DisturbanceStates {
     pub force_initial_std: f64,
     /// Initial standard deviation of the torque \[N·m\], > 0.
     pub torque_initial_std: f64,
+    /// Correlation time T \[s\] of a first-order Gauss–Markov model
+    /// `ḋ = −d/T + w` (DKF only, [`super::dkf`]); `None` (the default): random
+    /// walks `ḋ = w`.
+    pub correlation_time: Option<f64>,
 }
 
 impl Default for DisturbanceStates {
@@ -60,6 +64,7 @@ impl Default for DisturbanceStates {
             torque_noise: 0.1,
             force_initial_std: 10.0,
             torque_initial_std: 1.0,
+            correlation_time: None,
         }
     }
 }
@@ -90,6 +95,15 @@ impl DisturbanceStates {
                     } else {
                         "in [0, 1e6] (N or N·m per square root of a second)"
                     },
+                });
+            }
+        }
+        if let Some(t) = self.correlation_time {
+            if !(t.is_finite() && t > 0.0 && t <= 1e6) {
+                return Err(super::EstimateError::Setting {
+                    field: "disturbance.correlation_time".into(),
+                    value: crate::setting::number(t),
+                    allowed: "in (0, 1e6] s",
                 });
             }
         }

@@ -1,5 +1,7 @@
-//! State estimation on the paper's 12-state model: an extended Kalman filter
-//! and the nonlinear H∞ Kalman filter of the paper's Remark 3.
+//! State estimation on the paper's 12-state model: an extended Kalman filter,
+//! the nonlinear H∞ Kalman filter of the paper's Remark 3, and the
+//! derivative-free nonlinear Kalman filter on the flat outputs' canonical
+//! form ([`dkf`]).
 //!
 //! # Model
 //!
@@ -44,6 +46,19 @@
 //! [`Filter::disturbance`] gives the estimate. The H∞ KF does not carry them
 //! (refused at construction).
 //!
+//! # Derivative-free KF
+//!
+//! [`EstimatorKind::Dkf`] is the standard linear Kalman recursion on six
+//! decoupled chains `[output, rate, disturbance]` of the flat outputs
+//! `x, y, z, φ, θ, ψ`, the nonlinear terms entering as known inputs computed
+//! from the estimate and the applied command, so no Jacobian is formed
+//! ([`dkf`]). With [`EstimatorSettings::disturbance`] its third states are the
+//! force and (mapped to the body frame) torque disturbances, as random walks
+//! or first-order Gauss–Markov processes
+//! ([`DisturbanceStates::correlation_time`], DKF only); without, they are
+//! held at zero. [`Filter::state`], [`Filter::covariance`] and
+//! [`Filter::disturbance`] have the same meaning as for the EKF.
+//!
 //! # Use in a loop
 //!
 //! At control step k: `correct(y_k)` when a fresh measurement is there,
@@ -68,6 +83,7 @@
 //! ```
 
 pub mod disturbance;
+pub mod dkf;
 pub mod jacobian;
 
 use crate::integrate::rk4_step;
@@ -98,6 +114,9 @@ pub enum EstimatorKind {
     Ekf,
     /// Nonlinear H∞ Kalman filter with attenuation parameter `theta`.
     Hinf,
+    /// Derivative-free nonlinear Kalman filter on the flat outputs'
+    /// canonical form ([`dkf`]).
+    Dkf,
 }
 
 /// One value per state group, in the state's units.
@@ -151,7 +170,7 @@ impl StateGroups {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSettings {
-    /// EKF or H∞ KF.
+    /// EKF, H∞ KF or DKF.
     pub kind: EstimatorKind,
     /// H∞ attenuation parameter θ ≥ 0 (unused by the EKF).
     pub theta: f64,
@@ -159,8 +178,8 @@ pub struct EstimatorSettings {
     pub process_noise: StateGroups,
     /// Initial standard deviations per group (`P₀ = diag(σ²)`).
     pub initial_std: StateGroups,
-    /// Force and torque disturbance states (EKF only); `None` (the default)
-    /// for the 12-state filter.
+    /// Force and torque disturbance states (EKF and DKF); `None` (the
+    /// default) for the 12-state filter.
     pub disturbance: Option<DisturbanceStates>,
 }
 
@@ -204,7 +223,14 @@ impl EstimatorSettings {
                 return Err(EstimateError::Setting {
                     field: "disturbance".into(),
                     value: "set".into(),
-                    allowed: "only with the EKF (kind = \"ekf\")",
+                    allowed: "only with the EKF or the DKF (kind = \"ekf\" or \"dkf\")",
+                });
+            }
+            if d.correlation_time.is_some() && self.kind != EstimatorKind::Dkf {
+                return Err(EstimateError::Setting {
+                    field: "disturbance.correlation_time".into(),
+                    value: "set".into(),
+                    allowed: "only with the DKF (kind = \"dkf\"); the EKF's disturbance states are random walks",
                 });
             }
         }
@@ -254,6 +280,8 @@ pub struct Filter {
     p: Covariance,
     /// The 18-state filter when disturbance states are on.
     augmented: Option<Augmented>,
+    /// The DKF, which then holds the estimate (`x`, `p` mirror it).
+    dkf: Option<dkf::Dkf>,
 }
 
 /// State, covariance and process noise of the 18-state filter.
@@ -292,9 +320,11 @@ impl Filter {
             }
         }
         let r_var = measurement_std.map(|s| s.max(MIN_MEASUREMENT_STD).powi(2));
+        let dkf = (settings.kind == EstimatorKind::Dkf)
+            .then(|| dkf::Dkf::new(model, settings, measurement_std, dt, &x0));
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();
-        let augmented = settings.disturbance.map(|d| {
+        let augmented = settings.disturbance.filter(|_| dkf.is_none()).map(|d| {
             let (qd, pd) = (d.process_variance(), d.initial_variance());
             let q_aug =
                 AugmentedState::from_fn(|i, _| if i < 12 { q[i] * q[i] } else { qd[i - 12] });
@@ -320,6 +350,7 @@ impl Filter {
             x: x0,
             p: Covariance::from_diagonal(&p0.map(|s| s * s)),
             augmented,
+            dkf,
         })
     }
 
@@ -351,6 +382,9 @@ impl Filter {
     /// disturbances, if the filter carries them.
     #[inline]
     pub fn disturbance(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        if let Some(d) = &self.dkf {
+            return d.disturbance();
+        }
         self.augmented.as_ref().map(|a| {
             (
                 a.z.fixed_rows::<3>(12).into_owned(),
@@ -366,6 +400,11 @@ impl Filter {
 
     /// Time update with the input `u` applied over the next step.
     pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+        if let Some(d) = &mut self.dkf {
+            d.predict(u)?;
+            (self.x, self.p) = (d.state(), d.covariance());
+            return Ok(());
+        }
         if let Some(aug) = &mut self.augmented {
             let model = self.model;
             let j = augmented_jacobian(&model, &aug.z, u)?;
@@ -401,6 +440,11 @@ impl Filter {
 
     /// Measurement update with a fresh measurement `y`.
     pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
+        if let Some(d) = &mut self.dkf {
+            d.correct(y)?;
+            (self.x, self.p) = (d.state(), d.covariance());
+            return Ok(());
+        }
         let mut innovation = y - self.h * self.x;
         for i in 3..6 {
             innovation[i] = wrap_pi(innovation[i]);
@@ -421,7 +465,8 @@ impl Filter {
             return Ok(());
         }
         match self.kind {
-            EstimatorKind::Ekf => {
+            // (the DKF returned above)
+            EstimatorKind::Ekf | EstimatorKind::Dkf => {
                 let ht = self.h.transpose();
                 let s = self.h * self.p * ht + self.r;
                 let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;

@@ -17,9 +17,9 @@ use rand::Rng as _;
 use rand_distr::StandardNormal;
 use std::f64::consts::PI;
 
-const DT: f64 = 0.01;
+pub(super) const DT: f64 = 0.01;
 
-fn model() -> PaperModel {
+pub(super) fn model() -> PaperModel {
     PaperModel::new(
         Vehicle {
             mass: 1.5,
@@ -36,7 +36,7 @@ fn model() -> PaperModel {
 }
 
 /// A smooth, bounded excitation: accelerations and zero-mean torques.
-fn input(k: usize) -> Input {
+pub(super) fn input(k: usize) -> Input {
     let t = k as f64 * DT;
     Input::new(
         0.5 * (0.7 * t).sin(),
@@ -48,7 +48,7 @@ fn input(k: usize) -> Input {
     )
 }
 
-fn sensor_settings() -> SensorSettings {
+pub(super) fn sensor_settings() -> SensorSettings {
     SensorSettings {
         position_noise: [0.05; 3],
         attitude_noise: [0.01; 3],
@@ -57,7 +57,7 @@ fn sensor_settings() -> SensorSettings {
     }
 }
 
-fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
+pub(super) fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
     EstimatorSettings {
         kind,
         theta,
@@ -82,7 +82,7 @@ fn step_truth(x: &State, u: &Input) -> State {
     rk4_step(&mut |_, x: &State| m.derivative(x, u), 0.0, x, DT).unwrap()
 }
 
-fn start_state() -> State {
+pub(super) fn start_state() -> State {
     let mut x = State::zeros();
     x[2] = 1.0;
     x[6] = 0.3;
@@ -123,7 +123,7 @@ fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f64 {
 /// The run-averaged NEES of `dim` states over `steps` steps against the
 /// two-sided 95 % χ² band of the average of `runs.len()` runs: the band
 /// (lo, hi), the fraction of steps inside it and the time-averaged NEES.
-fn nees_band(runs: &[Vec<f64>], dim: f64, steps: usize) -> (f64, f64, f64, f64) {
+pub(super) fn nees_band(runs: &[Vec<f64>], dim: f64, steps: usize) -> (f64, f64, f64, f64) {
     let n = runs.len() as f64;
     let k = dim * n;
     let (lo, hi) = (chi2_quantile(k, -1.96) / n, chi2_quantile(k, 1.96) / n);
@@ -432,6 +432,7 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
         torque_noise: 0.005,
         force_initial_std: 0.5,
         torque_initial_std: 0.01,
+        correlation_time: None,
     };
     let settings = EstimatorSettings {
         disturbance: Some(dist),
