@@ -493,6 +493,32 @@ fn noise_spec_validates_and_names_bad_fields() {
     for (from, to, want) in cases {
         assert_eq!(invalid_compare_field(NOISE_SPEC, from, to), want, "{to}");
     }
+    // The estimator is checked once per filter on the feedback axis: the
+    // H∞ KF refuses disturbance states, only the DKF takes Gauss–Markov ones.
+    let markov = NOISE_SPEC.replacen(
+        "theta = 1.0",
+        "theta = 1.0\ndisturbance = { correlation_time = 2.0 }",
+        1,
+    );
+    let walk = NOISE_SPEC.replacen("theta = 1.0", "theta = 1.0\ndisturbance = {}", 1);
+    assert_eq!(
+        invalid_compare_field(&walk, "theta = 1.0", "theta = 0.5"),
+        "estimator.disturbance"
+    );
+    let axis = "feedback = [\"true\", \"ekf\", \"hinf\"]";
+    for (to, want) in [
+        (axis, Some("estimator.disturbance.correlation_time")),
+        (
+            "feedback = [\"true\", \"ekf\", \"dkf\"]",
+            Some("estimator.disturbance.correlation_time"),
+        ),
+        ("feedback = [\"true\", \"dkf\"]", None),
+    ] {
+        match want {
+            Some(w) => assert_eq!(invalid_compare_field(&markov, axis, to), w, "{to}"),
+            None => assert!(CompareSpec::from_toml(&markov.replacen(axis, to, 1), "t").is_ok()),
+        }
+    }
     // Unknown fields are parse errors naming the key.
     for (from, to) in [
         ("rate_hz = 100.0", "rate_hz = 100.0\ngps_noise = 1.0"),
