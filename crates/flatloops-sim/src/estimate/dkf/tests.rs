@@ -268,7 +268,8 @@ fn consistency_runs(
 /// attitude reaches θ ≈ 1.1 rad, where `M⁻¹(η)` changes fast and the known
 /// input taken at the estimate is no longer nearly exact: the φ and ψ
 /// chains' NEES rise to 4.3 and 4.5 (3 expected), the total to 20.9, inside
-/// at 82 % of the steps (the EKF, which linearises `M⁻¹`, stays in its band).
+/// at 82 % of the steps (the 18-state EKF, which linearises `M⁻¹`, stays in
+/// its band on the full excitation: `estimate::tests`).
 #[test]
 fn nees_and_nis_are_within_chi_square_bands() {
     let (runs, steps) = (50, 300);
