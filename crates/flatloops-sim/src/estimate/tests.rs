@@ -99,7 +99,7 @@ fn chi2_quantile(k: f64, z: f64) -> f64 {
 
 /// Runs the truth without noise and a filter from a wrong initial estimate
 /// on exact measurements; returns the final error's max norm.
-fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f64 {
+pub(super) fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f64 {
     let mut truth = start_state();
     let mut x0 = truth;
     for (i, e) in [
@@ -312,12 +312,15 @@ fn wrap_angle_range() {
 /// `d = m g (m/m_t − 1) e₃ + (m/m_t) F_w = (3.67, −2.75, −65.7) N`, and the
 /// torque is τ_d = (2, −1.5, 1) N·m. Sensors: σ = 0.05 m, 0.01 rad,
 /// 0.02 rad/s at 100 Hz; default disturbance random walks (1 N/√s,
-/// 0.1 N·m/√s) from a zero estimate. Mean over 18–20 s: the force within
-/// 0.5 N of d (measured 0.07 N, 0.1 % of |d|), the torque within 0.15 N·m
-/// of τ_d (measured 0.10 N·m); at 10 s the vertical force is still 0.3 N
-/// short (the initial error is 6.6 σ₀).
-#[test]
-fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
+/// 0.1 N·m/√s) from a zero estimate. Runs filter `kind` for 20 s and
+/// returns its force and torque estimates after every step, d and τ_d.
+pub(super) fn mass_and_wind(
+    kind: EstimatorKind,
+) -> (
+    Vec<(Vector3<f64>, Vector3<f64>)>,
+    Vector3<f64>,
+    Vector3<f64>,
+) {
     let nominal = Vehicle::paper();
     let model = PaperModel::new(nominal, DragModel::Velocity);
     let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
@@ -350,6 +353,7 @@ fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
         ..Default::default()
     };
     let settings = EstimatorSettings {
+        kind,
         disturbance: Some(DisturbanceStates::default()),
         ..EstimatorSettings::default()
     };
@@ -358,8 +362,8 @@ fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
     let mut f = Filter::with_sensors(model, &settings, &sensors, DT, x).unwrap();
     let mut rng = stream_rng(5, Stream::Sensors);
     let std = sensors.noise_std();
-    let (mut force_sum, mut torque_sum, mut n) = (Vector3::zeros(), Vector3::zeros(), 0.0);
-    for k in 0..2000 {
+    let mut out = Vec::with_capacity(2000);
+    for _ in 0..2000 {
         let y = measure_exact(&x)
             + Measurement::from_fn(|i, _| std[i] * rng.sample::<f64, _>(StandardNormal));
         f.correct(&y).unwrap();
@@ -371,14 +375,32 @@ fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
             DT,
         )
         .unwrap();
-        if k >= 1800 {
-            let (fd, td) = f.disturbance().unwrap();
-            force_sum += fd;
-            torque_sum += td;
-            n += 1.0;
-        }
+        out.push(f.disturbance().unwrap());
     }
-    let (force, torque) = (force_sum / n, torque_sum / n);
+    (out, expected, tau_d)
+}
+
+/// The mean force and torque of `est`.
+pub(super) fn mean_disturbance(
+    est: &[(Vector3<f64>, Vector3<f64>)],
+) -> (Vector3<f64>, Vector3<f64>) {
+    let n = est.len() as f64;
+    let (f, t) = est
+        .iter()
+        .fold((Vector3::zeros(), Vector3::zeros()), |(f, t), e| {
+            (f + e.0, t + e.1)
+        });
+    (f / n, t / n)
+}
+
+/// [`mass_and_wind`] on the EKF. Mean over 18–20 s: the force within 0.5 N
+/// of d (measured 0.07 N, 0.1 % of |d|), the torque within 0.15 N·m of τ_d
+/// (measured 0.10 N·m); at 10 s the vertical force is still 0.3 N short
+/// (the initial error is 6.6 σ₀).
+#[test]
+fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
+    let (est, expected, tau_d) = mass_and_wind(EstimatorKind::Ekf);
+    let (force, torque) = mean_disturbance(&est[1800..]);
     assert!(
         (force - expected).amax() < 0.5,
         "force {force:?} vs {expected:?}"

@@ -4,14 +4,14 @@
 
 use super::*;
 use crate::estimate::tests::{
-    estimator, input, model, nees_band, sensor_settings, start_state, DT,
+    estimator, input, mass_and_wind, mean_disturbance, model, nees_band, sensor_settings,
+    start_state, track_noise_free, DT,
 };
 use crate::estimate::{EstimatorKind, Filter};
 use crate::integrate::rk4_step;
 use crate::rng::{stream_rng, Stream};
-use crate::sensors::{measure_exact, SensorSettings, Sensors};
+use crate::sensors::{measure_exact, Sensors};
 use flatloops::quadrotor::paper_form::Singular;
-use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 
@@ -286,76 +286,8 @@ fn nees_and_nis_are_within_chi_square_bands() {
     }
 }
 
-/// The case of the EKF's disturbance test (`estimate::tests`): paper
-/// vehicle's model held at hover thrust, truth 20 % heavier (drag per unit
-/// mass kept) in a constant wind w = (4, −3, 1) m/s, and a body torque τ_d
-/// that the applied torque cancels, so the constant force to find is
-/// d = m g (m/m_t − 1) e₃ + (m/m_t) F_w = (3.67, −2.75, −65.7) N and the
-/// torque τ_d = (2, −1.5, 1) N·m. Sensors σ = 0.05 m, 0.01 rad, 0.02 rad/s
-/// at 100 Hz, default disturbance settings, estimate from zero. Returns the
-/// force and torque estimates at every step and the expected constants.
-fn mass_and_wind(
-    kind: EstimatorKind,
-) -> (
-    Vec<(Vector3<f64>, Vector3<f64>)>,
-    Vector3<f64>,
-    Vector3<f64>,
-) {
-    let nominal = Vehicle::paper();
-    let model = PaperModel::new(nominal, DragModel::Velocity);
-    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
-    let truth_model = PaperModel::new(
-        Vehicle {
-            mass: mt,
-            kx: 1.2 * nominal.kx,
-            ky: 1.2 * nominal.ky,
-            kz: 1.2 * nominal.kz,
-            ..nominal
-        },
-        DragModel::Velocity,
-    );
-    let wind = Vector3::new(4.0, -3.0, 1.0);
-    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
-    let tau_d = Vector3::new(2.0, -1.5, 1.0);
-    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
-    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
-    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
-    let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
-    let sensors = SensorSettings {
-        position_noise: [0.05; 3],
-        attitude_noise: [0.01; 3],
-        rate_noise: [0.02; 3],
-        ..Default::default()
-    };
-    let settings = EstimatorSettings {
-        kind,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
-    let mut x = State::zeros();
-    x[2] = 1.0;
-    let mut f = Filter::with_sensors(model, &settings, &sensors, DT, x).unwrap();
-    let mut rng = stream_rng(5, Stream::Sensors);
-    let std = sensors.noise_std();
-    let mut out = Vec::with_capacity(2000);
-    for _ in 0..2000 {
-        let y = measure_exact(&x)
-            + Measurement::from_fn(|i, _| std[i] * rng.sample::<f64, _>(StandardNormal));
-        f.correct(&y).unwrap();
-        f.predict(&u_filter).unwrap();
-        x = rk4_step(
-            &mut |_, x: &State| truth_model.derivative(x, &u_truth),
-            0.0,
-            &x,
-            DT,
-        )
-        .unwrap();
-        out.push(f.disturbance().unwrap());
-    }
-    (out, expected, tau_d)
-}
-
-/// DKF on the mass-and-wind case: mean over 18–20 s within 0.5 N of the
+/// DKF on the EKF test's mass-and-wind case (`estimate::tests::
+/// mass_and_wind`): mean over 18–20 s within 0.5 N of the
 /// force and 0.15 N·m of the torque (the EKF test's tolerances), and the
 /// 1 s running mean of the force within 1 N of it from 9 s on. Measured:
 /// force error 0.073 N, torque error 0.067 N·m, within 1 N from 8.49 s;
@@ -373,15 +305,10 @@ fn dkf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
         }
         last_out as f64 * DT
     };
-    let tail = |est: &[(Vector3<f64>, Vector3<f64>)]| {
-        let n = est[1800..].len() as f64;
-        let f = est[1800..].iter().map(|e| e.0).sum::<Vector3<f64>>() / n;
-        let t = est[1800..].iter().map(|e| e.1).sum::<Vector3<f64>>() / n;
-        (f, t)
-    };
     let (dkf, d, tau) = mass_and_wind(EstimatorKind::Dkf);
     let (ekf, _, _) = mass_and_wind(EstimatorKind::Ekf);
-    let ((fd, td), (fe, te)) = (tail(&dkf), tail(&ekf));
+    let (fd, td) = mean_disturbance(&dkf[1800..]);
+    let (fe, te) = mean_disturbance(&ekf[1800..]);
     let (sd, se) = (settle(&dkf, &d), settle(&ekf, &d));
     eprintln!(
         "force error 18-20 s: DKF {:.3} N, EKF {:.3} N; torque DKF {:.3}, EKF {:.3} N·m; within 1 N from DKF {sd:.2} s, EKF {se:.2} s",
@@ -432,25 +359,7 @@ fn without_disturbance_settings_the_chains_hold_zero() {
 /// its disturbance states absorb the difference).
 #[test]
 fn dkf_tracks_the_true_state_without_noise() {
-    let mut truth = start_state();
-    let mut x0 = truth;
-    for (i, e) in [
-        0.2, -0.1, 0.15, 0.05, -0.04, 0.03, 0.3, -0.2, 0.1, 0.1, -0.05, 0.08,
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        x0[i] += e;
-    }
-    let m = model();
-    let mut f = Filter::with_sensors(m, &dkf_settings(None), &sensor_settings(), DT, x0).unwrap();
-    for k in 0..1000 {
-        f.correct(&measure_exact(&truth)).unwrap();
-        let u = input(k);
-        f.predict(&u).unwrap();
-        truth = rk4_step(&mut |_, x: &State| m.derivative(x, &u), 0.0, &truth, DT).unwrap();
-    }
-    let err = (f.state() - truth).amax();
+    let err = track_noise_free(&dkf_settings(None), 1000);
     eprintln!("DKF noise-free final error {err:e}");
     assert!(err < 1e-3, "final error {err:e}");
 }
