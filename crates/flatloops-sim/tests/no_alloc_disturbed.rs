@@ -76,7 +76,6 @@ fn allocations_do_not_grow(feedback: Feedback, estimator: EstimatorSettings, com
             fraction: 0.1,
             time: 0.5,
         }),
-        ..DisturbSettings::default()
     };
     let x0 = plant.initial_state(&r.at(0.0));
     let count = |duration: f64| {

@@ -314,13 +314,7 @@ fn wrap_angle_range() {
 /// 0.02 rad/s at 100 Hz; default disturbance random walks (1 N/√s,
 /// 0.1 N·m/√s) from a zero estimate. Runs filter `kind` for 20 s and
 /// returns its force and torque estimates after every step, d and τ_d.
-pub(super) fn mass_and_wind(
-    kind: EstimatorKind,
-) -> (
-    Vec<(Vector3<f64>, Vector3<f64>)>,
-    Vector3<f64>,
-    Vector3<f64>,
-) {
+pub(super) fn mass_and_wind(kind: EstimatorKind) -> (Vec<ForceTorque>, Vector3<f64>, Vector3<f64>) {
     let nominal = Vehicle::paper();
     let model = PaperModel::new(nominal, DragModel::Velocity);
     let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
@@ -380,10 +374,11 @@ pub(super) fn mass_and_wind(
     (out, expected, tau_d)
 }
 
+/// A force and torque estimate.
+pub(super) type ForceTorque = (Vector3<f64>, Vector3<f64>);
+
 /// The mean force and torque of `est`.
-pub(super) fn mean_disturbance(
-    est: &[(Vector3<f64>, Vector3<f64>)],
-) -> (Vector3<f64>, Vector3<f64>) {
+pub(super) fn mean_disturbance(est: &[ForceTorque]) -> ForceTorque {
     let n = est.len() as f64;
     let (f, t) = est
         .iter()

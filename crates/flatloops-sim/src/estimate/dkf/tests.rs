@@ -5,7 +5,7 @@
 use super::*;
 use crate::estimate::tests::{
     estimator, input, mass_and_wind, mean_disturbance, model, nees_band, sensor_settings,
-    start_state, track_noise_free, DT,
+    start_state, track_noise_free, ForceTorque, DT,
 };
 use crate::estimate::{EstimatorKind, Filter};
 use crate::integrate::rk4_step;
@@ -294,7 +294,7 @@ fn nees_and_nis_are_within_chi_square_bands() {
 /// the EKF on the same data 0.073 N, 0.097 N·m, 8.49 s.
 #[test]
 fn dkf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
-    let settle = |est: &[(Vector3<f64>, Vector3<f64>)], d: &Vector3<f64>| {
+    let settle = |est: &[ForceTorque], d: &Vector3<f64>| {
         // The first time from which the 1 s running mean stays within 1 N.
         let mean = |k: usize| est[k - 99..=k].iter().map(|e| e.0).sum::<Vector3<f64>>() / 100.0;
         let mut last_out = 99;
