@@ -298,13 +298,14 @@ fn integral_is_clamped_and_reset() {
     assert_eq!(ctl.inner.integral(), Vector3::zeros());
 }
 
-/// The flight loop hands the EKF's disturbance estimate to the controller:
-/// hovering on the EKF (σ = 1 cm, 0.01 rad, 0.02 rad/s at 100 Hz) with the
-/// mass 20 % off and the 4 m/s wind, the last 5 s of a 30 s flight stay
-/// within 2 cm of the setpoint with compensation (plain: the 0.25 m of the
-/// mass error), and compensation without disturbance states changes nothing.
+/// The flight loop hands the EKF's and the DKF's disturbance estimate to
+/// the controller: hovering on the filter (σ = 1 cm, 0.01 rad, 0.02 rad/s at
+/// 100 Hz) with the mass 20 % off and the 4 m/s wind, the last 5 s of a 30 s
+/// flight stay within 2 cm of the setpoint with compensation (plain: the
+/// 0.25 m of the mass error), and compensation without disturbance states
+/// changes nothing.
 #[test]
-fn ekf_disturbance_estimate_reaches_the_controller() {
+fn filter_disturbance_estimates_reach_the_controller() {
     use flatloops_sim::disturb::Feedback;
     use flatloops_sim::estimate::disturbance::DisturbanceStates;
     use flatloops_sim::estimate::EstimatorSettings;
@@ -317,7 +318,7 @@ fn ekf_disturbance_estimate_reaches_the_controller() {
         duration: 30.0,
         ..RunSettings::default()
     };
-    let run = |compensate: bool, states: bool| {
+    let run = |feedback: Feedback, compensate: bool, states: bool| {
         let on = Rejection {
             compensate,
             ..Rejection::OFF
@@ -336,7 +337,7 @@ fn ekf_disturbance_estimate_reaches_the_controller() {
                 rate_hz: Some(100.0),
                 ..SensorSettings::default()
             },
-            feedback: Feedback::Ekf,
+            feedback,
             estimator: EstimatorSettings {
                 disturbance: states.then(DisturbanceStates::default),
                 ..EstimatorSettings::default()
@@ -361,12 +362,26 @@ fn ekf_disturbance_estimate_reaches_the_controller() {
             .map(|s| (s.state.rigid.position - Vector3::new(0.0, 0.0, 1.0)).norm())
             .fold(0.0, f64::max)
     };
-    let (plain, compensated, without_states) =
-        (run(false, true), run(true, true), run(true, false));
-    assert!(plain > 0.2, "plain {plain}");
-    assert!(compensated < 0.02, "compensated {compensated}");
-    assert!(
-        (without_states - run(false, false)).abs() < 1e-12,
-        "{without_states}"
-    );
+    for fb in [Feedback::Ekf, Feedback::Dkf] {
+        let (plain, compensated, without_states) = (
+            run(fb, false, true),
+            run(fb, true, true),
+            run(fb, true, false),
+        );
+        eprintln!(
+            "{}: last 5 s within {plain:.4} m plain, {compensated:.4} m compensated",
+            fb.name()
+        );
+        assert!(plain > 0.2, "{}: plain {plain}", fb.name());
+        assert!(
+            compensated < 0.02,
+            "{}: compensated {compensated}",
+            fb.name()
+        );
+        assert!(
+            (without_states - run(fb, false, false)).abs() < 1e-12,
+            "{}: {without_states}",
+            fb.name()
+        );
+    }
 }
