@@ -749,6 +749,7 @@ mod tests {
             "delay_steps = [20.0]",
             "feedback = [\"ekf\"]\npos_noise = 0.05\nrate_hz = 100.0",
             "feedback = [\"hinf\"]\npos_noise = 0.05",
+            "feedback = [\"dkf\"]\npos_noise = 0.05",
             "feedback = [\"ekf\"]\npos_noise = 0.01\nnoise_scale = 5.0",
         ] {
             let (grid, fixed) = p.split_once('\n').unwrap_or((p, ""));
