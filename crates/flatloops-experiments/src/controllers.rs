@@ -80,8 +80,22 @@ pub fn controller_name(name: &str) -> Result<&'static str, TableError> {
         })
 }
 
+/// `over` merged into `base`: nested tables field by field, any other
+/// value of `over` replacing `base`'s (no check: the settings'
+/// [`resolve`] checks the result).
+pub fn overlay(base: &mut Table, over: &Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(Value::Table(b)), Value::Table(o)) => overlay(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
 /// `settings` as the fields of its table.
-fn to_table(settings: &ControllerSettings) -> Table {
+pub fn to_table(settings: &ControllerSettings) -> Table {
     let name = settings.name();
     match Value::try_from(settings) {
         Ok(Value::Table(mut t)) => match t.remove(name) {

@@ -35,3 +35,4 @@ pub mod schema;
 pub mod series;
 pub mod sweep;
 pub mod table;
+pub mod tune;

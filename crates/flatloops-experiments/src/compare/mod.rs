@@ -50,6 +50,16 @@
 //! [controllers.pid]              # the defaults
 //! ```
 //!
+//! A `settings` key names a file of such tables ([`SettingsFile`], as
+//! `flatloops tune` writes it), relative to the spec's folder; the flown
+//! controllers take its tables, with the spec's own tables merged over them
+//! (the spec's fields win). Its vehicle must be the spec's.
+//!
+//! ```toml
+//! settings = "tuned/paper.toml"
+//! controllers = ["flatness", "pid"]   # which controllers fly, as without it
+//! ```
+//!
 //! ## Wind, faults, noise and estimate feedback (all optional)
 //!
 //! A disturbance may also change the rotors as built (`arm_length`,
@@ -286,6 +296,12 @@ pub struct CompareSpec {
     /// the registry with its defaults).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controllers: Option<ControllerChoice>,
+    /// A settings file ([`SettingsFile`], as `flatloops tune` writes it),
+    /// relative to the spec's folder: its tables set the flown controllers'
+    /// settings under the spec's own tables. [`CompareSpec::from_toml`]
+    /// reads it into `controllers`, so a parsed spec holds `None` here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<String>,
     /// Duration of every flight \[s\], in (0, 3600].
     pub duration: f64,
     /// RK4 step \[s\], in (0, 0.01] (default 0.001).
@@ -391,12 +407,16 @@ fn file_prefix(path: &str) -> String {
 }
 
 impl CompareSpec {
-    /// Parses a spec from TOML text (`path` labels messages) and validates it.
+    /// Parses a spec from TOML text (`path` labels messages, and its folder
+    /// is where a `settings` file is looked for) and validates it.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, CompareError> {
-        let spec: CompareSpec = toml::from_str(text).map_err(|e| CompareError::Parse {
+        let mut spec: CompareSpec = toml::from_str(text).map_err(|e| CompareError::Parse {
             path: path.to_string(),
             message: e.to_string(),
         })?;
+        if let Some(rel) = spec.settings.take() {
+            spec.include_settings(path, &rel)?;
+        }
         spec.validate().map_err(|e| match e {
             CompareError::Settings { error, .. } => CompareError::Settings {
                 path: path.to_string(),
@@ -416,6 +436,44 @@ impl CompareSpec {
             e => e,
         })?;
         Ok(spec)
+    }
+
+    /// Reads the settings file `rel` (relative to the folder of the spec
+    /// file `path`) into `controllers`: every flown controller gets a table,
+    /// the file's (if it has one) with the spec's own table merged over it.
+    fn include_settings(&mut self, path: &str, rel: &str) -> Result<(), CompareError> {
+        let file = std::path::Path::new(path)
+            .parent()
+            .unwrap_or(std::path::Path::new(""))
+            .join(rel);
+        let included = SettingsFile::load(&file)?;
+        if included.vehicle != self.vehicle {
+            return Err(CompareError::Invalid {
+                path: path.to_string(),
+                field: "settings".into(),
+                value: format!("{rel:?} (for vehicle {})", included.vehicle.name()),
+                allowed: "a settings file written for the spec's vehicle",
+            });
+        }
+        // Which controllers fly is decided before the tables are filled in.
+        if let Some(ControllerChoice::Names(names)) = &self.controllers {
+            for n in names {
+                crate::controllers::controller_name(n).map_err(|error| CompareError::Settings {
+                    path: path.to_string(),
+                    error,
+                })?;
+            }
+        }
+        let mut tables = ControllerTables::new();
+        for name in self.controller_names() {
+            let mut t = included.controllers.get(name).cloned().unwrap_or_default();
+            if let Some(own) = self.controller_table(name) {
+                crate::controllers::overlay(&mut t, own);
+            }
+            tables.insert(name.to_string(), t);
+        }
+        self.controllers = Some(ControllerChoice::Tables(tables));
+        Ok(())
     }
 
     /// The controllers flown, in table order: those of `controllers`
@@ -745,6 +803,61 @@ impl CompareSpec {
             }
         }
         Ok(())
+    }
+}
+
+/// A file of controller settings tables for one vehicle: what `flatloops
+/// tune` writes as `tuned.toml`, and what the `settings` key of a compare
+/// spec reads.
+///
+/// ```toml
+/// vehicle = "paper"
+///
+/// [controllers.flatness]
+/// k_position = [2.5, 2.5, 2.5]
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettingsFile {
+    /// The vehicle preset the settings are for.
+    pub vehicle: Preset,
+    /// The settings tables by controller name (fields over the vehicle's defaults).
+    pub controllers: ControllerTables,
+}
+
+impl SettingsFile {
+    /// Parses `text` (`path` labels messages) and checks every table
+    /// against the registry and the settings' ranges.
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, CompareError> {
+        let file: SettingsFile = toml::from_str(text).map_err(|e| CompareError::Parse {
+            path: path.to_string(),
+            message: e.to_string(),
+        })?;
+        for (name, t) in &file.controllers {
+            crate::controllers::resolve(name, &file.vehicle.vehicle(), Some(t)).map_err(
+                |error| CompareError::Settings {
+                    path: path.to_string(),
+                    error,
+                },
+            )?;
+        }
+        Ok(file)
+    }
+
+    /// Reads and checks a settings file.
+    pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
+        let label = path.display().to_string();
+        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
+            path: label.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml(&text, &label)
+    }
+
+    /// The file as TOML text, after `header` (comment lines, each with its `#`).
+    pub fn to_toml(&self, header: &str) -> String {
+        let body = toml::to_string(self).expect("a settings file serializes");
+        format!("{header}{body}")
     }
 }
 
