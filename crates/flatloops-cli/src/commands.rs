@@ -370,3 +370,45 @@ pub fn merge(out: &Path, inputs: &[std::path::PathBuf]) -> Result<(), Failure> {
     sayln!("wrote {n} runs to {}", out.display());
     Ok(())
 }
+
+/// `flatloops tune SPEC --out DIR`.
+pub fn tune(spec_path: &Path, out: &Path) -> Result<(), Failure> {
+    use flatloops_experiments::compare::CompareError;
+    use flatloops_experiments::tune::{check_tune_folder, run_tune, write_tune, TuneSpec};
+    let spec = TuneSpec::load(spec_path).map_err(|e| Failure::Usage(e.to_string()))?;
+    out_folder(out)?;
+    check_tune_folder(out).map_err(|e| Failure::Usage(format!("--out {}: {e}", out.display())))?;
+    let names = spec.controller_names();
+    let evaluations = spec.evaluations();
+    let bar = progress_bar((names.len() * evaluations) as u64, "tune");
+    let done = std::sync::atomic::AtomicU64::new(0);
+    // On a terminal a bar; otherwise a line on stderr at each quarter of a
+    // controller's evaluations.
+    let quarter = evaluations.div_ceil(4).max(1);
+    let progress = |p: flatloops_experiments::tune::TuneProgress| {
+        bar.set_position(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+        bar.set_message(format!("{} {:.4}", p.controller, p.best_cost));
+        if bar.is_hidden() && (p.evaluation % quarter == 0 || p.evaluation == p.evaluations) {
+            crate::say::stderr(format_args!(
+                "tune {}: {}/{} evaluations, best training cost {:.6}\n",
+                p.controller, p.evaluation, p.evaluations, p.best_cost
+            ));
+        }
+    };
+    let rep = run_tune(&spec, Some(&progress)).map_err(|e| match e {
+        CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    })?;
+    bar.finish_and_clear();
+    let paths = write_tune(out, &rep, &spec_path.display().to_string()).map_err(written)?;
+    say!("{}", flatloops_experiments::tune::validation_markdown(&rep));
+    sayln!(
+        "wrote {}",
+        paths
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}

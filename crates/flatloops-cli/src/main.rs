@@ -79,6 +79,14 @@ enum Command {
         #[arg(long)]
         series: bool,
     },
+    /// Tune each controller's chosen settings with the same optimiser and budget of training flights, then validate on held-out flights.
+    Tune {
+        /// The tune spec (TOML; see crates/flatloops-experiments/src/tune).
+        spec: PathBuf,
+        /// Output folder: tuned.toml, history.csv, validation.md and validation.csv.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Join sweep results files (e.g. shards) into one, sorted by run index.
     Merge {
         /// The merged results file.
@@ -138,6 +146,7 @@ fn main() -> ExitCode {
             series,
         } => commands::sweep(&spec, &out, shard, threads, compare.as_deref(), series),
         Command::Merge { out, inputs } => commands::merge(&out, &inputs),
+        Command::Tune { spec, out } => commands::tune(&spec, &out),
     };
     let stream = say::finish();
     match result {

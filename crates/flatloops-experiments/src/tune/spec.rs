@@ -271,16 +271,20 @@ impl TuneSpec {
     /// allowed.
     pub fn validate(&self) -> Result<(), CompareError> {
         for (label, set) in [
-            ("training", &self.training),
-            ("validation", &self.validation),
+            ("training.", &self.training),
+            ("validation.", &self.validation),
         ] {
             let mut c = self.compare_spec(set);
             c.controllers = None;
-            c.validate()
-                .map_err(|e| prefixed(e, &format!("{label}."), ""))?;
+            // The set's own fields take its name; the timing is the spec's.
+            c.validate().map_err(|e| {
+                let own = matches!(&e, CompareError::Invalid { field, .. }
+                    if ["flights", "disturbances", "seeds"].iter().any(|f| field.starts_with(f)));
+                prefixed(e, if own { label } else { "" }, "")
+            })?;
             if set.len() > 10_000 {
                 return Err(invalid(
-                    format!("{label}.flights"),
+                    format!("{label}flights"),
                     set.len(),
                     "at most 10000 flights × disturbances × seeds",
                 ));
