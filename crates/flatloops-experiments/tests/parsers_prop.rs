@@ -128,6 +128,8 @@ mutations_never_panic! {
     mutated_compare_specs_never_panic: Kind::Compare;
     mutated_sweep_specs_never_panic: Kind::Sweep;
     mutated_results_lines_never_panic: Kind::Results;
+    mutated_tune_specs_never_panic: Kind::Tune;
+    mutated_settings_files_never_panic: Kind::Settings;
 }
 
 /// No NaN or infinity written as a number in `text` (JSON writes `null`).

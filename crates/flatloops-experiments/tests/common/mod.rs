@@ -2,10 +2,11 @@
 //! and the shipped files of each kind: what the file tests feed and mutate.
 #![allow(dead_code)]
 
-use flatloops_experiments::compare::{CompareError, CompareSpec};
+use flatloops_experiments::compare::{CompareError, CompareSpec, SettingsFile};
 use flatloops_experiments::scenario::Scenario;
 use flatloops_experiments::sweep::flights::FlightRunner;
 use flatloops_experiments::sweep::{RunResult, SweepSpec};
+use flatloops_experiments::tune::TuneSpec;
 use std::path::Path;
 
 /// A kind of input file.
@@ -19,9 +20,20 @@ pub enum Kind {
     Sweep,
     /// One line of a results file (`merge`, a resumed `sweep`).
     Results,
+    /// A tune spec (`flatloops tune`).
+    Tune,
+    /// A settings file (`tuned.toml`, a compare spec's `settings`).
+    Settings,
 }
 
-pub const KINDS: [Kind; 4] = [Kind::Scenario, Kind::Compare, Kind::Sweep, Kind::Results];
+pub const KINDS: [Kind; 6] = [
+    Kind::Scenario,
+    Kind::Compare,
+    Kind::Sweep,
+    Kind::Results,
+    Kind::Tune,
+    Kind::Settings,
+];
 
 /// Parses and validates `text` as a file of `kind`, as the command does
 /// before it flies: the message, or `Ok`. A sweep spec is also checked
@@ -33,7 +45,16 @@ pub fn parse(kind: Kind, text: &str) -> Result<(), String> {
         Kind::Scenario => Scenario::from_toml(text, "s.toml")
             .map(|_| ())
             .map_err(|e| e.to_string()),
-        Kind::Compare => CompareSpec::from_toml(text, "c.toml")
+        // As if in scenarios/, where a `settings` file is looked for.
+        Kind::Compare => {
+            CompareSpec::from_toml(text, &scenarios().join("c.toml").display().to_string())
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }
+        Kind::Tune => TuneSpec::from_toml(text, "t.toml")
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        Kind::Settings => SettingsFile::from_toml(text, "s.toml")
             .map(|_| ())
             .map_err(|e| e.to_string()),
         Kind::Sweep => {
@@ -82,6 +103,8 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
         Kind::Scenario => read_dir(&scenarios().join("paper"), &|n| n != "reproduce.toml"),
         Kind::Compare => read_dir(scenarios(), &|n| n.starts_with("compare")),
         Kind::Sweep => read_dir(&scenarios().join("sweeps"), &|_| true),
+        Kind::Tune => read_dir(scenarios(), &|n| n.starts_with("tune")),
+        Kind::Settings => read_dir(&scenarios().join("tuned"), &|_| true),
         Kind::Results => vec![
             (
                 "ok line".into(),

@@ -1,0 +1,177 @@
+//! `flatloops tune` as a process on a tiny spec: it writes its four files,
+//! a second run writes the same bytes, `compare` and `sweep --compare` fly
+//! the tuned file through a compare spec's `settings` key, and a bad spec
+//! exits 2 naming the field and writing nothing.
+
+mod common;
+
+use common::{bin, ok, refused, sweep_cmd, tmp};
+use std::path::Path;
+use std::process::Output;
+
+/// One-second hovers from an offset; two gains of flatness, eight evaluations.
+const TINY: &str = r#"
+vehicle = "paper"
+drag_model = "velocity"
+duration = 1.0
+[cost]
+torque_effort_weight = 2e-5
+divergence_penalty = 10.0
+[optimiser]
+budget = 8
+[training]
+seeds = [1]
+[[training.flights]]
+name = "offset"
+path = { kind = "hover", position = [0.0, 0.0, 1.0] }
+initial_offset = [0.5, -0.3, 0.2]
+[[training.disturbances]]
+name = "nominal"
+[validation]
+seeds = [2]
+[[validation.flights]]
+name = "offset-2"
+path = { kind = "hover", position = [0.0, 0.0, 1.0] }
+initial_offset = [-0.4, 0.4, -0.1]
+[[validation.disturbances]]
+name = "nominal"
+[controllers.flatness]
+"k_position" = { min = 0.25, max = 4.0, factor = true }
+"k_velocity" = { min = 0.25, max = 4.0, factor = true }
+"#;
+
+fn tune(spec: &Path, out: &Path) -> Output {
+    bin()
+        .arg("tune")
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+const FILES: [&str; 4] = [
+    "tuned.toml",
+    "history.csv",
+    "validation.md",
+    "validation.csv",
+];
+
+#[test]
+fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
+    let d = tmp("tune");
+    let spec = d.join("tune.toml");
+    std::fs::write(&spec, TINY).unwrap();
+    let (a, b) = (d.join("a"), d.join("b"));
+    let stdout = ok(&tune(&spec, &a));
+    assert!(stdout.contains("| flatness | tuned |"), "{stdout}");
+    ok(&tune(&spec, &b));
+    for f in FILES {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert_eq!(x, y, "{f} differs between two runs");
+    }
+    let history = std::fs::read_to_string(a.join("history.csv")).unwrap();
+    assert!(history.starts_with("controller,evaluation,cost,best_cost,"));
+    assert!(history.lines().count() >= 1 + 4, "{history}");
+    // Progress went to stderr (not a terminal here: one line a quarter).
+    let o = tune(&spec, &b);
+    assert!(
+        common::stderr(&o).contains("tune flatness: "),
+        "{}",
+        common::stderr(&o)
+    );
+
+    // A compare spec takes the tuned file by its `settings` key.
+    let compare = d.join("compare.toml");
+    std::fs::write(
+        &compare,
+        r#"
+vehicle = "paper"
+drag_model = "velocity"
+duration = 0.5
+settings = "a/tuned.toml"
+controllers = ["flatness", "pid"]
+[[flights]]
+name = "offset-2"
+path = { kind = "hover", position = [0.0, 0.0, 1.0] }
+initial_offset = [-0.4, 0.4, -0.1]
+[[disturbances]]
+name = "nominal"
+"#,
+    )
+    .unwrap();
+    let out = d.join("cmp");
+    let o = bin()
+        .arg("compare")
+        .arg(&compare)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-report")
+        .arg("--series")
+        .output()
+        .unwrap();
+    ok(&o);
+    // The flight's summary records the tuned gains.
+    let tuned = flatloops_experiments::compare::SettingsFile::load(&a.join("tuned.toml")).unwrap();
+    let k = tuned.controllers["flatness"]["k_position"]
+        .as_array()
+        .unwrap()[0]
+        .as_float()
+        .unwrap();
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            out.join("flights")
+                .join("compare_0000_offset-2_nominal_flatness.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        summary["settings"]["flatness"]["k_position"][0].as_f64(),
+        Some(k)
+    );
+    // So does a sweep's base comparison.
+    let sweep = d.join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        "seed = 1\n[grid.parameters]\ncontroller = [\"flatness\"]\n",
+    )
+    .unwrap();
+    let o = sweep_cmd(
+        &sweep,
+        &d.join("sw"),
+        &["--compare".as_ref(), compare.as_os_str()],
+    )
+    .output()
+    .unwrap();
+    ok(&o);
+}
+
+#[test]
+fn a_bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
+    let d = tmp("bad");
+    for (from, to, needle) in [
+        ("budget = 8", "budget = 2", "`optimiser.budget` = 2"),
+        ("seeds = [2]", "seeds = [1]", "`validation.seeds[0]` = 1"),
+        (
+            "\"k_velocity\"",
+            "\"k_vel\"",
+            "[controllers.flatness] `k_vel`",
+        ),
+        ("budget = 8", "budget = 8\nseed = 1", "unknown field `seed`"),
+    ] {
+        let spec = d.join("tune.toml");
+        std::fs::write(&spec, TINY.replacen(from, to, 1)).unwrap();
+        let out = d.join("out");
+        let err = refused(&tune(&spec, &out), &[needle, "tune.toml"]);
+        assert!(!out.exists(), "{to}: wrote {}; {err}", out.display());
+    }
+    let e = refused(
+        &tune(&d.join("missing.toml"), &d.join("out")),
+        &["missing.toml"],
+    );
+    assert!(!d.join("out").exists(), "{e}");
+}
