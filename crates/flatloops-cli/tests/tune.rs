@@ -75,7 +75,8 @@ fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
     }
     let history = std::fs::read_to_string(a.join("history.csv")).unwrap();
     assert!(history.starts_with("controller,evaluation,cost,best_cost,"));
-    assert!(history.lines().count() >= 1 + 4, "{history}");
+    // A header and at least the first simplex (three points) and one step.
+    assert!(history.lines().count() > 4, "{history}");
     // Progress went to stderr (not a terminal here: one line a quarter).
     let o = tune(&spec, &b);
     assert!(

@@ -398,6 +398,16 @@ fn invalid(
     }
 }
 
+/// The text of the input file `path` and its label for messages.
+pub(crate) fn read_labelled(path: &std::path::Path) -> Result<(String, String), CompareError> {
+    let label = path.display().to_string();
+    let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
+        path: label.clone(),
+        message: e.to_string(),
+    })?;
+    Ok((text, label))
+}
+
 fn file_prefix(path: &str) -> String {
     if path.is_empty() {
         String::new()
@@ -514,11 +524,7 @@ impl CompareSpec {
 
     /// Reads, parses and validates a spec file.
     pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
-        let label = path.display().to_string();
-        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
-            path: label.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, label) = read_labelled(path)?;
         Self::from_toml(&text, &label)
     }
 
@@ -846,11 +852,7 @@ impl SettingsFile {
 
     /// Reads and checks a settings file.
     pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
-        let label = path.display().to_string();
-        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
-            path: label.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, label) = read_labelled(path)?;
         Self::from_toml(&text, &label)
     }
 

@@ -112,10 +112,13 @@ impl SearchRun {
 #[error("the evaluation budget is spent")]
 struct Spent;
 
+/// The cost of a point of the box.
+type CostFn<'f> = dyn FnMut(&[f64]) -> f64 + 'f;
+
 struct Problem<'a, 'f> {
     coordinates: &'a [Coordinate],
     options: &'a SearchOptions,
-    f: RefCell<&'a mut (dyn FnMut(&[f64]) -> f64 + 'f)>,
+    f: RefCell<&'a mut CostFn<'f>>,
     run: RefCell<SearchRun>,
     /// The coordinates and cost of the best point so far (a restart's
     /// first vertex is not flown again).

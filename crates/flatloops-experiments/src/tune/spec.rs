@@ -210,11 +210,7 @@ impl TuneSpec {
 
     /// Reads, parses and validates a spec file.
     pub fn load(path: &std::path::Path) -> Result<Self, CompareError> {
-        let label = path.display().to_string();
-        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
-            path: label.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, label) = crate::compare::read_labelled(path)?;
         Self::from_toml(&text, &label)
     }
 
