@@ -75,6 +75,33 @@
 //! `history.csv` (every evaluation) and `validation.md`/`validation.csv`
 //! (hand-set against tuned, on training and held-out flights).
 //!
+//! ```
+//! use flatloops_experiments::tune::{run_tune, TuneSpec};
+//! // Flatness's position gain factor over one 1 s flight from an offset.
+//! let spec = TuneSpec::from_toml(r#"
+//! vehicle = "paper"
+//! drag_model = "velocity"
+//! duration = 1.0
+//! [cost]
+//! divergence_penalty = 10.0
+//! [optimiser]
+//! budget = 6
+//! [training]
+//! flights = [{ name = "a", path = { kind = "hover", position = [0.0, 0.0, 1.0] }, initial_offset = [0.5, 0.0, 0.0] }]
+//! disturbances = [{ name = "nominal" }]
+//! [validation]
+//! seeds = [1]
+//! flights = [{ name = "b", path = { kind = "hover", position = [0.0, 0.0, 1.0] }, initial_offset = [0.0, 0.5, 0.0] }]
+//! disturbances = [{ name = "nominal" }]
+//! [controllers.flatness]
+//! "k_position" = { min = 0.5, max = 2.0, factor = true }
+//! "#, "doc.toml").unwrap();
+//! let report = run_tune(&spec, None).unwrap();
+//! let t = &report.controllers[0];
+//! assert!(t.history.len() <= 6);
+//! assert!(t.training[1].cost <= t.training[0].cost); // the start is the hand-set point
+//! ```
+//!
 //! The run is a function of the spec: Nelder–Mead draws no random numbers,
 //! the turbulence of every flight comes from its set's seeds, and the
 //! flights of an evaluation are flown in parallel and summed in a fixed

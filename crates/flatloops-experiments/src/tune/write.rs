@@ -142,7 +142,7 @@ pub fn validation_markdown(report: &TuneReport) -> String {
         spec.training.len(),
         spec.validation.len(),
     );
-    s.push_str("| controller | settings | training cost | training RMSE (m) | validation cost | validation RMSE (m) | validation effort | failed (validation) |\n");
+    s.push_str("| controller | settings | training cost | training RMSE (m) | validation cost | validation RMSE (m) | validation effort (m) | failed (validation) |\n");
     s.push_str("|---|---|---:|---:|---:|---:|---:|---:|\n");
     for t in &report.controllers {
         for (k, label) in ["hand-set", "tuned"].iter().enumerate() {
