@@ -9,36 +9,9 @@ use common::{bin, ok, refused, sweep_cmd, tmp};
 use std::path::Path;
 use std::process::Output;
 
-/// One-second hovers from an offset; two gains of flatness, eight evaluations.
-const TINY: &str = r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 1.0
-[cost]
-torque_effort_weight = 2e-5
-divergence_penalty = 10.0
-[optimiser]
-budget = 8
-[training]
-seeds = [1]
-[[training.flights]]
-name = "offset"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [0.5, -0.3, 0.2]
-[[training.disturbances]]
-name = "nominal"
-[validation]
-seeds = [2]
-[[validation.flights]]
-name = "offset-2"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [-0.4, 0.4, -0.1]
-[[validation.disturbances]]
-name = "nominal"
-[controllers.flatness]
-"k_position" = { min = 0.25, max = 4.0, factor = true }
-"k_velocity" = { min = 0.25, max = 4.0, factor = true }
-"#;
+/// The library tests' tiny spec: one-second hovers from an offset, two gains
+/// of two controllers, ten evaluations each.
+const TINY: &str = include_str!("../../flatloops-experiments/tests/data/tune_tiny.toml");
 
 fn tune(spec: &Path, out: &Path) -> Output {
     bin()
@@ -155,15 +128,20 @@ name = "nominal"
 fn a_bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
     let d = tmp("bad");
     for (from, to, needle) in [
-        ("budget = 8", "budget = 2", "`optimiser.budget` = 2"),
+        ("budget = 10", "budget = 2", "`optimiser.budget` = 2"),
         ("seeds = [2]", "seeds = [1]", "`validation.seeds[0]` = 1"),
         (
-            "\"k_velocity\"",
-            "\"k_vel\"",
-            "[controllers.flatness] `k_vel`",
+            "\"k_position\"",
+            "\"k_pos\"",
+            "[controllers.flatness] `k_pos`",
         ),
-        ("budget = 8", "budget = 8\nseed = 1", "unknown field `seed`"),
+        (
+            "budget = 10",
+            "budget = 10\nseed = 1",
+            "unknown field `seed`",
+        ),
     ] {
+        assert!(TINY.contains(from), "{from}");
         let spec = d.join("tune.toml");
         std::fs::write(&spec, TINY.replacen(from, to, 1)).unwrap();
         let out = d.join("out");

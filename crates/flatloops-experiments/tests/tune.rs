@@ -10,46 +10,7 @@ use flatloops_experiments::tune::{
 
 /// One-second flights, one training and one held-out, two gains of two
 /// controllers, ten evaluations each.
-const TINY: &str = r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 1.0
-
-[cost]
-torque_effort_weight = 2e-5
-divergence_penalty = 10.0
-
-[optimiser]
-budget = 10
-initial_step = 0.5
-
-[training]
-seeds = [1]
-[[training.flights]]
-name = "offset"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [0.5, -0.3, 0.2]
-[[training.disturbances]]
-name = "nominal"
-
-[validation]
-seeds = [2]
-[[validation.flights]]
-name = "offset-2"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [-0.4, 0.4, -0.1]
-[[validation.disturbances]]
-name = "mass+20%"
-mass = 20.0
-
-[controllers.flatness]
-"k_position" = { min = 0.25, max = 4.0, factor = true }
-"k_velocity[2]" = { min = 1.0, max = 16.0 }
-
-[controllers.pid]
-"pos_p" = { min = 0.25, max = 4.0, factor = true }
-"limits.tilt_max" = { min = 0.3, max = 0.9, scale = "linear" }
-"#;
+const TINY: &str = include_str!("data/tune_tiny.toml");
 
 fn tiny() -> TuneSpec {
     TuneSpec::from_toml(TINY, "tiny.toml").unwrap()
