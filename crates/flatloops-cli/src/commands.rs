@@ -146,6 +146,39 @@ pub fn compare(
     }
 }
 
+/// `flatloops roa SPEC --out DIR`.
+pub fn roa(
+    spec: &Path,
+    out: &Path,
+    controllers: Option<&Path>,
+    with_report: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::roa::{run_roa, write_report, RoaSpec};
+    let usage = |e: flatloops_experiments::compare::CompareError| Failure::Usage(e.to_string());
+    let mut spec = RoaSpec::load(spec).map_err(usage)?;
+    if let Some(file) = controllers {
+        spec = spec.with_controllers(file).map_err(usage)?;
+    }
+    out_folder(out)?;
+    let bar = progress_bar(0, "roa");
+    let progress = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let rep = run_roa(&spec, Some(&progress)).map_err(|e| match e {
+        flatloops_experiments::compare::CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    })?;
+    bar.finish_and_clear();
+    write_report(out, &rep).map_err(written)?;
+    say!("{}", rep.markdown());
+    if with_report {
+        report(out, "flatloops roa")?;
+    }
+    sayln!("wrote {}", out.display());
+    Ok(())
+}
+
 /// `flatloops reproduce`.
 pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Result<(), Failure> {
     out_folder(out)?;

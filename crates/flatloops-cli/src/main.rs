@@ -52,6 +52,20 @@ enum Command {
         #[arg(long)]
         series: bool,
     },
+    /// Fly every controller from initial errors of growing size and write the fraction that converges.
+    Roa {
+        /// The region-of-attraction spec (TOML; see crates/flatloops-experiments/src/roa).
+        spec: PathBuf,
+        /// Output folder: roa.md|csv (fraction converged) and roa_flights.csv (every flight).
+        #[arg(long)]
+        out: PathBuf,
+        /// A file of [controllers.NAME] settings tables (e.g. tuned ones) to fly instead of the spec's.
+        #[arg(long)]
+        controllers: Option<PathBuf>,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
     /// Rebuild the figures and report.html of a results folder.
     Report {
         /// The results folder (as written by reproduce, run or compare).
@@ -127,6 +141,12 @@ fn main() -> ExitCode {
             no_report,
             series,
         } => commands::compare(spec.as_deref(), &out, !no_report, series),
+        Command::Roa {
+            spec,
+            out,
+            controllers,
+            no_report,
+        } => commands::roa(&spec, &out, controllers.as_deref(), !no_report),
         Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
         Command::Sweep {

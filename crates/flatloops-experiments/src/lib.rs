@@ -2,7 +2,7 @@
 //!
 //! The experiments on top of `flatloops-sim`: scenario files, the paper's
 //! Tables II and III ([`reproduce`]), controller comparisons ([`compare`]),
-//! parameter sweeps ([`sweep`]), the `flatloops bench` figures, and the
+//! parameter sweeps ([`sweep`]), regions of attraction ([`roa`]), the `flatloops bench` figures, and the
 //! output schema and its writers ([`schema`], [`output`]).
 //!
 //! ```
@@ -30,6 +30,7 @@ pub mod controllers;
 pub mod flexjoint;
 pub mod output;
 pub mod reproduce;
+pub mod roa;
 pub mod scenario;
 pub mod schema;
 pub mod series;

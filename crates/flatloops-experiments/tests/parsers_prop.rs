@@ -1,11 +1,12 @@
 //! Property tests of the parsers and of what they accept.
 //!
 //! * **Hostile input** (`*_never_panic`): every parser (scenario,
-//!   comparison spec, sweep spec with its parameter check, results line)
-//!   gets random bytes (400 cases per parser, 1600 in all) and random
+//!   comparison spec, sweep spec with its parameter check, results line,
+//!   region-of-attraction spec) gets random bytes (400 cases per parser,
+//!   2000 in all) and random
 //!   mutations of every shipped file of its kind (deleted, repeated or
 //!   replaced spans, and hostile tokens such as `1e308`, `nan`, `-1`, `[`
-//!   put anywhere; 400 cases per parser, 1600 in all). None may panic;
+//!   put anywhere; 400 cases per parser, 2000 in all). None may panic;
 //!   random bytes must be refused, and every refusal has a message. These
 //!   are the functions the commands call before writing anything (the
 //!   process-level exit status 2 and the empty output folder are tested in
@@ -128,6 +129,7 @@ mutations_never_panic! {
     mutated_compare_specs_never_panic: Kind::Compare;
     mutated_sweep_specs_never_panic: Kind::Sweep;
     mutated_results_lines_never_panic: Kind::Results;
+    mutated_roa_specs_never_panic: Kind::Roa;
 }
 
 /// No NaN or infinity written as a number in `text` (JSON writes `null`).

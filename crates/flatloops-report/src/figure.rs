@@ -70,6 +70,10 @@ pub enum FigureKind {
         /// The metric column, e.g. `pos_rmse`.
         metric: String,
     },
+    /// The region of attraction (`roa.csv`): the fraction of flights
+    /// converged against the size of the initial error, one panel per kind
+    /// of error, one line per controller.
+    Roa,
 }
 
 impl FigureKind {
@@ -83,6 +87,7 @@ impl FigureKind {
             FigureKind::PathXy => "path_xy".into(),
             FigureKind::Lyapunov => "lyapunov".into(),
             FigureKind::Compare { metric } => format!("compare_{}", sanitize(metric)),
+            FigureKind::Roa => "roa_fraction".into(),
         }
     }
 }
@@ -111,7 +116,7 @@ pub struct Figure<'a> {
 #[derive(Debug, Clone)]
 enum Source<'a> {
     Flight(&'a FlightSeries),
-    Compare(&'a NamedTable),
+    Table(&'a NamedTable),
 }
 
 /// Replaces characters that do not belong in a file name by `_`.
@@ -233,12 +238,30 @@ impl<'a> Figure<'a> {
                         table.name
                     ),
                     size: (1100, 560),
-                    source: Source::Compare(table),
+                    source: Source::Table(table),
                     max_points: 0,
                     block_states: false,
                 }
             })
             .collect()
+    }
+
+    /// The figure of a region-of-attraction table (`roa.csv`): fraction
+    /// converged against the size of the initial error.
+    pub fn for_roa(table: &'a NamedTable) -> Figure<'a> {
+        Figure {
+            stem: FigureKind::Roa.slug(),
+            kind: FigureKind::Roa,
+            title: "Region of attraction: fraction of flights converged".into(),
+            caption: format!(
+                "Fraction converged (column `fraction` of {}.csv) against the size of the initial error, one panel per kind of error, one line per controller (wider lines first, so equal values stay visible).",
+                table.name
+            ),
+            size: (1200, 480),
+            source: Source::Table(table),
+            max_points: 0,
+            block_states: false,
+        }
     }
 
     /// Draws the figure as an SVG document.
@@ -304,7 +327,8 @@ impl<'a> Figure<'a> {
             (FigureKind::Path3d, Source::Flight(s)) => self.path3d(&body, s),
             (FigureKind::PathXy, Source::Flight(s)) => self.path_xy(&body, s),
             (FigureKind::Lyapunov, Source::Flight(s)) => self.lyapunov(&body, s),
-            (FigureKind::Compare { metric }, Source::Compare(t)) => compare_bars(&body, t, metric),
+            (FigureKind::Compare { metric }, Source::Table(t)) => compare_bars(&body, t, metric),
+            (FigureKind::Roa, Source::Table(t)) => roa_lines(&body, t),
             _ => Ok(()),
         }
     }
@@ -576,6 +600,7 @@ impl<'a> Figure<'a> {
                 &lines,
                 true,
                 time_range(t),
+                None,
                 marker,
             )?;
         }
@@ -828,6 +853,7 @@ where
         false,
         time_range(t),
         None,
+        None,
     )
 }
 
@@ -841,6 +867,7 @@ fn line_panel<DB: DrawingBackend>(
     lines: &[Line],
     log_y: bool,
     x_range: Option<(f64, f64)>,
+    y_range: Option<(f64, f64)>,
     vline: Option<f64>,
 ) -> DrawResult
 where
@@ -889,7 +916,9 @@ where
             padded(pts().map(|p| p.0))
         }
     };
-    let yr = if log_y {
+    let yr = if let Some(r) = y_range.filter(|r| !log_y && r.1 > r.0) {
+        r
+    } else if log_y {
         let (lo, hi) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.1), b.max(p.1))
         });
@@ -927,6 +956,74 @@ where
             simplify(p, scale, 1.5),
             l.color.stroke_width(l.width),
         ))?;
+    }
+    Ok(())
+}
+
+/// The region-of-attraction panels: per kind of error (`axis`), the
+/// `fraction` column against `size`, one line per controller.
+fn roa_lines<DB: DrawingBackend>(body: &DrawingArea<DB, Shift>, t: &NamedTable) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let t = &t.table;
+    let (Some(c), Some(a), Some(s), Some(f)) = (
+        t.column(columns::CONTROLLER),
+        t.column("axis"),
+        t.column("size"),
+        t.column("fraction"),
+    ) else {
+        return Ok(());
+    };
+    let unit = t.column("unit");
+    let cell = |r: &Vec<String>, i: usize| r.get(i).cloned().unwrap_or_default();
+    let mut controllers: Vec<String> = Vec::new();
+    let mut axes: Vec<String> = Vec::new();
+    for r in &t.rows {
+        for (list, v) in [(&mut controllers, cell(r, c)), (&mut axes, cell(r, a))] {
+            if !list.contains(&v) {
+                list.push(v);
+            }
+        }
+    }
+    let legend: Vec<(&str, RGBColor)> = controllers
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.as_str(), PALETTE[i % PALETTE.len()]))
+        .collect();
+    let (legend_area, area) = body.split_vertically(30);
+    draw_legend(&legend_area, &legend)?;
+    let panels = area.split_evenly((1, axes.len().max(1)));
+    let n = controllers.len() as u32;
+    for (axis, panel) in axes.iter().zip(&panels) {
+        let rows = || t.rows.iter().filter(|r| &cell(r, a) == axis);
+        let lines: Vec<Line> = controllers
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let points = rows()
+                    .filter(|r| &cell(r, c) == name)
+                    .filter_map(|r| Some((cell(r, s).parse().ok()?, cell(r, f).parse().ok()?)))
+                    .collect();
+                Line::new(PALETTE[i % PALETTE.len()], 2 + (n - 1 - i as u32), points)
+            })
+            .collect();
+        let u = rows().next().and_then(|r| unit.map(|u| cell(r, u)));
+        let x_desc = match u {
+            Some(u) if !u.is_empty() => format!("{axis} offset [{u}]"),
+            _ => format!("{axis} offset"),
+        };
+        line_panel(
+            panel,
+            axis,
+            &x_desc,
+            "fraction converged",
+            &lines,
+            false,
+            None,
+            Some((-0.05, 1.05)),
+            None,
+        )?;
     }
     Ok(())
 }

@@ -126,6 +126,9 @@ pub fn render(res: &Results, opts: &ReportOptions) -> Result<String, ReportError
         h.push_str("<h2 id=\"tables\">Tables</h2>\n");
         for t in &res.tables {
             named_table(&mut h, res, t);
+            if opts.figures && t.name == files::ROA {
+                figure_html(&mut h, res, &Figure::for_roa(t))?;
+            }
         }
         if let Some(c) = &res.compare {
             named_table(&mut h, res, c);

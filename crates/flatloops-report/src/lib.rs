@@ -140,7 +140,7 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
 }
 
 /// Every figure of a results folder: per flight in name order, then the
-/// comparison charts.
+/// comparison charts, then the region of attraction.
 pub fn all_figures(res: &Results, max_points: usize) -> Vec<Figure<'_>> {
     let mut v: Vec<Figure<'_>> = res
         .flights
@@ -150,5 +150,6 @@ pub fn all_figures(res: &Results, max_points: usize) -> Vec<Figure<'_>> {
     if let Some(c) = &res.compare {
         v.extend(Figure::for_compare(c));
     }
+    v.extend(res.roa().map(Figure::for_roa));
     v
 }

@@ -202,13 +202,24 @@ pub struct Results {
     pub dir: PathBuf,
     /// Flights, sorted by name.
     pub flights: Vec<FlightFiles>,
-    /// `table2`, `table3` and any other `table*` found, sorted by name.
+    /// `table2`, `table3`, any other `table*`, `roa` and `claims` found,
+    /// sorted by name.
     pub tables: Vec<NamedTable>,
     /// `compare.csv` (or `compare.md`), when present.
     pub compare: Option<NamedTable>,
 }
 
 impl Results {
+    /// The region-of-attraction table (`roa`), when the folder has one.
+    pub fn roa(&self) -> Option<&NamedTable> {
+        self.tables.iter().find(|t| t.name == files::ROA)
+    }
+
+    /// The claims' verdict table (`claims`), when the folder has one.
+    pub fn claims(&self) -> Option<&NamedTable> {
+        self.tables.iter().find(|t| t.name == files::CLAIMS)
+    }
+
     /// Reads the folder `dir`. Only `flights/*.csv`, `table*.csv|md` and
     /// `compare.csv|md` are looked at; anything else is ignored. A flight
     /// JSON without its CSV is ignored; a CSV without its JSON is kept.

@@ -5,12 +5,14 @@ use super::{
     airframe, ActuationSpec, CompareError, CompareRow, CompareSpec, DisturbanceSpec, FlightSpec,
     TILT_LIMIT, TILT_MARGIN,
 };
-use flatloops::control::ControllerSettings;
+use flatloops::control::{AnyController, ControllerSettings};
 use flatloops::Vehicle;
 use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, Feedback};
 use flatloops_sim::plant::realizable::{FlatTrajectory, Flight, RunSettings};
 use flatloops_sim::plant::rigid::{Actuation, RotorTruth, TruthPlant};
+use flatloops_sim::plant::PlantState;
 use flatloops_sim::simulate::{ControlMode, Outcome};
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// What a cell's flight keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,8 +107,26 @@ impl<'a> Cell<'a> {
         Ok(plant)
     }
 
+    /// The initial state: the reference's flat state at t = 0 with the
+    /// flight's position, attitude and velocity offsets.
+    fn initial_state(&self, plant: &TruthPlant, reference: &FlatTrajectory) -> PlantState {
+        let f = self.flight;
+        let mut x0 = plant.initial_state(&reference.at(0.0));
+        let [roll, pitch, yaw] = f.initial_attitude;
+        x0.rigid.position += Vector3::from(f.initial_offset);
+        x0.rigid.velocity += Vector3::from(f.initial_velocity);
+        x0.rigid.attitude *= UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        x0
+    }
+
     /// Flies the cell.
     pub fn fly(&self, log: Log) -> Result<Flight, CompareError> {
+        self.fly_keeping(log).map(|(flight, _)| flight)
+    }
+
+    /// Flies the cell and returns the controller too, as the flight left it
+    /// (e.g. for the NMPC's solve statistics).
+    pub fn fly_keeping(&self, log: Log) -> Result<(Flight, AnyController), CompareError> {
         let spec = self.spec;
         let nominal = &spec.vehicle.vehicle();
         let plant = self.plant()?;
@@ -118,8 +138,7 @@ impl<'a> Cell<'a> {
                 message: e.to_string(),
             })?;
         let reference = self.reference();
-        let mut x0 = plant.initial_state(&reference.at(0.0));
-        x0.rigid.position += nalgebra::Vector3::from(self.flight.initial_offset);
+        let x0 = self.initial_state(&plant, &reference);
         let settings = RunSettings {
             duration: spec.duration,
             step: spec.step,
@@ -141,6 +160,7 @@ impl<'a> Cell<'a> {
             &settings,
             &self.disturb,
         )
+        .map(|flight| (flight, ctl))
         .map_err(|e| CompareError::Setup(e.to_string()))
     }
 

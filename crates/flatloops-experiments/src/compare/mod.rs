@@ -27,6 +27,8 @@
 //! path = { kind = "helix", center = [0.0, 0.0], semi_axes = [2.0, 2.0], period = 20.0, phase = 0.0, climb_rate = 0.1, start_height = 1.0 }
 //! yaw = { kind = "constant", value = 0.0 }   # optional
 //! initial_offset = [0.0, 0.0, 0.0]           # optional, m
+//! initial_attitude = [0.0, 0.0, 0.0]         # optional, roll, pitch, yaw offsets, rad
+//! initial_velocity = [0.0, 0.0, 0.0]         # optional, m/s
 //!
 //! [[disturbances]]
 //! name = "ky+20%"
@@ -110,6 +112,7 @@ use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
 use flatloops_sim::estimate::EstimatorSettings;
+use flatloops_sim::plant::realizable::Flight;
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::sensors::SensorSettings;
 use flatloops_sim::wind::WindSettings;
@@ -174,7 +177,12 @@ pub enum ActuationSpec {
     Wrench,
 }
 
-/// One flight: a path, a yaw signal and an initial position offset.
+/// The largest initial roll or pitch offset \[rad\]: π/2 − 0.01 (89.4°),
+/// short of the Euler angles' singularity at ±π/2.
+pub const ATTITUDE_OFFSET_MAX: f64 = core::f64::consts::FRAC_PI_2 - 0.01;
+
+/// One flight: a path, a yaw signal and the initial state's offsets from
+/// the reference's (position, attitude, velocity).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlightSpec {
@@ -188,6 +196,22 @@ pub struct FlightSpec {
     /// Offset of the initial position from the reference's \[m\] (default 0).
     #[serde(default)]
     pub initial_offset: [f64; 3],
+    /// Offset of the initial attitude from the reference's, as ZYX Euler
+    /// angles (roll, pitch, yaw) of a rotation applied in the body frame
+    /// \[rad\] (default 0): the initial attitude is `q_ref · q(roll, pitch,
+    /// yaw)`, so on a level reference with zero yaw the initial Euler angles
+    /// are the offsets. Roll and pitch within ±[`ATTITUDE_OFFSET_MAX`], yaw
+    /// within ±π.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub initial_attitude: [f64; 3],
+    /// Offset of the initial velocity from the reference's, inertial frame
+    /// \[m/s\] (default 0), each within ±100.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub initial_velocity: [f64; 3],
+}
+
+fn is_zero3(v: &[f64; 3]) -> bool {
+    *v == [0.0; 3]
 }
 
 /// One disturbance: the plant's parameters differ from the controllers'
@@ -369,6 +393,31 @@ pub enum CompareError {
     Setup(String),
 }
 
+impl CompareError {
+    /// The same error naming the file `path` it was found in (settings and
+    /// range errors; the others name their file already).
+    pub fn in_file(self, path: &str) -> Self {
+        match self {
+            CompareError::Settings { error, .. } => CompareError::Settings {
+                path: path.to_string(),
+                error,
+            },
+            CompareError::Invalid {
+                field,
+                value,
+                allowed,
+                ..
+            } => CompareError::Invalid {
+                path: path.to_string(),
+                field,
+                value,
+                allowed,
+            },
+            e => e,
+        }
+    }
+}
+
 fn invalid(
     field: impl Into<String>,
     value: impl flatloops_sim::setting::Shown,
@@ -397,24 +446,7 @@ impl CompareSpec {
             path: path.to_string(),
             message: e.to_string(),
         })?;
-        spec.validate().map_err(|e| match e {
-            CompareError::Settings { error, .. } => CompareError::Settings {
-                path: path.to_string(),
-                error,
-            },
-            CompareError::Invalid {
-                field,
-                value,
-                allowed,
-                ..
-            } => CompareError::Invalid {
-                path: path.to_string(),
-                field,
-                value,
-                allowed,
-            },
-            e => e,
-        })?;
+        spec.validate().map_err(|e| e.in_file(path))?;
         Ok(spec)
     }
 
@@ -608,6 +640,33 @@ impl CompareSpec {
                         format!("flights[{i}].initial_offset[{k}]"),
                         v,
                         "in [-100, 100] m",
+                    ));
+                }
+                let v = f.initial_velocity[k];
+                if !(v.is_finite() && v.abs() <= 100.0) {
+                    return Err(invalid(
+                        format!("flights[{i}].initial_velocity[{k}]"),
+                        v,
+                        "in [-100, 100] m/s",
+                    ));
+                }
+                let (v, max, allowed) = match k {
+                    2 => (
+                        f.initial_attitude[k],
+                        core::f64::consts::PI,
+                        "in [-pi, pi] rad (yaw)",
+                    ),
+                    _ => (
+                        f.initial_attitude[k],
+                        ATTITUDE_OFFSET_MAX,
+                        "in [-(pi/2 - 0.01), pi/2 - 0.01] rad (roll and pitch, short of the Euler singularity)",
+                    ),
+                };
+                if !(v.is_finite() && v.abs() <= max) {
+                    return Err(invalid(
+                        format!("flights[{i}].initial_attitude[{k}]"),
+                        v,
+                        allowed,
                     ));
                 }
             }
@@ -855,6 +914,46 @@ pub fn run_compare_writing(
     spec: &CompareSpec,
     series: Option<&std::path::Path>,
 ) -> Result<CompareReport, CompareError> {
+    let rows = fly_cells(spec, Log::Samples, None, |index, cell, flight, _| {
+        let row = cell.row(&flight, Log::Samples);
+        if let Some(dir) = series {
+            let name = cell.series_name(index);
+            let csv = files::flight_csv(dir, &name);
+            let json = files::flight_json(dir, &name);
+            for (path, text) in [
+                (&csv, cell.series_csv(&flight)),
+                (&json, cell.summary_json(&row)),
+            ] {
+                write_atomic(path, text.as_bytes()).map_err(|e| CompareError::Io {
+                    path: path.display().to_string(),
+                    message: e.to_string(),
+                })?;
+            }
+        }
+        Ok(row)
+    })?;
+    Ok(CompareReport {
+        spec: spec.clone(),
+        rows,
+    })
+}
+
+/// Progress of [`fly_cells`]: called with (cells flown, cells in all)
+/// after each cell, from the worker threads.
+pub type CellProgress<'a> = &'a (dyn Fn(usize, usize) + Sync);
+
+/// Flies every cell of `spec` (flights × disturbances × controllers ×
+/// feedback sources × seeds, in that order) with `log`, in parallel, and
+/// returns `each(index, cell, flight, controller)` of every cell in that
+/// order (deterministic: neither order nor bits depend on the thread
+/// count). The spec is validated and every controller built before anything
+/// is flown.
+pub fn fly_cells<T: Send>(
+    spec: &CompareSpec,
+    log: Log,
+    progress: Option<CellProgress<'_>>,
+    each: impl Fn(usize, &Cell<'_>, Flight, AnyController) -> Result<T, CompareError> + Sync,
+) -> Result<Vec<T>, CompareError> {
     spec.validate()?;
     let nominal = spec.vehicle.vehicle();
     // Build every controller once up front so a settings error is reported
@@ -876,34 +975,22 @@ pub fn run_compare_writing(
             }
         }
     }
-    let rows: Result<Vec<CompareRow>, CompareError> = jobs
-        .par_iter()
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    jobs.par_iter()
         .enumerate()
         .map(|(index, &(f, d, c, fb, seed))| {
             let cell = Cell::of(spec, &nominal, f, d, c, fb, seed)?;
-            let flight = cell.fly(Log::Samples)?;
-            let row = cell.row(&flight, Log::Samples);
-            if let Some(dir) = series {
-                let name = cell.series_name(index);
-                let csv = files::flight_csv(dir, &name);
-                let json = files::flight_json(dir, &name);
-                for (path, text) in [
-                    (&csv, cell.series_csv(&flight)),
-                    (&json, cell.summary_json(&row)),
-                ] {
-                    write_atomic(path, text.as_bytes()).map_err(|e| CompareError::Io {
-                        path: path.display().to_string(),
-                        message: e.to_string(),
-                    })?;
-                }
+            let (flight, ctl) = cell.fly_keeping(log)?;
+            let out = each(index, &cell, flight, ctl);
+            if let Some(p) = progress {
+                p(
+                    done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                    jobs.len(),
+                );
             }
-            Ok(row)
+            out
         })
-        .collect();
-    Ok(CompareReport {
-        spec: spec.clone(),
-        rows: rows?,
-    })
+        .collect()
 }
 
 /// Writes `compare.md` and `compare.csv` into `dir` (created if missing),

@@ -5,6 +5,8 @@
 //! DIR/flights/<name>.json   the flight's summary
 //! DIR/table2.md|csv, DIR/table3.md|csv    the paper's tables
 //! DIR/compare.md|csv        the controller comparison
+//! DIR/roa.md|csv, DIR/roa_flights.csv    the region of attraction
+//! DIR/claims.md|csv         the claims page and its verdict table
 //! DIR/figures/<stem>.svg|png, DIR/report.html    written by the report
 //! ```
 
@@ -22,6 +24,14 @@ pub const TABLE2: &str = "table2";
 pub const TABLE3: &str = "table3";
 /// Stem of the comparison table files.
 pub const COMPARE: &str = "compare";
+/// Stem of the region-of-attraction table (fraction converged per
+/// controller, kind and size of the initial error).
+pub const ROA: &str = "roa";
+/// Stem of the region-of-attraction flights (one row per flight; not a
+/// table of the report).
+pub const ROA_FLIGHTS: &str = "roa_flights";
+/// Stem of the claims page and its verdict table.
+pub const CLAIMS: &str = "claims";
 /// Extension of time series and tables as CSV.
 pub const CSV: &str = "csv";
 /// Extension of tables as Markdown.
@@ -73,10 +83,10 @@ pub fn table(dir: &Path, stem: &str, ext: &str) -> PathBuf {
     dir.join(format!("{stem}.{ext}"))
 }
 
-/// Whether a file stem in the results folder names a table (`table*` or
-/// `compare`).
+/// Whether a file stem in the results folder names a table (`table*`,
+/// `compare`, `roa` or `claims`).
 pub fn is_table_stem(stem: &str) -> bool {
-    stem.starts_with("table") || stem == COMPARE
+    stem.starts_with("table") || [COMPARE, ROA, CLAIMS].contains(&stem)
 }
 
 /// Extensions of the files this tool writes into a results folder.

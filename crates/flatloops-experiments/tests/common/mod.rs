@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use flatloops_experiments::compare::{CompareError, CompareSpec};
+use flatloops_experiments::roa::RoaSpec;
 use flatloops_experiments::scenario::Scenario;
 use flatloops_experiments::sweep::flights::FlightRunner;
 use flatloops_experiments::sweep::{RunResult, SweepSpec};
@@ -19,9 +20,17 @@ pub enum Kind {
     Sweep,
     /// One line of a results file (`merge`, a resumed `sweep`).
     Results,
+    /// A region-of-attraction spec (`flatloops roa`).
+    Roa,
 }
 
-pub const KINDS: [Kind; 4] = [Kind::Scenario, Kind::Compare, Kind::Sweep, Kind::Results];
+pub const KINDS: [Kind; 5] = [
+    Kind::Scenario,
+    Kind::Compare,
+    Kind::Sweep,
+    Kind::Results,
+    Kind::Roa,
+];
 
 /// Parses and validates `text` as a file of `kind`, as the command does
 /// before it flies: the message, or `Ok`. A sweep spec is also checked
@@ -48,6 +57,9 @@ pub fn parse(kind: Kind, text: &str) -> Result<(), String> {
             Ok(())
         }
         Kind::Results => serde_json::from_str::<RunResult>(text)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+        Kind::Roa => RoaSpec::from_toml(text, "r.toml")
             .map(|_| ())
             .map_err(|e| e.to_string()),
     }
@@ -82,6 +94,7 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
         Kind::Scenario => read_dir(&scenarios().join("paper"), &|n| n != "reproduce.toml"),
         Kind::Compare => read_dir(scenarios(), &|n| n.starts_with("compare")),
         Kind::Sweep => read_dir(&scenarios().join("sweeps"), &|_| true),
+        Kind::Roa => read_dir(scenarios(), &|n| n.starts_with("region_of_attraction")),
         Kind::Results => vec![
             (
                 "ok line".into(),

@@ -1,0 +1,153 @@
+//! `flatloops roa`: a tiny region-of-attraction spec end to end, settings
+//! from a separate file, and bad specs refused with status 2 naming the
+//! field, nothing written.
+
+mod common;
+
+use common::{bin, shipped, stderr, tmp};
+
+/// The shipped paper spec cut down to two controllers, one size of each
+/// kind, two directions and 4 s flights.
+fn tiny() -> String {
+    let s = shipped("region_of_attraction.toml")
+        .replace("duration = 15.0", "duration = 4.0")
+        .replace("directions = 8", "directions = 2")
+        .replace(
+            "position = [1.0, 2.0, 5.0, 10.0, 20.0, 40.0]",
+            "position = [1.0, 40.0]",
+        )
+        .replace(
+            "attitude_deg = [10.0, 30.0, 50.0, 70.0, 85.0]",
+            "attitude_deg = [30.0]",
+        )
+        .replace("velocity = [1.0, 2.0, 5.0, 10.0, 20.0]", "velocity = [2.0]")
+        .replace("window = 2.0", "window = 1.0");
+    format!("controllers = [\"flatness\", \"pid\"]\n{s}")
+}
+
+#[test]
+fn a_tiny_spec_writes_tables_figure_and_report() {
+    let d = tmp("tiny");
+    let spec = d.join("roa.toml");
+    std::fs::write(&spec, tiny()).unwrap();
+    let out = d.join("out");
+    let o = bin()
+        .args([
+            "roa",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("roa.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "controller,axis,size,unit,flights,converged,fraction"
+    );
+    // Two controllers × (two position sizes, one attitude, one velocity).
+    assert_eq!(lines.len(), 1 + 2 * 4);
+    // 1 m converges within 3 s; 40 m cannot (the position error after 4 s
+    // is tens of metres whatever the controller: the tilt limit bounds the
+    // acceleration to g).
+    assert!(csv.contains("flatness,position,1,m,2,2,1.0000"), "{csv}");
+    assert!(csv.contains("flatness,position,40,m,2,0,0.0000"), "{csv}");
+    let flights = std::fs::read_to_string(out.join("roa_flights.csv")).unwrap();
+    assert_eq!(flights.lines().count(), 1 + 2 * 4 * 2);
+    let md = std::fs::read_to_string(out.join("roa.md")).unwrap();
+    assert!(md.contains("| size | flatness | pid |"), "{md}");
+    assert!(out.join("figures/roa_fraction.svg").is_file());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("id=\"fig-roa_fraction\""));
+
+    // Settings from a separate file replace the spec's controllers: a
+    // flatness controller ten times slower no longer converges from 1 m in
+    // 4 s.
+    let tables = d.join("tuned.toml");
+    std::fs::write(
+        &tables,
+        "[controllers.flatness]\nk_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n",
+    )
+    .unwrap();
+    let out2 = d.join("out2");
+    let o = bin()
+        .args([
+            "roa",
+            spec.to_str().unwrap(),
+            "--controllers",
+            tables.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+            "--no-report",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out2.join("roa.csv")).unwrap();
+    assert!(
+        !csv.contains("pid"),
+        "only the file's controllers fly: {csv}"
+    );
+    assert!(csv.contains("flatness,position,1,m,2,0,0.0000"), "{csv}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
+    let d = tmp("bad");
+    for (i, (from, to, must)) in [
+        (
+            "attitude_deg = [30.0]",
+            "attitude_deg = [95.0]",
+            "`sizes.attitude_deg[0]` = 95",
+        ),
+        ("window = 1.0", "window = 10.0", "`convergence.window` = 10"),
+        ("directions = 2", "directions = 0", "`directions` = 0"),
+        ("seed = 1", "seed = 1\nseeds = [1]", "unknown field `seeds`"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let text = tiny();
+        assert!(text.contains(from), "{from}");
+        let spec = d.join(format!("bad{i}.toml"));
+        std::fs::write(&spec, text.replacen(from, to, 1)).unwrap();
+        let out = d.join(format!("out{i}"));
+        let o = bin()
+            .args([
+                "roa",
+                spec.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
+        assert!(stderr(&o).contains(must), "{to}: {}", stderr(&o));
+        assert!(!out.exists(), "{to}: nothing is written");
+    }
+    // A settings file with a field no controller has.
+    let spec = d.join("good.toml");
+    std::fs::write(&spec, tiny()).unwrap();
+    let tables = d.join("typo.toml");
+    std::fs::write(&tables, "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n").unwrap();
+    let out = d.join("out-typo");
+    let o = bin()
+        .args([
+            "roa",
+            spec.to_str().unwrap(),
+            "--controllers",
+            tables.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("typo.toml"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`k_pos`"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
