@@ -179,6 +179,45 @@ pub fn roa(
     Ok(())
 }
 
+/// `flatloops claims --out DIR`.
+pub fn claims(
+    out: &Path,
+    page: Option<&Path>,
+    quick: bool,
+    with_report: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::claims::{run_claims, write_claims, ClaimsOptions};
+    out_folder(out)?;
+    if let Some(p) = page {
+        if p.is_dir() {
+            return Err(Failure::Usage(format!(
+                "--page {}: a folder (allowed: the page's file name)",
+                p.display()
+            )));
+        }
+        flatloops_experiments::schema::atomic::check_replaceable(p)
+            .map_err(|e| Failure::Usage(format!("--page {}: {e}", p.display())))?;
+    }
+    let bar = progress_bar(0, "claims");
+    let progress = |what: &str, done: usize, total: usize| {
+        bar.set_message(what.to_string());
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let run = run_claims(&ClaimsOptions { quick }, Some(&progress))
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    bar.finish_and_clear();
+    write_claims(out, &run, page).map_err(written)?;
+    for c in &run.claims {
+        sayln!("{:<18} {:<22} {}", c.label, c.verdict.text(), c.measured);
+    }
+    if with_report {
+        report(out, "flatloops claims")?;
+    }
+    sayln!("wrote {}", out.display());
+    Ok(())
+}
+
 /// `flatloops reproduce`.
 pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Result<(), Failure> {
     out_folder(out)?;

@@ -66,6 +66,21 @@ enum Command {
         #[arg(long)]
         no_report: bool,
     },
+    /// Fly the experiments behind the paper's claims and write claims.md: each claim, its numbers and a verdict.
+    Claims {
+        /// Output folder: claims.md|csv, the experiments' tables, figures and report.html.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the claims page to this file, its links relative to it (e.g. docs/claims.md).
+        #[arg(long)]
+        page: Option<PathBuf>,
+        /// Cut the comparison and the region of attraction down (seconds instead of minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
     /// Rebuild the figures and report.html of a results folder.
     Report {
         /// The results folder (as written by reproduce, run or compare).
@@ -147,6 +162,12 @@ fn main() -> ExitCode {
             controllers,
             no_report,
         } => commands::roa(&spec, &out, controllers.as_deref(), !no_report),
+        Command::Claims {
+            out,
+            page,
+            quick,
+            no_report,
+        } => commands::claims(&out, page.as_deref(), quick, !no_report),
         Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
         Command::Sweep {

@@ -2,7 +2,8 @@
 //!
 //! The experiments on top of `flatloops-sim`: scenario files, the paper's
 //! Tables II and III ([`reproduce`]), controller comparisons ([`compare`]),
-//! parameter sweeps ([`sweep`]), regions of attraction ([`roa`]), the `flatloops bench` figures, and the
+//! parameter sweeps ([`sweep`]), regions of attraction ([`roa`]), the
+//! paper's claims judged from those ([`claims`]), the `flatloops bench` figures, and the
 //! output schema and its writers ([`schema`], [`output`]).
 //!
 //! ```
@@ -25,6 +26,7 @@
 //! ```
 
 pub mod bench;
+pub mod claims;
 pub mod compare;
 pub mod controllers;
 pub mod flexjoint;

@@ -4,7 +4,7 @@
 //! Colours follow the paper's Figs. 2–9: the setpoint in red, the real value
 //! in blue.
 
-use flatloops_experiments::schema::columns;
+use flatloops_experiments::schema::{columns, files};
 use std::error::Error;
 
 use plotters::coord::Shift;
@@ -87,7 +87,7 @@ impl FigureKind {
             FigureKind::PathXy => "path_xy".into(),
             FigureKind::Lyapunov => "lyapunov".into(),
             FigureKind::Compare { metric } => format!("compare_{}", sanitize(metric)),
-            FigureKind::Roa => "roa_fraction".into(),
+            FigureKind::Roa => files::ROA_FIGURE.into(),
         }
     }
 }

@@ -3,6 +3,7 @@
 //! One file, no network: styles are inline in a `<style>` element, figures
 //! are inline SVG, and there is no script. Sections, in order:
 //!
+//! 0. for a claims run, the verdict table (`claims.csv`);
 //! 1. the flights at a glance (status, duration, Lyapunov verdicts, links to
 //!    the CSV and JSON files beside the report);
 //! 2. the conditions of each run, every scalar field of its JSON summary
@@ -102,6 +103,9 @@ pub fn render(res: &Results, opts: &ReportOptions) -> Result<String, ReportError
         let _ = write!(h, " · command <code>{}</code>", esc(c));
     }
     h.push_str("</p>\n<nav>");
+    if res.claims().is_some() {
+        h.push_str("<a href=\"#claims\">Claims</a>");
+    }
     if !res.flights.is_empty() {
         h.push_str("<a href=\"#flights\">Flights</a><a href=\"#conditions\">Conditions</a>");
     }
@@ -118,13 +122,18 @@ pub fn render(res: &Results, opts: &ReportOptions) -> Result<String, ReportError
     }
     h.push_str("</nav>\n");
 
+    // A claims run leads with its verdict table.
+    if let Some(c) = res.claims() {
+        h.push_str("<h2 id=\"claims\">Claims and verdicts</h2>\n");
+        named_table(&mut h, res, c);
+    }
     if !res.flights.is_empty() {
         overview(&mut h, res);
         conditions(&mut h, res);
     }
     if !res.tables.is_empty() || res.compare.is_some() {
         h.push_str("<h2 id=\"tables\">Tables</h2>\n");
-        for t in &res.tables {
+        for t in res.tables.iter().filter(|t| t.name != files::CLAIMS) {
             named_table(&mut h, res, t);
             if opts.figures && t.name == files::ROA {
                 figure_html(&mut h, res, &Figure::for_roa(t))?;

@@ -30,6 +30,8 @@ pub const ROA: &str = "roa";
 /// Stem of the region-of-attraction flights (one row per flight; not a
 /// table of the report).
 pub const ROA_FLIGHTS: &str = "roa_flights";
+/// Stem of the region-of-attraction figure (written by the report).
+pub const ROA_FIGURE: &str = "roa_fraction";
 /// Stem of the claims page and its verdict table.
 pub const CLAIMS: &str = "claims";
 /// Extension of time series and tables as CSV.
