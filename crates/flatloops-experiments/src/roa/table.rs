@@ -218,7 +218,7 @@ impl RoaReport {
         if let Some((n, bad)) = self.nmpc_solves() {
             let _ = writeln!(
                 out,
-                "\nNMPC: {bad} of {n} solves stopped before converging ({:.1} %).",
+                "\nNMPC: {bad} of {n} solves stopped before converging ({:.3} %).",
                 100.0 * bad as f64 / n.max(1) as f64
             );
         }
