@@ -108,6 +108,15 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
     Ok(())
 }
 
+/// A comparison's or a region's error: a file that could not be written
+/// fails the run (status 1), anything else is bad input (status 2).
+fn compare_failure(e: flatloops_experiments::compare::CompareError) -> Failure {
+    match e {
+        flatloops_experiments::compare::CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    }
+}
+
 /// `flatloops compare`.
 pub fn compare(
     spec: Option<&Path>,
@@ -115,9 +124,7 @@ pub fn compare(
     with_report: bool,
     series: bool,
 ) -> Result<(), Failure> {
-    use flatloops_experiments::compare::{
-        run_compare_writing, write_report, CompareError, CompareSpec,
-    };
+    use flatloops_experiments::compare::{run_compare_writing, write_report, CompareSpec};
     out_folder(out)?;
     let spec = match spec {
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
@@ -125,10 +132,7 @@ pub fn compare(
     };
     let bar = progress_bar(1, "compare");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(|e| match e {
-        CompareError::Io { .. } => Failure::Run(e.to_string()),
-        e => Failure::Usage(e.to_string()),
-    })?;
+    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(compare_failure)?;
     bar.finish_and_clear();
     write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());
@@ -165,10 +169,7 @@ pub fn roa(
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let rep = run_roa(&spec, Some(&progress)).map_err(|e| match e {
-        flatloops_experiments::compare::CompareError::Io { .. } => Failure::Run(e.to_string()),
-        e => Failure::Usage(e.to_string()),
-    })?;
+    let rep = run_roa(&spec, Some(&progress)).map_err(compare_failure)?;
     bar.finish_and_clear();
     write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());

@@ -5,16 +5,7 @@
 mod common;
 
 use common::{bin, stderr, tmp};
-
-const LABELS: [&str; 7] = [
-    "eq. (38)",
-    "Table II",
-    "Remark 1",
-    "PID",
-    "global stability",
-    "NMPC",
-    "Remark 4",
-];
+use flatloops_experiments::claims::LABELS;
 
 #[test]
 fn a_quick_run_writes_the_page_the_verdicts_and_the_report() {

@@ -960,6 +960,25 @@ where
     Ok(())
 }
 
+/// Draws a legend of `names` in the palette's colours (in order) across
+/// the top of `body`; returns the area below it.
+fn palette_legend<DB: DrawingBackend>(
+    body: &DrawingArea<DB, Shift>,
+    names: &[String],
+) -> Result<DrawingArea<DB, Shift>, Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let legend: Vec<(&str, RGBColor)> = names
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.as_str(), PALETTE[i % PALETTE.len()]))
+        .collect();
+    let (legend_area, area) = body.split_vertically(30);
+    draw_legend(&legend_area, &legend)?;
+    Ok(area)
+}
+
 /// The region-of-attraction panels: per kind of error (`axis`), the
 /// `fraction` column against `size`, one line per controller.
 fn roa_lines<DB: DrawingBackend>(body: &DrawingArea<DB, Shift>, t: &NamedTable) -> DrawResult
@@ -986,13 +1005,7 @@ where
             }
         }
     }
-    let legend: Vec<(&str, RGBColor)> = controllers
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.as_str(), PALETTE[i % PALETTE.len()]))
-        .collect();
-    let (legend_area, area) = body.split_vertically(30);
-    draw_legend(&legend_area, &legend)?;
+    let area = palette_legend(body, &controllers)?;
     let panels = area.split_evenly((1, axes.len().max(1)));
     let n = controllers.len() as u32;
     for (axis, panel) in axes.iter().zip(&panels) {
@@ -1159,13 +1172,7 @@ where
         return Ok(());
     };
     let (groups, ctrls, means) = g.means(&t.table, m);
-    let legend: Vec<(&str, RGBColor)> = ctrls
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.as_str(), PALETTE[i % PALETTE.len()]))
-        .collect();
-    let (legend_area, area) = body.split_vertically(30);
-    draw_legend(&legend_area, &legend)?;
+    let area = palette_legend(body, &ctrls)?;
     let vals = means.iter().flatten().flatten().copied();
     let lo = vals.clone().fold(0.0f64, f64::min);
     let hi = vals.fold(0.0f64, f64::max);

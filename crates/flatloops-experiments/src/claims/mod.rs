@@ -29,7 +29,7 @@
 
 pub mod rules;
 
-use crate::compare::{self, CompareError, CompareReport, CompareRow, CompareSpec};
+use crate::compare::{self, csv_field, CompareError, CompareReport, CompareRow, CompareSpec};
 use crate::reproduce::{Experiment, Reproduction};
 use crate::roa::{self, Axis, RoaFlight, RoaReport, RoaSpec};
 use crate::scenario::ScenarioError;
@@ -73,6 +73,17 @@ pub const PAPER_TABLE2: [(&str, [f64; 8]); 4] = [
             0.0851, 0.3163, 0.5547, 0.0604, 0.4160, 0.0680, 0.0353, 0.0408,
         ],
     ),
+];
+
+/// The claims' labels, in the page's order.
+pub const LABELS: [&str; 7] = [
+    "eq. (38)",
+    "Table II",
+    "Remark 1",
+    "PID",
+    "global stability",
+    "NMPC",
+    "Remark 4",
 ];
 
 /// How much to fly.
@@ -481,14 +492,6 @@ pub fn judge(rep: &Reproduction, c: &CompareReport, r: &RoaReport) -> Vec<Claim>
         ),
     };
     vec![eq38, table2, remark1, pid, global, nmpc, remark4]
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 impl ClaimsRun {

@@ -6,18 +6,7 @@ use super::*;
 fn a_quick_run_writes_every_claim() {
     let run = run_claims(&ClaimsOptions { quick: true }, None).unwrap();
     let labels: Vec<&str> = run.claims.iter().map(|c| c.label).collect();
-    assert_eq!(
-        labels,
-        [
-            "eq. (38)",
-            "Table II",
-            "Remark 1",
-            "PID",
-            "global stability",
-            "NMPC",
-            "Remark 4"
-        ]
-    );
+    assert_eq!(labels, LABELS);
     let dir = std::env::temp_dir().join(format!("flatloops-claims-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let page = dir.join("page.md");

@@ -100,6 +100,7 @@ mod cell;
 mod table;
 
 pub use cell::{Cell, Log};
+pub(crate) use table::csv_field;
 
 use crate::controllers::{ControllerTables, TableError};
 use crate::scenario::{percent_factor, Mismatch};
@@ -294,7 +295,7 @@ impl DisturbanceSpec {
     }
 }
 
-fn default_step() -> f64 {
+pub(crate) fn default_step() -> f64 {
     1e-3
 }
 

@@ -41,7 +41,9 @@ const CSV_EXPONENT: [bool; 15] = [
     true, true, true, true, true, true, true, true, true, true, false, false, false, false, false,
 ];
 
-fn csv_field(s: &str) -> String {
+/// A CSV field: quoted (quotes doubled) when it holds a comma, a quote or
+/// a line break.
+pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {

@@ -217,10 +217,6 @@ impl Convergence {
     }
 }
 
-fn default_step() -> f64 {
-    1e-3
-}
-
 /// A region-of-attraction experiment: see the module documentation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -236,10 +232,10 @@ pub struct RoaSpec {
     /// Duration of every flight \[s\].
     pub duration: f64,
     /// RK4 step \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub step: f64,
     /// Control period \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub control_period: f64,
     /// How commands reach the body (default `rotors`).
     #[serde(default)]

@@ -2,6 +2,7 @@
 //! kind and size (CSV and Markdown), and one row per flight (CSV).
 
 use super::{Axis, RoaReport};
+use crate::compare::csv_field;
 use crate::schema::atomic::write_atomic_named;
 use crate::schema::files;
 use crate::schema::number::Finite as F;
@@ -119,11 +120,7 @@ impl RoaReport {
             let (n, bad) = f.solves.map_or((String::new(), String::new()), |(n, b)| {
                 (n.to_string(), b.to_string())
             });
-            let stop = f
-                .stop
-                .as_deref()
-                .map(|m| format!("\"{}\"", m.replace('"', "\"\"")))
-                .unwrap_or_default();
+            let stop = f.stop.as_deref().map(csv_field).unwrap_or_default();
             let _ = writeln!(
                 out,
                 "{},{},{},{},{:.6},{:.6},{:.6},{:.6e},{:.6e},{},{},{},{:.4},{:.4},{n},{bad},{stop}",
