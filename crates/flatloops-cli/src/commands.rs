@@ -108,6 +108,15 @@ pub fn report(dir: &Path, command: &str) -> Result<(), Failure> {
     Ok(())
 }
 
+/// A comparison's or a region's error: a file that could not be written
+/// fails the run (status 1), anything else is bad input (status 2).
+fn compare_failure(e: flatloops_experiments::compare::CompareError) -> Failure {
+    match e {
+        flatloops_experiments::compare::CompareError::Io { .. } => Failure::Run(e.to_string()),
+        e => Failure::Usage(e.to_string()),
+    }
+}
+
 /// `flatloops compare`.
 pub fn compare(
     spec: Option<&Path>,
@@ -115,9 +124,7 @@ pub fn compare(
     with_report: bool,
     series: bool,
 ) -> Result<(), Failure> {
-    use flatloops_experiments::compare::{
-        run_compare_writing, write_report, CompareError, CompareSpec,
-    };
+    use flatloops_experiments::compare::{run_compare_writing, write_report, CompareSpec};
     out_folder(out)?;
     let spec = match spec {
         Some(p) => CompareSpec::load(p).map_err(|e| Failure::Usage(e.to_string()))?,
@@ -125,10 +132,7 @@ pub fn compare(
     };
     let bar = progress_bar(1, "compare");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(|e| match e {
-        CompareError::Io { .. } => Failure::Run(e.to_string()),
-        e => Failure::Usage(e.to_string()),
-    })?;
+    let rep = run_compare_writing(&spec, series.then_some(out)).map_err(compare_failure)?;
     bar.finish_and_clear();
     write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());
@@ -144,6 +148,75 @@ pub fn compare(
     } else {
         Err(Failure::Run(stopped.join("\n")))
     }
+}
+
+/// `flatloops roa SPEC --out DIR`.
+pub fn roa(
+    spec: &Path,
+    out: &Path,
+    controllers: Option<&Path>,
+    with_report: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::roa::{run_roa, write_report, RoaSpec};
+    let usage = |e: flatloops_experiments::compare::CompareError| Failure::Usage(e.to_string());
+    let mut spec = RoaSpec::load(spec).map_err(usage)?;
+    if let Some(file) = controllers {
+        spec = spec.with_controllers(file).map_err(usage)?;
+    }
+    out_folder(out)?;
+    let bar = progress_bar(0, "roa");
+    let progress = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let rep = run_roa(&spec, Some(&progress)).map_err(compare_failure)?;
+    bar.finish_and_clear();
+    write_report(out, &rep).map_err(written)?;
+    say!("{}", rep.markdown());
+    if with_report {
+        report(out, "flatloops roa")?;
+    }
+    sayln!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `flatloops claims --out DIR`.
+pub fn claims(
+    out: &Path,
+    page: Option<&Path>,
+    quick: bool,
+    with_report: bool,
+) -> Result<(), Failure> {
+    use flatloops_experiments::claims::{run_claims, write_claims, ClaimsOptions};
+    out_folder(out)?;
+    if let Some(p) = page {
+        if p.is_dir() {
+            return Err(Failure::Usage(format!(
+                "--page {}: a folder (allowed: the page's file name)",
+                p.display()
+            )));
+        }
+        flatloops_experiments::schema::atomic::check_replaceable(p)
+            .map_err(|e| Failure::Usage(format!("--page {}: {e}", p.display())))?;
+    }
+    let bar = progress_bar(0, "claims");
+    let progress = |what: &str, done: usize, total: usize| {
+        bar.set_message(what.to_string());
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let run = run_claims(&ClaimsOptions { quick }, Some(&progress))
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    bar.finish_and_clear();
+    write_claims(out, &run, page).map_err(written)?;
+    for c in &run.claims {
+        sayln!("{:<18} {:<22} {}", c.label, c.verdict.text(), c.measured);
+    }
+    if with_report {
+        report(out, "flatloops claims")?;
+    }
+    sayln!("wrote {}", out.display());
+    Ok(())
 }
 
 /// `flatloops reproduce`.

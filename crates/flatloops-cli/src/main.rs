@@ -52,6 +52,35 @@ enum Command {
         #[arg(long)]
         series: bool,
     },
+    /// Fly every controller from initial errors of growing size and write the fraction that converges.
+    Roa {
+        /// The region-of-attraction spec (TOML; see crates/flatloops-experiments/src/roa).
+        spec: PathBuf,
+        /// Output folder: roa.md|csv (fraction converged) and roa_flights.csv (every flight).
+        #[arg(long)]
+        out: PathBuf,
+        /// A file of [controllers.NAME] settings tables (e.g. tuned ones) to fly instead of the spec's.
+        #[arg(long)]
+        controllers: Option<PathBuf>,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
+    /// Fly the experiments behind the paper's claims and write claims.md: each claim, its numbers and a verdict.
+    Claims {
+        /// Output folder: claims.md|csv, the experiments' tables, figures and report.html.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the claims page to this file, its links relative to it (e.g. docs/claims.md).
+        #[arg(long)]
+        page: Option<PathBuf>,
+        /// Cut the comparison and the region of attraction down (seconds instead of minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Do not draw figures or write report.html.
+        #[arg(long)]
+        no_report: bool,
+    },
     /// Rebuild the figures and report.html of a results folder.
     Report {
         /// The results folder (as written by reproduce, run or compare).
@@ -135,6 +164,18 @@ fn main() -> ExitCode {
             no_report,
             series,
         } => commands::compare(spec.as_deref(), &out, !no_report, series),
+        Command::Roa {
+            spec,
+            out,
+            controllers,
+            no_report,
+        } => commands::roa(&spec, &out, controllers.as_deref(), !no_report),
+        Command::Claims {
+            out,
+            page,
+            quick,
+            no_report,
+        } => commands::claims(&out, page.as_deref(), quick, !no_report),
         Command::Report { dir } => commands::report(&dir, "flatloops report"),
         Command::Bench => commands::bench(),
         Command::Sweep {

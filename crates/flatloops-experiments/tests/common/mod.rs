@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use flatloops_experiments::compare::{CompareError, CompareSpec, SettingsFile};
+use flatloops_experiments::roa::RoaSpec;
 use flatloops_experiments::scenario::Scenario;
 use flatloops_experiments::sweep::flights::FlightRunner;
 use flatloops_experiments::sweep::{RunResult, SweepSpec};
@@ -24,15 +25,18 @@ pub enum Kind {
     Tune,
     /// A settings file (`tuned.toml`, a compare spec's `settings`).
     Settings,
+    /// A region-of-attraction spec (`flatloops roa`).
+    Roa,
 }
 
-pub const KINDS: [Kind; 6] = [
+pub const KINDS: [Kind; 7] = [
     Kind::Scenario,
     Kind::Compare,
     Kind::Sweep,
     Kind::Results,
     Kind::Tune,
     Kind::Settings,
+    Kind::Roa,
 ];
 
 /// Parses and validates `text` as a file of `kind`, as the command does
@@ -71,6 +75,9 @@ pub fn parse(kind: Kind, text: &str) -> Result<(), String> {
         Kind::Results => serde_json::from_str::<RunResult>(text)
             .map(|_| ())
             .map_err(|e| e.to_string()),
+        Kind::Roa => RoaSpec::from_toml(text, "r.toml")
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
     }
 }
 
@@ -105,6 +112,7 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
         Kind::Sweep => read_dir(&scenarios().join("sweeps"), &|_| true),
         Kind::Tune => read_dir(scenarios(), &|n| n.starts_with("tune")),
         Kind::Settings => read_dir(&scenarios().join("tuned"), &|_| true),
+        Kind::Roa => read_dir(scenarios(), &|n| n.starts_with("region_of_attraction")),
         Kind::Results => vec![
             (
                 "ok line".into(),
