@@ -78,9 +78,11 @@
 //! assert!(flight.summary.position_max_error < 0.1);
 //! ```
 
+use crate::estimate::suite::SuiteFilter;
 use crate::estimate::{EstimateError, EstimatorKind, EstimatorSettings, Filter};
 use crate::plant::realizable::{fly_inner, Flight, RunError, RunSettings};
 use crate::plant::rigid::{PlantError, TruthPlant};
+use crate::sensors::suite::SuiteSensors;
 use crate::sensors::{DelayLine, SensorError, SensorSettings, Sensors};
 use crate::simulate::ControlMode;
 use crate::wind::{wind_force, Wind, WindError, WindSettings};
@@ -202,6 +204,16 @@ impl DisturbSettings {
         if let Some(f) = &self.rotor_fault {
             f.validate()?;
         }
+        if self.sensors.suite.is_some()
+            && self.feedback != Feedback::True
+            && self.estimator.disturbance.is_none()
+        {
+            return Err(bad(
+                "estimator.disturbance",
+                "none",
+                "set with [sensors.suite]: the filter on the vehicle's sensors carries the force and torque states",
+            ));
+        }
         Ok(())
     }
 
@@ -293,6 +305,8 @@ pub(crate) struct Runtime {
     wind: Option<Wind>,
     sensors: Sensors,
     filter: Option<Filter>,
+    /// The vehicle's sensors and the filter on them, instead of the two above.
+    suite: Option<(SuiteSensors, SuiteFilter)>,
     delay: DelayLine<Command>,
     model: Vehicle,
     mixer: Option<Mixer>,
@@ -331,15 +345,20 @@ impl Runtime {
     /// What the controller sees at a control update, given the true state.
     #[inline]
     pub(crate) fn observe(&mut self, truth: &RigidState) -> Result<RigidState, EstimateError> {
-        let Some(f) = &mut self.filter else {
-            return Ok(*truth);
+        let est = if let Some((s, f)) = &mut self.suite {
+            f.correct_all(&s.sample(truth))?;
+            f.state()
+        } else {
+            let Some(f) = &mut self.filter else {
+                return Ok(*truth);
+            };
+            let xt = paper_state(truth)?;
+            let y = self.sensors.sample(&xt);
+            if y.fresh {
+                f.correct(&y.measurement)?;
+            }
+            f.state()
         };
-        let xt = paper_state(truth)?;
-        let y = self.sensors.sample(&xt);
-        if y.fresh {
-            f.correct(&y.measurement)?;
-        }
-        let est = f.state();
         self.err_sq += (est.fixed_rows::<3>(0) - truth.position).norm_squared();
         self.n += 1;
         Ok(rigid_from_paper(est))
@@ -350,17 +369,24 @@ impl Runtime {
     #[inline]
     pub(crate) fn apply(&mut self, c: Command) -> Result<Command, EstimateError> {
         let a = self.delay.push(c);
-        if let Some(f) = &mut self.filter {
-            let w = match &self.mixer {
-                None => a.wrench,
-                Some(m) => {
-                    let mixed = m.mix(a.wrench.thrust, &a.wrench.torque);
-                    let (thrust, torque) = m.allocate(&mixed.thrust);
-                    Wrench { thrust, torque }
-                }
-            };
-            let eta = f.state().fixed_rows::<3>(3).into_owned();
-            f.predict(&paper_input(&w, &eta, &self.model))?;
+        let eta = match (&self.suite, &self.filter) {
+            (Some((_, f)), _) => f.state().fixed_rows::<3>(3).into_owned(),
+            (None, Some(f)) => f.state().fixed_rows::<3>(3).into_owned(),
+            (None, None) => return Ok(a),
+        };
+        let w = match &self.mixer {
+            None => a.wrench,
+            Some(m) => {
+                let mixed = m.mix(a.wrench.thrust, &a.wrench.torque);
+                let (thrust, torque) = m.allocate(&mixed.thrust);
+                Wrench { thrust, torque }
+            }
+        };
+        let u = paper_input(&w, &eta, &self.model);
+        match (&mut self.suite, &mut self.filter) {
+            (Some((_, f)), _) => f.predict(&u)?,
+            (None, Some(f)) => f.predict(&u)?,
+            (None, None) => {}
         }
         Ok(a)
     }
@@ -368,7 +394,10 @@ impl Runtime {
     /// The filter's force and torque disturbance estimate, if it carries one.
     #[inline]
     pub(crate) fn disturbance(&self) -> Option<Disturbance> {
-        let (force, torque) = self.filter.as_ref()?.disturbance()?;
+        let (force, torque) = match &self.suite {
+            Some((_, f)) => f.disturbance(),
+            None => self.filter.as_ref()?.disturbance()?,
+        };
         Some(Disturbance { force, torque })
     }
 
@@ -434,27 +463,36 @@ pub fn fly_disturbed(
     };
     let sensors =
         Sensors::new(&disturb.sensors, control_dt, disturb.seed).map_err(|e| sensor_error(&e))?;
-    let filter = match disturb.feedback.estimator() {
-        None => None,
-        Some(kind) => {
-            let x0 = paper_state(&initial.rigid)
-                .map_err(|e| DisturbError::Estimator(EstimateError::Singular(e)))?;
-            let est = EstimatorSettings {
-                kind,
-                ..disturb.estimator
-            };
-            Some(
-                Filter::with_sensors(
-                    PaperModel::new(*model, plant.drag()),
-                    &est,
-                    &disturb.sensors,
-                    control_dt,
-                    x0,
+    let (mut filter, mut suite) = (None, None);
+    if let Some(kind) = disturb.feedback.estimator() {
+        let x0 = paper_state(&initial.rigid)
+            .map_err(|e| DisturbError::Estimator(EstimateError::Singular(e)))?;
+        let est = EstimatorSettings {
+            kind,
+            ..disturb.estimator
+        };
+        let paper = PaperModel::new(*model, plant.drag());
+        match &disturb.sensors.suite {
+            None => {
+                filter = Some(
+                    Filter::with_sensors(paper, &est, &disturb.sensors, control_dt, x0)
+                        .map_err(DisturbError::Estimator)?,
                 )
-                .map_err(DisturbError::Estimator)?,
-            )
+            }
+            Some(s) => {
+                let truth = SuiteSensors::new(
+                    s,
+                    control_dt,
+                    plant.vehicle().gravity,
+                    disturb.seed,
+                )
+                .map_err(|e| sensor_error(&e))?;
+                let f = SuiteFilter::new(paper, &est, &s.resolve(), control_dt, x0)
+                    .map_err(DisturbError::Estimator)?;
+                suite = Some((truth, f));
+            }
         }
-    };
+    }
     let hover = Command {
         wrench: Wrench {
             thrust: model.mass * model.gravity,
@@ -467,6 +505,7 @@ pub fn fly_disturbed(
         wind,
         sensors,
         filter,
+        suite,
         delay: DelayLine::new(disturb.sensors.delay_steps, hover),
         model: *model,
         mixer: plant.mixer().copied(),

@@ -41,8 +41,18 @@
 //! leaves out, as random walks ([`disturbance`]): the same recursion on the
 //! 18-state model with `H = [H₁₂, 0]`. [`Filter::state`] and
 //! [`Filter::covariance`] stay the 12 rigid-body states (and their block);
-//! [`Filter::disturbance`] gives the estimate. The H∞ KF does not carry them
-//! (refused at construction).
+//! [`Filter::disturbance`] gives the estimate. The H∞ KF carries them too:
+//! with them its correction inflates `P ← (P⁻⁻¹ − θI)⁻¹` and then makes the
+//! Kalman correction ([`gaussian`]), the same `P` and gain as the form
+//! above, existing while `P⁻⁻¹ − θI > 0`.
+//!
+//! # The vehicle's sensors
+//!
+//! With a sensor suite ([`crate::sensors::suite`]: gyro, accelerometer,
+//! position and yaw sources at their own rates) the filter is
+//! [`suite::SuiteFilter`], with 21 states (the gyro bias added); the
+//! measurement functions and Jacobians any filter on those sensors needs
+//! are in [`measure`].
 //!
 //! # Use in a loop
 //!
@@ -68,7 +78,10 @@
 //! ```
 
 pub mod disturbance;
+pub(crate) mod gaussian;
 pub mod jacobian;
+pub mod measure;
+pub mod suite;
 
 use crate::integrate::rk4_step;
 use crate::sensors::{
@@ -78,6 +91,7 @@ use disturbance::{
     augmented_derivative, augmented_jacobian, rigid_part, AugmentedMatrix, AugmentedState,
     DisturbanceStates, AUGMENTED,
 };
+use gaussian::Gaussian;
 use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
 use nalgebra::{SMatrix, Vector3};
@@ -159,8 +173,8 @@ pub struct EstimatorSettings {
     pub process_noise: StateGroups,
     /// Initial standard deviations per group (`P₀ = diag(σ²)`).
     pub initial_std: StateGroups,
-    /// Force and torque disturbance states (EKF only); `None` (the default)
-    /// for the 12-state filter.
+    /// Force and torque disturbance states; `None` (the default) for the
+    /// 12-state filter.
     pub disturbance: Option<DisturbanceStates>,
 }
 
@@ -200,13 +214,6 @@ impl EstimatorSettings {
         self.initial_std.validate("initial_std", true)?;
         if let Some(d) = &self.disturbance {
             d.validate()?;
-            if self.kind == EstimatorKind::Hinf {
-                return Err(EstimateError::Setting {
-                    field: "disturbance".into(),
-                    value: "set".into(),
-                    allowed: "only with the EKF (kind = \"ekf\")",
-                });
-            }
         }
         Ok(())
     }
@@ -254,13 +261,14 @@ pub struct Filter {
     p: Covariance,
     /// The 18-state filter when disturbance states are on.
     augmented: Option<Augmented>,
+    /// The NIS of the last correction.
+    nis: f64,
 }
 
 /// State, covariance and process noise of the 18-state filter.
 #[derive(Debug, Clone)]
 struct Augmented {
-    z: AugmentedState,
-    p: AugmentedMatrix,
+    g: Gaussian<AUGMENTED>,
     q_dt: AugmentedMatrix,
 }
 
@@ -303,8 +311,10 @@ impl Filter {
             let mut z = AugmentedState::zeros();
             z.fixed_rows_mut::<12>(0).copy_from(&x0);
             Augmented {
-                z,
-                p: AugmentedMatrix::from_diagonal(&p_aug),
+                g: Gaussian {
+                    z,
+                    p: AugmentedMatrix::from_diagonal(&p_aug),
+                },
                 q_dt: AugmentedMatrix::from_diagonal(&(q_aug * dt)),
             }
         });
@@ -320,6 +330,7 @@ impl Filter {
             x: x0,
             p: Covariance::from_diagonal(&p0.map(|s| s * s)),
             augmented,
+            nis: 0.0,
         })
     }
 
@@ -353,8 +364,8 @@ impl Filter {
     pub fn disturbance(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
         self.augmented.as_ref().map(|a| {
             (
-                a.z.fixed_rows::<3>(12).into_owned(),
-                a.z.fixed_rows::<3>(15).into_owned(),
+                a.g.z.fixed_rows::<3>(12).into_owned(),
+                a.g.z.fixed_rows::<3>(15).into_owned(),
             )
         })
     }
@@ -364,24 +375,26 @@ impl Filter {
         self.kind
     }
 
+    /// The normalised innovation squared `νᵀS⁻¹ν` of the last correction,
+    /// `S = HP⁻Hᵀ + R` (0 before the first).
+    pub fn nis(&self) -> f64 {
+        self.nis
+    }
+
     /// Time update with the input `u` applied over the next step.
     pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
         if let Some(aug) = &mut self.augmented {
             let model = self.model;
-            let j = augmented_jacobian(&model, &aug.z, u)?;
+            let j = augmented_jacobian(&model, &aug.g.z, u)?;
             let z = rk4_step(
                 &mut |_, z: &AugmentedState| augmented_derivative(&model, z, u),
                 0.0,
-                &aug.z,
+                &aug.g.z,
                 self.dt,
             )?;
-            let ad = j * self.dt;
-            let phi = AugmentedMatrix::identity() + ad + ad * ad * 0.5;
-            aug.z = z;
-            aug.p = phi * aug.p * phi.transpose() + aug.q_dt;
-            aug.p = (aug.p + aug.p.transpose()) * 0.5;
-            self.x = rigid_part(&aug.z);
-            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            aug.g.propagate(z, &j, self.dt, &aug.q_dt);
+            self.x = rigid_part(&aug.g.z);
+            self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());
         }
         let (a, _) = jacobian::jacobians(&self.model, &self.x, u)?;
@@ -409,15 +422,12 @@ impl Filter {
             let mut h = SMatrix::<f64, MEASUREMENT_DIM, AUGMENTED>::zeros();
             h.fixed_view_mut::<MEASUREMENT_DIM, 12>(0, 0)
                 .copy_from(&self.h);
-            let s = h * aug.p * h.transpose() + self.r;
-            let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
-            let k = s_chol.solve(&(h * aug.p)).transpose();
-            let ikh = AugmentedMatrix::identity() - k * h;
-            aug.z += k * innovation;
-            aug.p = ikh * aug.p * ikh.transpose() + k * self.r * k.transpose();
-            aug.p = (aug.p + aug.p.transpose()) * 0.5;
-            self.x = rigid_part(&aug.z);
-            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            if self.kind == EstimatorKind::Hinf {
+                aug.g.inflate(self.theta)?;
+            }
+            self.nis = aug.g.correct(&innovation, &h, &self.r)?;
+            self.x = rigid_part(&aug.g.z);
+            self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());
         }
         match self.kind {
@@ -427,11 +437,15 @@ impl Filter {
                 let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
                 // K = P Hᵀ S⁻¹, as Kᵀ = S⁻¹ H P.
                 let k = s_chol.solve(&(self.h * self.p)).transpose();
+                self.nis = innovation.dot(&s_chol.solve(&innovation));
                 let ikh = Covariance::identity() - k * self.h;
                 self.x += k * innovation;
                 self.p = symmetric(&(ikh * self.p * ikh.transpose() + k * self.r * k.transpose()));
             }
             EstimatorKind::Hinf => {
+                let s = self.h * self.p * self.h.transpose() + self.r;
+                let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+                self.nis = innovation.dot(&s_chol.solve(&innovation));
                 let p_inv = self
                     .p
                     .cholesky()

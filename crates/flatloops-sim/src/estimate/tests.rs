@@ -405,15 +405,13 @@ fn disturbance_states_are_validated() {
         }
         other => panic!("{other:?}"),
     }
+    // The H∞ KF carries them too.
     let hinf = EstimatorSettings {
         kind: EstimatorKind::Hinf,
         disturbance: Some(DisturbanceStates::default()),
         ..EstimatorSettings::default()
     };
-    match hinf.validate() {
-        Err(EstimateError::Setting { field, .. }) => assert_eq!(field, "disturbance"),
-        other => panic!("{other:?}"),
-    }
+    assert!(hinf.validate().is_ok());
 }
 
 /// The 18-state EKF's NEES when the truth follows its model: the rigid body
@@ -458,11 +456,11 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
             let x: State = z.fixed_rows::<12>(0).into_owned();
             f.correct(&sensors.sample(&x).measurement).unwrap();
             let aug = f.augmented.as_ref().unwrap();
-            let mut e = z - aug.z;
+            let mut e = z - aug.g.z;
             for i in 3..6 {
                 e[i] = wrap_pi(e[i]);
             }
-            *nees = e.dot(&aug.p.cholesky().unwrap().solve(&e));
+            *nees = e.dot(&aug.g.p.cholesky().unwrap().solve(&e));
             let u = input(k);
             f.predict(&u).unwrap();
             z = rk4_step(

@@ -24,6 +24,17 @@
 //! hold), and [`Sample::fresh`] says which. A control delay of `N` steps is a
 //! [`DelayLine`]: the input applied at step k is the one computed at step
 //! k − N (the initial value before that). Both allocate nothing per step.
+//!
+//! # Sensor models
+//!
+//! This measurement (position, Euler angles and their rates) is the
+//! paper's, and the default. [`SensorSettings::suite`] replaces it by the
+//! sensors a vehicle carries ([`suite`]: gyro with bias, accelerometer,
+//! position source with latency, yaw source), each at its own rate; the
+//! noise, bias and rate fields above then do not apply (the control delay
+//! does).
+
+pub mod suite;
 
 use crate::rng::{stream_rng, Rng, Stream};
 use flatloops::quadrotor::paper_form::State;
@@ -107,6 +118,9 @@ pub struct SensorSettings {
     /// Control delay N \[steps\]: the input applied at step k was computed at
     /// step k − N.
     pub delay_steps: usize,
+    /// The vehicle's own sensors instead of the measurement above
+    /// ([`suite`]); `None` (the default) for the paper's.
+    pub suite: Option<suite::SensorSuite>,
 }
 
 impl SensorSettings {
@@ -138,6 +152,9 @@ impl SensorSettings {
         }
         if self.delay_steps > MAX_DELAY_STEPS {
             return Err(bad("delay_steps", self.delay_steps, "0 to 100000 steps"));
+        }
+        if let Some(s) = &self.suite {
+            s.validate()?;
         }
         Ok(())
     }

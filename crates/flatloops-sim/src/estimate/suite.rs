@@ -1,0 +1,255 @@
+//! The EKF and the H∞ KF on the vehicle's sensors ([`crate::sensors::suite`]):
+//! 21 states ([`super::measure`]), multi-rate corrections in the order the
+//! readings were taken.
+//!
+//! # Why the model drives the prediction
+//!
+//! The prediction integrates the paper's model under the commanded input
+//! (what the flight computer's mixer believes the rotors produce), and the
+//! gyro and the accelerometer are measurements, rather than inputs of an
+//! IMU mechanisation. The disturbance states are what this filter is for:
+//! the force is the difference between the specific force the accelerometer
+//! reads and the one the model predicts from the command, the torque the
+//! difference between the rotation the gyro sees and the one the model
+//! predicts; an IMU-driven filter would integrate the measured specific
+//! force and rates directly and could not tell the disturbance from the
+//! motion. The cost is that the gyro and the accelerometer are corrections
+//! at 1 kHz rather than inputs.
+//!
+//! # Recursion
+//!
+//! Per control step: [`SuiteFilter::correct_all`] with the step's readings
+//! (the H∞ KF first inflates `P ← (P⁻¹ − θI)⁻¹` once, see
+//! [`super::gaussian`]), then the controller, then
+//! [`SuiteFilter::predict`] with the input applied over the next step. The
+//! process noise is the rigid-body groups and the disturbance densities of
+//! [`EstimatorSettings`] and the gyro's bias walk; `R` is the sensors'
+//! (each σ floored at [`super::MIN_MEASUREMENT_STD`]).
+//!
+//! ```
+//! use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+//! use flatloops::{DragModel, Vehicle};
+//! use flatloops_sim::estimate::disturbance::DisturbanceStates;
+//! use flatloops_sim::estimate::suite::SuiteFilter;
+//! use flatloops_sim::estimate::EstimatorSettings;
+//! use flatloops_sim::sensors::suite::{Reading, SuitePreset};
+//! use nalgebra::Vector3;
+//!
+//! let model = PaperModel::new(Vehicle::paper(), DragModel::Velocity);
+//! let settings = EstimatorSettings {
+//!     disturbance: Some(DisturbanceStates::default()),
+//!     ..Default::default()
+//! };
+//! let sensors = SuitePreset::Paper.sensors();
+//! let mut f = SuiteFilter::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
+//! // At rest, level: the gyro reads its bias, the accelerometer g.
+//! for _ in 0..3000 {
+//!     f.correct(&Reading::Gyro(Vector3::new(0.01, 0.0, 0.0))).unwrap();
+//!     f.correct(&Reading::Accelerometer(Vector3::new(0.0, 0.0, 10.0))).unwrap();
+//!     f.predict(&Input::zeros()).unwrap();
+//! }
+//! assert!((f.gyro_bias()[0] - 0.01).abs() < 1e-3);
+//! ```
+
+use super::gaussian::Gaussian;
+use super::measure::{
+    self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE,
+};
+use super::{EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
+use crate::integrate::rk4_step;
+use crate::sensors::suite::{Reading, Readings, Resolved};
+use flatloops::control::flatness::wrap_pi;
+use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// An EKF or H∞ KF on the sensor suite.
+#[derive(Debug, Clone)]
+pub struct SuiteFilter {
+    model: PaperModel,
+    kind: EstimatorKind,
+    theta: f64,
+    dt: f64,
+    q_dt: SuiteMatrix,
+    g: Gaussian<SUITE>,
+    r_gyro: Matrix3<f64>,
+    r_accel: Matrix3<f64>,
+    r_position: Matrix3<f64>,
+    r_yaw: SMatrix<f64, 1, 1>,
+    /// The input over the step just ended (for the accelerometer).
+    u: Input,
+    x: State,
+}
+
+fn floor_var(s: f64) -> f64 {
+    s.max(MIN_MEASUREMENT_STD).powi(2)
+}
+
+impl SuiteFilter {
+    /// A filter with step `dt` \[s\] for `sensors`, from `x0` (the
+    /// disturbances and the bias at zero). The settings must carry the
+    /// disturbance states.
+    pub fn new(
+        model: PaperModel,
+        settings: &EstimatorSettings,
+        sensors: &Resolved,
+        dt: f64,
+        x0: State,
+    ) -> Result<Self, EstimateError> {
+        settings.validate()?;
+        let Some(d) = settings.disturbance else {
+            return Err(EstimateError::Setting {
+                field: "disturbance".into(),
+                value: "none".into(),
+                allowed: "set: the filter on the sensor suite carries the force and torque states",
+            });
+        };
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(EstimateError::Setting {
+                field: "dt".into(),
+                value: crate::setting::number(dt),
+                allowed: "a finite step > 0 s",
+            });
+        }
+        let q = settings.process_noise.diagonal();
+        let p0 = settings.initial_std.diagonal();
+        let (qd, pd) = (d.process_variance(), d.initial_variance());
+        let gy = &sensors.gyro;
+        let q_var = SuiteState::from_fn(|i, _| match i {
+            0..FORCE => q[i] * q[i],
+            FORCE..BIAS => qd[i - FORCE],
+            _ => gy.bias_walk.powi(2),
+        });
+        let p_var = SuiteState::from_fn(|i, _| match i {
+            0..FORCE => p0[i] * p0[i],
+            FORCE..BIAS => pd[i - FORCE],
+            _ => floor_var(gy.bias_std),
+        });
+        let mut z = SuiteState::zeros();
+        z.fixed_rows_mut::<12>(0).copy_from(&x0);
+        let (gyro_std, accel_std) = sensors.imu_std();
+        let pn = sensors.position.noise;
+        Ok(Self {
+            model,
+            kind: settings.kind,
+            theta: settings.theta,
+            dt,
+            q_dt: SuiteMatrix::from_diagonal(&(q_var * dt)),
+            g: Gaussian {
+                z,
+                p: SuiteMatrix::from_diagonal(&p_var),
+            },
+            r_gyro: Matrix3::identity() * floor_var(gyro_std),
+            r_accel: Matrix3::identity() * floor_var(accel_std),
+            r_position: Matrix3::from_diagonal(&Vector3::from(pn.map(floor_var))),
+            r_yaw: SMatrix::<f64, 1, 1>::new(floor_var(sensors.yaw.map_or(1.0, |y| y.noise))),
+            u: Input::zeros(),
+            x: x0,
+        })
+    }
+
+    /// The rigid-body estimate `[ξ, η, ξ̇, η̇]`.
+    #[inline]
+    pub fn state(&self) -> &State {
+        &self.x
+    }
+
+    /// The whole 21-state estimate.
+    #[inline]
+    pub fn estimate(&self) -> &SuiteState {
+        &self.g.z
+    }
+
+    /// Its covariance (for the H∞ KF the bound `P`).
+    #[inline]
+    pub fn covariance(&self) -> &SuiteMatrix {
+        &self.g.p
+    }
+
+    /// The force (inertial, N) and torque (body, N·m) disturbance estimates.
+    #[inline]
+    pub fn disturbance(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            self.g.z.fixed_rows::<3>(FORCE).into_owned(),
+            self.g.z.fixed_rows::<3>(TORQUE).into_owned(),
+        )
+    }
+
+    /// The gyro-bias estimate \[rad/s\].
+    #[inline]
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.g.z.fixed_rows::<3>(BIAS).into_owned()
+    }
+
+    /// Which filter this is.
+    pub fn kind(&self) -> EstimatorKind {
+        self.kind
+    }
+
+    /// Time update with the input `u` applied over the next step.
+    pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+        let model = self.model;
+        let j = measure::jacobian(&model, &self.g.z, u)?;
+        let z = rk4_step(
+            &mut |_, z: &SuiteState| measure::derivative(&model, z, u),
+            0.0,
+            &self.g.z,
+            self.dt,
+        )?;
+        self.g.propagate(z, &j, self.dt, &self.q_dt);
+        self.u = *u;
+        self.x = rigid(&self.g.z);
+        Ok(())
+    }
+
+    /// One reading's correction; returns its NIS. (The H∞ KF's inflation is
+    /// in [`SuiteFilter::correct_all`].)
+    pub fn correct(&mut self, reading: &Reading) -> Result<f64, EstimateError> {
+        let z = &self.g.z;
+        let nis = match *reading {
+            Reading::Gyro(y) => {
+                let (h, jac) = measure::gyro(z);
+                self.g.correct(&(y - h), &jac, &self.r_gyro)?
+            }
+            Reading::Accelerometer(y) => {
+                let (h, jac) = measure::accelerometer(&self.model, z, &self.u);
+                self.g.correct(&(y - h), &jac, &self.r_accel)?
+            }
+            Reading::Position { value, latency } => {
+                let (h, jac) = measure::position(z, latency);
+                self.g.correct(&(value - h), &jac, &self.r_position)?
+            }
+            Reading::Yaw { value, latency } => {
+                let (h, jac) = measure::yaw(z, latency);
+                let nu = SVector::<f64, 1>::new(wrap_pi(value - h));
+                self.g.correct(&nu, &jac, &self.r_yaw)?
+            }
+        };
+        self.x = rigid(&self.g.z);
+        Ok(nis)
+    }
+
+    /// The corrections of one control step, in order (after the H∞ KF's
+    /// inflation, if any reading came).
+    pub fn correct_all(&mut self, readings: &Readings) -> Result<(), EstimateError> {
+        if readings.is_empty() {
+            return Ok(());
+        }
+        if self.kind == EstimatorKind::Hinf {
+            self.g.inflate(self.theta)?;
+        }
+        for r in readings.iter() {
+            self.correct(r)?;
+        }
+        Ok(())
+    }
+
+    /// `eᵀP⁻¹e` with `e = z − ẑ` (attitude wrapped).
+    pub fn nees(&self, truth: &SuiteState) -> Result<f64, EstimateError> {
+        let mut e = truth - self.g.z;
+        for i in 3..6 {
+            e[i] = wrap_pi(e[i]);
+        }
+        let chol = self.g.p.cholesky().ok_or(EstimateError::Covariance)?;
+        Ok(e.dot(&chol.solve(&e)))
+    }
+}
