@@ -369,11 +369,9 @@ impl Runtime {
     #[inline]
     pub(crate) fn apply(&mut self, c: Command) -> Result<Command, EstimateError> {
         let a = self.delay.push(c);
-        let eta = match (&self.suite, &self.filter) {
-            (Some((_, f)), _) => f.state().fixed_rows::<3>(3).into_owned(),
-            (None, Some(f)) => f.state().fixed_rows::<3>(3).into_owned(),
-            (None, None) => return Ok(a),
-        };
+        if self.suite.is_none() && self.filter.is_none() {
+            return Ok(a);
+        }
         let w = match &self.mixer {
             None => a.wrench,
             Some(m) => {
@@ -382,10 +380,12 @@ impl Runtime {
                 Wrench { thrust, torque }
             }
         };
-        let u = paper_input(&w, &eta, &self.model);
         match (&mut self.suite, &mut self.filter) {
-            (Some((_, f)), _) => f.predict(&u)?,
-            (None, Some(f)) => f.predict(&u)?,
+            (Some((_, f)), _) => f.predict(&w)?,
+            (None, Some(f)) => {
+                let eta = f.state().fixed_rows::<3>(3).into_owned();
+                f.predict(&paper_input(&w, &eta, &self.model))?
+            }
             (None, None) => {}
         }
         Ok(a)

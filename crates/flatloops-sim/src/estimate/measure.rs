@@ -7,17 +7,29 @@
 //! `z = [ξ, η, ξ̇, η̇, F, τ_d, b]`: the paper's 12 states, the force
 //! (inertial, N) and torque (body, N·m) disturbances of [`super::disturbance`]
 //! and the gyro bias `b` (rad/s). The disturbances and the bias are random
-//! walks; the first 18 states move as in [`super::disturbance`].
+//! walks;
+//! the first 18 states move as in [`super::disturbance`], under the input
+//!
+//! ```text
+//! u(η) = [(U1/m) R(η) e₃ − g e₃ ;  W(η)ᵀ τ_B]
+//! ```
+//!
+//! of the thrust `U1` and body torque `τ_B` applied over the step: the
+//! thrust acts along the body axis of the *state's* attitude, so that a
+//! tilt error shows in the position and velocity (with the paper's input
+//! `v`, an inertial acceleration, the attitude would be seen only by the
+//! accelerometer and the yaw source). The Jacobian is the one of
+//! [`super::disturbance`] at `τ_d + τ_B` plus `∂v/∂η_j = (U1/m) R_j e₃`.
 //!
 //! # Measurement functions
 //!
-//! With `R = R(η)` (ZYX), `W = W(η)`, `u = [v, τ_η]` the input over the
-//! step just ended and `s = A(ξ, ξ̇)/m + v + g e₃ + F/m` the specific force
-//! the model predicts (inertial frame; `v` contains `−g e₃`):
+//! With `R = R(η)` (ZYX), `W = W(η)`, `R_j = ∂R/∂η_j` and `a = (A(ξ, ξ̇) + F)/m`
+//! (the drag and the force disturbance per unit mass), the specific force is
+//! `(U1/m) R e₃ + a`:
 //!
 //! ```text
 //! gyro            h_g = W η̇ + b            ∂/∂φ,θ = W_j η̇,  ∂/∂η̇ = W,  ∂/∂b = I
-//! accelerometer   h_a = Rᵀ s               ∂/∂η_j = (∂R/∂η_j)ᵀ s,  ∂/∂F = Rᵀ/m,
+//! accelerometer   h_a = (U1/m) e₃ + Rᵀ a   ∂/∂η_j = R_jᵀ a,  ∂/∂F = Rᵀ/m,
 //!                                          ∂/∂ξ or ∂/∂ξ̇ = −Rᵀ K/m (drag model)
 //! position        h_p = ξ − L ξ̇            (taken L seconds ago, to first order)
 //! yaw             h_ψ = ψ − L ψ̇
@@ -31,6 +43,7 @@
 use super::disturbance::{augmented_derivative, augmented_jacobian, AugmentedState};
 use super::jacobian::w_partials;
 use flatloops::quadrotor::attitude::{rotation_trig, w_trig, EulerTrig};
+use flatloops::control::Wrench;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
 use flatloops::DragModel;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -64,19 +77,41 @@ pub fn rigid(z: &SuiteState) -> State {
     z.fixed_rows::<12>(0).into_owned()
 }
 
-/// `ż` (the disturbances and the bias constant).
-pub fn derivative(model: &PaperModel, z: &SuiteState, u: &Input) -> Result<SuiteState, Singular> {
-    let d = augmented_derivative(model, &first18(z), u)?;
+/// The first 18 states with `τ_B` added to the torque disturbance, and the
+/// thrust input `[(U1/m) R(η) e₃ − g e₃ ; 0]`: the same motion.
+fn lumped(model: &PaperModel, z: &SuiteState, w: &Wrench) -> (AugmentedState, Input) {
+    let v = &model.vehicle;
+    let r = rotation_trig(&EulerTrig::new(&three(z, 3)));
+    let a = r.column(2) * (w.thrust / v.mass) - Vector3::new(0.0, 0.0, v.gravity);
+    let mut y = first18(z);
+    for i in 0..3 {
+        y[TORQUE + i] += w.torque[i];
+    }
+    (y, Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0))
+}
+
+/// `ż` under the thrust and body torque `w` (the disturbances and the bias
+/// constant).
+pub fn derivative(model: &PaperModel, z: &SuiteState, w: &Wrench) -> Result<SuiteState, Singular> {
+    let (y, u) = lumped(model, z, w);
+    let d = augmented_derivative(model, &y, &u)?;
     let mut dz = SuiteState::zeros();
     dz.fixed_rows_mut::<18>(0).copy_from(&d);
     Ok(dz)
 }
 
 /// `∂ż/∂z`.
-pub fn jacobian(model: &PaperModel, z: &SuiteState, u: &Input) -> Result<SuiteMatrix, Singular> {
-    let j = augmented_jacobian(model, &first18(z), u)?;
+pub fn jacobian(model: &PaperModel, z: &SuiteState, w: &Wrench) -> Result<SuiteMatrix, Singular> {
+    let (y, u) = lumped(model, z, w);
+    let j = augmented_jacobian(model, &y, &u)?;
     let mut out = SuiteMatrix::zeros();
     out.fixed_view_mut::<18, 18>(0, 0).copy_from(&j);
+    let t = EulerTrig::new(&three(z, 3));
+    let k = w.thrust / model.vehicle.mass;
+    for (j, dr) in rotation_partials(&t).iter().enumerate() {
+        let mut c = out.fixed_view_mut::<3, 1>(6, 3 + j);
+        c += dr.column(2) * k;
+    }
     Ok(out)
 }
 
@@ -137,21 +172,19 @@ pub fn gyro(z: &SuiteState) -> (Vector3<f64>, Jacobian3) {
     (w * d + three(z, BIAS), h)
 }
 
-/// The accelerometer's reading `Rᵀ s` under the input `u` and its Jacobian.
+/// The accelerometer's reading `(U1/m) e₃ + Rᵀ(A + F)/m` under the thrust
+/// `thrust` = U1 \[N\] and its Jacobian.
 #[inline]
-pub fn accelerometer(model: &PaperModel, z: &SuiteState, u: &Input) -> (Vector3<f64>, Jacobian3) {
+pub fn accelerometer(model: &PaperModel, z: &SuiteState, thrust: f64) -> (Vector3<f64>, Jacobian3) {
     let v = &model.vehicle;
     let t = EulerTrig::new(&three(z, 3));
     let r = rotation_trig(&t);
-    let s = model.drag_acceleration(&three(z, 0), &three(z, 6))
-        + u.fixed_rows::<3>(0)
-        + Vector3::new(0.0, 0.0, v.gravity)
-        + three(z, FORCE) / v.mass;
+    let a = model.drag_acceleration(&three(z, 0), &three(z, 6)) + three(z, FORCE) / v.mass;
     let rt = r.transpose();
     let mut h = Jacobian3::zeros();
     for (j, dr) in rotation_partials(&t).iter().enumerate() {
         h.fixed_view_mut::<3, 1>(0, 3 + j)
-            .copy_from(&(dr.transpose() * s));
+            .copy_from(&(dr.transpose() * a));
     }
     let drag_col = match model.drag {
         DragModel::Position => 0,
@@ -162,7 +195,7 @@ pub fn accelerometer(model: &PaperModel, z: &SuiteState, u: &Input) -> (Vector3<
         .copy_from(&(-rt * k));
     h.fixed_view_mut::<3, 3>(0, FORCE)
         .copy_from(&(rt / v.mass));
-    (rt * s, h)
+    (rt * a + Vector3::new(0.0, 0.0, thrust / v.mass), h)
 }
 
 /// The position `L` seconds ago, `ξ − L ξ̇`, and its Jacobian.
@@ -228,12 +261,15 @@ mod tests {
             for _ in 0..100 {
                 let mut z = SuiteState::from_fn(|_, _| rng.random_range(-2.0..2.0));
                 z[4] = rng.random_range(-1.3..1.3);
-                let u = Input::from_fn(|_, _| rng.random_range(-3.0..3.0));
+                let w = Wrench {
+                    thrust: rng.random_range(0.0..30.0),
+                    torque: Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0)),
+                };
                 let lat = rng.random_range(0.0..0.05);
                 check(|z| gyro(z).0, &gyro(&z).1, &z, "gyro");
                 check(
-                    |z| accelerometer(&model, z, &u).0,
-                    &accelerometer(&model, &z, &u).1,
+                    |z| accelerometer(&model, z, w.thrust).0,
+                    &accelerometer(&model, &z, w.thrust).1,
                     &z,
                     "accelerometer",
                 );
@@ -244,13 +280,13 @@ mod tests {
                     &z,
                     "yaw",
                 );
-                let j = jacobian(&model, &z, &u).unwrap();
-                let scale = derivative(&model, &z, &u).unwrap().norm().max(1.0);
+                let j = jacobian(&model, &z, &w).unwrap();
+                let scale = derivative(&model, &z, &w).unwrap().norm().max(1.0);
                 let h = 1e-6;
                 for c in 0..SUITE {
                     let e = SuiteState::ith(c, h);
-                    let fd = (derivative(&model, &(z + e), &u).unwrap()
-                        - derivative(&model, &(z - e), &u).unwrap())
+                    let fd = (derivative(&model, &(z + e), &w).unwrap()
+                        - derivative(&model, &(z - e), &w).unwrap())
                         / (2.0 * h);
                     let err = (fd - j.column(c)).amax();
                     assert!(err < 1e-6 * scale, "state column {c}: {err:e}");
@@ -265,15 +301,21 @@ mod tests {
         let mut z = SuiteState::zeros();
         z[BIAS] = 0.01;
         z[BIAS + 2] = -0.02;
-        // At hover v = 0 (thrust m g cancels −g e₃ in u): the specific force is g up.
-        let (a, _) = accelerometer(&model, &z, &Input::zeros());
+        // At hover (thrust m g) the specific force is g up, and the
+        // thrust holds the body.
+        let hover = Wrench {
+            thrust: 400.0,
+            torque: Vector3::zeros(),
+        };
+        let (a, _) = accelerometer(&model, &z, hover.thrust);
         assert_eq!(a, Vector3::new(0.0, 0.0, 10.0));
+        assert!(derivative(&model, &z, &hover).unwrap().amax() < 1e-15);
         let (g, _) = gyro(&z);
         assert_eq!(g, Vector3::new(0.01, 0.0, -0.02));
         // A 20 N force along x at yaw π/2 is along −y in the body.
         z[5] = core::f64::consts::FRAC_PI_2;
         z[FORCE] = 20.0;
-        let (a, _) = accelerometer(&model, &z, &Input::zeros());
+        let (a, _) = accelerometer(&model, &z, hover.thrust);
         assert!((a - Vector3::new(0.0, -0.5, 10.0)).amax() < 1e-15, "{a}");
     }
 }

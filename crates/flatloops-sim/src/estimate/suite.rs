@@ -21,13 +21,15 @@
 //! Per control step: [`SuiteFilter::correct_all`] with the step's readings
 //! (the H∞ KF first inflates `P ← (P⁻¹ − θI)⁻¹` once, see
 //! [`super::gaussian`]), then the controller, then
-//! [`SuiteFilter::predict`] with the input applied over the next step. The
+//! [`SuiteFilter::predict`] with the thrust and body torque applied over
+//! the next step (the model of [`super::measure`]). The
 //! process noise is the rigid-body groups and the disturbance densities of
 //! [`EstimatorSettings`] and the gyro's bias walk; `R` is the sensors'
 //! (each σ floored at [`super::MIN_MEASUREMENT_STD`]).
 //!
 //! ```
-//! use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+//! use flatloops::control::Wrench;
+//! use flatloops::quadrotor::paper_form::{PaperModel, State};
 //! use flatloops::{DragModel, Vehicle};
 //! use flatloops_sim::estimate::disturbance::DisturbanceStates;
 //! use flatloops_sim::estimate::suite::SuiteFilter;
@@ -42,11 +44,12 @@
 //! };
 //! let sensors = SuitePreset::Paper.sensors();
 //! let mut f = SuiteFilter::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
-//! // At rest, level: the gyro reads its bias, the accelerometer g.
+//! // Hovering, level: the gyro reads its bias, the accelerometer g.
+//! let hover = Wrench { thrust: 400.0, torque: Vector3::zeros() };
 //! for _ in 0..3000 {
 //!     f.correct(&Reading::Gyro(Vector3::new(0.01, 0.0, 0.0))).unwrap();
 //!     f.correct(&Reading::Accelerometer(Vector3::new(0.0, 0.0, 10.0))).unwrap();
-//!     f.predict(&Input::zeros()).unwrap();
+//!     f.predict(&hover).unwrap();
 //! }
 //! assert!((f.gyro_bias()[0] - 0.01).abs() < 1e-3);
 //! ```
@@ -59,7 +62,8 @@ use super::{EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD
 use crate::integrate::rk4_step;
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
-use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+use flatloops::control::Wrench;
+use flatloops::quadrotor::paper_form::{PaperModel, State};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// An EKF or H∞ KF on the sensor suite.
@@ -75,8 +79,8 @@ pub struct SuiteFilter {
     r_accel: Matrix3<f64>,
     r_position: Matrix3<f64>,
     r_yaw: SMatrix<f64, 1, 1>,
-    /// The input over the step just ended (for the accelerometer).
-    u: Input,
+    /// The thrust over the step just ended (for the accelerometer) \[N\].
+    thrust: f64,
     x: State,
 }
 
@@ -142,7 +146,7 @@ impl SuiteFilter {
             r_accel: Matrix3::identity() * floor_var(accel_std),
             r_position: Matrix3::from_diagonal(&Vector3::from(pn.map(floor_var))),
             r_yaw: SMatrix::<f64, 1, 1>::new(floor_var(sensors.yaw.map_or(1.0, |y| y.noise))),
-            u: Input::zeros(),
+            thrust: model.vehicle.mass * model.vehicle.gravity,
             x: x0,
         })
     }
@@ -185,18 +189,19 @@ impl SuiteFilter {
         self.kind
     }
 
-    /// Time update with the input `u` applied over the next step.
-    pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+    /// Time update with the thrust and body torque `w` applied over the
+    /// next step.
+    pub fn predict(&mut self, w: &Wrench) -> Result<(), EstimateError> {
         let model = self.model;
-        let j = measure::jacobian(&model, &self.g.z, u)?;
+        let j = measure::jacobian(&model, &self.g.z, w)?;
         let z = rk4_step(
-            &mut |_, z: &SuiteState| measure::derivative(&model, z, u),
+            &mut |_, z: &SuiteState| measure::derivative(&model, z, w),
             0.0,
             &self.g.z,
             self.dt,
         )?;
         self.g.propagate(z, &j, self.dt, &self.q_dt);
-        self.u = *u;
+        self.thrust = w.thrust;
         self.x = rigid(&self.g.z);
         Ok(())
     }
@@ -211,7 +216,7 @@ impl SuiteFilter {
                 self.g.correct(&(y - h), &jac, &self.r_gyro)?
             }
             Reading::Accelerometer(y) => {
-                let (h, jac) = measure::accelerometer(&self.model, z, &self.u);
+                let (h, jac) = measure::accelerometer(&self.model, z, self.thrust);
                 self.g.correct(&(y - h), &jac, &self.r_accel)?
             }
             Reading::Position { value, latency } => {
@@ -253,3 +258,7 @@ impl SuiteFilter {
         Ok(e.dot(&chol.solve(&e)))
     }
 }
+
+#[cfg(test)]
+#[path = "suite_tests.rs"]
+mod tests;

@@ -17,9 +17,9 @@ use rand::Rng as _;
 use rand_distr::StandardNormal;
 use std::f64::consts::PI;
 
-const DT: f64 = 0.01;
+pub(crate) const DT: f64 = 0.01;
 
-fn model() -> PaperModel {
+pub(crate) fn model() -> PaperModel {
     PaperModel::new(
         Vehicle {
             mass: 1.5,
@@ -92,7 +92,7 @@ fn start_state() -> State {
 
 /// χ²(k) quantile at standard-normal quantile z (Wilson–Hilferty; accurate
 /// to well under 1 % for k ≥ 100).
-fn chi2_quantile(k: f64, z: f64) -> f64 {
+pub(crate) fn chi2_quantile(k: f64, z: f64) -> f64 {
     let a = 2.0 / (9.0 * k);
     k * (1.0 - a + z * a.sqrt()).powi(3)
 }

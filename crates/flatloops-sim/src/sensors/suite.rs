@@ -370,6 +370,12 @@ pub struct Readings {
     len: usize,
 }
 
+impl Default for Readings {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
 impl Readings {
     const EMPTY: Self = Self {
         items: [Reading::Yaw {
@@ -379,7 +385,9 @@ impl Readings {
         len: 0,
     };
 
-    fn push(&mut self, r: Reading) {
+    /// Appends a reading taken after the ones already there. Panics beyond
+    /// four.
+    pub fn push(&mut self, r: Reading) {
         self.items[self.len] = r;
         self.len += 1;
     }

@@ -1,0 +1,418 @@
+//! Tests of the filter on the sensor suite.
+//!
+//! Consistency: when the truth follows the filter's own model (the 21
+//! states with the process noise `Q dt`, readings `h(z) + v` with the
+//! filter's `R`), the error is close to `N(0, P)` and the innovation of
+//! each reading close to `N(0, S)`: over `N` runs the run-averaged NEES
+//! lies in the two-sided 95 % band of `χ²(21 N)/N` and the averaged NIS of
+//! a three-axis reading in that of `χ²(3 N)/N` at about 95 % of the
+//! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
+
+use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
+use super::super::tests::{chi2_quantile, model, DT};
+use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
+use super::*;
+use crate::disturb::rigid_from_paper;
+use crate::rng::{stream_rng, Stream};
+use crate::sensors::suite::{
+    Accelerometer, Gyro, PositionSource, Resolved, SensorSuite, SuitePreset, SuiteSensors,
+    YawSource,
+};
+use flatloops::quadrotor::paper_form::Input;
+use flatloops::{DragModel, Vehicle};
+use rand::Rng as _;
+use rand_distr::StandardNormal;
+
+fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
+    EstimatorSettings {
+        kind,
+        theta,
+        process_noise: StateGroups {
+            position: 0.01,
+            attitude: 0.01,
+            velocity: 0.1,
+            rates: 0.05,
+        },
+        initial_std: StateGroups {
+            position: 0.1,
+            attitude: 0.05,
+            velocity: 0.2,
+            rates: 0.1,
+        },
+        disturbance: Some(DisturbanceStates {
+            force_noise: 0.1,
+            torque_noise: 0.001,
+            force_initial_std: 0.5,
+            torque_initial_std: 0.001,
+        }),
+    }
+}
+
+/// The sensors of the consistency tests, at the test step of 10 ms: IMU at
+/// 100 Hz, position and yaw at 20 Hz with 20 ms latency.
+fn sensors() -> Resolved {
+    Resolved {
+        gyro: Gyro {
+            noise_density: 0.002,
+            bias_std: 0.01,
+            bias_walk: 0.002,
+            rate_hz: 100.0,
+        },
+        accelerometer: Accelerometer {
+            noise_density: 0.005,
+            rate_hz: 100.0,
+        },
+        position: PositionSource {
+            noise: [0.02, 0.02, 0.03],
+            rate_hz: 20.0,
+            latency: 0.02,
+        },
+        yaw: Some(YawSource {
+            noise: 0.01,
+            rate_hz: 20.0,
+            latency: 0.02,
+        }),
+    }
+}
+
+/// A bounded excitation about hover of `model()`.
+fn wrench(k: usize) -> Wrench {
+    let t = k as f64 * DT;
+    let m = model().vehicle;
+    Wrench {
+        thrust: m.mass * m.gravity * (1.0 + 0.05 * (0.7 * t).sin()),
+        torque: Vector3::new(
+            0.003 * (1.3 * t).cos(),
+            0.003 * (1.1 * t).cos(),
+            0.004 * (0.9 * t).cos(),
+        ),
+    }
+}
+
+fn start() -> State {
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    x[6] = 0.3;
+    x
+}
+
+/// The per-step NEES and the NIS of the position and gyro readings of one
+/// run where the truth follows the filter's model.
+struct Consistency {
+    nees: Vec<f64>,
+    nis_position: Vec<f64>,
+    nis_gyro: Vec<f64>,
+}
+
+fn consistency_run(seed: u64, steps: usize) -> Consistency {
+    let s = settings(EstimatorKind::Ekf, 0.0);
+    let sn = sensors();
+    let m = model();
+    let mut f = SuiteFilter::new(m, &s, &sn, DT, start()).unwrap();
+    let mut rng = stream_rng(seed, Stream::Process);
+    let mut normal = move || -> f64 { rng.sample(StandardNormal) };
+    let p0 = f.covariance().diagonal().map(f64::sqrt);
+    let q = f.q_dt.diagonal().map(f64::sqrt);
+    let mut z = *f.estimate() + SuiteState::from_fn(|i, _| p0[i] * normal());
+    let (gs, as_) = sn.imu_std();
+    let pn = sn.position.noise;
+    let lat = sn.position.latency;
+    let yaw = sn.yaw.unwrap();
+    let mut out = Consistency {
+        nees: Vec::with_capacity(steps),
+        nis_position: vec![],
+        nis_gyro: vec![],
+    };
+    let mut thrust = m.vehicle.mass * m.vehicle.gravity;
+    for k in 0..steps {
+        if k % 5 == 0 {
+            let (h, _) = measure::position(&z, lat);
+            let y = h + Vector3::from_fn(|i, _| pn[i] * normal());
+            out.nis_position.push(
+                f.correct(&Reading::Position {
+                    value: y,
+                    latency: lat,
+                })
+                .unwrap(),
+            );
+            let (h, _) = measure::yaw(&z, yaw.latency);
+            f.correct(&Reading::Yaw {
+                value: h + yaw.noise * normal(),
+                latency: yaw.latency,
+            })
+            .unwrap();
+        }
+        if k > 0 {
+            let (h, _) = measure::accelerometer(&m, &z, thrust);
+            let y = h + Vector3::from_fn(|_, _| as_ * normal());
+            f.correct(&Reading::Accelerometer(y)).unwrap();
+        }
+        let (h, _) = measure::gyro(&z);
+        let y = h + Vector3::from_fn(|_, _| gs * normal());
+        let Ok(nis) = f.correct(&Reading::Gyro(y)) else {
+            panic!("step {k}: P diag {}, z {}", f.covariance().diagonal(), z);
+        };
+        out.nis_gyro.push(nis);
+        let Ok(nees) = f.nees(&z) else {
+            let e = f.covariance().symmetric_eigenvalues();
+            panic!("step {k}: eigenvalues {e}");
+        };
+        out.nees.push(nees);
+        let w = wrench(k);
+        f.predict(&w).unwrap();
+        thrust = w.thrust;
+        z = rk4_step(
+            &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
+            0.0,
+            &z,
+            DT,
+        )
+        .unwrap()
+            + SuiteState::from_fn(|i, _| q[i] * normal());
+    }
+    out
+}
+
+/// The two-sided 95 % band of the average of `n` χ²(dim) draws, the
+/// fraction of the instants whose run average lies inside, and the mean.
+fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
+    let n = runs.len() as f64;
+    let (lo, hi) = (
+        chi2_quantile(dim * n, -1.96) / n,
+        chi2_quantile(dim * n, 1.96) / n,
+    );
+    let len = runs[0].len();
+    let (mut inside, mut total) = (0, 0.0);
+    for i in 0..len {
+        let avg = runs.iter().map(|r| r[i]).sum::<f64>() / n;
+        total += avg;
+        if (lo..=hi).contains(&avg) {
+            inside += 1;
+        }
+    }
+    (lo, hi, inside as f64 / len as f64, total / len as f64)
+}
+
+/// 50 runs of 300 steps (3 s at 100 Hz; 60 position and yaw readings);
+/// the run average inside its band at ≥ 85 % of the instants and its time
+/// average within 10 % of the dimension (measured: NEES mean 20.8 of 21,
+/// inside at 91 %; NIS of the position 2.94 of 3, 90 %; of the gyro 2.98,
+/// 96 %).
+#[test]
+fn nees_and_nis_are_within_chi_square_bands() {
+    let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300)).collect();
+    for (name, dim, series) in [
+        ("NEES", SUITE as f64, runs.iter().map(|r| &r.nees).collect::<Vec<_>>()),
+        ("NIS position", 3.0, runs.iter().map(|r| &r.nis_position).collect()),
+        ("NIS gyro", 3.0, runs.iter().map(|r| &r.nis_gyro).collect()),
+    ] {
+        let (lo, hi, frac, mean) = band(&series, dim);
+        eprintln!("{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}");
+        assert!(frac >= 0.85, "{name}: inside at {frac:.3} (mean {mean:.2})");
+        assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
+    }
+}
+
+/// At rest, level, hovering: the gyro has a constant bias (its walk off)
+/// and white noise, the other sensors are the Crazyflie preset's; the
+/// filter starts from a zero bias estimate. The bias drawn is
+/// (−0.021, 0.012, 0.031) rad/s; the error is 6.8e-4 rad/s after 2 s,
+/// 2.1e-4 after 5 s and 1.8e-4 after 10 s (bound 3e-4).
+#[test]
+fn gyro_bias_converges_at_rest() {
+    let cf = Vehicle::crazyflie();
+    let m = PaperModel::new(cf, DragModel::Velocity);
+    let dt = 0.001;
+    let mut sr = SuitePreset::Crazyflie.sensors();
+    sr.gyro.bias_walk = 0.0;
+    let suite = SensorSuite {
+        preset: SuitePreset::Crazyflie,
+        gyro: Some(sr.gyro),
+        ..Default::default()
+    };
+    let mut s = SuiteSensors::new(&suite, dt, cf.gravity, 4).unwrap();
+    let est = EstimatorSettings {
+        process_noise: StateGroups {
+            position: 1e-4,
+            attitude: 1e-4,
+            velocity: 1e-3,
+            rates: 1e-3,
+        },
+        disturbance: Some(DisturbanceStates {
+            force_noise: 1e-4,
+            torque_noise: 1e-7,
+            force_initial_std: 0.01,
+            torque_initial_std: 1e-4,
+        }),
+        ..EstimatorSettings::default()
+    };
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    let mut f = SuiteFilter::new(m, &est, &sr, dt, x).unwrap();
+    let hover = Wrench {
+        thrust: cf.mass * cf.gravity,
+        torque: Vector3::zeros(),
+    };
+    let truth = rigid_from_paper(&x);
+    let b = s.gyro_bias();
+    let mut err = [0.0; 3];
+    for k in 0..10_000 {
+        f.correct_all(&s.sample(&truth)).unwrap();
+        f.predict(&hover).unwrap();
+        if k == 1999 || k == 4999 || k == 9999 {
+            err[[1999, 4999, 9999].iter().position(|&i| i == k).unwrap()] =
+                (f.gyro_bias() - b).amax();
+        }
+    }
+    eprintln!("bias {b:?}, error after 2, 5, 10 s: {err:?} rad/s");
+    assert!(b.amax() > 5e-3, "the drawn bias is not small: {b:?}");
+    assert!(err[2] < 3e-4, "bias error {:e} rad/s after 10 s", err[2]);
+    assert!(err[2] < err[0]);
+}
+
+/// θ → 0: the H∞ KF's estimates approach the EKF's tenfold per decade of θ.
+#[test]
+fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
+    let sn = sensors();
+    let m = model();
+    let run = |kind, theta| {
+        let mut f = SuiteFilter::new(m, &settings(kind, theta), &sn, DT, start()).unwrap();
+        let mut rng = stream_rng(8, Stream::Sensors);
+        let mut normal = move || -> f64 { rng.sample(StandardNormal) };
+        let mut z = *f.estimate();
+        z[BIAS] = 0.01;
+        z[FORCE] = 0.2;
+        let mut out = Vec::with_capacity(200);
+        for k in 0..200 {
+            let mut r = Readings::default();
+            if k % 5 == 0 {
+                r.push(Reading::Position {
+                    value: measure::position(&z, 0.02).0
+                        + Vector3::from_fn(|_, _| 0.02 * normal()),
+                    latency: 0.02,
+                });
+            }
+            r.push(Reading::Gyro(
+                measure::gyro(&z).0 + Vector3::from_fn(|_, _| 0.02 * normal()),
+            ));
+            f.correct_all(&r).unwrap();
+            out.push(*f.estimate());
+            let w = wrench(k);
+            f.predict(&w).unwrap();
+            z = rk4_step(
+                &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
+                0.0,
+                &z,
+                DT,
+            )
+            .unwrap();
+        }
+        out
+    };
+    let ekf = run(EstimatorKind::Ekf, 0.0);
+    let gap = |theta: f64| {
+        run(EstimatorKind::Hinf, theta)
+            .iter()
+            .zip(&ekf)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max)
+    };
+    assert!(gap(0.0) == 0.0);
+    let thetas = [1e-2, 1e-3, 1e-4, 1e-5];
+    let d: Vec<f64> = thetas.iter().map(|&t| gap(t)).collect();
+    eprintln!("suite H∞ − EKF max gap {d:?} for θ = {thetas:?}");
+    assert!(d[0] > 0.0);
+    for i in 1..d.len() {
+        assert!(d[i] < 0.2 * d[i - 1], "gaps {d:?}");
+    }
+}
+
+/// The paper vehicle hovering level on its model's thrust m g while the
+/// truth is 20 % heavier (drag per unit mass kept) in a constant wind force
+/// `K w`, w = (4, −3, 1) m/s, with a body torque τ_d that the applied
+/// torque −τ_d cancels: the force to find is
+/// `d = m g (m/m_t − 1) e₃ + (m/m_t) K w` (as for the 18-state filter in
+/// `estimate::tests`), the torque τ_d. Sensors: the paper preset (RTK
+/// GNSS at 10 Hz, IMU at 1 kHz), from a zero disturbance estimate, default
+/// random walks. Measured: the force within 0.11 N of d = (4.4, −3.3,
+/// −65.6) N and the torque within 0.07 N·m over 18–20 s, every force
+/// component within 1 N from t = 1.08 s on (bounds 0.5 N, 0.15 N·m, 10 s).
+#[test]
+fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
+    let nominal = Vehicle::paper();
+    let model = PaperModel::new(nominal, DragModel::Velocity);
+    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
+    let truth_model = PaperModel::new(
+        Vehicle {
+            mass: mt,
+            kx: 1.2 * nominal.kx,
+            ky: 1.2 * nominal.ky,
+            kz: 1.2 * nominal.kz,
+            ..nominal
+        },
+        DragModel::Velocity,
+    );
+    let wind = Vector3::new(4.0, -3.0, 1.0);
+    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
+    let tau_d = Vector3::new(2.0, -1.5, 1.0);
+    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
+    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
+    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
+    let w_filter = Wrench {
+        thrust: m * g,
+        torque: -tau_d,
+    };
+    let dt = 0.001;
+    let suite = SensorSuite::default();
+    let mut sensors = SuiteSensors::new(&suite, dt, g, 5).unwrap();
+    let est = EstimatorSettings {
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    };
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    let mut f = SuiteFilter::new(model, &est, &suite.resolve(), dt, x).unwrap();
+    let (mut settle, mut force_sum, mut torque_sum, mut n) = (None, Vector3::zeros(), Vector3::zeros(), 0.0);
+    for k in 0..20_000 {
+        f.correct_all(&sensors.sample(&rigid_from_paper(&x))).unwrap();
+        f.predict(&w_filter).unwrap();
+        x = rk4_step(
+            &mut |_, x: &State| truth_model.derivative(x, &u_truth),
+            0.0,
+            &x,
+            dt,
+        )
+        .unwrap();
+        let (fd, td) = f.disturbance();
+        let close = (fd - expected).amax() < 1.0;
+        match (close, settle) {
+            (true, None) => settle = Some(k),
+            (false, _) => settle = None,
+            _ => {}
+        }
+        if k >= 18_000 {
+            force_sum += fd;
+            torque_sum += td;
+            n += 1.0;
+        }
+    }
+    let (force, torque) = (force_sum / n, torque_sum / n);
+    let settle = settle.map(|k| k as f64 * dt);
+    eprintln!("force {force:?} vs {expected:?}, torque {torque:?}; within 1 N from {settle:?} s");
+    assert!((force - expected).amax() < 0.5, "force {force:?} vs {expected:?}");
+    assert!((torque - tau_d).amax() < 0.15, "torque {torque:?}");
+    assert!(settle.is_some_and(|t| t < 10.0), "within 1 N from {settle:?} s");
+}
+
+#[test]
+fn the_suite_filter_needs_the_disturbance_states() {
+    let e = SuiteFilter::new(
+        model(),
+        &EstimatorSettings::default(),
+        &sensors(),
+        DT,
+        start(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, EstimateError::Setting { field, .. } if field == "disturbance"));
+}
