@@ -204,6 +204,21 @@ fn ekf_nees_is_within_chi_square_bounds() {
 
 #[test]
 fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
+    hinf_against_ekf(None);
+}
+
+/// The same with the force and torque disturbance states (18 states).
+#[test]
+fn hinf_with_disturbance_states_approaches_the_ekf_as_theta_goes_to_zero() {
+    hinf_against_ekf(Some(DisturbanceStates {
+        force_noise: 0.1,
+        torque_noise: 0.005,
+        force_initial_std: 0.5,
+        torque_initial_std: 0.01,
+    }));
+}
+
+fn hinf_against_ekf(disturbance: Option<DisturbanceStates>) {
     let steps = 300;
     let run = |kind, theta| {
         let mut rng = stream_rng(3, Stream::Process);
@@ -211,7 +226,10 @@ fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
         let mut sensors = Sensors::new(&sensor_settings(), DT, 3).unwrap();
         let mut f = Filter::with_sensors(
             model(),
-            &estimator(kind, theta),
+            &EstimatorSettings {
+                disturbance,
+                ..estimator(kind, theta)
+            },
             &sensor_settings(),
             DT,
             start_state(),
@@ -237,16 +255,23 @@ fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
     };
     // At θ = 0 the information form is the same filter: rounding only.
     assert!(dist(0.0) < 1e-9, "θ = 0: {:e}", dist(0.0));
-    let thetas = [1.0, 1e-1, 1e-2, 1e-3, 1e-4];
+    // With the disturbance states the existence condition is P⁻¹ − θI > 0
+    // before each correction, and the force, seen only through the
+    // position, has its bound inflated by about 1/(1 − θλ) per step: θ = 1
+    // and θ = 0.1 fail within the 3 s.
+    let thetas: &[f64] = match disturbance {
+        None => &[1.0, 1e-1, 1e-2, 1e-3, 1e-4],
+        Some(_) => &[1e-2, 1e-3, 1e-4, 1e-5],
+    };
     let d: Vec<f64> = thetas.iter().map(|&t| dist(t)).collect();
-    eprintln!("H∞ − EKF max gap {d:?} for θ = {thetas:?}");
+    eprintln!("H∞ − EKF max gap {d:?} for θ = {thetas:?} ({} disturbance states)", disturbance.map_or(0, |_| 6));
     for i in 1..d.len() {
         // First order in θ: each decade shrinks the gap about tenfold.
         assert!(d[i] < 0.2 * d[i - 1], "gaps {d:?} for θ = {thetas:?}");
     }
     assert!(d[0] > 0.0);
     // θ > 0 inflates the bound P.
-    let h = run(EstimatorKind::Hinf, 1.0);
+    let h = run(EstimatorKind::Hinf, thetas[0]);
     assert!(h.iter().zip(&ekf).skip(1).all(|(a, b)| a.1 > b.1));
 }
 
