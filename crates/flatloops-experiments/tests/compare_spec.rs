@@ -359,7 +359,7 @@ fn shipped_rejection_specs_are_valid() {
         (
             "compare_rejection.toml",
             include_str!("../../../scenarios/compare_rejection.toml"),
-            vec!["flatness", "pid", "se3"],
+            vec!["flatness", "pid", "se3", "smc"],
         ),
         (
             "compare_rejection_plain.toml",

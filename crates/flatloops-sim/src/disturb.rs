@@ -480,13 +480,8 @@ pub fn fly_disturbed(
                 )
             }
             Some(s) => {
-                let truth = SuiteSensors::new(
-                    s,
-                    control_dt,
-                    plant.vehicle().gravity,
-                    disturb.seed,
-                )
-                .map_err(|e| sensor_error(&e))?;
+                let truth = SuiteSensors::new(s, control_dt, plant.vehicle().gravity, disturb.seed)
+                    .map_err(|e| sensor_error(&e))?;
                 let f = SuiteFilter::new(paper, &est, &s.resolve(), control_dt, x0)
                     .map_err(DisturbError::Estimator)?;
                 suite = Some((truth, f));

@@ -728,6 +728,20 @@ impl CompareSpec {
             };
             sn.validate().map_err(sensor)?;
             sn.period_steps(self.control_period).map_err(sensor)?;
+            if let Some(suite) = &sn.suite {
+                suite
+                    .resolve()
+                    .timing(self.control_period)
+                    .map_err(sensor)?;
+                let filtered = self.feedback_axis().iter().any(|f| f.estimator().is_some());
+                if filtered && self.estimator.and_then(|e| e.disturbance).is_none() {
+                    return Err(invalid(
+                        "estimator.disturbance".to_string(),
+                        "none",
+                        "set with [sensors.suite]: the filter on the vehicle's sensors carries the force and torque states",
+                    ));
+                }
+            }
         }
         if let Some(es) = &self.estimator {
             if let Err(flatloops_sim::estimate::EstimateError::Setting {

@@ -124,24 +124,54 @@ impl CompareReport {
             let rate = sn
                 .rate_hz
                 .map_or("every control step".to_string(), |r| format!("{r} Hz"));
-            let _ = writeln!(
-                out,
-                "Feedback {}, seeds {:?}. Sensor noise σ: position {:?} m, attitude {:?} rad, \
+            if let Some(suite) = &sn.suite {
+                let r = suite.resolve();
+                let (g, a) = r.imu_std();
+                let yaw = r.yaw.map_or("no yaw source".to_string(), |y| {
+                    format!(
+                        "yaw σ {} rad at {} Hz, {} s latency",
+                        y.noise, y.rate_hz, y.latency
+                    )
+                });
+                let _ = writeln!(
+                    out,
+                    "Feedback {}, seeds {:?}. Sensors: the `{:?}` suite, gyro σ {g:.3e} rad/s at \
+                     {} Hz (bias σ {} rad/s, walk {} rad/s/√s), accelerometer σ {a:.3e} m/s² at \
+                     {} Hz, position σ {:?} m at {} Hz, {} s latency, {yaw}; control delay {} \
+                     steps. H∞ θ = {}. `est RMSE` is the RMS of the estimate's position error.\n",
+                    names.join(", "),
+                    s.seed_axis(),
+                    suite.preset,
+                    r.gyro.rate_hz,
+                    r.gyro.bias_std,
+                    r.gyro.bias_walk,
+                    r.accelerometer.rate_hz,
+                    r.position.noise,
+                    r.position.rate_hz,
+                    r.position.latency,
+                    sn.delay_steps,
+                    es.theta
+                );
+            } else {
+                let _ = writeln!(
+                    out,
+                    "Feedback {}, seeds {:?}. Sensor noise σ: position {:?} m, attitude {:?} rad, \
                  Euler rates {:?} rad/s; bias: position {:?} m, attitude {:?} rad, rates {:?} \
                  rad/s; measurements {}; control delay {} steps. H∞ θ = {}. `est RMSE` is \
                  the RMS of the estimate's position error.\n",
-                names.join(", "),
-                s.seed_axis(),
-                sn.position_noise,
-                sn.attitude_noise,
-                sn.rate_noise,
-                sn.position_bias,
-                sn.attitude_bias,
-                sn.rate_bias,
-                rate,
-                sn.delay_steps,
-                es.theta
-            );
+                    names.join(", "),
+                    s.seed_axis(),
+                    sn.position_noise,
+                    sn.attitude_noise,
+                    sn.rate_noise,
+                    sn.position_bias,
+                    sn.attitude_bias,
+                    sn.rate_bias,
+                    rate,
+                    sn.delay_steps,
+                    es.theta
+                );
+            }
         }
         let (head, rule) = if ext {
             ("| feedback | seed | est RMSE [m] |", "---|---:|---:|")

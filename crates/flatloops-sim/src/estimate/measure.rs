@@ -42,8 +42,8 @@
 
 use super::disturbance::{augmented_derivative, augmented_jacobian, AugmentedState};
 use super::jacobian::w_partials;
-use flatloops::quadrotor::attitude::{rotation_trig, w_trig, EulerTrig};
 use flatloops::control::Wrench;
+use flatloops::quadrotor::attitude::{rotation_trig, w_trig, EulerTrig};
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
 use flatloops::DragModel;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -191,10 +191,8 @@ pub fn accelerometer(model: &PaperModel, z: &SuiteState, thrust: f64) -> (Vector
         DragModel::Velocity => 6,
     };
     let k = Matrix3::from_diagonal(&Vector3::new(v.kx, v.ky, v.kz)) / v.mass;
-    h.fixed_view_mut::<3, 3>(0, drag_col)
-        .copy_from(&(-rt * k));
-    h.fixed_view_mut::<3, 3>(0, FORCE)
-        .copy_from(&(rt / v.mass));
+    h.fixed_view_mut::<3, 3>(0, drag_col).copy_from(&(-rt * k));
+    h.fixed_view_mut::<3, 3>(0, FORCE).copy_from(&(rt / v.mass));
     (rt * a + Vector3::new(0.0, 0.0, thrust / v.mass), h)
 }
 

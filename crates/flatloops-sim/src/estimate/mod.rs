@@ -91,9 +91,9 @@ use disturbance::{
     augmented_derivative, augmented_jacobian, rigid_part, AugmentedMatrix, AugmentedState,
     DisturbanceStates, AUGMENTED,
 };
-use gaussian::Gaussian;
 use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
+use gaussian::Gaussian;
 use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 

@@ -55,9 +55,7 @@
 //! ```
 
 use super::gaussian::Gaussian;
-use super::measure::{
-    self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE,
-};
+use super::measure::{self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE};
 use super::{EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
 use crate::integrate::rk4_step;
 use crate::sensors::suite::{Reading, Readings, Resolved};

@@ -202,12 +202,22 @@ fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
 fn nees_and_nis_are_within_chi_square_bands() {
     let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300)).collect();
     for (name, dim, series) in [
-        ("NEES", SUITE as f64, runs.iter().map(|r| &r.nees).collect::<Vec<_>>()),
-        ("NIS position", 3.0, runs.iter().map(|r| &r.nis_position).collect()),
+        (
+            "NEES",
+            SUITE as f64,
+            runs.iter().map(|r| &r.nees).collect::<Vec<_>>(),
+        ),
+        (
+            "NIS position",
+            3.0,
+            runs.iter().map(|r| &r.nis_position).collect(),
+        ),
         ("NIS gyro", 3.0, runs.iter().map(|r| &r.nis_gyro).collect()),
     ] {
         let (lo, hi, frac, mean) = band(&series, dim);
-        eprintln!("{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}");
+        eprintln!(
+            "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
+        );
         assert!(frac >= 0.85, "{name}: inside at {frac:.3} (mean {mean:.2})");
         assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
     }
@@ -287,8 +297,7 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
             let mut r = Readings::default();
             if k % 5 == 0 {
                 r.push(Reading::Position {
-                    value: measure::position(&z, 0.02).0
-                        + Vector3::from_fn(|_, _| 0.02 * normal()),
+                    value: measure::position(&z, 0.02).0 + Vector3::from_fn(|_, _| 0.02 * normal()),
                     latency: 0.02,
                 });
             }
@@ -372,9 +381,11 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
     let mut x = State::zeros();
     x[2] = 1.0;
     let mut f = SuiteFilter::new(model, &est, &suite.resolve(), dt, x).unwrap();
-    let (mut settle, mut force_sum, mut torque_sum, mut n) = (None, Vector3::zeros(), Vector3::zeros(), 0.0);
+    let (mut settle, mut force_sum, mut torque_sum, mut n) =
+        (None, Vector3::zeros(), Vector3::zeros(), 0.0);
     for k in 0..20_000 {
-        f.correct_all(&sensors.sample(&rigid_from_paper(&x))).unwrap();
+        f.correct_all(&sensors.sample(&rigid_from_paper(&x)))
+            .unwrap();
         f.predict(&w_filter).unwrap();
         x = rk4_step(
             &mut |_, x: &State| truth_model.derivative(x, &u_truth),
@@ -399,9 +410,15 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
     let (force, torque) = (force_sum / n, torque_sum / n);
     let settle = settle.map(|k| k as f64 * dt);
     eprintln!("force {force:?} vs {expected:?}, torque {torque:?}; within 1 N from {settle:?} s");
-    assert!((force - expected).amax() < 0.5, "force {force:?} vs {expected:?}");
+    assert!(
+        (force - expected).amax() < 0.5,
+        "force {force:?} vs {expected:?}"
+    );
     assert!((torque - tau_d).amax() < 0.15, "torque {torque:?}");
-    assert!(settle.is_some_and(|t| t < 10.0), "within 1 N from {settle:?} s");
+    assert!(
+        settle.is_some_and(|t| t < 10.0),
+        "within 1 N from {settle:?} s"
+    );
 }
 
 #[test]

@@ -264,7 +264,10 @@ fn hinf_against_ekf(disturbance: Option<DisturbanceStates>) {
         Some(_) => &[1e-2, 1e-3, 1e-4, 1e-5],
     };
     let d: Vec<f64> = thetas.iter().map(|&t| dist(t)).collect();
-    eprintln!("H∞ − EKF max gap {d:?} for θ = {thetas:?} ({} disturbance states)", disturbance.map_or(0, |_| 6));
+    eprintln!(
+        "H∞ − EKF max gap {d:?} for θ = {thetas:?} ({} disturbance states)",
+        disturbance.map_or(0, |_| 6)
+    );
     for i in 1..d.len() {
         // First order in θ: each decade shrinks the gap about tenfold.
         assert!(d[i] < 0.2 * d[i - 1], "gaps {d:?} for θ = {thetas:?}");

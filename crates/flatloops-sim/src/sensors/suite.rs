@@ -37,7 +37,7 @@
 //! | gyro bias random walk | 1e-3 rad/s/√s (the PX4 EKF2 default process noise of the gyro bias, `EKF2_GYR_B_NOISE`) | same |
 //! | accelerometer noise density | 1.72e-3 m/s²/√Hz (175 µg/√Hz, BMI088 data sheet) | same |
 //! | IMU rate | 1 kHz (the Crazyflie firmware's stabilizer loop) | 1 kHz |
-//! | position | motion capture: 100 Hz, σ = 1 mm per axis, 10 ms latency (the Crazyswarm setup, Preiss et al., ICRA 2017, streams motion capture at 100 Hz; σ and latency are typical of such systems, assumed) | RTK GNSS: 10 Hz, σ = 2 cm horizontal, 3 cm vertical, 20 ms latency (u-blox ZED-F9P class receiver: 1 cm + 1 ppm CEP horizontal in RTK, up to 20 Hz; the σ is set above the CEP for multipath, assumed) |
+//! | position | motion capture: 100 Hz, σ = 1 mm per axis, 10 ms latency (the Crazyswarm setup, Preiss et al., ICRA 2017, streams motion capture at 100 Hz; σ and latency are typical of such systems, assumed) | RTK GNSS: 10 Hz, σ = 1 cm horizontal, 2 cm vertical, 20 ms latency (u-blox ZED-F9P class receiver: 1 cm + 1 ppm CEP horizontal in RTK, taken as σ, vertical twice it; the rate within the receiver's RTK range; the latency assumed) |
 //! | yaw | motion capture: 100 Hz, σ = 0.005 rad, 10 ms | dual-antenna GNSS heading: 10 Hz, σ = 0.01 rad, 20 ms (assumed) |
 //!
 //! ```
@@ -189,7 +189,7 @@ impl SuitePreset {
                 gyro: BMI088_GYRO,
                 accelerometer: BMI088_ACCEL,
                 position: PositionSource {
-                    noise: [0.02, 0.02, 0.03],
+                    noise: [0.01, 0.01, 0.02],
                     rate_hz: 10.0,
                     latency: 0.02,
                 },
@@ -243,7 +243,11 @@ impl SensorSuite {
             ("gyro.noise_density".into(), g.noise_density, density),
             ("gyro.bias_std".into(), g.bias_std, std),
             ("gyro.bias_walk".into(), g.bias_walk, density),
-            ("accelerometer.noise_density".into(), a.noise_density, density),
+            (
+                "accelerometer.noise_density".into(),
+                a.noise_density,
+                density,
+            ),
         ];
         for (i, s) in p.noise.iter().enumerate() {
             checks.push((format!("position.noise[{i}]"), *s, std));
@@ -268,12 +272,20 @@ impl SensorSuite {
         }
         for (name, v) in rates {
             if !(v.is_finite() && v > 0.0 && v <= 1e6) {
-                return Err(bad(format!("suite.{name}.rate_hz"), v, "a rate in (0, 1e6] Hz"));
+                return Err(bad(
+                    format!("suite.{name}.rate_hz"),
+                    v,
+                    "a rate in (0, 1e6] Hz",
+                ));
             }
         }
         for (name, v) in latencies {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(bad(format!("suite.{name}.latency"), v, "a latency in [0, 1] s"));
+                return Err(bad(
+                    format!("suite.{name}.latency"),
+                    v,
+                    "a latency in [0, 1] s",
+                ));
             }
         }
         Ok(())
@@ -682,7 +694,10 @@ mod tests {
         let walk_var = walk_sq / (3.0 * runs as f64);
         let noise_var = noise_sq / n;
         // Standard errors: √(2/1200) ≈ 4 % for the walk, far less for the noise.
-        assert!((walk_var / 0.02f64.powi(2) - 1.0).abs() < 0.15, "{walk_var}");
+        assert!(
+            (walk_var / 0.02f64.powi(2) - 1.0).abs() < 0.15,
+            "{walk_var}"
+        );
         assert!((noise_var / (0.01f64.powi(2) * 1000.0) - 1.0).abs() < 0.02);
     }
 

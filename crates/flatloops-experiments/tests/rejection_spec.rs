@@ -1,0 +1,95 @@
+//! `scenarios/compare_rejection.toml` on the vehicle's sensors: the same
+//! bits on one thread and on several, and bad sensor-suite or estimator
+//! values reported with their field, value and what is allowed.
+
+mod common;
+
+use common::invalid_compare_field;
+use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec};
+
+const SPEC: &str = include_str!("../../../scenarios/compare_rejection.toml");
+
+/// The shipped spec shortened to 2 s per flight (every disturbance,
+/// controller, feedback and seed; the gust at 5 s does not start).
+fn short() -> CompareSpec {
+    let text = SPEC.replacen("duration = 20.0", "duration = 2.0", 1);
+    assert_ne!(text, SPEC);
+    CompareSpec::from_toml(&text, "compare_rejection.toml").unwrap()
+}
+
+#[test]
+fn the_rejection_spec_gives_the_same_bits_on_one_thread_and_on_several() {
+    let spec = short();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run_compare(&spec).unwrap());
+    let several = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap()
+        .install(|| run_compare(&spec).unwrap());
+    assert_eq!(one, several);
+    assert_eq!(one.csv(), several.csv());
+    // The estimate is flown: every EKF row has an estimate error.
+    let ekf: Vec<_> = one.rows.iter().filter(|r| r.feedback == "ekf").collect();
+    assert_eq!(ekf.len(), one.rows.len() / 2);
+    assert!(ekf.iter().all(|r| r.estimate_rmse > 0.0));
+}
+
+#[test]
+fn bad_suite_and_estimator_values_name_their_field() {
+    let cases = [
+        (
+            "preset = \"paper\"",
+            "preset = \"paper\"\ngyro = { noise_density = 1e-4, bias_std = 0.01, bias_walk = 1e-3, rate_hz = -5.0 }",
+            "sensors.suite.gyro.rate_hz",
+        ),
+        (
+            "preset = \"paper\"",
+            "preset = \"paper\"\ngyro = { noise_density = nan, bias_std = 0.01, bias_walk = 1e-3, rate_hz = 1000.0 }",
+            "sensors.suite.gyro.noise_density",
+        ),
+        (
+            "preset = \"paper\"",
+            "preset = \"paper\"\nposition = { noise = [0.01, -0.01, 0.02], rate_hz = 10.0, latency = 0.02 }",
+            "sensors.suite.position.noise[1]",
+        ),
+        (
+            "preset = \"paper\"",
+            "preset = \"paper\"\nposition = { noise = [0.01, 0.01, 0.02], rate_hz = 300.0, latency = 0.02 }",
+            "sensors.suite.position.rate_hz",
+        ),
+        (
+            "preset = \"paper\"",
+            "preset = \"paper\"\nyaw = { noise = 0.01, rate_hz = 10.0, latency = 0.0005 }",
+            "sensors.suite.yaw.latency",
+        ),
+        (
+            "force_initial_std = 10.0",
+            "force_initial_std = 0.0",
+            "estimator.disturbance.force_initial_std",
+        ),
+    ];
+    for (from, to, field) in cases {
+        assert_eq!(invalid_compare_field(SPEC, from, to), field, "{to}");
+    }
+    // The filter on the suite needs the disturbance states.
+    let i = SPEC.find("disturbance = {").unwrap();
+    let j = i + SPEC[i..].find('\n').unwrap();
+    let without = format!("{}{}", &SPEC[..i], &SPEC[j..]);
+    match CompareSpec::from_toml(&without, "t.toml") {
+        Err(CompareError::Invalid {
+            field,
+            value,
+            allowed,
+            ..
+        }) => {
+            assert_eq!(field, "estimator.disturbance");
+            assert_eq!(value, "none");
+            assert!(allowed.contains("force and torque"));
+        }
+        other => panic!("{other:?}"),
+    }
+}

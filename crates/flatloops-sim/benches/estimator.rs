@@ -1,0 +1,125 @@
+//! Benchmarks of one filter step for each state set: the 12-state EKF on
+//! the paper's measurement, the 18-state EKF with the disturbance states,
+//! and the 21-state EKF on the vehicle's sensors (disturbances and gyro
+//! bias), prediction and corrections separately, on the paper vehicle at
+//! 1 kHz near hover. Each iteration starts from a copy of the same filter
+//! (the copy is not timed).
+//!
+//! Run with `cargo bench -p flatloops-sim --bench estimator`.
+
+use divan::black_box;
+use flatloops::control::Wrench;
+use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
+use flatloops::{DragModel, Vehicle};
+use flatloops_sim::estimate::disturbance::DisturbanceStates;
+use flatloops_sim::estimate::suite::SuiteFilter;
+use flatloops_sim::estimate::{EstimatorSettings, Filter};
+use flatloops_sim::sensors::suite::{Reading, SuitePreset};
+use flatloops_sim::sensors::{measure_exact, SensorSettings};
+use nalgebra::Vector3;
+
+const DT: f64 = 0.001;
+
+fn main() {
+    divan::main();
+}
+
+fn model() -> PaperModel {
+    PaperModel::new(Vehicle::paper(), DragModel::Velocity)
+}
+
+fn x0() -> State {
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    x[3] = 0.02;
+    x[6] = 0.5;
+    x[9] = 0.01;
+    x
+}
+
+fn euler(disturbance: bool) -> Filter {
+    let sensors = SensorSettings {
+        position_noise: [0.02; 3],
+        attitude_noise: [0.005; 3],
+        rate_noise: [0.01; 3],
+        ..Default::default()
+    };
+    let settings = EstimatorSettings {
+        disturbance: disturbance.then(DisturbanceStates::default),
+        ..Default::default()
+    };
+    Filter::with_sensors(model(), &settings, &sensors, DT, x0()).unwrap()
+}
+
+fn suite() -> SuiteFilter {
+    let settings = EstimatorSettings {
+        disturbance: Some(DisturbanceStates::default()),
+        ..Default::default()
+    };
+    SuiteFilter::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0()).unwrap()
+}
+
+fn input() -> Input {
+    Input::new(0.1, -0.05, 0.02, 0.01, -0.02, 0.0)
+}
+
+fn wrench() -> Wrench {
+    Wrench {
+        thrust: 401.0,
+        torque: Vector3::new(0.1, -0.2, 0.0),
+    }
+}
+
+#[divan::bench(args = [false, true], name = "euler_predict (disturbance states)")]
+fn euler_predict(b: divan::Bencher, disturbance: bool) {
+    let f = euler(disturbance);
+    let u = input();
+    b.with_inputs(|| f.clone())
+        .bench_local_refs(|f| f.predict(black_box(&u)).unwrap());
+}
+
+#[divan::bench(args = [false, true], name = "euler_correct (disturbance states)")]
+fn euler_correct(b: divan::Bencher, disturbance: bool) {
+    let f = euler(disturbance);
+    let y = measure_exact(&x0()).add_scalar(0.001);
+    b.with_inputs(|| f.clone())
+        .bench_local_refs(|f| f.correct(black_box(&y)).unwrap());
+}
+
+#[divan::bench]
+fn suite_predict(b: divan::Bencher) {
+    let f = suite();
+    let w = wrench();
+    b.with_inputs(|| f.clone())
+        .bench_local_refs(|f| f.predict(black_box(&w)).unwrap());
+}
+
+/// The gyro and accelerometer corrections of one step (both at 1 kHz).
+#[divan::bench]
+fn suite_correct_imu(b: divan::Bencher) {
+    let f = suite();
+    let g = Reading::Gyro(Vector3::new(0.01, 0.0, 0.01));
+    let a = Reading::Accelerometer(Vector3::new(0.1, 0.0, 10.0));
+    b.with_inputs(|| f.clone()).bench_local_refs(|f| {
+        f.correct(black_box(&g)).unwrap();
+        f.correct(black_box(&a)).unwrap()
+    });
+}
+
+/// The position and yaw corrections (10 Hz on the paper preset).
+#[divan::bench]
+fn suite_correct_position_and_yaw(b: divan::Bencher) {
+    let f = suite();
+    let p = Reading::Position {
+        value: Vector3::new(0.0, 0.0, 1.0),
+        latency: 0.02,
+    };
+    let y = Reading::Yaw {
+        value: 0.0,
+        latency: 0.02,
+    };
+    b.with_inputs(|| f.clone()).bench_local_refs(|f| {
+        f.correct(black_box(&p)).unwrap();
+        f.correct(black_box(&y)).unwrap()
+    });
+}
