@@ -16,6 +16,24 @@
 //! motion. The cost is that the gyro and the accelerometer are corrections
 //! at 1 kHz rather than inputs.
 //!
+//! # The accelerometer does not correct the attitude
+//!
+//! Its correction is made with the attitude columns of its Jacobian set to
+//! zero (the predicted reading keeps `Rᵀ`): the accelerometer corrects the
+//! force, the drag and the velocity, while the attitude is left to the gyro,
+//! the position source (through the thrust direction) and the yaw source.
+//! The force state lumps inertial forces (wind) with errors that act along
+//! the thrust (a wrong mass, a weak rotor); read through the estimated
+//! attitude, a vertical force of the second kind looks like a tilt, and
+//! with the full Jacobian the paper vehicle, 20 % lighter than its model,
+//! lost its attitude within 2 s on this filter's estimate (every controller
+//! of `scenarios/compare_rejection.toml`). A multirotor's accelerometer
+//! carries little tilt information anyway: in the body frame it reads the
+//! thrust and the drag. [`SuiteFilter::with_accelerometer_attitude`] turns
+//! the full Jacobian on (the consistency tests check both); the price of
+//! leaving it off, where the truth follows the model, is a slightly
+//! optimistic covariance (NEES 21.5 instead of 21).
+//!
 //! # Recursion
 //!
 //! Per control step: [`SuiteFilter::correct_all`] with the step's readings
@@ -80,6 +98,7 @@ pub struct SuiteFilter {
     /// The thrust over the step just ended (for the accelerometer) \[N\].
     thrust: f64,
     x: State,
+    accelerometer_attitude: bool,
 }
 
 fn floor_var(s: f64) -> f64 {
@@ -146,7 +165,16 @@ impl SuiteFilter {
             r_yaw: SMatrix::<f64, 1, 1>::new(floor_var(sensors.yaw.map_or(1.0, |y| y.noise))),
             thrust: model.vehicle.mass * model.vehicle.gravity,
             x: x0,
+            accelerometer_attitude: false,
         })
+    }
+
+    /// The same filter with the accelerometer's full Jacobian, attitude
+    /// columns included (`true`), or without them (`false`, the default;
+    /// module documentation).
+    pub fn with_accelerometer_attitude(mut self, on: bool) -> Self {
+        self.accelerometer_attitude = on;
+        self
     }
 
     /// The rigid-body estimate `[ξ, η, ξ̇, η̇]`.
@@ -214,7 +242,12 @@ impl SuiteFilter {
                 self.g.correct(&(y - h), &jac, &self.r_gyro)?
             }
             Reading::Accelerometer(y) => {
-                let (h, jac) = measure::accelerometer(&self.model, z, self.thrust);
+                let (h, mut jac) = measure::accelerometer(&self.model, z, self.thrust);
+                // By default the accelerometer does not correct the
+                // attitude (module documentation).
+                if !self.accelerometer_attitude {
+                    jac.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
+                }
                 self.g.correct(&(y - h), &jac, &self.r_accel)?
             }
             Reading::Position { value, latency } => {

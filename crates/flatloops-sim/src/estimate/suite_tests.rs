@@ -104,11 +104,13 @@ struct Consistency {
     nis_gyro: Vec<f64>,
 }
 
-fn consistency_run(seed: u64, steps: usize) -> Consistency {
+fn consistency_run(seed: u64, steps: usize, full: bool) -> Consistency {
     let s = settings(EstimatorKind::Ekf, 0.0);
     let sn = sensors();
     let m = model();
-    let mut f = SuiteFilter::new(m, &s, &sn, DT, start()).unwrap();
+    let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+        .unwrap()
+        .with_accelerometer_attitude(full);
     let mut rng = stream_rng(seed, Stream::Process);
     let mut normal = move || -> f64 { rng.sample(StandardNormal) };
     let p0 = f.covariance().diagonal().map(f64::sqrt);
@@ -193,14 +195,26 @@ fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
     (lo, hi, inside as f64 / len as f64, total / len as f64)
 }
 
-/// 50 runs of 300 steps (3 s at 100 Hz; 60 position and yaw readings);
-/// the run average inside its band at ≥ 85 % of the instants and its time
-/// average within 10 % of the dimension (measured: NEES mean 20.8 of 21,
-/// inside at 91 %; NIS of the position 2.94 of 3, 90 %; of the gyro 2.98,
-/// 96 %).
+/// 50 runs of 300 steps (3 s at 100 Hz; 60 position and yaw readings),
+/// the filter with the accelerometer's full Jacobian: the run average
+/// inside its band at ≥ 85 % of the instants and its time average within
+/// 10 % of the dimension (measured: NEES mean 20.8 of 21, inside at 91 %;
+/// NIS of the position 2.94 of 3, 90 %; of the gyro 2.98, 96 %).
 #[test]
 fn nees_and_nis_are_within_chi_square_bands() {
-    let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300)).collect();
+    check_bands(true, 0.85);
+}
+
+/// The same runs on the filter as flown (the accelerometer does not correct
+/// the attitude): slightly optimistic, so the bound on the fraction inside
+/// is 75 % (measured: NEES mean 21.5, inside at 79 %).
+#[test]
+fn nees_and_nis_of_the_flown_filter_are_near_the_chi_square_bands() {
+    check_bands(false, 0.75);
+}
+
+fn check_bands(full: bool, inside: f64) {
+    let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300, full)).collect();
     for (name, dim, series) in [
         (
             "NEES",
@@ -218,7 +232,10 @@ fn nees_and_nis_are_within_chi_square_bands() {
         eprintln!(
             "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
         );
-        assert!(frac >= 0.85, "{name}: inside at {frac:.3} (mean {mean:.2})");
+        assert!(
+            frac >= inside,
+            "{name}: inside at {frac:.3} (mean {mean:.2})"
+        );
         assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
     }
 }
@@ -345,7 +362,8 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
 /// GNSS at 10 Hz, IMU at 1 kHz), from a zero disturbance estimate, default
 /// random walks. Measured: the force within 0.11 N of d = (4.4, −3.3,
 /// −65.6) N and the torque within 0.07 N·m over 18–20 s, every force
-/// component within 1 N from t = 1.08 s on (bounds 0.5 N, 0.15 N·m, 10 s).
+/// component within 1 N from t = 7.0 s on (bounds 0.5 N, 0.15 N·m, 10 s;
+/// with the accelerometer's full Jacobian 1.1 s).
 #[test]
 fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
     let nominal = Vehicle::paper();
