@@ -392,7 +392,7 @@ impl Filter {
                 &aug.g.z,
                 self.dt,
             )?;
-            aug.g.propagate(z, &j, self.dt, &aug.q_dt);
+            aug.g.propagate::<12>(z, &j, self.dt, &aug.q_dt);
             self.x = rigid_part(&aug.g.z);
             self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());

@@ -226,7 +226,7 @@ impl SuiteFilter {
             &self.g.z,
             self.dt,
         )?;
-        self.g.propagate(z, &j, self.dt, &self.q_dt);
+        self.g.propagate::<12>(z, &j, self.dt, &self.q_dt);
         self.thrust = w.thrust;
         self.x = rigid(&self.g.z);
         Ok(())
