@@ -154,7 +154,7 @@ pub fn jacobians(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     //! Central differences `(F(x + he) − F(x − he))/2h` have truncation error
     //! `O(h²·|F'''|)` and rounding error `O(ε|F|/h)`; with `h = 1e-5` both are
     //! below 1e-7 relative for the states drawn here, so the analytic
@@ -164,7 +164,9 @@ mod tests {
     use flatloops::Vehicle;
     use rand::{Rng, SeedableRng};
 
-    fn vehicle() -> Vehicle {
+    /// A small vehicle with unequal drag and inertias (every term of the
+    /// Jacobians non-zero).
+    pub(crate) fn vehicle() -> Vehicle {
         Vehicle {
             mass: 1.3,
             gravity: 9.81,

@@ -9,7 +9,7 @@
 //! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
-use super::super::tests::{chi2_quantile, model, DT};
+use super::super::tests::{chi2_quantile, mass_and_wind, model, MassAndWind, DT};
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
 use crate::disturb::rigid_from_paper;
@@ -18,7 +18,6 @@ use crate::sensors::suite::{
     Accelerometer, Gyro, PositionSource, Resolved, SensorSuite, SuitePreset, SuiteSensors,
     YawSource,
 };
-use flatloops::quadrotor::paper_form::Input;
 use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
@@ -366,25 +365,15 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
 /// with the accelerometer's full Jacobian 1.1 s).
 #[test]
 fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
-    let nominal = Vehicle::paper();
-    let model = PaperModel::new(nominal, DragModel::Velocity);
-    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
-    let truth_model = PaperModel::new(
-        Vehicle {
-            mass: mt,
-            kx: 1.2 * nominal.kx,
-            ky: 1.2 * nominal.ky,
-            kz: 1.2 * nominal.kz,
-            ..nominal
-        },
-        DragModel::Velocity,
-    );
-    let wind = Vector3::new(4.0, -3.0, 1.0);
-    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
-    let tau_d = Vector3::new(2.0, -1.5, 1.0);
-    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
-    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
-    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
+    let MassAndWind {
+        model,
+        truth_model,
+        expected,
+        tau_d,
+        u_truth,
+    } = mass_and_wind();
+    let v = model.vehicle;
+    let (m, g) = (v.mass, v.gravity);
     let w_filter = Wrench {
         thrust: m * g,
         torque: -tau_d,

@@ -330,6 +330,44 @@ fn wrap_angle_range() {
     assert_eq!(wrap_pi(0.25), 0.25);
 }
 
+/// The case of the two disturbance-state tests: the paper vehicle's model,
+/// the truth 20 % heavier (drag per unit mass kept) in the wind force
+/// `K w`, w = (4, −3, 1) m/s, the force `d` the filter must find, the body
+/// torque τ_d and the truth's input (thrust m g, level, plus the wind).
+pub(crate) struct MassAndWind {
+    pub model: PaperModel,
+    pub truth_model: PaperModel,
+    pub expected: Vector3<f64>,
+    pub tau_d: Vector3<f64>,
+    pub u_truth: Input,
+}
+
+pub(crate) fn mass_and_wind() -> MassAndWind {
+    let nominal = Vehicle::paper();
+    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
+    let truth_model = PaperModel::new(
+        Vehicle {
+            mass: mt,
+            kx: 1.2 * nominal.kx,
+            ky: 1.2 * nominal.ky,
+            kz: 1.2 * nominal.kz,
+            ..nominal
+        },
+        DragModel::Velocity,
+    );
+    let wind = Vector3::new(4.0, -3.0, 1.0);
+    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
+    // The applied torque −τ_d and the disturbance τ_d cancel.
+    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
+    MassAndWind {
+        model: PaperModel::new(nominal, DragModel::Velocity),
+        truth_model,
+        expected: Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt),
+        tau_d: Vector3::new(2.0, -1.5, 1.0),
+        u_truth: Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0),
+    }
+}
+
 /// Disturbance states, paper vehicle (m = 40 kg, g = 10 m/s²) held at the
 /// model's hover thrust m g with level attitude, while the truth is 20 %
 /// heavier (m_t = 48 kg, drag scaled with the mass so that the drag per unit
@@ -346,28 +384,13 @@ fn wrap_angle_range() {
 /// short (the initial error is 6.6 σ₀).
 #[test]
 fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
-    let nominal = Vehicle::paper();
-    let model = PaperModel::new(nominal, DragModel::Velocity);
-    let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
-    let truth_model = PaperModel::new(
-        Vehicle {
-            mass: mt,
-            kx: 1.2 * nominal.kx,
-            ky: 1.2 * nominal.ky,
-            kz: 1.2 * nominal.kz,
-            ..nominal
-        },
-        DragModel::Velocity,
-    );
-    let wind = Vector3::new(4.0, -3.0, 1.0);
-    let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
-    let tau_d = Vector3::new(2.0, -1.5, 1.0);
-    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
-
-    // Truth input: thrust m g along e₃ on the heavier body, plus the wind;
-    // the applied torque −τ_d and the disturbance τ_d cancel.
-    let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
-    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
+    let MassAndWind {
+        model,
+        truth_model,
+        expected,
+        tau_d,
+        u_truth,
+    } = mass_and_wind();
     // The filter's input: the model's thrust acceleration (zero) and −τ_d.
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
