@@ -34,6 +34,12 @@
 //! filter.predict(u_k),  u_k = [(U1/m) R(η̂) e₃ − g e₃ ;  W(η̂)ᵀ τ]
 //! ```
 //!
+//! With the vehicle's sensors (`sensors.suite`, [`crate::sensors::suite`])
+//! the filter is the 21-state [`SuiteFilter`] instead: the step's readings
+//! (gyro, accelerometer, delayed position and yaw) are corrected in the
+//! order they were taken, and it predicts with the mixer's thrust and body
+//! torque directly.
+//!
 //! With disturbance states in the filter (`estimator.disturbance`), the
 //! estimate of the force and torque is handed to the controller before its
 //! step ([`FlightController::set_disturbance`]); a controller uses it only
