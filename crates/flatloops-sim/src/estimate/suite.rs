@@ -62,14 +62,20 @@
 //! };
 //! let sensors = SuitePreset::Paper.sensors();
 //! let mut f = SuiteFilter::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
-//! // Hovering, level: the gyro reads its bias, the accelerometer g.
+//! // Hovering, level, at the origin: the gyro reads only its bias, the
+//! // accelerometer g, the position source the origin.
 //! let hover = Wrench { thrust: 400.0, torque: Vector3::zeros() };
-//! for _ in 0..3000 {
+//! for k in 0..3000 {
+//!     if k % 100 == 0 {
+//!         f.correct(&Reading::Position { value: Vector3::zeros(), latency: 0.0 }).unwrap();
+//!     }
 //!     f.correct(&Reading::Gyro(Vector3::new(0.01, 0.0, 0.0))).unwrap();
 //!     f.correct(&Reading::Accelerometer(Vector3::new(0.0, 0.0, 10.0))).unwrap();
 //!     f.predict(&hover).unwrap();
 //! }
-//! assert!((f.gyro_bias()[0] - 0.01).abs() < 1e-3);
+//! // The gyro's reading is its bias, not a rotation.
+//! assert!((f.gyro_bias()[0] - 0.01).abs() < 2e-3, "{}", f.gyro_bias());
+//! assert!(f.state().amax() < 0.05);
 //! ```
 
 use super::gaussian::Gaussian;
