@@ -43,8 +43,18 @@
 //! leaves out, as random walks ([`disturbance`]): the same recursion on the
 //! 18-state model with `H = [H₁₂, 0]`. [`Filter::state`] and
 //! [`Filter::covariance`] stay the 12 rigid-body states (and their block);
-//! [`Filter::disturbance`] gives the estimate. The H∞ KF does not carry them
-//! (refused at construction).
+//! [`Filter::disturbance`] gives the estimate. The H∞ KF carries them too:
+//! with them its correction inflates `P ← (P⁻⁻¹ − θI)⁻¹` and then makes the
+//! Kalman correction ([`gaussian`]), the same `P` and gain as the form
+//! above, existing while `P⁻⁻¹ − θI > 0`.
+//!
+//! # The vehicle's sensors
+//!
+//! With a sensor suite ([`crate::sensors::suite`]: gyro, accelerometer,
+//! position and yaw sources at their own rates) the filter is
+//! [`suite::SuiteFilter`], with 21 states (the gyro bias added); the
+//! measurement functions and Jacobians any filter on those sensors needs
+//! are in [`measure`].
 //!
 //! # Derivative-free KF
 //!
@@ -84,7 +94,10 @@
 
 pub mod disturbance;
 pub mod dkf;
+pub(crate) mod gaussian;
 pub mod jacobian;
+pub mod measure;
+pub mod suite;
 
 use crate::integrate::rk4_step;
 use crate::sensors::{
@@ -96,6 +109,7 @@ use disturbance::{
 };
 use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, Singular, State};
+use gaussian::Gaussian;
 use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -178,7 +192,7 @@ pub struct EstimatorSettings {
     pub process_noise: StateGroups,
     /// Initial standard deviations per group (`P₀ = diag(σ²)`).
     pub initial_std: StateGroups,
-    /// Force and torque disturbance states (EKF and DKF); `None` (the
+    /// Force and torque disturbance states (every filter); `None` (the
     /// default) for the 12-state filter.
     pub disturbance: Option<DisturbanceStates>,
 }
@@ -219,13 +233,6 @@ impl EstimatorSettings {
         self.initial_std.validate("initial_std", true)?;
         if let Some(d) = &self.disturbance {
             d.validate()?;
-            if self.kind == EstimatorKind::Hinf {
-                return Err(EstimateError::Setting {
-                    field: "disturbance".into(),
-                    value: "set".into(),
-                    allowed: "only with the EKF or the DKF (kind = \"ekf\" or \"dkf\")",
-                });
-            }
             if d.correlation_time.is_some() && self.kind != EstimatorKind::Dkf {
                 return Err(EstimateError::Setting {
                     field: "disturbance.correlation_time".into(),
@@ -282,13 +289,14 @@ pub struct Filter {
     augmented: Option<Augmented>,
     /// The DKF, which then holds the estimate (`x`, `p` mirror it).
     dkf: Option<dkf::Dkf>,
+    /// The NIS of the last correction.
+    nis: f64,
 }
 
 /// State, covariance and process noise of the 18-state filter.
 #[derive(Debug, Clone)]
 struct Augmented {
-    z: AugmentedState,
-    p: AugmentedMatrix,
+    g: Gaussian<AUGMENTED>,
     q_dt: AugmentedMatrix,
 }
 
@@ -333,8 +341,10 @@ impl Filter {
             let mut z = AugmentedState::zeros();
             z.fixed_rows_mut::<12>(0).copy_from(&x0);
             Augmented {
-                z,
-                p: AugmentedMatrix::from_diagonal(&p_aug),
+                g: Gaussian {
+                    z,
+                    p: AugmentedMatrix::from_diagonal(&p_aug),
+                },
                 q_dt: AugmentedMatrix::from_diagonal(&(q_aug * dt)),
             }
         });
@@ -351,6 +361,7 @@ impl Filter {
             p: Covariance::from_diagonal(&p0.map(|s| s * s)),
             augmented,
             dkf,
+            nis: 0.0,
         })
     }
 
@@ -387,8 +398,8 @@ impl Filter {
         }
         self.augmented.as_ref().map(|a| {
             (
-                a.z.fixed_rows::<3>(12).into_owned(),
-                a.z.fixed_rows::<3>(15).into_owned(),
+                a.g.z.fixed_rows::<3>(12).into_owned(),
+                a.g.z.fixed_rows::<3>(15).into_owned(),
             )
         })
     }
@@ -396,6 +407,12 @@ impl Filter {
     /// Which filter this is.
     pub fn kind(&self) -> EstimatorKind {
         self.kind
+    }
+
+    /// The normalised innovation squared `νᵀS⁻¹ν` of the last correction,
+    /// `S = HP⁻Hᵀ + R` (0 before the first).
+    pub fn nis(&self) -> f64 {
+        self.nis
     }
 
     /// Time update with the input `u` applied over the next step.
@@ -407,20 +424,16 @@ impl Filter {
         }
         if let Some(aug) = &mut self.augmented {
             let model = self.model;
-            let j = augmented_jacobian(&model, &aug.z, u)?;
+            let j = augmented_jacobian(&model, &aug.g.z, u)?;
             let z = rk4_step(
                 &mut |_, z: &AugmentedState| augmented_derivative(&model, z, u),
                 0.0,
-                &aug.z,
+                &aug.g.z,
                 self.dt,
             )?;
-            let ad = j * self.dt;
-            let phi = AugmentedMatrix::identity() + ad + ad * ad * 0.5;
-            aug.z = z;
-            aug.p = phi * aug.p * phi.transpose() + aug.q_dt;
-            aug.p = (aug.p + aug.p.transpose()) * 0.5;
-            self.x = rigid_part(&aug.z);
-            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            aug.g.propagate::<12>(z, &j, self.dt, &aug.q_dt);
+            self.x = rigid_part(&aug.g.z);
+            self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());
         }
         let (a, _) = jacobian::jacobians(&self.model, &self.x, u)?;
@@ -442,7 +455,7 @@ impl Filter {
     pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
         if let Some(d) = &mut self.dkf {
             d.correct(y)?;
-            (self.x, self.p) = (d.state(), d.covariance());
+            (self.x, self.p, self.nis) = (d.state(), d.covariance(), d.nis());
             return Ok(());
         }
         let mut innovation = y - self.h * self.x;
@@ -453,15 +466,12 @@ impl Filter {
             let mut h = SMatrix::<f64, MEASUREMENT_DIM, AUGMENTED>::zeros();
             h.fixed_view_mut::<MEASUREMENT_DIM, 12>(0, 0)
                 .copy_from(&self.h);
-            let s = h * aug.p * h.transpose() + self.r;
-            let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
-            let k = s_chol.solve(&(h * aug.p)).transpose();
-            let ikh = AugmentedMatrix::identity() - k * h;
-            aug.z += k * innovation;
-            aug.p = ikh * aug.p * ikh.transpose() + k * self.r * k.transpose();
-            aug.p = (aug.p + aug.p.transpose()) * 0.5;
-            self.x = rigid_part(&aug.z);
-            self.p = aug.p.fixed_view::<12, 12>(0, 0).into_owned();
+            if self.kind == EstimatorKind::Hinf {
+                aug.g.inflate(self.theta)?;
+            }
+            self.nis = aug.g.correct(&innovation, &h, &self.r)?;
+            self.x = rigid_part(&aug.g.z);
+            self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());
         }
         match self.kind {
@@ -472,11 +482,15 @@ impl Filter {
                 let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
                 // K = P Hᵀ S⁻¹, as Kᵀ = S⁻¹ H P.
                 let k = s_chol.solve(&(self.h * self.p)).transpose();
+                self.nis = innovation.dot(&s_chol.solve(&innovation));
                 let ikh = Covariance::identity() - k * self.h;
                 self.x += k * innovation;
                 self.p = symmetric(&(ikh * self.p * ikh.transpose() + k * self.r * k.transpose()));
             }
             EstimatorKind::Hinf => {
+                let s = self.h * self.p * self.h.transpose() + self.r;
+                let s_chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+                self.nis = innovation.dot(&s_chol.solve(&innovation));
                 let p_inv = self
                     .p
                     .cholesky()

@@ -17,9 +17,9 @@ use rand::Rng as _;
 use rand_distr::StandardNormal;
 use std::f64::consts::PI;
 
-pub(super) const DT: f64 = 0.01;
+pub(crate) const DT: f64 = 0.01;
 
-pub(super) fn model() -> PaperModel {
+pub(crate) fn model() -> PaperModel {
     PaperModel::new(
         Vehicle {
             mass: 1.5,
@@ -92,7 +92,7 @@ pub(super) fn start_state() -> State {
 
 /// χ²(k) quantile at standard-normal quantile z (Wilson–Hilferty; accurate
 /// to well under 1 % for k ≥ 100).
-fn chi2_quantile(k: f64, z: f64) -> f64 {
+pub(crate) fn chi2_quantile(k: f64, z: f64) -> f64 {
     let a = 2.0 / (9.0 * k);
     k * (1.0 - a + z * a.sqrt()).powi(3)
 }
@@ -204,6 +204,22 @@ fn ekf_nees_is_within_chi_square_bounds() {
 
 #[test]
 fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
+    hinf_against_ekf(None);
+}
+
+/// The same with the force and torque disturbance states (18 states).
+#[test]
+fn hinf_with_disturbance_states_approaches_the_ekf_as_theta_goes_to_zero() {
+    hinf_against_ekf(Some(DisturbanceStates {
+        force_noise: 0.1,
+        torque_noise: 0.005,
+        force_initial_std: 0.5,
+        torque_initial_std: 0.01,
+        correlation_time: None,
+    }));
+}
+
+fn hinf_against_ekf(disturbance: Option<DisturbanceStates>) {
     let steps = 300;
     let run = |kind, theta| {
         let mut rng = stream_rng(3, Stream::Process);
@@ -211,7 +227,10 @@ fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
         let mut sensors = Sensors::new(&sensor_settings(), DT, 3).unwrap();
         let mut f = Filter::with_sensors(
             model(),
-            &estimator(kind, theta),
+            &EstimatorSettings {
+                disturbance,
+                ..estimator(kind, theta)
+            },
             &sensor_settings(),
             DT,
             start_state(),
@@ -237,16 +256,26 @@ fn hinf_is_conservative_and_approaches_the_ekf_as_theta_goes_to_zero() {
     };
     // At θ = 0 the information form is the same filter: rounding only.
     assert!(dist(0.0) < 1e-9, "θ = 0: {:e}", dist(0.0));
-    let thetas = [1.0, 1e-1, 1e-2, 1e-3, 1e-4];
+    // With the disturbance states the existence condition is P⁻¹ − θI > 0
+    // before each correction, and the force, seen only through the
+    // position, has its bound inflated by about 1/(1 − θλ) per step: θ = 1
+    // and θ = 0.1 fail within the 3 s.
+    let thetas: &[f64] = match disturbance {
+        None => &[1.0, 1e-1, 1e-2, 1e-3, 1e-4],
+        Some(_) => &[1e-2, 1e-3, 1e-4, 1e-5],
+    };
     let d: Vec<f64> = thetas.iter().map(|&t| dist(t)).collect();
-    eprintln!("H∞ − EKF max gap {d:?} for θ = {thetas:?}");
+    eprintln!(
+        "H∞ − EKF max gap {d:?} for θ = {thetas:?} ({} disturbance states)",
+        disturbance.map_or(0, |_| 6)
+    );
     for i in 1..d.len() {
         // First order in θ: each decade shrinks the gap about tenfold.
         assert!(d[i] < 0.2 * d[i - 1], "gaps {d:?} for θ = {thetas:?}");
     }
     assert!(d[0] > 0.0);
     // θ > 0 inflates the bound P.
-    let h = run(EstimatorKind::Hinf, 1.0);
+    let h = run(EstimatorKind::Hinf, thetas[0]);
     assert!(h.iter().zip(&ekf).skip(1).all(|(a, b)| a.1 > b.1));
 }
 
@@ -302,21 +331,20 @@ fn wrap_angle_range() {
     assert_eq!(wrap_pi(0.25), 0.25);
 }
 
-/// Disturbance states, paper vehicle (m = 40 kg, g = 10 m/s²) held at the
-/// model's hover thrust m g with level attitude, while the truth is 20 %
-/// heavier (m_t = 48 kg, drag scaled with the mass so that the drag per unit
-/// mass is the model's), in a constant wind force F_w = K w (w = (4, −3, 1)
-/// m/s) and a body torque τ_d that the applied torque −τ_d cancels. The
-/// truth's acceleration is then `A/m + g(m/m_t − 1)e₃ + F_w/m_t`, the model's
-/// `A/m + d/m`, so the force the filter must find is the constant
-/// `d = m g (m/m_t − 1) e₃ + (m/m_t) F_w = (3.67, −2.75, −65.7) N`, and the
-/// torque is τ_d = (2, −1.5, 1) N·m. Sensors: σ = 0.05 m, 0.01 rad,
-/// 0.02 rad/s at 100 Hz; default disturbance random walks (1 N/√s,
-/// 0.1 N·m/√s) from a zero estimate. Runs filter `kind` for 20 s and
-/// returns its force and torque estimates after every step, d and τ_d.
-pub(super) fn mass_and_wind(kind: EstimatorKind) -> (Vec<ForceTorque>, Vector3<f64>, Vector3<f64>) {
+/// The case of the two disturbance-state tests: the paper vehicle's model,
+/// the truth 20 % heavier (drag per unit mass kept) in the wind force
+/// `K w`, w = (4, −3, 1) m/s, the force `d` the filter must find, the body
+/// torque τ_d and the truth's input (thrust m g, level, plus the wind).
+pub(crate) struct MassAndWind {
+    pub model: PaperModel,
+    pub truth_model: PaperModel,
+    pub expected: Vector3<f64>,
+    pub tau_d: Vector3<f64>,
+    pub u_truth: Input,
+}
+
+pub(crate) fn mass_and_wind() -> MassAndWind {
     let nominal = Vehicle::paper();
-    let model = PaperModel::new(nominal, DragModel::Velocity);
     let (m, mt, g) = (nominal.mass, 1.2 * nominal.mass, nominal.gravity);
     let truth_model = PaperModel::new(
         Vehicle {
@@ -330,13 +358,40 @@ pub(super) fn mass_and_wind(kind: EstimatorKind) -> (Vec<ForceTorque>, Vector3<f
     );
     let wind = Vector3::new(4.0, -3.0, 1.0);
     let f_w = Vector3::new(nominal.kx, nominal.ky, nominal.kz).component_mul(&wind) * 1.2;
-    let tau_d = Vector3::new(2.0, -1.5, 1.0);
-    let expected = Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt);
-
-    // Truth input: thrust m g along e₃ on the heavier body, plus the wind;
-    // the applied torque −τ_d and the disturbance τ_d cancel.
+    // The applied torque −τ_d and the disturbance τ_d cancel.
     let a = Vector3::new(0.0, 0.0, m * g / mt - g) + f_w / mt;
-    let u_truth = Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0);
+    MassAndWind {
+        model: PaperModel::new(nominal, DragModel::Velocity),
+        truth_model,
+        expected: Vector3::new(0.0, 0.0, m * g * (m / mt - 1.0)) + f_w * (m / mt),
+        tau_d: Vector3::new(2.0, -1.5, 1.0),
+        u_truth: Input::new(a[0], a[1], a[2], 0.0, 0.0, 0.0),
+    }
+}
+
+/// Disturbance states, paper vehicle (m = 40 kg, g = 10 m/s²) held at the
+/// model's hover thrust m g with level attitude, while the truth is 20 %
+/// heavier (m_t = 48 kg, drag scaled with the mass so that the drag per unit
+/// mass is the model's), in a constant wind force F_w = K w (w = (4, −3, 1)
+/// m/s) and a body torque τ_d that the applied torque −τ_d cancels. The
+/// truth's acceleration is then `A/m + g(m/m_t − 1)e₃ + F_w/m_t`, the model's
+/// `A/m + d/m`, so the force the filter must find is the constant
+/// `d = m g (m/m_t − 1) e₃ + (m/m_t) F_w = (3.67, −2.75, −65.7) N`, and the
+/// torque is τ_d = (2, −1.5, 1) N·m. Sensors: σ = 0.05 m, 0.01 rad,
+/// 0.02 rad/s at 100 Hz; default disturbance random walks (1 N/√s,
+/// 0.1 N·m/√s) from a zero estimate ([`mass_and_wind`]). Runs filter
+/// `kind` for 20 s and returns its force and torque estimates after every
+/// step, d and τ_d.
+pub(super) fn fly_mass_and_wind(
+    kind: EstimatorKind,
+) -> (Vec<ForceTorque>, Vector3<f64>, Vector3<f64>) {
+    let MassAndWind {
+        model,
+        truth_model,
+        expected,
+        tau_d,
+        u_truth,
+    } = mass_and_wind();
     // The filter's input: the model's thrust acceleration (zero) and −τ_d.
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
@@ -388,13 +443,13 @@ pub(super) fn mean_disturbance(est: &[ForceTorque]) -> ForceTorque {
     (f / n, t / n)
 }
 
-/// [`mass_and_wind`] on the EKF. Mean over 18–20 s: the force within 0.5 N
+/// [`fly_mass_and_wind`] on the EKF. Mean over 18–20 s: the force within 0.5 N
 /// of d (measured 0.07 N, 0.1 % of |d|), the torque within 0.15 N·m of τ_d
 /// (measured 0.10 N·m); at 10 s the vertical force is still 0.3 N short
 /// (the initial error is 6.6 σ₀).
 #[test]
 fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
-    let (est, expected, tau_d) = mass_and_wind(EstimatorKind::Ekf);
+    let (est, expected, tau_d) = fly_mass_and_wind(EstimatorKind::Ekf);
     let (force, torque) = mean_disturbance(&est[1800..]);
     assert!(
         (force - expected).amax() < 0.5,
@@ -422,15 +477,13 @@ fn disturbance_states_are_validated() {
         }
         other => panic!("{other:?}"),
     }
+    // The H∞ KF carries them too.
     let hinf = EstimatorSettings {
         kind: EstimatorKind::Hinf,
         disturbance: Some(DisturbanceStates::default()),
         ..EstimatorSettings::default()
     };
-    match hinf.validate() {
-        Err(EstimateError::Setting { field, .. }) => assert_eq!(field, "disturbance"),
-        other => panic!("{other:?}"),
-    }
+    assert!(hinf.validate().is_ok());
 }
 
 /// The 18-state EKF's NEES when the truth follows its model: the rigid body
@@ -476,11 +529,11 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
             let x: State = z.fixed_rows::<12>(0).into_owned();
             f.correct(&sensors.sample(&x).measurement).unwrap();
             let aug = f.augmented.as_ref().unwrap();
-            let mut e = z - aug.z;
+            let mut e = z - aug.g.z;
             for i in 3..6 {
                 e[i] = wrap_pi(e[i]);
             }
-            *nees = e.dot(&aug.p.cholesky().unwrap().solve(&e));
+            *nees = e.dot(&aug.g.p.cholesky().unwrap().solve(&e));
             let u = input(k);
             f.predict(&u).unwrap();
             z = rk4_step(

@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::estimate::tests::{
-    estimator, input, mass_and_wind, mean_disturbance, model, nees_band, sensor_settings,
+    estimator, fly_mass_and_wind, input, mean_disturbance, model, nees_band, sensor_settings,
     start_state, track_noise_free, ForceTorque, DT,
 };
 use crate::estimate::{EstimatorKind, Filter};
@@ -287,7 +287,7 @@ fn nees_and_nis_are_within_chi_square_bands() {
 }
 
 /// DKF on the EKF test's mass-and-wind case (`estimate::tests::
-/// mass_and_wind`): mean over 18–20 s within 0.5 N of the
+/// fly_mass_and_wind`): mean over 18–20 s within 0.5 N of the
 /// force and 0.15 N·m of the torque (the EKF test's tolerances), and the
 /// 1 s running mean of the force within 1 N of it from 9 s on. Measured:
 /// force error 0.073 N, torque error 0.067 N·m, within 1 N from 8.49 s;
@@ -305,8 +305,8 @@ fn dkf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
         }
         last_out as f64 * DT
     };
-    let (dkf, d, tau) = mass_and_wind(EstimatorKind::Dkf);
-    let (ekf, _, _) = mass_and_wind(EstimatorKind::Ekf);
+    let (dkf, d, tau) = fly_mass_and_wind(EstimatorKind::Dkf);
+    let (ekf, _, _) = fly_mass_and_wind(EstimatorKind::Ekf);
     let (fd, td) = mean_disturbance(&dkf[1800..]);
     let (fe, te) = mean_disturbance(&ekf[1800..]);
     let (sd, se) = (settle(&dkf, &d), settle(&ekf, &d));
