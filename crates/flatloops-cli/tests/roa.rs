@@ -68,7 +68,7 @@ fn a_tiny_spec_writes_tables_figure_and_report() {
     let tables = d.join("tuned.toml");
     std::fs::write(
         &tables,
-        "[controllers.flatness]\nk_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n",
+        "vehicle = \"paper\"\n[controllers.flatness]\nk_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n",
     )
     .unwrap();
     let out2 = d.join("out2");
@@ -132,7 +132,11 @@ fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
     let spec = d.join("good.toml");
     std::fs::write(&spec, tiny()).unwrap();
     let tables = d.join("typo.toml");
-    std::fs::write(&tables, "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n").unwrap();
+    std::fs::write(
+        &tables,
+        "vehicle = \"paper\"\n[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",
+    )
+    .unwrap();
     let out = d.join("out-typo");
     let o = bin()
         .args([

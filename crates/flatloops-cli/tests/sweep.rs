@@ -107,7 +107,7 @@ fn bad_spec_exits_2_and_writes_nothing() {
         // unknown controller's table.
         (
             "seed = 1\n[grid.parameters]\n\"controllers.se3.kp_gain*\" = [2.0]\n",
-            "[controllers.se3] `kp_gain`: unknown field (allowed: compensate_drag, kp,",
+            "[controllers.se3] `kp_gain`: unknown field (allowed: compensate_disturbance, compensate_drag, kp,",
         ),
         (
             "seed = 1\n[grid.parameters]\n\"controllers.flatness.k_rate[0]\" = [1.0, -3.0]\n",

@@ -44,8 +44,9 @@
 //! ```
 //!
 //! Tuned settings plug in as the `[controllers.NAME]` tables of the spec,
-//! or from a separate file of such tables ([`RoaSpec::with_controllers`],
-//! `flatloops roa SPEC --controllers FILE`).
+//! or from a settings file as `flatloops tune` writes it
+//! ([`RoaSpec::with_controllers`],
+//! `flatloops roa SPEC --controllers scenarios/tuned/paper.toml`).
 //!
 //! ```
 //! use flatloops_experiments::roa::{run_roa, RoaSpec};
@@ -255,15 +256,6 @@ pub struct RoaSpec {
     pub convergence: Convergence,
 }
 
-/// A field of the file that holds settings tables only: what
-/// [`RoaSpec::with_controllers`] reads (`[controllers.NAME]` tables).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ControllersFile {
-    /// The tables by controller name.
-    pub controllers: ControllerTables,
-}
-
 fn invalid(
     field: impl Into<String>,
     value: impl flatloops_sim::setting::Shown,
@@ -299,18 +291,21 @@ impl RoaSpec {
     }
 
     /// The same spec flying the controllers of the settings file at `path`
-    /// (`[controllers.NAME]` tables only, e.g. tuned settings) instead of its
-    /// own; validated, errors naming the file, the table and the field.
+    /// ([`SettingsFile`](crate::compare::SettingsFile), what `flatloops tune`
+    /// writes as `tuned.toml`) instead of its own; the file must be for the
+    /// spec's vehicle. Validated, errors naming the file, the table and the
+    /// field.
     pub fn with_controllers(mut self, path: &std::path::Path) -> Result<Self, CompareError> {
         let label = path.display().to_string();
-        let text = crate::schema::files::read_input(path).map_err(|e| CompareError::Io {
-            path: label.clone(),
-            message: e.to_string(),
-        })?;
-        let file: ControllersFile = toml::from_str(&text).map_err(|e| CompareError::Parse {
-            path: label.clone(),
-            message: e.to_string(),
-        })?;
+        let file = crate::compare::SettingsFile::load(path)?;
+        if file.vehicle != self.vehicle {
+            return Err(CompareError::Invalid {
+                path: label,
+                field: "vehicle".into(),
+                value: file.vehicle.name().to_string(),
+                allowed: "the region-of-attraction spec's vehicle",
+            });
+        }
         self.controllers = Some(ControllerChoice::Tables(file.controllers));
         self.validate().map_err(|e| e.in_file(&label))?;
         Ok(self)
