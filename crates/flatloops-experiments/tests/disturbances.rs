@@ -493,18 +493,16 @@ fn noise_spec_validates_and_names_bad_fields() {
     for (from, to, want) in cases {
         assert_eq!(invalid_compare_field(NOISE_SPEC, from, to), want, "{to}");
     }
-    // The estimator is checked once per filter on the feedback axis: the
-    // H∞ KF refuses disturbance states, only the DKF takes Gauss–Markov ones.
+    // The estimator is checked once per filter on the feedback axis: only
+    // the DKF takes Gauss–Markov disturbance states; every filter takes
+    // random walks.
     let markov = NOISE_SPEC.replacen(
         "theta = 1.0",
         "theta = 1.0\ndisturbance = { correlation_time = 2.0 }",
         1,
     );
     let walk = NOISE_SPEC.replacen("theta = 1.0", "theta = 1.0\ndisturbance = {}", 1);
-    assert_eq!(
-        invalid_compare_field(&walk, "theta = 1.0", "theta = 0.5"),
-        "estimator.disturbance"
-    );
+    assert!(CompareSpec::from_toml(&walk, "t.toml").is_ok());
     let axis = "feedback = [\"true\", \"ekf\", \"hinf\"]";
     for (to, want) in [
         (axis, Some("estimator.disturbance.correlation_time")),
