@@ -71,6 +71,12 @@ fn bad_suite_and_estimator_values_name_their_field() {
             "force_initial_std = 0.0",
             "estimator.disturbance.force_initial_std",
         ),
+        // The DKF does not run on the suite (it was flown as the EKF).
+        (
+            "feedback = [\"true\", \"ekf\"]",
+            "feedback = [\"true\", \"dkf\"]",
+            "feedback",
+        ),
     ];
     for (from, to, field) in cases {
         assert_eq!(invalid_compare_field(SPEC, from, to), field, "{to}");

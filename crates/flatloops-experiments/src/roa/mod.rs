@@ -78,7 +78,6 @@ use crate::compare::{
     fly_cells, ActuationSpec, CellProgress, CompareError, CompareSpec, ControllerChoice,
     DisturbanceSpec, FlightSpec, Log, ATTITUDE_OFFSET_MAX,
 };
-use crate::controllers::ControllerTables;
 use flatloops::control::AnyController;
 use flatloops::params::Preset;
 use flatloops::trajectory::{Path, Signal};

@@ -137,6 +137,14 @@ impl SuiteFilter {
                 allowed: "a finite step > 0 s",
             });
         }
+        if settings.kind == EstimatorKind::Dkf {
+            return Err(EstimateError::Setting {
+                field: "kind".into(),
+                value: "dkf".into(),
+                allowed:
+                    "ekf or hinf on the vehicle's sensors (the DKF runs on the Euler-rate sensor)",
+            });
+        }
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();
         let (qd, pd) = (d.process_variance(), d.initial_variance());
