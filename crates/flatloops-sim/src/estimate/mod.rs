@@ -45,7 +45,7 @@
 //! [`Filter::covariance`] stay the 12 rigid-body states (and their block);
 //! [`Filter::disturbance`] gives the estimate. The H∞ KF carries them too:
 //! with them its correction inflates `P ← (P⁻⁻¹ − θI)⁻¹` and then makes the
-//! Kalman correction ([`gaussian`]), the same `P` and gain as the form
+//! Kalman correction (`estimate::gaussian`), the same `P` and gain as the form
 //! above, existing while `P⁻⁻¹ − θI > 0`.
 //!
 //! # The vehicle's sensors

@@ -38,7 +38,7 @@
 //!
 //! Per control step: [`SuiteFilter::correct_all`] with the step's readings
 //! (the H∞ KF first inflates `P ← (P⁻¹ − θI)⁻¹` once, see
-//! [`super::gaussian`]), then the controller, then
+//! `estimate::gaussian`), then the controller, then
 //! [`SuiteFilter::predict`] with the thrust and body torque applied over
 //! the next step (the model of [`super::measure`]). The
 //! process noise is the rigid-body groups and the disturbance densities of

@@ -84,7 +84,7 @@ impl Default for Rejection {
     }
 }
 
-/// Settings of the [`FlatnessController`]: the documented defaults of
+/// Settings of the [`FlatnessController`](super::FlatnessController): the documented defaults of
 /// [`FlatnessSettings::for_vehicle`], checked by [`FlatnessSettings::validate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
