@@ -435,7 +435,8 @@ impl CompareError {
     }
 }
 
-fn invalid(
+/// A range error of field `field` (the file is named by the caller).
+pub(crate) fn invalid(
     field: impl Into<String>,
     value: impl flatloops_sim::setting::Shown,
     allowed: &'static str,

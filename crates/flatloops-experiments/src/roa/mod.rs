@@ -75,7 +75,7 @@ mod table;
 pub use table::{write_report, RoaCell};
 
 use crate::compare::{
-    fly_cells, ActuationSpec, CellProgress, CompareError, CompareSpec, ControllerChoice,
+    fly_cells, invalid, ActuationSpec, CellProgress, CompareError, CompareSpec, ControllerChoice,
     DisturbanceSpec, FlightSpec, Log, ATTITUDE_OFFSET_MAX,
 };
 use flatloops::control::AnyController;
@@ -253,19 +253,6 @@ pub struct RoaSpec {
     pub sizes: Sizes,
     /// The convergence rule.
     pub convergence: Convergence,
-}
-
-fn invalid(
-    field: impl Into<String>,
-    value: impl flatloops_sim::setting::Shown,
-    allowed: &'static str,
-) -> CompareError {
-    CompareError::Invalid {
-        path: String::new(),
-        field: field.into(),
-        value: value.shown(),
-        allowed,
-    }
 }
 
 impl RoaSpec {
