@@ -7,22 +7,25 @@ mod common;
 use common::{bin, stderr, tmp};
 use flatloops_experiments::claims::LABELS;
 
+/// `flatloops claims --quick --out OUT --page PAGE`.
+fn quick_claims(out: &std::path::Path, page: &std::path::Path) -> std::process::Output {
+    bin()
+        .arg("claims")
+        .arg("--quick")
+        .arg("--out")
+        .arg(out)
+        .arg("--page")
+        .arg(page)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn a_quick_run_writes_the_page_the_verdicts_and_the_report() {
     let d = tmp("quick");
     let out = d.join("claims");
     let page = d.join("claims.md");
-    let o = bin()
-        .args([
-            "claims",
-            "--quick",
-            "--out",
-            out.to_str().unwrap(),
-            "--page",
-            page.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = quick_claims(&out, &page);
     assert!(o.status.success(), "{}", stderr(&o));
     let md = std::fs::read_to_string(&page).unwrap();
     let csv = std::fs::read_to_string(out.join("claims.csv")).unwrap();
@@ -55,17 +58,7 @@ fn a_quick_run_writes_the_page_the_verdicts_and_the_report() {
 fn a_page_that_is_a_folder_exits_2_before_flying() {
     let d = tmp("badpage");
     let out = d.join("claims");
-    let o = bin()
-        .args([
-            "claims",
-            "--quick",
-            "--out",
-            out.to_str().unwrap(),
-            "--page",
-            d.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = quick_claims(&out, &d);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--page"), "{}", stderr(&o));
     assert!(!out.exists());

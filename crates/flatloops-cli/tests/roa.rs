@@ -5,6 +5,8 @@
 mod common;
 
 use common::{bin, shipped, stderr, tmp};
+use std::path::Path;
+use std::process::Output;
 
 /// The shipped paper spec cut down to two controllers, one size of each
 /// kind, two directions and 4 s flights.
@@ -25,21 +27,25 @@ fn tiny() -> String {
     format!("controllers = [\"flatness\", \"pid\"]\n{s}")
 }
 
+/// `flatloops roa SPEC --out OUT` with `extra` arguments.
+fn roa(spec: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> Output {
+    bin()
+        .arg("roa")
+        .arg(spec)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn a_tiny_spec_writes_tables_figure_and_report() {
     let d = tmp("tiny");
     let spec = d.join("roa.toml");
     std::fs::write(&spec, tiny()).unwrap();
     let out = d.join("out");
-    let o = bin()
-        .args([
-            "roa",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = roa(&spec, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("roa.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -72,18 +78,15 @@ fn a_tiny_spec_writes_tables_figure_and_report() {
     )
     .unwrap();
     let out2 = d.join("out2");
-    let o = bin()
-        .args([
-            "roa",
-            spec.to_str().unwrap(),
-            "--controllers",
-            tables.to_str().unwrap(),
-            "--out",
-            out2.to_str().unwrap(),
-            "--no-report",
-        ])
-        .output()
-        .unwrap();
+    let o = roa(
+        &spec,
+        &out2,
+        &[
+            "--controllers".as_ref(),
+            tables.as_os_str(),
+            "--no-report".as_ref(),
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out2.join("roa.csv")).unwrap();
     assert!(
@@ -115,15 +118,7 @@ fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
         let spec = d.join(format!("bad{i}.toml"));
         std::fs::write(&spec, text.replacen(from, to, 1)).unwrap();
         let out = d.join(format!("out{i}"));
-        let o = bin()
-            .args([
-                "roa",
-                spec.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
+        let o = roa(&spec, &out, &[]);
         assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
         assert!(stderr(&o).contains(must), "{to}: {}", stderr(&o));
         assert!(!out.exists(), "{to}: nothing is written");
@@ -138,17 +133,7 @@ fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
     )
     .unwrap();
     let out = d.join("out-typo");
-    let o = bin()
-        .args([
-            "roa",
-            spec.to_str().unwrap(),
-            "--controllers",
-            tables.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = roa(&spec, &out, &["--controllers".as_ref(), tables.as_os_str()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("typo.toml"), "{}", stderr(&o));
     assert!(stderr(&o).contains("`k_pos`"), "{}", stderr(&o));
