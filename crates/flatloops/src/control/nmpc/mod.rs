@@ -34,7 +34,7 @@
 //! derivative, yaw likewise): the controller sees the reference only at t.
 //! `b₃,r` is the direction of `p̈_r + g e₃ − A_r/m`, `n_r = (−sin ψ_r,
 //! cos ψ_r, 0)` (so `b₁·n_r = 0` on the heading ψ_r), Ω_r the reference's
-//! feed-forward body rate at t ([`attitude_feed_forward`]), and `z_r` the
+//! feed-forward body rate at t ([`attitude_feed_forward`](super::baseline::attitude_feed_forward)), and `z_r` the
 //! rotor thrusts of the reference's thrust `m|p̈_r + g e₃ − A_r/m|` at t with
 //! no torque.
 //!
@@ -67,7 +67,7 @@
 //! `w_v = 2 s²/m²`, `w_tilt = 1`, `w_heading = 1`, `w_rate = 0.01 s²`,
 //! `w_u = 0.1`, terminal 10, the tilt limit π/4 of the other controllers
 //! held softly with the weight 10⁴, the rotor box (`limits`) of the preset airframe nearest
-//! the vehicle ([`Preset::nearest`]) with its lower end raised to 0.05 (so
+//! the vehicle ([`Preset::nearest`](crate::params::Preset::nearest)) with its lower end raised to 0.05 (so
 //! the collective thrust is never zero) and its upper end lowered by 2 %
 //! (paper 1.96, Crazyflie 2.36 hover shares): a plan exactly on a rotor's
 //! limit is above it after `B⁻¹B` by round-off, and the mixer then
@@ -76,18 +76,19 @@
 //! warm start on.
 
 pub mod model;
+mod plan;
+mod settings;
 
-use super::baseline::attitude_feed_forward;
+pub use settings::NmpcSettings;
+
 use super::flight::{
     Command, Fallback, FlatReference, FlightController, Limited, RigidState, Status, Wrench,
 };
 use super::registry::Controller;
-use super::settings::{
-    each3, field3, non_negative, positive, FlightLimits, Settings, SettingsError,
-};
-use crate::params::{DragModel, Preset, Vehicle};
-use crate::quadrotor::mixer::Airframe;
+use super::settings::{Settings, SettingsError};
+use crate::params::{DragModel, Vehicle};
 use model::{RigidBody, State};
+use plan::Plan;
 use nalgebra::{Vector3, Vector4};
 use optimization_engine::constraints::Rectangle;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
@@ -97,121 +98,6 @@ use std::cell::RefCell;
 /// The longest horizon, in steps (the plan is held in a fixed array).
 pub const MAX_HORIZON: usize = 64;
 
-/// Horizon, weights, rotor box and solver settings of [`NmpcController`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct NmpcSettings {
-    /// Solve period and prediction step h \[s\], in (0, 0.1].
-    pub period: f64,
-    /// Horizon N \[steps\], 1 … [`MAX_HORIZON`].
-    pub horizon: usize,
-    /// Position weight per axis \[1/m²\], ≥ 0.
-    pub w_position: [f64; 3],
-    /// Velocity weight per axis \[s²/m²\], ≥ 0.
-    pub w_velocity: [f64; 3],
-    /// Thrust-direction weight on |b₃ − b₃,r|² \[–\], ≥ 0.
-    pub w_tilt: f64,
-    /// Heading weight on (b₁·n_r)² \[–\], ≥ 0.
-    pub w_heading: f64,
-    /// Body-rate weight per axis \[s²/rad²\], ≥ 0.
-    pub w_rate: [f64; 3],
-    /// Input weight on |z − z_r|² (z in hover shares) \[–\], > 0.
-    pub w_input: f64,
-    /// Factor on the last stage's ℓ \[–\], ≥ 0.
-    pub terminal: f64,
-    /// Weight of the tilt-limit penalty \[–\], ≥ 0.
-    pub w_tilt_limit: f64,
-    /// The limits, as for every controller: `tilt_max` \[rad\] is a soft
-    /// constraint, `w_tilt_limit·max(0, cos tilt_max − b₃·e₃)²` in ℓ;
-    /// `thrust_min_ratio` and `thrust_max_ratio` bound each rotor's thrust in
-    /// multiples of its share of the weight m·g/4 (so the collective thrust
-    /// in multiples of m·g when all four are equal), the box of the problem.
-    pub limits: FlightLimits,
-    /// Whether a solve starts from the last plan, shifted \[–\].
-    pub warm_start: bool,
-    /// PANOC's tolerance on ‖γ·FPR‖ \[–\], > 0.
-    pub tolerance: f64,
-    /// PANOC's iteration limit, ≥ 1.
-    pub max_iterations: usize,
-    /// L-BFGS memory, ≥ 1.
-    pub lbfgs_memory: usize,
-}
-
-impl Default for NmpcSettings {
-    fn default() -> Self {
-        Self::for_vehicle(&Vehicle::paper())
-    }
-}
-
-impl NmpcSettings {
-    /// The airframe of the preset nearest to `vehicle`.
-    fn airframe(vehicle: &Vehicle) -> Airframe {
-        match Preset::nearest(vehicle) {
-            Preset::Paper => Airframe::paper(),
-            Preset::Crazyflie => Airframe::crazyflie(),
-        }
-    }
-}
-
-impl Settings for NmpcSettings {
-    /// The defaults of the module doc.
-    fn for_vehicle(vehicle: &Vehicle) -> Self {
-        let a = Self::airframe(vehicle);
-        let share = 0.25 * vehicle.mass * vehicle.gravity;
-        Self {
-            period: 0.02,
-            horizon: 20,
-            w_position: [20.0; 3],
-            w_velocity: [2.0; 3],
-            w_tilt: 1.0,
-            w_heading: 1.0,
-            w_rate: [0.01; 3],
-            w_input: 0.1,
-            terminal: 10.0,
-            w_tilt_limit: 1e4,
-            limits: FlightLimits {
-                tilt_max: core::f64::consts::FRAC_PI_4,
-                thrust_min_ratio: (a.thrust_min / share).max(0.05),
-                thrust_max_ratio: 0.98 * a.thrust_max / share,
-            },
-            warm_start: true,
-            tolerance: 1e-3,
-            max_iterations: 300,
-            lbfgs_memory: 10,
-        }
-    }
-
-    fn validate(&self) -> Result<(), SettingsError> {
-        if !(self.period > 0.0 && self.period <= 0.1) {
-            return Err(SettingsError::new("period", self.period, "in (0, 0.1] s"));
-        }
-        if !(1..=MAX_HORIZON).contains(&self.horizon) {
-            return Err(SettingsError::new(
-                "horizon",
-                self.horizon as f64,
-                "1 ..= 64 steps",
-            ));
-        }
-        each3(field3!(w_position), self.w_position, non_negative)?;
-        each3(field3!(w_velocity), self.w_velocity, non_negative)?;
-        non_negative("w_tilt", self.w_tilt)?;
-        non_negative("w_heading", self.w_heading)?;
-        each3(field3!(w_rate), self.w_rate, non_negative)?;
-        positive("w_input", self.w_input)?;
-        non_negative("terminal", self.terminal)?;
-        non_negative("w_tilt_limit", self.w_tilt_limit)?;
-        self.limits.validate()?;
-        positive("tolerance", self.tolerance)?;
-        if self.max_iterations == 0 {
-            return Err(SettingsError::new("max_iterations", 0.0, ">= 1"));
-        }
-        if self.lbfgs_memory == 0 {
-            return Err(SettingsError::new("lbfgs_memory", 0.0, ">= 1"));
-        }
-        Ok(())
-    }
-}
 
 /// What one solve did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -226,110 +112,6 @@ pub struct SolveReport {
     pub cost: f64,
 }
 
-/// The reference over one horizon, sampled at `t + k h`, k = 0 … N.
-#[derive(Debug, Clone, Copy)]
-struct Horizon {
-    p: [Vector3<f64>; MAX_HORIZON + 1],
-    v: [Vector3<f64>; MAX_HORIZON + 1],
-    b3: [Vector3<f64>; MAX_HORIZON + 1],
-    n: [Vector3<f64>; MAX_HORIZON + 1],
-    omega: Vector3<f64>,
-    z_ref: Vector4<f64>,
-}
-
-/// One solve's problem: model, reference, initial state, weights.
-struct Plan<'a> {
-    ctl: &'a NmpcController,
-    x0: State,
-    hz: &'a Horizon,
-}
-
-impl Plan<'_> {
-    /// The stage cost ℓ at step k and its gradient in x.
-    #[inline]
-    fn stage(&self, k: usize, x: &State) -> (f64, State) {
-        let s = &self.ctl.s;
-        let hz = self.hz;
-        let scale = if k == s.horizon { s.terminal } else { 1.0 };
-        let mut g = State::zeros();
-        let mut c = 0.0;
-        let q = x.fixed_rows::<4>(6).into_owned();
-        for i in 0..3 {
-            let ep = x[i] - hz.p[k][i];
-            let ev = x[3 + i] - hz.v[k][i];
-            let ew = x[10 + i] - hz.omega[i];
-            c += s.w_position[i] * ep * ep + s.w_velocity[i] * ev * ev + s.w_rate[i] * ew * ew;
-            g[i] = 2.0 * s.w_position[i] * ep;
-            g[3 + i] = 2.0 * s.w_velocity[i] * ev;
-            g[10 + i] = 2.0 * s.w_rate[i] * ew;
-        }
-        let b3 = RigidBody::b3(&q);
-        let eb = b3 - hz.b3[k];
-        let hd = RigidBody::b1(&q).dot(&hz.n[k]);
-        let over = (self.ctl.cos_tilt_max - b3[2]).max(0.0);
-        c += s.w_tilt * eb.norm_squared() + s.w_heading * hd * hd + s.w_tilt_limit * over * over;
-        let a3 = eb * (2.0 * s.w_tilt) - Vector3::new(0.0, 0.0, 2.0 * s.w_tilt_limit * over);
-        let gq = model::b3_adjoint(&q, &a3)
-            + model::b1_adjoint(&q, &(hz.n[k] * (2.0 * s.w_heading * hd)));
-        g.fixed_rows_mut::<4>(6).copy_from(&gq);
-        (scale * c, g * scale)
-    }
-
-    /// The rotor thrusts of step k of `z`.
-    #[inline]
-    fn thrusts(&self, z: &[f64], k: usize) -> Vector4<f64> {
-        Vector4::new(z[4 * k], z[4 * k + 1], z[4 * k + 2], z[4 * k + 3]) * self.ctl.share
-    }
-
-    /// The input cost of step k.
-    #[inline]
-    fn input_cost(&self, z: &[f64], k: usize) -> f64 {
-        let d = Vector4::new(z[4 * k], z[4 * k + 1], z[4 * k + 2], z[4 * k + 3]) - self.hz.z_ref;
-        self.ctl.s.w_input * d.norm_squared()
-    }
-
-    /// The cost of the plan `z` (4N thrusts in hover shares).
-    fn cost(&self, z: &[f64]) -> f64 {
-        let (m, h) = (&self.ctl.model, self.ctl.s.period);
-        let mut x = self.x0;
-        let mut c = 0.0;
-        for k in 0..self.ctl.s.horizon {
-            c += self.input_cost(z, k);
-            x = m.step(&x, &self.thrusts(z, k), h);
-            c += self.stage(k + 1, &x).0;
-        }
-        c
-    }
-
-    /// The predicted states x₀ … x_N of the plan `z`.
-    fn trajectory(&self, z: &[f64], xs: &mut [State; MAX_HORIZON + 1]) {
-        let (m, h) = (&self.ctl.model, self.ctl.s.period);
-        xs[0] = self.x0;
-        for k in 0..self.ctl.s.horizon {
-            xs[k + 1] = m.step(&xs[k], &self.thrusts(z, k), h);
-        }
-    }
-
-    /// The gradient of [`cost`](Self::cost): a forward sweep, then the
-    /// adjoint backwards.
-    fn gradient(&self, z: &[f64], grad: &mut [f64]) {
-        let (m, h, n) = (&self.ctl.model, self.ctl.s.period, self.ctl.s.horizon);
-        let mut xs = [State::zeros(); MAX_HORIZON + 1];
-        self.trajectory(z, &mut xs);
-        let mut lambda = self.stage(n, &xs[n]).1;
-        for k in (0..n).rev() {
-            let (gx, gf) = m.step_adjoint(&xs[k], &self.thrusts(z, k), h, &lambda);
-            let d =
-                Vector4::new(z[4 * k], z[4 * k + 1], z[4 * k + 2], z[4 * k + 3]) - self.hz.z_ref;
-            let gz = gf * self.ctl.share + d * (2.0 * self.ctl.s.w_input);
-            grad[4 * k..4 * k + 4].copy_from_slice(gz.as_slice());
-            lambda = gx;
-            if k > 0 {
-                lambda += self.stage(k, &xs[k]).1;
-            }
-        }
-    }
-}
 
 /// The solver's workspace with the problem shape it was made for (4N, the
 /// L-BFGS memory, the tolerance's bits).
@@ -469,64 +251,6 @@ impl NmpcController {
         (plan.cost(z), g)
     }
 
-    /// The reference over the horizon (module doc).
-    fn horizon_of(&self, r: &FlatReference) -> Horizon {
-        let v = &self.model.vehicle;
-        let d = &r.position.d;
-        let h = self.s.period;
-        let mut hz = Horizon {
-            p: [Vector3::zeros(); MAX_HORIZON + 1],
-            v: [Vector3::zeros(); MAX_HORIZON + 1],
-            b3: [Vector3::z(); MAX_HORIZON + 1],
-            n: [Vector3::y(); MAX_HORIZON + 1],
-            omega: Vector3::zeros(),
-            z_ref: Vector4::repeat(1.0),
-        };
-        let g = Vector3::new(0.0, 0.0, v.gravity);
-        let mut thrust0 = v.mass * v.gravity;
-        for k in 0..=self.s.horizon {
-            let tau = k as f64 * h;
-            // Σ d_j τ^j / j! and its derivatives.
-            let taylor = |from: usize| {
-                let mut acc = Vector3::zeros();
-                let mut c = 1.0;
-                for (j, dj) in d.iter().enumerate().skip(from) {
-                    acc += dj * c;
-                    c *= tau / (j + 1 - from) as f64;
-                }
-                acc
-            };
-            let (p, vel, a) = (taylor(0), taylor(1), taylor(2));
-            let thrust_acc = a + g - v.drag_acceleration(self.drag, &p, &vel);
-            let mut psi = 0.0;
-            let mut c = 1.0;
-            for (j, y) in r.yaw.iter().enumerate() {
-                psi += y * c;
-                c *= tau / (j + 1) as f64;
-            }
-            hz.p[k] = p;
-            hz.v[k] = vel;
-            let n = thrust_acc.norm();
-            hz.b3[k] = if n > 1e-9 * v.gravity {
-                thrust_acc / n
-            } else {
-                Vector3::z()
-            };
-            hz.n[k] = Vector3::new(-psi.sin(), psi.cos(), 0.0);
-            if k == 0 {
-                thrust0 = v.mass * n;
-            }
-        }
-        hz.omega = attitude_feed_forward(r, v, Some(self.drag)).omega;
-        let f = self.inv_allocation * Vector4::new(thrust0, 0.0, 0.0, 0.0) / self.share;
-        hz.z_ref = f.map(|c| {
-            c.clamp(
-                self.s.limits.thrust_min_ratio,
-                self.s.limits.thrust_max_ratio,
-            )
-        });
-        hz
-    }
 
     /// One solve from `x` for `r`, starting from `z` (overwritten with the
     /// result); the report.
@@ -742,114 +466,4 @@ impl FlightController for NmpcController {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::trajectory::{EllipseHelix, Reference};
-    use nalgebra::UnitQuaternion;
-
-    fn setup() -> (NmpcController, RigidState, FlatReference) {
-        let v = Vehicle::crazyflie();
-        let c = NmpcController::new(
-            v,
-            DragModel::Velocity,
-            NmpcSettings {
-                horizon: 6,
-                ..NmpcSettings::for_vehicle(&v)
-            },
-        )
-        .unwrap();
-        let r = FlatReference {
-            position: EllipseHelix::circle(1.0, 5.0, 0.1, 1.0).jet(0.3),
-            yaw: [0.2, 0.1, 0.0, 0.0, 0.0],
-        };
-        let x = RigidState {
-            position: r.position.d[0] + Vector3::new(0.1, -0.05, 0.02),
-            velocity: Vector3::new(0.2, 0.1, -0.1),
-            attitude: UnitQuaternion::from_euler_angles(0.1, -0.05, 0.3),
-            omega: Vector3::new(0.5, -0.2, 0.1),
-        };
-        (c, x, r)
-    }
-
-    /// The same, tilted past the tilt limit, so that its penalty acts.
-    fn tilted() -> (NmpcController, RigidState, FlatReference) {
-        let (mut c, mut x, r) = setup();
-        c.s.limits.tilt_max = 0.3;
-        c.cos_tilt_max = c.s.limits.tilt_max.cos();
-        x.attitude = UnitQuaternion::from_euler_angles(0.5, -0.2, 0.3);
-        (c, x, r)
-    }
-
-    /// The gradient PANOC is given against central differences of the cost.
-    #[test]
-    fn cost_gradient_matches_central_differences() {
-        for (c, x, r) in [setup(), tilted()] {
-            check_gradient(&c, &x, &r);
-        }
-    }
-
-    fn check_gradient(c: &NmpcController, x: &RigidState, r: &FlatReference) {
-        let (x, r) = (*x, *r);
-        let n = 4 * c.s.horizon;
-        let z: Vec<f64> = (0..n)
-            .map(|i| 1.0 + 0.1 * ((i as f64) * 0.77).sin())
-            .collect();
-        let (_, g) = c.cost_and_gradient(&x, &r, &z);
-        for i in 0..n {
-            let e = 1e-6;
-            let mut zp = z.clone();
-            let mut zm = z.clone();
-            zp[i] += e;
-            zm[i] -= e;
-            let fd = (c.cost_and_gradient(&x, &r, &zp).0 - c.cost_and_gradient(&x, &r, &zm).0)
-                / (2.0 * e);
-            assert!(
-                (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
-                "z[{i}]: {fd} vs {}",
-                g[i]
-            );
-        }
-    }
-
-    #[test]
-    fn settings_are_validated() {
-        let ok = NmpcSettings::default();
-        assert!(ok.validate().is_ok());
-        let cases = [
-            (NmpcSettings { horizon: 0, ..ok }, "horizon"),
-            (NmpcSettings { horizon: 65, ..ok }, "horizon"),
-            (NmpcSettings { period: 0.0, ..ok }, "period"),
-            (NmpcSettings { w_input: 0.0, ..ok }, "w_input"),
-            (
-                NmpcSettings {
-                    limits: FlightLimits {
-                        thrust_max_ratio: 1.0,
-                        ..ok.limits
-                    },
-                    ..ok
-                },
-                "limits.thrust_max_ratio",
-            ),
-            (
-                NmpcSettings {
-                    max_iterations: 0,
-                    ..ok
-                },
-                "max_iterations",
-            ),
-            (
-                NmpcSettings {
-                    limits: FlightLimits {
-                        tilt_max: 1.6,
-                        ..ok.limits
-                    },
-                    ..ok
-                },
-                "limits.tilt_max",
-            ),
-        ];
-        for (s, f) in cases {
-            assert_eq!(s.validate().unwrap_err().field, f);
-        }
-    }
-}
+mod tests;
