@@ -43,6 +43,26 @@ impl<S: Scalar> EulerTrig<S> {
         Self::from_pairs([eta[0].sin_cos(), eta[1].sin_cos(), eta[2].sin_cos()])
     }
 
+    /// The trigonometric values of `eta`, lifted from `known` when it holds
+    /// them for `eta`'s value (no trigonometric call), computed otherwise.
+    ///
+    /// The computing path is kept out of line: inlined, the optimiser
+    /// evaluates its three `sin_cos` calls ahead of the test, on the path
+    /// where they are not needed.
+    #[inline]
+    pub fn known_or_of(eta: &Vector3<S>, known: Option<&(Vector3<f64>, EulerTrig<f64>)>) -> Self {
+        match known {
+            Some((e, t)) if *e == eta.map(|s| s.value()) => Self::lifted(eta, t),
+            _ => Self::of_out_of_line(eta),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn of_out_of_line(eta: &Vector3<S>) -> Self {
+        Self::of(eta)
+    }
+
     /// The trigonometric values of `eta` whose value parts are already known
     /// as `at` (read off a rotation matrix): no trigonometric call.
     #[inline]
@@ -243,5 +263,49 @@ pub fn wrap_pi(x: f64) -> f64 {
         y + TAU
     } else {
         y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::Taylor;
+
+    #[test]
+    fn known_trig_is_lifted_only_for_its_own_angles() {
+        // On jets: the lifted values (from a rotation matrix) and the
+        // computed ones agree, derivatives included; with the values of
+        // another η the known ones must not be used.
+        let eta = Vector3::new(0.3, -0.2, 1.1);
+        let rate = Vector3::new(0.5, 0.7, -0.4);
+        let jets: Vector3<Taylor<3>> = Vector3::from_fn(|i, _| Taylor::new([eta[i], rate[i], 0.2]));
+        let (_, at) = euler_zyx_trig(&rotation(&eta));
+        let of = EulerTrig::of(&jets);
+        let close = |a: &EulerTrig<Taylor<3>>, b: &EulerTrig<Taylor<3>>, tol: f64| {
+            let pairs = [
+                (a.sphi, b.sphi),
+                (a.cphi, b.cphi),
+                (a.sth, b.sth),
+                (a.cth, b.cth),
+                (a.spsi, b.spsi),
+                (a.cpsi, b.cpsi),
+            ];
+            pairs
+                .iter()
+                .all(|(x, y)| x.c.iter().zip(&y.c).all(|(p, q)| (p - q).abs() <= tol))
+        };
+        assert!(close(
+            &EulerTrig::known_or_of(&jets, Some(&(eta, at))),
+            &of,
+            1e-15
+        ));
+        assert!(close(&EulerTrig::known_or_of(&jets, None), &of, 0.0));
+        let other = eta + Vector3::new(0.1, 0.0, 0.0);
+        let (_, wrong) = euler_zyx_trig(&rotation(&other));
+        let got = EulerTrig::known_or_of(&jets, Some(&(other, wrong)));
+        assert!(
+            close(&got, &of, 0.0),
+            "the known values of another η were used"
+        );
     }
 }

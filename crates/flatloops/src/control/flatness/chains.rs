@@ -4,7 +4,7 @@
 //! stage) and the rotational chain in Euler angles (angles → rates →
 //! generalized torque).
 
-use crate::chain::{values, Blocks, Gain, Scalar};
+use crate::chain::{Blocks, Gain, Scalar};
 use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::{is_singular, EulerTrig};
 use crate::quadrotor::drag::drag_acceleration;
@@ -115,10 +115,7 @@ impl EulerRotational {
 
     #[inline]
     fn trig<S: Scalar>(&self, eta: &Vector3<S>) -> EulerTrig<S> {
-        match &self.cached {
-            Some((e, t)) if *e == values(eta) => EulerTrig::lifted(eta, t),
-            _ => EulerTrig::of(eta),
-        }
+        EulerTrig::known_or_of(eta, self.cached.as_ref())
     }
 }
 

@@ -3,7 +3,7 @@
 //! written once over the scalar, so that values (the flat-output attitude)
 //! and jets (the controller) go through the same code.
 
-use crate::chain::{values, Scalar, Stage};
+use crate::chain::{Scalar, Stage};
 use crate::control::flight::Limited;
 use crate::math::{atan2, sin_cos, sqrt};
 use crate::quadrotor::attitude::EulerTrig;
@@ -203,10 +203,7 @@ impl Stage<3, 1> for ThrustInversion {
     /// `z = (U1/m)·R(η)e₃ − g e₃`.
     #[inline]
     fn forward<S: Scalar>(&self, w: &SVector<S, 1>, eta: &Vector3<S>) -> Vector3<S> {
-        let t = match &self.at {
-            Some((e, trig)) if *e == values(eta) => EulerTrig::lifted(eta, trig),
-            _ => EulerTrig::of(eta),
-        };
+        let t = EulerTrig::known_or_of(eta, self.at.as_ref());
         let re3 = Vector3::new(
             t.cpsi * t.sth * t.cphi + t.spsi * t.sphi,
             t.spsi * t.sth * t.cphi - t.cpsi * t.sphi,
