@@ -6,7 +6,7 @@
 use crate::chain::{Scalar, Stage};
 use crate::control::flight::Limited;
 use crate::math::{atan2, sin_cos, sqrt};
-use crate::quadrotor::attitude::EulerTrig;
+use crate::quadrotor::attitude::{rotation_trig, EulerTrig};
 use core::cell::Cell;
 use core::f64::consts::PI;
 use nalgebra::{SVector, Vector3};
@@ -204,11 +204,8 @@ impl Stage<3, 1> for ThrustInversion {
     #[inline]
     fn forward<S: Scalar>(&self, w: &SVector<S, 1>, eta: &Vector3<S>) -> Vector3<S> {
         let t = EulerTrig::known_or_of(eta, self.at.as_ref());
-        let re3 = Vector3::new(
-            t.cpsi * t.sth * t.cphi + t.spsi * t.sphi,
-            t.spsi * t.sth * t.cphi - t.cpsi * t.sphi,
-            t.cth * t.cphi,
-        );
+        // R(η)e₃; the other columns are not computed once inlined.
+        let re3 = rotation_trig(&t).column(2).into_owned();
         let mut z = re3 * (w[0] / self.mass);
         z[2] -= S::constant(self.gravity);
         z
