@@ -1,8 +1,8 @@
 //! Position references: the paper's helices, hover and a smooth step.
 
 use super::{Jet, Reference};
-use crate::math::sin_cos;
-use core::f64::consts::{FRAC_PI_2, TAU};
+use crate::math::sin_cos_quarter_turns;
+use core::f64::consts::TAU;
 use nalgebra::Vector3;
 
 /// An ellipse in the horizontal plane with a constant-speed climb (section 4):
@@ -70,10 +70,11 @@ impl Reference<3> for EllipseHelix {
         let w = TAU / self.period;
         let arg = w * t + self.phase;
         let mut d = [Vector3::zeros(); 5];
+        let turns = sin_cos_quarter_turns(arg);
         let mut wk = 1.0;
         for (k, dk) in d.iter_mut().enumerate() {
             // d^k/dt^k cos(arg) = w^k cos(arg + kπ/2), likewise for sin.
-            let (s, c) = sin_cos(arg + k as f64 * FRAC_PI_2);
+            let (s, c) = turns[k % 4];
             *dk = Vector3::new(self.semi_axes[0] * wk * c, self.semi_axes[1] * wk * s, 0.0);
             wk *= w;
         }

@@ -1,8 +1,8 @@
 //! Scalar setpoint signals, used for the attitude and yaw setpoints.
 
 use super::{Jet, Reference};
-use crate::math::sin_cos;
-use core::f64::consts::{FRAC_PI_2, TAU};
+use crate::math::sin_cos_quarter_turns;
+use core::f64::consts::TAU;
 use nalgebra::Vector3;
 
 /// A scalar signal of time with analytic derivatives.
@@ -58,10 +58,11 @@ impl Signal {
             } => {
                 let w = TAU / period;
                 let mut out = [0.0; 5];
+                let turns = sin_cos_quarter_turns(w * t + phase);
                 let mut wk = amplitude;
                 for (k, o) in out.iter_mut().enumerate() {
                     // d^k/dt^k sin(wt + p) = w^k sin(wt + p + kπ/2)
-                    let (s, _) = sin_cos(w * t + phase + k as f64 * FRAC_PI_2);
+                    let (s, _) = turns[k % 4];
                     *o = wk * s;
                     wk *= w;
                 }
