@@ -255,6 +255,22 @@ pub fn quaternion_zyx(eta: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
 }
 
+/// The attitude whose body z axis is the unit vector `b3` (with `b3_z > 0`)
+/// and whose ZYX yaw is ψ, given `(sin ψ, cos ψ)`: the rotation
+/// `[b₁ b₂ b₃]` with `b₁ = (y_ψ × b₃)/|y_ψ × b₃|`, `y_ψ = (−sin ψ, cos ψ, 0)`,
+/// `b₂ = b₃ × b₁`. It is `R(φ, θ, ψ)` of eq. (2) for the roll and pitch that
+/// put `b₃` there (`b₁` lies in the vertical plane of heading ψ, as the
+/// ZYX convention's does), without computing φ and θ.
+#[inline]
+pub fn attitude_of_thrust_direction(b3: &Vector3<f64>, yaw: (f64, f64)) -> UnitQuaternion<f64> {
+    let (sy, cy) = yaw;
+    let b1 = Vector3::new(-sy, cy, 0.0).cross(b3);
+    let b1 = b1 / sqrt(b1.norm_squared());
+    let b2 = b3.cross(&b1);
+    let r = Matrix3::from_columns(&[b1, b2, *b3]);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
+}
+
 /// `x` wrapped to (−π, π].
 #[inline]
 pub fn wrap_pi(x: f64) -> f64 {

@@ -7,13 +7,14 @@ use super::thrust::{InversionLimits, ThrustInversion};
 use crate::chain::{vector_jet, Scalar, Stage, Taylor};
 use crate::control::flight::{FlatReference, RigidState};
 use crate::params::{DragModel, Vehicle};
-use crate::quadrotor::attitude::{quaternion_zyx, w_trig, EulerTrig};
+use crate::math::sin_cos;
+use crate::quadrotor::attitude::{attitude_of_thrust_direction, w_trig, EulerTrig};
 use core::f64::consts::FRAC_PI_2;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The stage without limits but a tilt cone of 89.9° (a reference that asks
 /// for T_z ≤ 0 gets the attitude on the cone).
-fn unlimited(vehicle: &Vehicle) -> ThrustInversion {
+pub(super) fn unlimited(vehicle: &Vehicle) -> ThrustInversion {
     let limits = InversionLimits {
         tilt_max: FRAC_PI_2 * (1.0 - 1.0 / 900.0),
         thrust_min: 0.0,
@@ -23,49 +24,52 @@ fn unlimited(vehicle: &Vehicle) -> ThrustInversion {
     ThrustInversion::new(vehicle.mass, vehicle.gravity, limits, None)
 }
 
-/// `[φ, θ, ψ]` of the flat-output attitude over any scalar: `pos`, `vel`,
-/// `acc` are the reference's position, velocity and acceleration.
-fn flat_eta<S: Scalar>(
+/// The thrust acceleration `v_r = p̈_r − A(p_r, ṗ_r)/m` of the reference,
+/// over any scalar: `pos`, `vel`, `acc` are its position, velocity and
+/// acceleration.
+fn thrust_acceleration<S: Scalar>(
     vehicle: &Vehicle,
     drag: DragModel,
     pos: &Vector3<S>,
     vel: &Vector3<S>,
     acc: &Vector3<S>,
-    yaw: S,
 ) -> Vector3<S> {
-    let z = acc - Translational::new(vehicle, drag).drag_acceleration(pos, vel);
-    let free = Vector3::new(S::zero(), S::zero(), yaw);
-    unlimited(vehicle).invert(&z, &free).1
+    acc - Translational::new(vehicle, drag).drag_acceleration(pos, vel)
 }
 
 /// The rigid-body state that flies `r` exactly (the flat-output map):
 /// position and velocity from the reference; attitude from the thrust
-/// direction of `v_r = p̈_r − A(p_r, ṗ_r)/m` and the yaw; body rates
-/// `ω = W(η) η̇` from the jerk. No tilt or thrust limit is applied (a
+/// direction of `v_r = p̈_r − A(p_r, ṗ_r)/m` and the yaw
+/// ([`flat_attitude`]); body rates `ω = W(η) η̇` from the jerk, η̇ by the
+/// thrust inversion on jets. No tilt or thrust limit is applied (a
 /// reference that asks for T_z ≤ 0 gets the attitude on the 89.9° cone).
 pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
     let d = &r.position.d;
-    let e = flat_eta::<Taylor<2>>(
+    let z = thrust_acceleration::<Taylor<2>>(
         vehicle,
         drag,
         &vector_jet(&[d[0], d[1]]),
         &vector_jet(&[d[1], d[2]]),
         &vector_jet(&[d[2], d[3]]),
-        Taylor::from_derivatives(&r.yaw),
     );
+    let free = Vector3::new(Taylor::<2>::constant(0.0), Taylor::constant(0.0), Taylor::from_derivatives(&r.yaw));
+    let e = unlimited(vehicle).invert(&z, &free).1;
     let eta = e.map(|s| s.value());
     let eta_dot = e.map(|s| s.derivative(1));
     RigidState {
         position: d[0],
         velocity: d[1],
-        attitude: quaternion_zyx(&eta),
+        attitude: flat_attitude(vehicle, drag, r),
         omega: w_trig(&EulerTrig::new(&eta)) * eta_dot,
     }
 }
 
-/// The attitude of [`flat_state`] alone, computed on values only: the same
-/// code on `f64`, so the same bits (tested).
+/// The attitude of [`flat_state`]: the thrust inversion's direction b₃ for
+/// `v_r` and the reference's yaw, as a rotation
+/// ([`attitude_of_thrust_direction`]: no Euler angles, no further
+/// trigonometric call than the yaw's).
 pub fn flat_attitude(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> UnitQuaternion<f64> {
     let d = &r.position.d;
-    quaternion_zyx(&flat_eta(vehicle, drag, &d[0], &d[1], &d[2], r.yaw[0]))
+    let z = thrust_acceleration(vehicle, drag, &d[0], &d[1], &d[2]);
+    attitude_of_thrust_direction(&unlimited(vehicle).thrust_direction(&z), sin_cos(r.yaw[0]))
 }

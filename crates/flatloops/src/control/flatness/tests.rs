@@ -202,10 +202,12 @@ fn euler_and_quaternion_round_trip() {
 }
 
 #[test]
-fn flat_attitude_is_the_bits_of_flat_state() {
-    // Free, tilted (beyond 89.9 deg: a large horizontal acceleration),
-    // upright and degenerate (free fall) thrust directions, both drag
-    // models, many yaw angles.
+fn flat_attitude_is_the_rotation_of_the_inversion_angles() {
+    // Two paths: the attitude built from b₃ and the yaw, and the ZYX
+    // rotation of the inversion's own φ_d, θ_d (eq. 14) with ψ; free,
+    // tilted (beyond 89.9 deg: a large horizontal acceleration), upright
+    // and degenerate (free fall) thrust directions, both drag models, many
+    // yaw angles. flat_state carries the same attitude.
     let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
     let mut next = || {
         seed ^= seed << 13;
@@ -231,10 +233,15 @@ fn flat_attitude_is_the_bits_of_flat_state() {
         r.yaw[1] = next();
         for drag in [DragModel::Position, DragModel::Velocity] {
             let a = flat_attitude(&veh, drag, &r);
-            let b = flat_state(&veh, drag, &r).attitude;
-            for (x, y) in a.coords.iter().zip(b.coords.iter()) {
-                assert_eq!(x.to_bits(), y.to_bits(), "{i} {drag:?}: {a:?} vs {b:?}");
-            }
+            assert_eq!(a, flat_state(&veh, drag, &r).attitude);
+            let d = &r.position.d;
+            let z = d[2]
+                - Translational::new(&veh, drag).drag_acceleration(&d[0], &d[1]);
+            let stage = super::flat_output::unlimited(&veh);
+            let eta = stage.invert(&z, &Vector3::new(0.0, 0.0, r.yaw[0])).1;
+            let b = quaternion_zyx(&eta);
+            let gap = (a.coords - b.coords).norm().min((a.coords + b.coords).norm());
+            assert!(gap < 1e-14, "{i} {drag:?}: {a:?} vs {b:?}");
         }
     }
 }

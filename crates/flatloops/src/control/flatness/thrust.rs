@@ -188,6 +188,14 @@ impl ThrustInversion {
         }
     }
 
+    /// The unit thrust direction b₃ that the inversion gives for the thrust
+    /// acceleration `z` (within the limits: the same b₃ as
+    /// [`Stage::invert`]'s), without the angles.
+    #[inline]
+    pub fn thrust_direction(&self, z: &Vector3<f64>) -> Vector3<f64> {
+        self.thrust(&self.thrust_vector(z)).b3
+    }
+
     /// `T = m(z + g e₃)`.
     #[inline]
     fn thrust_vector<S: Scalar>(&self, z: &Vector3<S>) -> Vector3<S> {
