@@ -777,12 +777,12 @@ fn euler_rotational_override_is_the_one_called() {
 fn thrust_stage(c: &Quad) -> ThrustInversion {
     let (m, g) = (c.vehicle.mass, c.vehicle.gravity);
     let (thrust_min, thrust_max) = c.ctl.settings().limits.thrust_bounds(m * g);
-    let limits = InversionLimits {
-        tilt_max: c.ctl.settings().limits.tilt_max,
+    let limits = InversionLimits::new(
+        c.ctl.settings().limits.tilt_max,
         thrust_min,
         thrust_max,
-        floor: 1e-9 * m * g,
-    };
+        1e-9 * m * g,
+    );
     ThrustInversion::new(m, g, limits, None)
 }
 

@@ -9,18 +9,19 @@ use crate::control::flight::{FlatReference, RigidState};
 use crate::params::{DragModel, Vehicle};
 use crate::math::sin_cos;
 use crate::quadrotor::attitude::{attitude_of_thrust_direction, w_trig, EulerTrig};
-use core::f64::consts::FRAC_PI_2;
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// The stage without limits but a tilt cone of 89.9° (a reference that asks
-/// for T_z ≤ 0 gets the attitude on the cone).
+/// The flat-output map's tilt cone, 89.9° = π/2·(1 − 1/900), with its sine
+/// and cosine (the values of `sin_cos`, tested): the map is evaluated at
+/// every step of a flight, for the attitude metric.
+pub(super) const CONE: (f64, f64, f64) =
+    (1.5690509975429023, 0.9999984769132877, 0.0017453283658982615);
+
+/// The stage without limits but the tilt cone (a reference that asks for
+/// T_z ≤ 0 gets the attitude on the cone).
 pub(super) fn unlimited(vehicle: &Vehicle) -> ThrustInversion {
-    let limits = InversionLimits {
-        tilt_max: FRAC_PI_2 * (1.0 - 1.0 / 900.0),
-        thrust_min: 0.0,
-        thrust_max: f64::MAX,
-        floor: 1e-9 * vehicle.mass * vehicle.gravity,
-    };
+    let floor = 1e-9 * vehicle.mass * vehicle.gravity;
+    let limits = InversionLimits::with_trig(CONE, 0.0, f64::MAX, floor);
     ThrustInversion::new(vehicle.mass, vehicle.gravity, limits, None)
 }
 

@@ -222,12 +222,12 @@ impl FlatnessController {
             attitude_loops,
             integral_loops,
             settings,
-            limits: InversionLimits {
-                tilt_max: settings.limits.tilt_max,
+            limits: InversionLimits::new(
+                settings.limits.tilt_max,
                 thrust_min,
                 thrust_max,
-                floor: 1e-9 * vehicle.mass * vehicle.gravity,
-            },
+                1e-9 * vehicle.mass * vehicle.gravity,
+            ),
             last: FlatnessOutput::default(),
             integral: Vector3::zeros(),
             disturbance: Disturbance::default(),

@@ -47,12 +47,7 @@ fn reference(t: f64) -> FlatReference {
 }
 
 fn lim() -> InversionLimits {
-    InversionLimits {
-        tilt_max: 1.2,
-        thrust_min: 1.0,
-        thrust_max: 1e4,
-        floor: 1e-9,
-    }
+    InversionLimits::new(1.2, 1.0, 1e4, 1e-9)
 }
 
 #[test]
@@ -106,12 +101,7 @@ fn inversion_derivatives_match_finite_differences() {
 
 #[test]
 fn clamp_rules_are_finite_and_reported() {
-    let l = InversionLimits {
-        tilt_max: 0.5,
-        thrust_min: 10.0,
-        thrust_max: 100.0,
-        floor: 1e-9,
-    };
+    let l = InversionLimits::new(0.5, 10.0, 100.0, 1e-9);
     let cases = [
         (Vector3::new(50.0, 0.0, 20.0), true, false), // too tilted
         (Vector3::new(1.0, 1.0, -30.0), true, true),  // pointing down: b₃·T < min
@@ -314,4 +304,40 @@ fn integral_state_follows_the_period_rule() {
     assert_eq!(ctl.integral(), Vector3::new(0.05, -0.05, 0.05));
     ctl.reset();
     assert_eq!(ctl.integral(), Vector3::zeros());
+}
+
+#[test]
+fn flat_output_cone_is_its_angle_with_its_sine_and_cosine() {
+    let (t, s, c) = super::flat_output::CONE;
+    assert_eq!(t, FRAC_PI_2 * (1.0 - 1.0 / 900.0));
+    let (s0, c0) = sin_cos(t);
+    assert!((s - s0).abs() <= f64::EPSILON && (c - c0).abs() <= 1e-18, "{s} {c} vs {s0} {c0}");
+}
+
+#[test]
+fn tilt_decision_is_the_angle_of_the_thrust_from_the_vertical() {
+    // The stage decides "tilt limited" from T_z ≥ |T| cos(tilt_max); the
+    // same decision from the angle itself, atan2(|T_xy|, T_z) > tilt_max,
+    // away from the boundary, over directions of every quadrant.
+    let (m, g) = (2.0, 9.81);
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for tilt_max in [0.2, 0.785, 1.2, 1.5] {
+        let stage = ThrustInversion::new(m, g, InversionLimits::new(tilt_max, 0.0, 1e9, 1e-9), None);
+        for _ in 0..2000 {
+            let t = Vector3::new(40.0 * next(), 40.0 * next(), 40.0 * next());
+            let angle = (t[0].hypot(t[1])).atan2(t[2]);
+            if (angle - tilt_max).abs() < 1e-9 {
+                continue;
+            }
+            let z = t / m - Vector3::new(0.0, 0.0, g);
+            let report = stage.invert(&z, &Vector3::zeros()).2;
+            assert_eq!(report.limited.tilt, angle > tilt_max, "{t:?} at {tilt_max}");
+        }
+    }
 }

@@ -5,17 +5,17 @@
 
 use crate::chain::{Scalar, Stage};
 use crate::control::flight::Limited;
-use crate::math::{atan2, sin_cos, sqrt};
+use crate::math::{sin_cos, sqrt};
 use crate::quadrotor::attitude::{rotation_trig, EulerTrig};
 use core::cell::Cell;
-use core::f64::consts::PI;
 use nalgebra::{SVector, Vector3};
 
 /// Thrust and tilt limits of the inversion stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InversionLimits {
-    /// Largest angle between body z and e₃ \[rad\], in (0, π/2).
-    pub tilt_max: f64,
+    /// Largest angle between body z and e₃ \[rad\], in (0, π/2), with its
+    /// sine and cosine (set together by [`InversionLimits::new`]).
+    tilt_max: (f64, f64, f64),
     /// Least collective thrust \[N\].
     pub thrust_min: f64,
     /// Most collective thrust \[N\].
@@ -25,6 +25,36 @@ pub struct InversionLimits {
     pub floor: f64,
 }
 
+impl InversionLimits {
+    /// The limits: tilt `tilt_max` \[rad\], thrust in `[thrust_min,
+    /// thrust_max]` \[N\], the direction undefined below `floor` \[N\].
+    pub fn new(tilt_max: f64, thrust_min: f64, thrust_max: f64, floor: f64) -> Self {
+        let (s, c) = sin_cos(tilt_max);
+        Self::with_trig((tilt_max, s, c), thrust_min, thrust_max, floor)
+    }
+
+    /// [`new`](Self::new) with the tilt's sine and cosine given, as
+    /// `(tilt_max, sin, cos)`.
+    pub(super) const fn with_trig(
+        tilt_max: (f64, f64, f64),
+        thrust_min: f64,
+        thrust_max: f64,
+        floor: f64,
+    ) -> Self {
+        Self {
+            tilt_max,
+            thrust_min,
+            thrust_max,
+            floor,
+        }
+    }
+
+    /// The largest tilt \[rad\].
+    pub fn tilt_max(&self) -> f64 {
+        self.tilt_max.0
+    }
+}
+
 /// What the inversion reports besides U1 and the attitude setpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct InversionReport {
@@ -32,8 +62,6 @@ pub struct InversionReport {
     pub b3: Vector3<f64>,
     /// Thrust requested before clamping, `b₃·T` \[N\] (|T| when the tilt is free).
     pub thrust_requested: f64,
-    /// Angle between T and e₃ requested \[rad\] (π when T is degenerate).
-    pub tilt_requested: f64,
     /// Which limits were applied.
     pub limited: Limited,
 }
@@ -70,7 +98,7 @@ pub struct ThrustInversion {
     pub at: Option<(Vector3<f64>, EulerTrig<f64>)>,
     /// The last direction decided, by thrust vector: the chain asks for the
     /// same value at every order it carries through the stage.
-    memo: Cell<Option<(Vector3<f64>, Direction, f64)>>,
+    memo: Cell<Option<(Vector3<f64>, Direction)>>,
 }
 
 /// b₃, U1 and the report for the thrust vector `t`, on any scalar.
@@ -99,34 +127,35 @@ impl ThrustInversion {
         }
     }
 
-    /// How b₃ is chosen, and the tilt T asks for (π if degenerate).
+    /// How b₃ is chosen.
     #[inline]
-    fn direction(&self, t: &Vector3<f64>) -> (Direction, f64) {
-        if let Some((tm, d, tilt)) = self.memo.get() {
+    fn direction(&self, t: &Vector3<f64>) -> Direction {
+        if let Some((tm, d)) = self.memo.get() {
             if tm == *t {
-                return (d, tilt);
+                return d;
             }
         }
         let out = self.decide(t);
-        self.memo.set(Some((*t, out.0, out.1)));
+        self.memo.set(Some((*t, out)));
         out
     }
 
     #[inline]
-    fn decide(&self, t: &Vector3<f64>) -> (Direction, f64) {
+    fn decide(&self, t: &Vector3<f64>) -> Direction {
         let lim = &self.limits;
         let h = sqrt(t[0] * t[0] + t[1] * t[1]);
         let norm = sqrt(h * h + t[2] * t[2]);
         if !(norm.is_finite() && norm > lim.floor) {
-            return (Direction::Degenerate, PI);
+            return Direction::Degenerate;
         }
-        let tilt = atan2(h, t[2]);
-        if tilt <= lim.tilt_max {
-            (Direction::Free, tilt)
+        // The angle of T from e₃ is at most tilt_max iff cos of it,
+        // T_z/|T|, is at least cos tilt_max (cos falls on [0, π]).
+        if t[2] >= norm * lim.tilt_max.2 {
+            Direction::Free
         } else if h > lim.floor {
-            (Direction::Tilted, tilt)
+            Direction::Tilted
         } else {
-            (Direction::Upright, tilt)
+            Direction::Upright
         }
     }
 
@@ -149,7 +178,7 @@ impl ThrustInversion {
     #[inline]
     fn thrust<S: Scalar>(&self, t: &Vector3<S>) -> Thrust<S> {
         let tv = t.map(|s| s.value());
-        let (dir, tilt_requested) = self.direction(&tv);
+        let dir = self.direction(&tv);
         let (one, zero) = (S::one(), S::zero());
         let b3 = match dir {
             Direction::Degenerate | Direction::Upright => Vector3::new(zero, zero, one),
@@ -158,7 +187,7 @@ impl ThrustInversion {
                 Vector3::new(t[0] / n, t[1] / n, t[2] / n)
             }
             Direction::Tilted => {
-                let (s, c) = sin_cos(self.limits.tilt_max);
+                let (_, s, c) = self.limits.tilt_max;
                 let h = (t[0] * t[0] + t[1] * t[1]).sqrt();
                 Vector3::new(t[0] / h * s, t[1] / h * s, S::constant(c))
             }
@@ -180,7 +209,6 @@ impl ThrustInversion {
             report: InversionReport {
                 b3: b3.map(|s| s.value()),
                 thrust_requested,
-                tilt_requested,
                 limited,
             },
             b3,
