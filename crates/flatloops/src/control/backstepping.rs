@@ -68,38 +68,24 @@
 use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
 use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{
-    each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
-};
+use super::settings::{controller_settings, FlightLimits, SettingsError};
 use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::Vector3;
 
-/// Gains and limits of [`BacksteppingController`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct BacksteppingSettings {
-    /// Position gain K1 \[1/s\], > 0.
-    pub k1: [f64; 3],
-    /// Velocity gain K2 \[1/s\], > 0.
-    pub k2: [f64; 3],
-    /// Attitude gain K3 \[1/s\], > 0.
-    pub k3: [f64; 3],
-    /// Body-rate gain K4 \[1/s\], > 0.
-    pub k4: [f64; 3],
-    /// Whether the translational part compensates the nominal drag of the
-    /// controller's model \[–\]. Default true.
-    pub compensate_drag: bool,
-    /// Whether the disturbance estimate handed over by
-    /// [`FlightController::set_disturbance`] enters the law: the thrust
-    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
-    pub compensate_disturbance: bool,
-    /// Thrust (multiples of m·g) and tilt (rad) limits.
-    pub limits: FlightLimits,
+controller_settings! {
+    /// Gains and limits of [`BacksteppingController`].
+    pub struct BacksteppingSettings {
+        /// Position gain K1 \[1/s\], > 0.
+        k1: [f64; 3] = each positive,
+        /// Velocity gain K2 \[1/s\], > 0.
+        k2: [f64; 3] = each positive,
+        /// Attitude gain K3 \[1/s\], > 0.
+        k3: [f64; 3] = each positive,
+        /// Body-rate gain K4 \[1/s\], > 0.
+        k4: [f64; 3] = each positive,
+        ..nominal_model
+    }
 }
-
-paper_default!(BacksteppingSettings);
-inherent_settings!(BacksteppingSettings);
 
 impl BacksteppingSettings {
     /// The gains of the module doc's table for the preset nearest to
@@ -119,15 +105,6 @@ impl BacksteppingSettings {
             limits: FlightLimits::DEFAULT,
         }
     }
-
-    /// Checks every gain (finite, > 0) and the limits.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        each3(field3!(k1), self.k1, positive)?;
-        each3(field3!(k2), self.k2, positive)?;
-        each3(field3!(k3), self.k3, positive)?;
-        each3(field3!(k4), self.k4, positive)?;
-        self.limits.validate()
-    }
 }
 
 /// Recursive backstepping controller (module doc).
@@ -145,9 +122,7 @@ impl BacksteppingController {
         settings: BacksteppingSettings,
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
-        let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?
-            .compensating(settings.compensate_disturbance);
+        let model = settings.nominal_model(vehicle, drag)?;
         Ok(Self { model, s: settings })
     }
 

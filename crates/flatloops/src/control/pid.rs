@@ -60,52 +60,46 @@
 use super::baseline::{attitude_from_thrust, command, finite_request, NominalModel};
 use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{
-    each3, field3, inherent_settings, paper_default, non_negative, positive, FlightLimits, SettingsError,
-};
+use super::settings::{controller_settings, FlightLimits, SettingsError};
 use crate::math::{exp, sqrt};
 use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
-/// Gains and limits of [`PidController`] (units in the module doc).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct PidSettings {
-    /// Position P gain K_pp per axis \[1/s\], > 0.
-    pub pos_p: [f64; 3],
-    /// Velocity P gain K_vp \[1/s\], > 0.
-    pub vel_p: [f64; 3],
-    /// Velocity I gain K_vi \[1/s²\], ≥ 0.
-    pub vel_i: [f64; 3],
-    /// Velocity D gain K_vd \[–\], ≥ 0.
-    pub vel_d: [f64; 3],
-    /// Bound on each velocity integrator \[m/s²\], ≥ 0.
-    pub vel_i_max: f64,
-    /// Horizontal speed limit of the velocity setpoint \[m/s\], > 0.
-    pub vel_max_xy: f64,
-    /// Vertical speed limit of the velocity setpoint \[m/s\], > 0.
-    pub vel_max_z: f64,
-    /// Attitude P gain K_att per body axis \[1/s\], > 0.
-    pub att_p: [f64; 3],
-    /// Body-rate setpoint limit per axis \[rad/s\], > 0.
-    pub rate_max: [f64; 3],
-    /// Rate P gain K_ωp \[1/s\], > 0.
-    pub rate_p: [f64; 3],
-    /// Rate I gain K_ωi \[1/s²\], ≥ 0.
-    pub rate_i: [f64; 3],
-    /// Rate D gain K_ωd \[–\], ≥ 0.
-    pub rate_d: [f64; 3],
-    /// Bound on each rate integrator \[rad/s²\], ≥ 0.
-    pub rate_i_max: f64,
-    /// Cut-off of the derivative low-pass filters \[Hz\], > 0.
-    pub d_cutoff_hz: f64,
-    /// Thrust (multiples of m·g) and tilt (rad) limits.
-    pub limits: FlightLimits,
+controller_settings! {
+    /// Gains and limits of [`PidController`] (units in the module doc).
+    pub struct PidSettings {
+        /// Position P gain K_pp per axis \[1/s\], > 0.
+        pos_p: [f64; 3] = each positive,
+        /// Velocity P gain K_vp \[1/s\], > 0.
+        vel_p: [f64; 3] = each positive,
+        /// Velocity I gain K_vi \[1/s²\], ≥ 0.
+        vel_i: [f64; 3] = each non_negative,
+        /// Velocity D gain K_vd \[–\], ≥ 0.
+        vel_d: [f64; 3] = each non_negative,
+        /// Bound on each velocity integrator \[m/s²\], ≥ 0.
+        vel_i_max: f64 = non_negative,
+        /// Horizontal speed limit of the velocity setpoint \[m/s\], > 0.
+        vel_max_xy: f64 = positive,
+        /// Vertical speed limit of the velocity setpoint \[m/s\], > 0.
+        vel_max_z: f64 = positive,
+        /// Attitude P gain K_att per body axis \[1/s\], > 0.
+        att_p: [f64; 3] = each positive,
+        /// Body-rate setpoint limit per axis \[rad/s\], > 0.
+        rate_max: [f64; 3] = each positive,
+        /// Rate P gain K_ωp \[1/s\], > 0.
+        rate_p: [f64; 3] = each positive,
+        /// Rate I gain K_ωi \[1/s²\], ≥ 0.
+        rate_i: [f64; 3] = each non_negative,
+        /// Rate D gain K_ωd \[–\], ≥ 0.
+        rate_d: [f64; 3] = each non_negative,
+        /// Bound on each rate integrator \[rad/s²\], ≥ 0.
+        rate_i_max: f64 = non_negative,
+        /// Cut-off of the derivative low-pass filters \[Hz\], > 0.
+        d_cutoff_hz: f64 = positive,
+        /// Thrust (multiples of m·g) and tilt (rad) limits.
+        limits: FlightLimits = validate,
+    }
 }
-
-paper_default!(PidSettings);
-inherent_settings!(PidSettings);
 
 impl PidSettings {
     /// The gains of the module doc's table for the preset nearest to
@@ -149,25 +143,6 @@ impl PidSettings {
         // The same speed limits, velocity D gain and bound, and limits.
         ..Self::PAPER
     };
-
-    /// Checks every gain and bound (ranges on the fields) and the limits.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        each3(field3!(pos_p), self.pos_p, positive)?;
-        each3(field3!(vel_p), self.vel_p, positive)?;
-        each3(field3!(vel_i), self.vel_i, non_negative)?;
-        each3(field3!(vel_d), self.vel_d, non_negative)?;
-        non_negative("vel_i_max", self.vel_i_max)?;
-        positive("vel_max_xy", self.vel_max_xy)?;
-        positive("vel_max_z", self.vel_max_z)?;
-        each3(field3!(att_p), self.att_p, positive)?;
-        each3(field3!(rate_max), self.rate_max, positive)?;
-        each3(field3!(rate_p), self.rate_p, positive)?;
-        each3(field3!(rate_i), self.rate_i, non_negative)?;
-        each3(field3!(rate_d), self.rate_d, non_negative)?;
-        non_negative("rate_i_max", self.rate_i_max)?;
-        positive("d_cutoff_hz", self.d_cutoff_hz)?;
-        self.limits.validate()
-    }
 }
 
 /// The loops' memory: integrators and derivative filters.

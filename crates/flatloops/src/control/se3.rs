@@ -59,38 +59,24 @@
 use super::baseline::{attitude_from_thrust, command, vee, BodyThrust, NominalModel};
 use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{
-    each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
-};
+use super::settings::{controller_settings, FlightLimits, SettingsError};
 use crate::params::{DragModel, Preset, Vehicle};
 use nalgebra::Vector3;
 
-/// Gains and limits of [`Se3Controller`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct Se3Settings {
-    /// Position gain k_p per axis \[1/s²\], > 0.
-    pub kp: [f64; 3],
-    /// Velocity gain k_v per axis \[1/s\], > 0.
-    pub kv: [f64; 3],
-    /// Attitude gain k_R per body axis \[1/s²\], > 0.
-    pub kr: [f64; 3],
-    /// Rate gain k_Ω per body axis \[1/s\], > 0.
-    pub kw: [f64; 3],
-    /// Whether the position loop compensates the nominal drag of the
-    /// controller's model \[–\]. Default true.
-    pub compensate_drag: bool,
-    /// Whether the disturbance estimate handed over by
-    /// [`FlightController::set_disturbance`] enters the law: the thrust
-    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
-    pub compensate_disturbance: bool,
-    /// Thrust (multiples of m·g) and tilt (rad) limits.
-    pub limits: FlightLimits,
+controller_settings! {
+    /// Gains and limits of [`Se3Controller`].
+    pub struct Se3Settings {
+        /// Position gain k_p per axis \[1/s²\], > 0.
+        kp: [f64; 3] = each positive,
+        /// Velocity gain k_v per axis \[1/s\], > 0.
+        kv: [f64; 3] = each positive,
+        /// Attitude gain k_R per body axis \[1/s²\], > 0.
+        kr: [f64; 3] = each positive,
+        /// Rate gain k_Ω per body axis \[1/s\], > 0.
+        kw: [f64; 3] = each positive,
+        ..nominal_model
+    }
 }
-
-paper_default!(Se3Settings);
-inherent_settings!(Se3Settings);
 
 impl Se3Settings {
     /// The gains of the module doc's table for the preset nearest to
@@ -111,15 +97,6 @@ impl Se3Settings {
             limits: FlightLimits::DEFAULT,
         }
     }
-
-    /// Checks every gain (finite, > 0) and the limits.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        each3(field3!(kp), self.kp, positive)?;
-        each3(field3!(kv), self.kv, positive)?;
-        each3(field3!(kr), self.kr, positive)?;
-        each3(field3!(kw), self.kw, positive)?;
-        self.limits.validate()
-    }
 }
 
 /// Lee–Leok–McClamroch geometric controller (module doc).
@@ -137,9 +114,7 @@ impl Se3Controller {
         settings: Se3Settings,
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
-        let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?
-            .compensating(settings.compensate_disturbance);
+        let model = settings.nominal_model(vehicle, drag)?;
         Ok(Self { model, s: settings })
     }
 

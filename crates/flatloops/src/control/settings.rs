@@ -146,6 +146,156 @@ macro_rules! paper_default {
 }
 pub(crate) use paper_default;
 
+/// Declares a controller's settings struct from the list of its fields,
+/// with what the registry needs of it: the struct itself (`Debug`, `Clone`,
+/// `Copy`, `PartialEq`; with the `serde` feature `Serialize`, `Deserialize`,
+/// `deny_unknown_fields` and missing fields from `Default`), a `validate`
+/// that checks the marked fields in the order listed, `Default` as the
+/// paper vehicle's defaults ([`paper_default!`]) and [`Settings`]
+/// ([`inherent_settings!`]). The file writes only the inherent
+/// `for_vehicle`: its table of defaults.
+///
+/// A field is its doc comment (passed through to the struct), `name: type`
+/// and, if `validate` checks it, `= check`:
+///
+/// * `= positive` or `= non_negative` on an `f64`: that function of this
+///   module, the error naming the field (`"vel_max_z"`);
+/// * `= each positive` or `= each non_negative` on an `[f64; 3]`: each
+///   element by [`each3`], named `"k1[0]"`, `"k1[1]"`, `"k1[2]"`;
+/// * `= validate` on a nested settings type: its own `validate()`, which
+///   names its fields with their path (`"limits.tilt_max"`).
+///
+/// A list that ends in `..nominal_model` gets, after its own fields, the
+/// three that configure the baselines'
+/// [`NominalModel`](crate::control::baseline::NominalModel) (the same for
+/// each of them, documented here once): `compensate_drag: bool`,
+/// `compensate_disturbance: bool` and `limits: FlightLimits = validate`,
+/// and the method `nominal_model(&self, vehicle, drag)` that builds that
+/// model from them.
+///
+/// ```text
+/// controller_settings! {
+///     /// Gains and limits of [`HoverController`].
+///     pub struct HoverSettings {
+///         /// Rate damping gain per body axis \[1/s\], > 0.
+///         k_rate: [f64; 3] = each positive,
+///         /// Whether the drag of the model is compensated \[–\].
+///         compensate_drag: bool,
+///         /// Thrust (multiples of m·g) and tilt (rad) limits.
+///         limits: FlightLimits = validate,
+///     }
+/// }
+///
+/// impl HoverSettings {
+///     /// The defaults for `vehicle`.
+///     pub fn for_vehicle(_vehicle: &Vehicle) -> Self {
+///         Self { k_rate: [5.0; 3], compensate_drag: true, limits: FlightLimits::DEFAULT }
+///     }
+/// }
+/// ```
+///
+/// declares `HoverSettings` with those three fields, and a `validate` that
+/// is `each3(field3!(k_rate), self.k_rate, positive)?; self.limits.validate()`.
+/// This module's tests declare it and check both.
+macro_rules! controller_settings {
+    (
+        $(#[$doc:meta])*
+        pub struct $name:ident {
+            $(
+                $(#[$field_doc:meta])*
+                $field:ident: $ty:ty $(= $($check:ident)+)?,
+            )+
+            ..nominal_model $(,)?
+        }
+    ) => {
+        $crate::control::settings::controller_settings! {
+            $(#[$doc])*
+            pub struct $name {
+                $(
+                    $(#[$field_doc])*
+                    $field: $ty $(= $($check)+)?,
+                )+
+                /// Whether the translational loop compensates the nominal
+                /// drag of the controller's model \[–\]. Default true.
+                compensate_drag: bool,
+                /// Whether the disturbance estimate handed over by
+                /// [`FlightController::set_disturbance`](crate::control::FlightController::set_disturbance)
+                /// enters the law: the thrust acceleration less F̂/m, the
+                /// torque less τ̂ \[–\]. Default false.
+                compensate_disturbance: bool,
+                /// Thrust (multiples of m·g) and tilt (rad) limits.
+                limits: $crate::control::settings::FlightLimits = validate,
+            }
+        }
+
+        impl $name {
+            /// The nominal model `vehicle`, compensating the drag model
+            /// `drag` if `compensate_drag`, the disturbance estimate if
+            /// `compensate_disturbance`, limited by `limits`.
+            fn nominal_model(
+                &self,
+                vehicle: $crate::params::Vehicle,
+                drag: $crate::params::DragModel,
+            ) -> Result<
+                $crate::control::baseline::NominalModel,
+                $crate::control::settings::SettingsError,
+            > {
+                let drag = self.compensate_drag.then_some(drag);
+                Ok($crate::control::baseline::NominalModel::new(vehicle, drag, self.limits)?
+                    .compensating(self.compensate_disturbance))
+            }
+        }
+    };
+    (
+        $(#[$doc:meta])*
+        pub struct $name:ident {
+            $(
+                $(#[$field_doc:meta])*
+                $field:ident: $ty:ty $(= $($check:ident)+)?
+            ),+ $(,)?
+        }
+    ) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+        pub struct $name {
+            $(
+                $(#[$field_doc])*
+                pub $field: $ty,
+            )+
+        }
+
+        impl $name {
+            /// Checks every field against the range stated on it; the error
+            /// names the field, the value and the range.
+            pub fn validate(&self) -> Result<(), $crate::control::settings::SettingsError> {
+                $($($crate::control::settings::controller_settings!(
+                    @check self.$field, $($check)+
+                );)?)+
+                Ok(())
+            }
+        }
+
+        $crate::control::settings::paper_default!($name);
+        $crate::control::settings::inherent_settings!($name);
+    };
+    (@check $s:ident.$field:ident, validate) => {
+        $s.$field.validate()?
+    };
+    (@check $s:ident.$field:ident, each $check:ident) => {
+        $crate::control::settings::each3(
+            $crate::control::settings::field3!($field),
+            $s.$field,
+            $crate::control::settings::$check,
+        )?
+    };
+    (@check $s:ident.$field:ident, $check:ident) => {
+        $crate::control::settings::$check(stringify!($field), $s.$field)?
+    };
+}
+pub(crate) use controller_settings;
+
 /// Thrust and tilt limits of a flight controller, relative to the nominal
 /// weight m·g so one setting fits every vehicle size.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -215,6 +365,66 @@ impl FlightLimits {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    controller_settings! {
+        /// The example of [`controller_settings!`].
+        pub struct HoverSettings {
+            /// Rate damping gain per body axis \[1/s\], > 0.
+            k_rate: [f64; 3] = each positive,
+            /// A bound \[–\], ≥ 0.
+            bound: f64 = non_negative,
+            /// Whether the drag of the model is compensated \[–\].
+            compensate_drag: bool,
+            /// Thrust (multiples of m·g) and tilt (rad) limits.
+            limits: FlightLimits = validate,
+        }
+    }
+
+    impl HoverSettings {
+        fn for_vehicle(vehicle: &Vehicle) -> Self {
+            Self {
+                k_rate: [vehicle.mass; 3],
+                bound: 0.0,
+                compensate_drag: true,
+                limits: FlightLimits::DEFAULT,
+            }
+        }
+    }
+
+    #[test]
+    fn declared_settings_check_the_marked_fields_in_order() {
+        let ok = HoverSettings::default();
+        assert_eq!(ok, HoverSettings::for_vehicle(&Vehicle::paper()));
+        assert_eq!(<HoverSettings as Settings>::validate(&ok), Ok(()));
+        let err = |s: HoverSettings| s.validate().unwrap_err();
+        assert_eq!(
+            err(HoverSettings {
+                k_rate: [1.0, 1.0, 0.0],
+                ..ok
+            }),
+            SettingsError::new("k_rate[2]", 0.0, "finite and > 0")
+        );
+        assert_eq!(
+            err(HoverSettings { bound: -1.0, ..ok }),
+            SettingsError::new("bound", -1.0, "finite and >= 0")
+        );
+        let limits = FlightLimits {
+            tilt_max: 0.0,
+            ..ok.limits
+        };
+        assert_eq!(err(HoverSettings { limits, ..ok }).field, "limits.tilt_max");
+        // The first field listed is reported first.
+        assert_eq!(
+            err(HoverSettings {
+                k_rate: [f64::NAN; 3],
+                bound: f64::NAN,
+                limits,
+                ..ok
+            })
+            .field,
+            "k_rate[0]"
+        );
+    }
 
     #[test]
     fn limits_validate_names_field() {

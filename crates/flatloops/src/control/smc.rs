@@ -72,9 +72,7 @@
 use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
 use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{
-    each3, field3, inherent_settings, paper_default, positive, FlightLimits, SettingsError,
-};
+use super::settings::{controller_settings, FlightLimits, SettingsError};
 use crate::params::{DragModel, Vehicle};
 use nalgebra::{SVector, Vector3};
 
@@ -105,36 +103,24 @@ pub fn sliding<const N: usize>(
     (w, s, outside)
 }
 
-/// Surface slopes, switching gains and boundary layers of [`SmcController`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct SmcSettings {
-    /// Position surface slope λ per axis \[1/s\], > 0.
-    pub lambda_position: [f64; 3],
-    /// Position switching gain K per axis \[m/s²\], > 0.
-    pub k_position: [f64; 3],
-    /// Position boundary layer Φ per axis \[m/s\], > 0.
-    pub phi_position: [f64; 3],
-    /// Attitude surface slope λ per body axis \[1/s\], > 0.
-    pub lambda_attitude: [f64; 3],
-    /// Attitude switching gain K per body axis \[rad/s²\], > 0.
-    pub k_attitude: [f64; 3],
-    /// Attitude boundary layer Φ per body axis \[rad/s\], > 0.
-    pub phi_attitude: [f64; 3],
-    /// Whether the translational loop compensates the nominal drag of the
-    /// controller's model \[–\]. Default true.
-    pub compensate_drag: bool,
-    /// Whether the disturbance estimate handed over by
-    /// [`FlightController::set_disturbance`] enters the law: the thrust
-    /// acceleration less F̂/m, the torque less τ̂ \[–\]. Default false.
-    pub compensate_disturbance: bool,
-    /// Thrust (multiples of m·g) and tilt (rad) limits.
-    pub limits: FlightLimits,
+controller_settings! {
+    /// Surface slopes, switching gains and boundary layers of [`SmcController`].
+    pub struct SmcSettings {
+        /// Position surface slope λ per axis \[1/s\], > 0.
+        lambda_position: [f64; 3] = each positive,
+        /// Position switching gain K per axis \[m/s²\], > 0.
+        k_position: [f64; 3] = each positive,
+        /// Position boundary layer Φ per axis \[m/s\], > 0.
+        phi_position: [f64; 3] = each positive,
+        /// Attitude surface slope λ per body axis \[1/s\], > 0.
+        lambda_attitude: [f64; 3] = each positive,
+        /// Attitude switching gain K per body axis \[rad/s²\], > 0.
+        k_attitude: [f64; 3] = each positive,
+        /// Attitude boundary layer Φ per body axis \[rad/s\], > 0.
+        phi_attitude: [f64; 3] = each positive,
+        ..nominal_model
+    }
 }
-
-paper_default!(SmcSettings);
-inherent_settings!(SmcSettings);
 
 impl SmcSettings {
     /// The defaults of the module doc (the same for every vehicle).
@@ -150,17 +136,6 @@ impl SmcSettings {
             compensate_disturbance: false,
             limits: FlightLimits::DEFAULT,
         }
-    }
-
-    /// Checks every slope, gain and layer (finite, > 0) and the limits.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        each3(field3!(lambda_position), self.lambda_position, positive)?;
-        each3(field3!(k_position), self.k_position, positive)?;
-        each3(field3!(phi_position), self.phi_position, positive)?;
-        each3(field3!(lambda_attitude), self.lambda_attitude, positive)?;
-        each3(field3!(k_attitude), self.k_attitude, positive)?;
-        each3(field3!(phi_attitude), self.phi_attitude, positive)?;
-        self.limits.validate()
     }
 }
 
@@ -200,9 +175,7 @@ impl SmcController {
         settings: SmcSettings,
     ) -> Result<Self, SettingsError> {
         settings.validate()?;
-        let drag = settings.compensate_drag.then_some(drag);
-        let model = NominalModel::new(vehicle, drag, settings.limits)?
-            .compensating(settings.compensate_disturbance);
+        let model = settings.nominal_model(vehicle, drag)?;
         Ok(Self {
             model,
             s: settings,

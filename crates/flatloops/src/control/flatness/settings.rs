@@ -1,8 +1,6 @@
 //! Settings of the realizable successive-loops controller.
 
-use crate::control::settings::{
-    each3, field3, inherent_settings, non_negative, positive, FlightLimits,
-};
+use crate::control::settings::{controller_settings, each3, non_negative, positive, FlightLimits};
 use crate::params::Vehicle;
 
 pub use crate::control::settings::SettingsError;
@@ -84,27 +82,26 @@ impl Default for Rejection {
     }
 }
 
-/// Settings of the [`FlatnessController`](super::FlatnessController): the documented defaults of
-/// [`FlatnessSettings::for_vehicle`], checked by [`FlatnessSettings::validate`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
-pub struct FlatnessSettings {
-    /// K₁ of the translational chain (position) \[1/s\], each > 0.
-    pub k_position: [f64; 3],
-    /// K₂ of the translational chain (velocity) \[1/s\], each > 0.
-    pub k_velocity: [f64; 3],
-    /// K₁ of the rotational chain (Euler angles) \[1/s\], each > 0.
-    pub k_attitude: [f64; 3],
-    /// K₂ of the rotational chain (Euler-angle rates) \[1/s\], each > 0.
-    pub k_rate: [f64; 3],
-    /// How η̇_d and η̈_d are obtained.
-    pub derivatives: DerivativeMode,
-    /// Largest tilt of the body z axis from vertical \[rad\] and the thrust
-    /// bounds as multiples of the controller's nominal weight m·g \[–\].
-    pub limits: FlightLimits,
-    /// Disturbance compensation and integral action ([`Rejection`]), off by default.
-    pub rejection: Rejection,
+controller_settings! {
+    /// Settings of the [`FlatnessController`](super::FlatnessController): the documented defaults of
+    /// [`FlatnessSettings::for_vehicle`], checked by [`FlatnessSettings::validate`].
+    pub struct FlatnessSettings {
+        /// K₁ of the translational chain (position) \[1/s\], each > 0.
+        k_position: [f64; 3] = each positive,
+        /// K₂ of the translational chain (velocity) \[1/s\], each > 0.
+        k_velocity: [f64; 3] = each positive,
+        /// K₁ of the rotational chain (Euler angles) \[1/s\], each > 0.
+        k_attitude: [f64; 3] = each positive,
+        /// K₂ of the rotational chain (Euler-angle rates) \[1/s\], each > 0.
+        k_rate: [f64; 3] = each positive,
+        /// How η̇_d and η̈_d are obtained.
+        derivatives: DerivativeMode,
+        /// Largest tilt of the body z axis from vertical \[rad\] and the thrust
+        /// bounds as multiples of the controller's nominal weight m·g \[–\].
+        limits: FlightLimits = validate,
+        /// Disturbance compensation and integral action ([`Rejection`]), off by default.
+        rejection: Rejection = validate,
+    }
 }
 
 impl FlatnessSettings {
@@ -124,25 +121,7 @@ impl FlatnessSettings {
             rejection: Rejection::OFF,
         }
     }
-
-    /// Checks every field against its allowed range.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        each3(field3!(k_position), self.k_position, positive)?;
-        each3(field3!(k_velocity), self.k_velocity, positive)?;
-        each3(field3!(k_attitude), self.k_attitude, positive)?;
-        each3(field3!(k_rate), self.k_rate, positive)?;
-        self.limits.validate()?;
-        self.rejection.validate()
-    }
 }
-
-impl Default for FlatnessSettings {
-    fn default() -> Self {
-        Self::for_vehicle(&Vehicle::paper())
-    }
-}
-
-inherent_settings!(FlatnessSettings);
 
 #[cfg(test)]
 mod tests {
