@@ -564,50 +564,12 @@ fn realizable_with_attitude_errors_follows_both_cascades() {
 #[test]
 fn realizable_jets_match_finite_differences() {
     let c = Quad::new(DragModel::Velocity);
-    let mut y = c.state_with_errors(0.0, &TR_E0.map(Vector3::from), &ROT_E0.map(Vector3::from));
-    let mut t = 0.0;
-    let step = [1e-3, 2e-3];
-    let tol = [1e-8, 1e-7];
-    let mut worst = [[0.0f64; 2]; 2];
-    for leg in [0.0, 0.25, 0.9, 1.1] {
-        y = c.flow(t, &y, leg, (leg / DT) as usize + 1);
-        t += leg;
-        let out = c.evaluate(t, &y);
-        for k in 0..2 {
-            let h = step[k];
-            let samples: [FlatnessOutput; 5] = core::array::from_fn(|m| {
-                let s = (m as f64 - 2.0) * h;
-                let ys = if s == 0.0 { y } else { c.flow(t, &y, s, 20) };
-                c.evaluate(t + s, &ys)
-            });
-            // ψ_d is unwrapped to within π of the measured ψ, which may
-            // jump by 2π between samples: unwrap against the centre.
-            let psi = samples[2].eta_d[0][2];
-            let eta_d = samples.map(|o| {
-                let mut e = o.eta_d[0];
-                e[2] -= TAU * ((e[2] - psi) / TAU).round();
-                e
-            });
-            let v = samples.map(|o| o.v[0]);
-            let pairs = [
-                ("v*", out.v[k + 1], five_point(v, h)[k]),
-                ("η_d", out.eta_d[k + 1], five_point(eta_d, h)[k]),
-            ];
-            for (j, (what, jet, fd)) in pairs.into_iter().enumerate() {
-                let err = rel_err(&jet, &fd);
-                worst[j][k] = worst[j][k].max(err);
-                assert!(
-                    err <= tol[k],
-                    "t = {t}: {what} derivative {}: jet {jet} vs difference {fd} ({err:e})",
-                    k + 1
-                );
-            }
-        }
-    }
-    eprintln!(
-        "realizable: jets vs differences, worst relative error per order: v* {}, η_d {}",
-        sci(&worst[0]),
-        sci(&worst[1])
+    let y = c.state_with_errors(0.0, &TR_E0.map(Vector3::from), &ROT_E0.map(Vector3::from));
+    jets_match_differences(
+        "realizable",
+        y,
+        |t, y, span, steps| c.flow(t, y, span, steps),
+        |t, y| c.evaluate(t, y),
     );
 }
 
@@ -655,25 +617,42 @@ fn integral_block_jets_match_finite_differences() {
     y.fixed_rows_mut::<12>(0).copy_from(&y0);
     y.fixed_rows_mut::<3>(12)
         .copy_from(&Vector3::new(0.2, -0.1, 0.15));
+    jets_match_differences(
+        "integral block",
+        y,
+        |t, y, span, steps| rk4_flow(rate, t, y, span, steps),
+        eval,
+    );
+}
+
+/// v̇*, v̈* and η̇_d, η̈_d of `eval` against five-point differences of v*
+/// and η_d along `flow` (from a state, at a time, over a span, in a number
+/// of RK4 steps) from `y` at t = 0, 0.25, 1.15 and 2.25 s (past the yaw's
+/// crossing of π): steps h = 1e-3, 2e-3, tolerances 1e-8, 1e-7 per order;
+/// prints the worst relative errors, labelled `what`.
+fn jets_match_differences<Y: Copy>(
+    what: &str,
+    mut y: Y,
+    flow: impl Fn(f64, &Y, f64, usize) -> Y,
+    eval: impl Fn(f64, &Y) -> FlatnessOutput,
+) {
     let mut t = 0.0;
     let step = [1e-3, 2e-3];
     let tol = [1e-8, 1e-7];
     let mut worst = [[0.0f64; 2]; 2];
     for leg in [0.0, 0.25, 0.9, 1.1] {
-        y = rk4_flow(rate, t, &y, leg, (leg / DT) as usize + 1);
+        y = flow(t, &y, leg, (leg / DT) as usize + 1);
         t += leg;
         let out = eval(t, &y);
         for k in 0..2 {
             let h = step[k];
             let samples: [FlatnessOutput; 5] = core::array::from_fn(|m| {
                 let s = (m as f64 - 2.0) * h;
-                let ys = if s == 0.0 {
-                    y
-                } else {
-                    rk4_flow(rate, t, &y, s, 20)
-                };
+                let ys = if s == 0.0 { y } else { flow(t, &y, s, 20) };
                 eval(t + s, &ys)
             });
+            // ψ_d is unwrapped to within π of the measured ψ, which may
+            // jump by 2π between samples: unwrap against the centre.
             let psi = samples[2].eta_d[0][2];
             let eta_d = samples.map(|o| {
                 let mut e = o.eta_d[0];
@@ -697,7 +676,7 @@ fn integral_block_jets_match_finite_differences() {
         }
     }
     eprintln!(
-        "integral block: jets vs differences, worst relative error per order: v* {}, η_d {}",
+        "{what}: jets vs differences, worst relative error per order: v* {}, η_d {}",
         sci(&worst[0]),
         sci(&worst[1])
     );
