@@ -80,22 +80,32 @@ fn offset(v: &Vehicle, drag: DragModel) -> RigidState {
     x0
 }
 
+/// Remark 1: the sliding-mode settings (the defaults for `v` otherwise)
+/// whose law is, inside the layer Φ = `phi`, the two loops of gains
+/// `[K₁, K₂]`: slope λ = K₁, switching gain K = K₂Φ; for the translational
+/// loop from `position`, for the rotational one from `attitude` if given.
+fn remark_1(
+    v: &Vehicle,
+    position: [[f64; 3]; 2],
+    attitude: Option<[[f64; 3]; 2]>,
+    phi: f64,
+) -> SmcSettings {
+    let layer = |[k1, k2]: [[f64; 3]; 2]| [k1, k2.map(|k| k * phi), [phi; 3]];
+    let mut s = SmcSettings::for_vehicle(v);
+    [s.lambda_position, s.k_position, s.phi_position] = layer(position);
+    if let Some(gains) = attitude {
+        [s.lambda_attitude, s.k_attitude, s.phi_attitude] = layer(gains);
+    }
+    s
+}
+
 #[test]
 fn remark_1_translational_request_is_the_flatness_thrust_vector() {
     let (v, drag) = (Vehicle::paper(), DragModel::Position);
     let fs = FlatnessSettings::for_vehicle(&v);
     let phi = 100.0;
-    let smc = SmcController::new(
-        v,
-        drag,
-        SmcSettings {
-            lambda_position: fs.k_position,
-            k_position: fs.k_velocity.map(|k| k * phi),
-            phi_position: [phi; 3],
-            ..SmcSettings::for_vehicle(&v)
-        },
-    )
-    .unwrap();
+    let position = [fs.k_position, fs.k_velocity];
+    let smc = SmcController::new(v, drag, remark_1(&v, position, None, phi)).unwrap();
     let mut flat = FlatnessController::new(v, drag, fs).unwrap();
     let mut probe = FlatnessController::new(v, drag, fs).unwrap();
     let mut worst: f64 = 0.0;
@@ -116,20 +126,8 @@ fn rotational_loop_is_backstepping_without_its_cross_term() {
     let (v, drag) = (Vehicle::crazyflie(), DragModel::Velocity);
     let bs = BacksteppingSettings::for_vehicle(&v);
     let phi = 1e3;
-    let smc = SmcController::new(
-        v,
-        drag,
-        SmcSettings {
-            lambda_position: bs.k1,
-            k_position: bs.k2.map(|k| k * phi),
-            phi_position: [phi; 3],
-            lambda_attitude: bs.k3,
-            k_attitude: bs.k4.map(|k| k * phi),
-            phi_attitude: [phi; 3],
-            ..SmcSettings::for_vehicle(&v)
-        },
-    )
-    .unwrap();
+    let settings = remark_1(&v, [bs.k1, bs.k2], Some([bs.k3, bs.k4]), phi);
+    let smc = SmcController::new(v, drag, settings).unwrap();
     let mut back = BacksteppingController::new(v, drag, bs).unwrap();
     let j = Matrix3::from_diagonal(&Vector3::from(v.inertia()));
     for k in 0..50 {
