@@ -23,7 +23,7 @@ use flatloops::control::{
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Hover, Reference};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::plant::rigid::{rigid_state, Actuation, PlantState, TruthPlant};
+use flatloops_sim::plant::rigid::{rigid_state, Actuation, PlantState, PlantVector, TruthPlant};
 use nalgebra::{UnitQuaternion, Vector3};
 
 fn point(p: [f64; 3]) -> FlatReference {
@@ -40,6 +40,15 @@ fn hover_at(p: [f64; 3]) -> RigidState {
         attitude: UnitQuaternion::identity(),
         omega: Vector3::zeros(),
     }
+}
+
+/// The plant's state vector at `rigid`, no rotor thrust yet.
+fn plant_state(rigid: RigidState) -> PlantVector {
+    PlantState {
+        rigid,
+        rotors: [0.0; 4],
+    }
+    .to_vector()
 }
 
 fn cases() -> [(Vehicle, Airframe); 2] {
@@ -71,11 +80,7 @@ fn the_plan_predicts_the_plant_to_round_off() {
         c.control(0.0, s.period, &x0, &r);
         let predicted = c.predict(&x0);
         let p = plant(v, a);
-        let mut x = PlantState {
-            rigid: x0,
-            rotors: [0.0; 4],
-        }
-        .to_vector();
+        let mut x = plant_state(x0);
         let mut worst: f64 = 0.0;
         for (k, f) in c.plan().enumerate() {
             let w = c.model().wrench(&f);
@@ -116,11 +121,7 @@ fn plans_stay_inside_the_rotor_box() {
         let mut c = NmpcController::new(v, DragModel::Velocity, s).unwrap();
         let p = plant(v, a);
         let r = point([3.0, -2.0, 3.0]);
-        let mut x = PlantState {
-            rigid: hover_at([0.0, 0.0, 1.0]),
-            rotors: [0.0; 4],
-        }
-        .to_vector();
+        let mut x = plant_state(hover_at([0.0, 0.0, 1.0]));
         let share = 0.25 * v.mass * v.gravity;
         let (lo, hi) = (
             s.limits.thrust_min_ratio * share,
@@ -165,11 +166,7 @@ fn cold_and_warm_starts_reach_the_same_optimum() {
         let mut warm = NmpcController::new(v, DragModel::Velocity, s).unwrap();
         let p = plant(v, a);
         let r = point([1.0, 0.5, 1.5]);
-        let mut x = PlantState {
-            rigid: hover_at([0.0, 0.0, 1.0]),
-            rotors: [0.0; 4],
-        }
-        .to_vector();
+        let mut x = plant_state(hover_at([0.0, 0.0, 1.0]));
         let dt = 1e-3;
         let mut t = 0.0;
         for _ in 0..300 {
@@ -231,11 +228,7 @@ fn settings_that_cannot_be_met_are_reported_never_nan() {
             };
             let p = plant(if what == "weak" { heavy } else { v }, a);
             let r = point([0.0, 0.0, 1.0]);
-            let mut x = PlantState {
-                rigid: hover_at([0.0, 0.0, 1.0]),
-                rotors: [0.0; 4],
-            }
-            .to_vector();
+            let mut x = plant_state(hover_at([0.0, 0.0, 1.0]));
             let dt = 1e-3;
             let mut seen = 0;
             let steps = 1000;
