@@ -91,16 +91,8 @@ pub struct PlantState {
 impl PlantState {
     /// Packs into the state vector.
     pub fn to_vector(&self) -> PlantVector {
-        let r = &self.rigid;
-        let q = r.attitude.quaternion();
         let mut x = PlantVector::zeros();
-        x.fixed_rows_mut::<3>(0).copy_from(&r.position);
-        x.fixed_rows_mut::<3>(3).copy_from(&r.velocity);
-        x[6] = q.w;
-        x[7] = q.i;
-        x[8] = q.j;
-        x[9] = q.k;
-        x.fixed_rows_mut::<3>(10).copy_from(&r.omega);
+        x.fixed_rows_mut::<13>(0).copy_from(&self.rigid.to_vector());
         for i in 0..4 {
             x[13 + i] = self.rotors[i];
         }

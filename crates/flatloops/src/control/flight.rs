@@ -9,7 +9,7 @@
 use crate::math::sqrt;
 use crate::quadrotor::attitude::SINGULAR_COS;
 use crate::trajectory::Jet;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{SVector, UnitQuaternion, Vector3};
 
 /// The rigid-body state a flight controller measures (or estimates).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,6 +25,37 @@ pub struct RigidState {
 }
 
 impl RigidState {
+    /// The state as one vector `[p, v, q, ω]`: position, velocity, the
+    /// attitude quaternion's `w, i, j, k`, body rate (the layout of the
+    /// simulation's plant state and of the NMPC prediction).
+    ///
+    /// ```
+    /// use flatloops::control::RigidState;
+    /// use nalgebra::{UnitQuaternion, Vector3};
+    ///
+    /// let x = RigidState {
+    ///     position: Vector3::new(1.0, 2.0, 3.0),
+    ///     velocity: Vector3::new(4.0, 5.0, 6.0),
+    ///     attitude: UnitQuaternion::identity(),
+    ///     omega: Vector3::new(7.0, 8.0, 9.0),
+    /// };
+    /// let v = x.to_vector();
+    /// assert_eq!(v.as_slice()[..6], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    /// assert_eq!(v.as_slice()[6..], [1.0, 0.0, 0.0, 0.0, 7.0, 8.0, 9.0]);
+    /// ```
+    pub fn to_vector(&self) -> SVector<f64, 13> {
+        let q = self.attitude.quaternion();
+        let mut s = SVector::<f64, 13>::zeros();
+        s.fixed_rows_mut::<3>(0).copy_from(&self.position);
+        s.fixed_rows_mut::<3>(3).copy_from(&self.velocity);
+        s[6] = q.w;
+        s[7] = q.i;
+        s[8] = q.j;
+        s[9] = q.k;
+        s.fixed_rows_mut::<3>(10).copy_from(&self.omega);
+        s
+    }
+
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         let q = &self.attitude.coords;

@@ -442,7 +442,7 @@ impl NmpcController {
 
     /// The states the plan predicts from `x` (its own x₀), x₀ … x_N.
     pub fn predict(&self, x: &RigidState) -> Vec<State> {
-        let mut out = vec![to_state(x)];
+        let mut out = vec![x.to_vector()];
         for f in self.plan() {
             let next = self.model.step(out.last().expect("x0"), &f, self.s.period);
             out.push(next);
@@ -461,7 +461,7 @@ impl NmpcController {
         let hz = self.horizon_of(r);
         let plan = Plan {
             ctl: self,
-            x0: to_state(x),
+            x0: x.to_vector(),
             hz: &hz,
         };
         let mut g = vec![0.0; 4 * self.s.horizon];
@@ -534,7 +534,7 @@ impl NmpcController {
         let hz = self.horizon_of(r);
         let plan = Plan {
             ctl: self,
-            x0: to_state(x),
+            x0: x.to_vector(),
             hz: &hz,
         };
         let n = 4 * self.s.horizon;
@@ -663,20 +663,6 @@ impl NmpcController {
         };
         (z, status, report)
     }
-}
-
-/// The prediction state of a measured state.
-fn to_state(x: &RigidState) -> State {
-    let q = x.attitude.quaternion();
-    let mut s = State::zeros();
-    s.fixed_rows_mut::<3>(0).copy_from(&x.position);
-    s.fixed_rows_mut::<3>(3).copy_from(&x.velocity);
-    s[6] = q.w;
-    s[7] = q.i;
-    s[8] = q.j;
-    s[9] = q.k;
-    s.fixed_rows_mut::<3>(10).copy_from(&x.omega);
-    s
 }
 
 impl FlightController for NmpcController {
