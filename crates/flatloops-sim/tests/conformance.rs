@@ -42,6 +42,9 @@
 //! `A = −K p` on the paper vehicle and velocity drag `A = −K v` on the
 //! Crazyflie; the quaternion is renormalised after every step.
 
+mod common;
+
+use common::on_reference;
 use flatloops::control::baseline::attitude_feed_forward;
 use flatloops::control::{
     AnyController, ControllerSettings, Fallback, FlatReference, FlightController, RigidState,
@@ -55,19 +58,6 @@ use proptest::prelude::*;
 
 const DT: f64 = 1e-3;
 const HELIX_BOUND: f64 = 0.02;
-
-/// The state that flies `r` exactly: R from the reference's thrust
-/// direction and yaw (Lee's heading construction), ω its body rate.
-fn on_reference(v: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
-    let ff = attitude_feed_forward(r, v, Some(drag));
-    let rot = nalgebra::Rotation3::from_matrix_unchecked(ff.rotation);
-    RigidState {
-        position: r.position.d[0],
-        velocity: r.position.d[1],
-        attitude: UnitQuaternion::from_rotation_matrix(&rot),
-        omega: ff.omega,
-    }
-}
 
 #[derive(Clone, Copy)]
 struct Case {

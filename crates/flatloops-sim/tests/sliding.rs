@@ -12,8 +12,10 @@
 //! * On the nominal circle from an offset start it tracks to the same order
 //!   as flatness and backstepping.
 
+mod common;
+
+use common::on_reference;
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
-use flatloops::control::baseline::attitude_feed_forward;
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::smc::{SmcController, SmcSettings};
 use flatloops::control::{ControllerSettings, FlatReference, FlightController, RigidState};
@@ -28,18 +30,6 @@ fn circle(t: f64) -> FlatReference {
     FlatReference {
         position: EllipseHelix::circle(2.0, 20.0, 0.1, 1.0).jet(t),
         yaw: [0.0; 5],
-    }
-}
-
-fn on_reference(v: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
-    let ff = attitude_feed_forward(r, v, Some(drag));
-    RigidState {
-        position: r.position.d[0],
-        velocity: r.position.d[1],
-        attitude: UnitQuaternion::from_rotation_matrix(
-            &nalgebra::Rotation3::from_matrix_unchecked(ff.rotation),
-        ),
-        omega: ff.omega,
     }
 }
 

@@ -68,8 +68,8 @@
 mod common;
 
 use common::{
-    bits, closed_form, five_point, max_abs, overrides_match_generic, rk4_flow, rk4_step, unequal,
-    wave_derivatives, Guarded, Wave,
+    bits, closed_form, five_point, max_abs, overrides_match_generic, rk4_flow, rk4_step, sci,
+    unequal, wave_derivatives, Guarded, Wave,
 };
 use core::f64::consts::{PI, TAU};
 use flatloops::chain::{
@@ -112,12 +112,6 @@ fn cascade<const N: usize>(
         SVector::from_fn(|j, _| c[j].0),
         SVector::from_fn(|j, _| c[j].1),
     ]
-}
-
-/// `[a, b, …]` in scientific notation.
-fn sci(v: &[f64]) -> String {
-    let s: Vec<String> = v.iter().map(|x| format!("{x:.1e}")).collect();
-    format!("[{}]", s.join(", "))
 }
 
 /// Off-default parameters, so no term hides behind a round number: three

@@ -19,7 +19,8 @@
 mod common;
 
 use common::{
-    bits, five_point, overrides_match_generic, rk4_flow, rk4_step, wave_derivatives, Guarded, Wave,
+    bits, five_point, max_abs, overrides_match_generic, rk4_flow, rk4_step, sci, wave_derivatives,
+    Guarded, Wave,
 };
 use flatloops::arm::TwoLinkArm;
 use flatloops::chain::{
@@ -162,16 +163,6 @@ fn two_link() -> Case<FlexibleTwoLink, 2> {
             Wave::new(-0.6, 0.0, [(0.4, 0.8, 1.0), (0.2, 1.9, 0.0)]),
         ],
     }
-}
-
-/// `[a, b, …]` in scientific notation.
-fn sci(v: &[f64]) -> String {
-    let s: Vec<String> = v.iter().map(|x| format!("{x:.1e}")).collect();
-    format!("[{}]", s.join(", "))
-}
-
-fn max_abs<const N: usize>(v: &SVector<f64, N>) -> f64 {
-    v.iter().fold(0.0, |a, b| a.max(b.abs()))
 }
 
 // ------------------------------------------------------------ the model

@@ -85,6 +85,12 @@ pub fn blocks2<const M: usize>(y: &SVector<f64, M>) -> [Vector2<f64>; 2] {
     [Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3])]
 }
 
+/// `[a, b, …]` in scientific notation.
+pub fn sci(v: &[f64]) -> String {
+    let s: Vec<String> = v.iter().map(|x| format!("{x:.1e}")).collect();
+    format!("[{}]", s.join(", "))
+}
+
 /// Largest absolute entry.
 pub fn max_abs<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> f64 {
     m.iter().fold(0.0_f64, |a, v| a.max(v.abs()))
