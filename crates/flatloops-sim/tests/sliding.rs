@@ -12,8 +12,10 @@
 //! * On the nominal circle from an offset start it tracks to the same order
 //!   as flatness and backstepping.
 
+mod common;
+
+use common::on_reference;
 use flatloops::control::backstepping::{BacksteppingController, BacksteppingSettings};
-use flatloops::control::baseline::attitude_feed_forward;
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::smc::{SmcController, SmcSettings};
 use flatloops::control::{ControllerSettings, FlatReference, FlightController, RigidState};
@@ -28,18 +30,6 @@ fn circle(t: f64) -> FlatReference {
     FlatReference {
         position: EllipseHelix::circle(2.0, 20.0, 0.1, 1.0).jet(t),
         yaw: [0.0; 5],
-    }
-}
-
-fn on_reference(v: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
-    let ff = attitude_feed_forward(r, v, Some(drag));
-    RigidState {
-        position: r.position.d[0],
-        velocity: r.position.d[1],
-        attitude: UnitQuaternion::from_rotation_matrix(
-            &nalgebra::Rotation3::from_matrix_unchecked(ff.rotation),
-        ),
-        omega: ff.omega,
     }
 }
 
@@ -80,22 +70,32 @@ fn offset(v: &Vehicle, drag: DragModel) -> RigidState {
     x0
 }
 
+/// Remark 1: the sliding-mode settings (the defaults for `v` otherwise)
+/// whose law is, inside the layer Φ = `phi`, the two loops of gains
+/// `[K₁, K₂]`: slope λ = K₁, switching gain K = K₂Φ; for the translational
+/// loop from `position`, for the rotational one from `attitude` if given.
+fn remark_1(
+    v: &Vehicle,
+    position: [[f64; 3]; 2],
+    attitude: Option<[[f64; 3]; 2]>,
+    phi: f64,
+) -> SmcSettings {
+    let layer = |[k1, k2]: [[f64; 3]; 2]| [k1, k2.map(|k| k * phi), [phi; 3]];
+    let mut s = SmcSettings::for_vehicle(v);
+    [s.lambda_position, s.k_position, s.phi_position] = layer(position);
+    if let Some(gains) = attitude {
+        [s.lambda_attitude, s.k_attitude, s.phi_attitude] = layer(gains);
+    }
+    s
+}
+
 #[test]
 fn remark_1_translational_request_is_the_flatness_thrust_vector() {
     let (v, drag) = (Vehicle::paper(), DragModel::Position);
     let fs = FlatnessSettings::for_vehicle(&v);
     let phi = 100.0;
-    let smc = SmcController::new(
-        v,
-        drag,
-        SmcSettings {
-            lambda_position: fs.k_position,
-            k_position: fs.k_velocity.map(|k| k * phi),
-            phi_position: [phi; 3],
-            ..SmcSettings::for_vehicle(&v)
-        },
-    )
-    .unwrap();
+    let position = [fs.k_position, fs.k_velocity];
+    let smc = SmcController::new(v, drag, remark_1(&v, position, None, phi)).unwrap();
     let mut flat = FlatnessController::new(v, drag, fs).unwrap();
     let mut probe = FlatnessController::new(v, drag, fs).unwrap();
     let mut worst: f64 = 0.0;
@@ -116,20 +116,8 @@ fn rotational_loop_is_backstepping_without_its_cross_term() {
     let (v, drag) = (Vehicle::crazyflie(), DragModel::Velocity);
     let bs = BacksteppingSettings::for_vehicle(&v);
     let phi = 1e3;
-    let smc = SmcController::new(
-        v,
-        drag,
-        SmcSettings {
-            lambda_position: bs.k1,
-            k_position: bs.k2.map(|k| k * phi),
-            phi_position: [phi; 3],
-            lambda_attitude: bs.k3,
-            k_attitude: bs.k4.map(|k| k * phi),
-            phi_attitude: [phi; 3],
-            ..SmcSettings::for_vehicle(&v)
-        },
-    )
-    .unwrap();
+    let settings = remark_1(&v, [bs.k1, bs.k2], Some([bs.k3, bs.k4]), phi);
+    let smc = SmcController::new(v, drag, settings).unwrap();
     let mut back = BacksteppingController::new(v, drag, bs).unwrap();
     let j = Matrix3::from_diagonal(&Vector3::from(v.inertia()));
     for k in 0..50 {
