@@ -191,6 +191,16 @@ fn euler_and_quaternion_round_trip() {
     assert_eq!(wrap_pi(PI), PI);
 }
 
+/// Uniform numbers in [−1, 1) from a xorshift generator seeded with `seed`.
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
 #[test]
 fn flat_attitude_is_the_rotation_of_the_inversion_angles() {
     // Two paths: the attitude built from b₃ and the yaw, and the ZYX
@@ -198,13 +208,7 @@ fn flat_attitude_is_the_rotation_of_the_inversion_angles() {
     // tilted (beyond 89.9 deg: a large horizontal acceleration), upright
     // and degenerate (free fall) thrust directions, both drag models, many
     // yaw angles. flat_state carries the same attitude.
-    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut next = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut next = uniform(0x9e37_79b9_7f4a_7c15_u64);
     let veh = Vehicle::paper();
     for i in 0..4000 {
         let mut r = reference(0.37 * i as f64);
@@ -320,13 +324,7 @@ fn tilt_decision_is_the_angle_of_the_thrust_from_the_vertical() {
     // same decision from the angle itself, atan2(|T_xy|, T_z) > tilt_max,
     // away from the boundary, over directions of every quadrant.
     let (m, g) = (2.0, 9.81);
-    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    let mut next = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut next = uniform(0x2545_f491_4f6c_dd1d_u64);
     for tilt_max in [0.2, 0.785, 1.2, 1.5] {
         let stage = ThrustInversion::new(m, g, InversionLimits::new(tilt_max, 0.0, 1e9, 1e-9), None);
         for _ in 0..2000 {
