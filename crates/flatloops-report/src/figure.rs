@@ -177,13 +177,7 @@ impl<'a> Figure<'a> {
         }
         let k = s.input_count();
         if k > 0 {
-            let rows = if k <= 3 {
-                1
-            } else if k == 4 {
-                2
-            } else {
-                k.div_ceil(3)
-            };
+            let (rows, _) = input_grid(k);
             push(
                 FigureKind::Inputs,
                 format!("{name}: control inputs"),
@@ -321,35 +315,53 @@ impl<'a> Figure<'a> {
             (font::FAMILY, 22).into_font().color(&BLACK),
         ))?;
         match (&self.kind, &self.source) {
-            (FigureKind::Positions, Source::Flight(s)) => self.states(&body, s, 1),
-            (FigureKind::Velocities, Source::Flight(s)) => self.states(&body, s, 7),
-            (FigureKind::Inputs, Source::Flight(s)) => self.inputs(&body, s),
-            (FigureKind::Path3d, Source::Flight(s)) => self.path3d(&body, s),
-            (FigureKind::PathXy, Source::Flight(s)) => self.path_xy(&body, s),
-            (FigureKind::Lyapunov, Source::Flight(s)) => self.lyapunov(&body, s),
+            (kind, Source::Flight(s)) => FlightPanels {
+                body: &body,
+                s,
+                max_points: self.max_points,
+                block_states: self.block_states,
+            }
+            .draw(kind),
             (FigureKind::Compare { metric }, Source::Table(t)) => compare_bars(&body, t, metric),
             (FigureKind::Roa, Source::Table(t)) => roa_lines(&body, t),
             _ => Ok(()),
         }
     }
+}
 
-    fn states<DB: DrawingBackend>(
-        &self,
-        body: &DrawingArea<DB, Shift>,
-        s: &FlightSeries,
-        first: usize,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+/// A flight figure's body and what it is drawn from.
+struct FlightPanels<'a, DB: DrawingBackend> {
+    body: &'a DrawingArea<DB, Shift>,
+    s: &'a FlightSeries,
+    max_points: usize,
+    block_states: bool,
+}
+
+impl<DB: DrawingBackend> FlightPanels<'_, DB>
+where
+    DB::ErrorType: 'static,
+{
+    fn draw(&self, kind: &FigureKind) -> DrawResult {
+        match kind {
+            FigureKind::Positions => self.states(1),
+            FigureKind::Velocities => self.states(7),
+            FigureKind::Inputs => self.inputs(),
+            FigureKind::Path3d => self.path3d(),
+            FigureKind::PathXy => self.path_xy(),
+            FigureKind::Lyapunov => self.lyapunov(),
+            FigureKind::Compare { .. } | FigureKind::Roa => Ok(()),
+        }
+    }
+
+    fn states(&self, first: usize) -> DrawResult {
+        let (body, s) = (self.body, self.s);
         let t = s.col(columns::TIME).unwrap_or(&[]);
         let virt = first == 7;
         let mut legend = vec![("setpoint", SETPOINT), ("actual", ACTUAL)];
         if virt && columns::VIRTUAL.iter().any(|c| s.col(c).is_some()) {
             legend.push(("reference rate ẋ*", REFERENCE));
         }
-        let (legend_area, grid) = body.split_vertically(30);
-        draw_legend(&legend_area, &legend)?;
+        let grid = legend_above(body, &legend)?;
         let panels = grid.split_evenly((2, 3));
         for (j, area) in panels.iter().enumerate() {
             let i = first + j;
@@ -392,26 +404,12 @@ impl<'a> Figure<'a> {
         Ok(())
     }
 
-    fn inputs<DB: DrawingBackend>(
-        &self,
-        body: &DrawingArea<DB, Shift>,
-        s: &FlightSeries,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    fn inputs(&self) -> DrawResult {
+        let (body, s) = (self.body, self.s);
         let t = s.col(columns::TIME).unwrap_or(&[]);
         let k = s.input_count();
-        let (legend_area, grid) = body.split_vertically(30);
-        draw_legend(&legend_area, &[("input", ACTUAL)])?;
-        let (rows, cols) = if k <= 3 {
-            (1, k)
-        } else if k == 4 {
-            (2, 2)
-        } else {
-            (k.div_ceil(3), 3)
-        };
-        let panels = grid.split_evenly((rows, cols));
+        let grid = legend_above(body, &[("input", ACTUAL)])?;
+        let panels = grid.split_evenly(input_grid(k));
         for (j, area) in panels.iter().enumerate().take(k) {
             let (name, unit) = input_name(k, j);
             let u = s.col(columns::INPUT[j]).unwrap_or(&[]);
@@ -426,40 +424,15 @@ impl<'a> Figure<'a> {
         Ok(())
     }
 
-    fn path3d<DB: DrawingBackend>(
-        &self,
-        body: &DrawingArea<DB, Shift>,
-        s: &FlightSeries,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let (legend_area, area) = body.split_vertically(30);
-        draw_legend(&legend_area, &[("reference", SETPOINT), ("actual", ACTUAL)])?;
-        let path = |a: &str, b: &str, c: &str| -> Vec<(f64, f64, f64)> {
-            let (Some(x), Some(y), Some(z)) = (s.col(a), s.col(b), s.col(c)) else {
-                return Vec::new();
-            };
-            let idx = stride(x.len(), self.max_points / 2);
-            idx.into_iter()
-                .map(|i| (x[i], y[i], z[i]))
-                .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
-                .collect()
-        };
-        let actual = path(columns::STATE[0], columns::STATE[1], columns::STATE[2]);
-        let reference = path(
-            columns::REFERENCE[0],
-            columns::REFERENCE[1],
-            columns::REFERENCE[2],
-        );
-        let all = actual.iter().chain(&reference);
-        let xr = padded(all.clone().map(|p| p.0));
-        let yr = padded(all.clone().map(|p| p.1));
-        let zr = padded(all.map(|p| p.2));
+    fn path3d(&self) -> DrawResult {
+        let (body, s) = (self.body, self.s);
+        let area = legend_above(body, &PATH_LEGEND)?;
+        let paths = Paths::<3>::of(s, self.max_points / 2);
+        let [xr, yr, zr] = paths.ranges;
         // plotters' 3-D frame (X, Y, Z) is right-handed with Y vertical:
         // draw (x, y, z) as (X, Y, Z) = (y, z, x), a cyclic permutation, so
         // the picture is not mirrored (a helix keeps its handedness).
-        let to3 = |p: &(f64, f64, f64)| (p.1, p.2, p.0);
+        let to3 = |p: &[f64; 3]| (p[1], p[2], p[0]);
         let mut chart = ChartBuilder::on(&area).margin(20).build_cartesian_3d(
             yr.0..yr.1,
             zr.0..zr.1,
@@ -493,41 +466,19 @@ impl<'a> Figure<'a> {
         ] {
             chart.draw_series(std::iter::once(Text::new(text, at, label.clone())))?;
         }
-        chart.draw_series(LineSeries::new(
-            reference.iter().map(to3),
-            SETPOINT.stroke_width(3),
-        ))?;
-        chart.draw_series(LineSeries::new(
-            actual.iter().map(to3),
-            ACTUAL.stroke_width(2),
-        ))?;
-        if let Some(p) = actual.first() {
-            chart.draw_series(std::iter::once(Circle::new(to3(p), 5, ACTUAL.filled())))?;
-        }
-        Ok(())
+        draw_paths(
+            &mut chart,
+            paths.reference.iter().map(to3).collect(),
+            paths.actual.iter().map(to3).collect(),
+        )
     }
 
-    fn path_xy<DB: DrawingBackend>(
-        &self,
-        body: &DrawingArea<DB, Shift>,
-        s: &FlightSeries,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let (legend_area, area) = body.split_vertically(30);
-        draw_legend(&legend_area, &[("reference", SETPOINT), ("actual", ACTUAL)])?;
-        let path = |a: &str, b: &str| -> Vec<(f64, f64)> {
-            match (s.col(a), s.col(b)) {
-                (Some(x), Some(y)) => decimate_path(x, y, self.max_points),
-                _ => Vec::new(),
-            }
-        };
-        let actual = path(columns::STATE[0], columns::STATE[1]);
-        let reference = path(columns::REFERENCE[0], columns::REFERENCE[1]);
-        let all = actual.iter().chain(&reference);
-        let xr = padded(all.clone().map(|p| p.0));
-        let yr = padded(all.map(|p| p.1));
+    fn path_xy(&self) -> DrawResult {
+        let (body, s) = (self.body, self.s);
+        let area = legend_above(body, &PATH_LEGEND)?;
+        let paths = Paths::<2>::of(s, self.max_points);
+        let [xr, yr] = paths.ranges;
+        let (actual, reference) = (plane(&paths.actual), plane(&paths.reference));
         // Equal scales: widen the narrower range to the wider span.
         let span = (xr.1 - xr.0).max(yr.1 - yr.0);
         let xc = 0.5 * (xr.0 + xr.1);
@@ -543,32 +494,19 @@ impl<'a> Figure<'a> {
         configure_mesh(&mut chart, "x [m]", "y [m]", false, (span, span))?;
         let (w, h) = chart.plotting_area().dim_in_pixel();
         let scale = (w as f64 / span, h as f64 / span);
-        chart.draw_series(LineSeries::new(
+        // `simplify` keeps the first point: the start dot stays where it was.
+        draw_paths(
+            &mut chart,
             simplify(&reference, scale, 1.5),
-            SETPOINT.stroke_width(3),
-        ))?;
-        chart.draw_series(LineSeries::new(
             simplify(&actual, scale, 1.5),
-            ACTUAL.stroke_width(2),
-        ))?;
-        if let Some(&p) = actual.first() {
-            chart.draw_series(std::iter::once(Circle::new(p, 5, ACTUAL.filled())))?;
-        }
-        Ok(())
+        )
     }
 
-    fn lyapunov<DB: DrawingBackend>(
-        &self,
-        body: &DrawingArea<DB, Shift>,
-        s: &FlightSeries,
-    ) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
+    fn lyapunov(&self) -> DrawResult {
+        let (body, s) = (self.body, self.s);
         let t = s.col(columns::TIME).unwrap_or(&[]);
-        let (legend_area, grid) = body.split_vertically(30);
-        draw_legend(
-            &legend_area,
+        let grid = legend_above(
+            body,
             &[
                 ("V(t)", ACTUAL),
                 ("bound", SETPOINT),
@@ -709,32 +647,95 @@ fn simplify(points: &[(f64, f64)], scale: (f64, f64), min_px: f64) -> Vec<(f64, 
     out
 }
 
-fn decimate_path(x: &[f64], y: &[f64], max: usize) -> Vec<(f64, f64)> {
-    stride(x.len().min(y.len()), max)
-        .into_iter()
-        .map(|i| (x[i], y[i]))
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect()
+/// The legend of the path figures.
+const PATH_LEGEND: [(&str, RGBColor); 2] = [("reference", SETPOINT), ("actual", ACTUAL)];
+
+/// A flight's path and its reference over the first `N` positions, each
+/// thinned to at most `max` evenly spaced points (finite ones only), and
+/// the padded range of each coordinate over both.
+struct Paths<const N: usize> {
+    actual: Vec<[f64; N]>,
+    reference: Vec<[f64; N]>,
+    ranges: [(f64, f64); N],
+}
+
+impl<const N: usize> Paths<N> {
+    fn of(s: &FlightSeries, max: usize) -> Self {
+        let path = |names: &[&str]| -> Vec<[f64; N]> {
+            let cols: Option<Vec<&[f64]>> = names[..N].iter().map(|c| s.col(c)).collect();
+            let Some(cols) = cols else {
+                return Vec::new();
+            };
+            let n = cols.iter().map(|c| c.len()).min().unwrap_or(0);
+            stride(n, max)
+                .into_iter()
+                .map(|i| core::array::from_fn(|k| cols[k][i]))
+                .filter(|p: &[f64; N]| p.iter().all(|v| v.is_finite()))
+                .collect()
+        };
+        let actual = path(&columns::STATE);
+        let reference = path(&columns::REFERENCE);
+        let ranges =
+            core::array::from_fn(|k| padded(actual.iter().chain(&reference).map(|p| p[k])));
+        Paths {
+            actual,
+            reference,
+            ranges,
+        }
+    }
+}
+
+/// Plane points as plotters draws them.
+fn plane(path: &[[f64; 2]]) -> Vec<(f64, f64)> {
+    path.iter().map(|p| (p[0], p[1])).collect()
+}
+
+/// The reference (red, wide) and the actual path (blue) with a dot at the
+/// actual path's start, in any coordinates.
+fn draw_paths<DB: DrawingBackend, CT: CoordTranslate<From = P>, P: Clone + 'static>(
+    chart: &mut ChartContext<'_, DB, CT>,
+    reference: Vec<P>,
+    actual: Vec<P>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let start = actual.first().cloned();
+    chart.draw_series(LineSeries::new(reference, SETPOINT.stroke_width(3)))?;
+    chart.draw_series(LineSeries::new(actual, ACTUAL.stroke_width(2)))?;
+    if let Some(p) = start {
+        chart.draw_series(std::iter::once(Circle::new(p, 5, ACTUAL.filled())))?;
+    }
+    Ok(())
+}
+
+/// The rows and columns of the inputs figure's panels for `k` inputs.
+fn input_grid(k: usize) -> (usize, usize) {
+    if k <= 3 {
+        (1, k)
+    } else if k == 4 {
+        (2, 2)
+    } else {
+        (k.div_ceil(3), 3)
+    }
 }
 
 /// The finite extent of a time column, if it has one of positive length.
 fn time_range(t: &[f64]) -> Option<(f64, f64)> {
-    let (lo, hi) = t
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = extent(t.iter().copied().filter(|v| v.is_finite()));
     (hi > lo).then_some((lo, hi))
+}
+
+/// The least and the greatest of `values`; (∞, −∞) when there are none.
+fn extent(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    })
 }
 
 /// A range covering the values with 5 % margin; never empty.
 fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = extent(values.filter(|v| v.is_finite()));
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
@@ -746,13 +747,16 @@ fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
+/// Draws a legend of `items` in a strip across the top of `body`; returns
+/// the area below it.
+fn legend_above<DB: DrawingBackend>(
+    body: &DrawingArea<DB, Shift>,
     items: &[(&str, RGBColor)],
-) -> DrawResult
+) -> Result<DrawingArea<DB, Shift>, Box<dyn Error>>
 where
     DB::ErrorType: 'static,
 {
+    let (area, below) = body.split_vertically(30);
     let style = (font::FAMILY, 15).into_font().color(&BLACK);
     let mut x = 24;
     for (label, color) in items {
@@ -767,7 +771,7 @@ where
             .unwrap_or(8 * label.len() as i32);
         x += 38 + w + 28;
     }
-    Ok(())
+    Ok(below)
 }
 
 fn configure_mesh<DB: DrawingBackend, X, Y>(
@@ -907,9 +911,7 @@ where
     let xr = if let Some(r) = x_range.filter(|r| r.1 > r.0) {
         r
     } else {
-        let (lo, hi) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
+        let (lo, hi) = extent(pts().map(|p| p.0));
         if lo.is_finite() && hi > lo {
             (lo, hi)
         } else {
@@ -919,9 +921,7 @@ where
     let yr = if let Some(r) = y_range.filter(|r| !log_y && r.1 > r.0) {
         r
     } else if log_y {
-        let (lo, hi) = pts().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.1), b.max(p.1))
-        });
+        let (lo, hi) = extent(pts().map(|p| p.1));
         if lo.is_finite() {
             (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
         } else {
@@ -974,9 +974,7 @@ where
         .enumerate()
         .map(|(i, c)| (c.as_str(), PALETTE[i % PALETTE.len()]))
         .collect();
-    let (legend_area, area) = body.split_vertically(30);
-    draw_legend(&legend_area, &legend)?;
-    Ok(area)
+    legend_above(body, &legend)
 }
 
 /// The region-of-attraction panels: per kind of error (`axis`), the
