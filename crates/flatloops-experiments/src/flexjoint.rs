@@ -45,7 +45,7 @@
 //! the reference q₁* then the chain's virtual controls) and the motor
 //! torques u1…uN.
 
-use crate::output::{outcome_status, sampled_over, write_flight_files, ControlText};
+use crate::output::{write_flight_files, SummaryHead, TimingConditions};
 use crate::scenario::{check_name, ScenarioError, Simulation};
 use crate::series::{chain_csv, ChainRow};
 use core::f64::consts::TAU;
@@ -506,20 +506,14 @@ struct Conditions<'a> {
     system: &'a str,
     parameters: &'a FlexParameters,
     state_order: &'a str,
-    step: f64,
-    control: &'a str,
-    control_rate_hz: Option<f64>,
-    sample_interval: f64,
-    duration: f64,
-    rmse_samples: String,
+    #[serde(flatten)]
+    timing: TimingConditions,
 }
 
 #[derive(Serialize)]
 struct Summary<'a> {
-    name: &'a str,
-    description: &'a str,
-    version: &'a str,
-    status: String,
+    #[serde(flatten)]
+    head: SummaryHead<'a>,
     conditions: Conditions<'a>,
     metrics: &'a FlexMetrics,
     scenario: &'a FlexScenario,
@@ -528,25 +522,15 @@ struct Summary<'a> {
 /// The JSON summary of a flight.
 pub fn summary_json(r: &FlexRun) -> String {
     let sc = &r.scenario;
-    let sim = &sc.simulation;
-    let ControlText { control, rate } = ControlText::of(sim);
     let summary = Summary {
-        name: &sc.name,
-        description: &sc.description,
-        version: env!("CARGO_PKG_VERSION"),
-        status: outcome_status(&r.outcome),
+        head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
         conditions: Conditions {
             system: "flexible-joint arm (Spong's reduced model)",
             parameters: &r.parameters,
             state_order: "x = [q1 (link angles), dq1/dt, q2 (motor angles), dq2/dt], joint by joint in each block; x_ref = the block setpoints",
-            step: sim.step,
-            control,
-            control_rate_hz: rate,
-            sample_interval: sim.sample_interval,
-            duration: sim.duration,
-            rmse_samples: sampled_over(
+            timing: TimingConditions::of(
+                &sc.simulation,
                 r.metrics.samples,
-                sim.sample_interval,
                 r.outcome.is_completed(),
             ),
         },

@@ -68,20 +68,14 @@ struct Conditions {
     drag_model: flatloops::DragModel,
     k1: [f64; 6],
     k2: [f64; 6],
-    step: f64,
-    control: &'static str,
-    control_rate_hz: Option<f64>,
-    sample_interval: f64,
-    duration: f64,
-    rmse_samples: String,
+    #[serde(flatten)]
+    timing: TimingConditions,
 }
 
 #[derive(Serialize)]
 struct Summary<'a> {
-    name: &'a str,
-    description: &'a str,
-    version: &'a str,
-    status: String,
+    #[serde(flatten)]
+    head: SummaryHead<'a>,
     conditions: Conditions,
     metrics: &'a MetricsReport,
     lyapunov: &'a LyapunovReport,
@@ -92,27 +86,17 @@ struct Summary<'a> {
 pub fn summary_json(r: &ScenarioRun) -> String {
     let sc = &r.scenario;
     let vehicle = sc.vehicle().unwrap_or_default();
-    let sim = &sc.simulation;
-    let ControlText { control, rate } = ControlText::of(sim);
     let summary = Summary {
-        name: &sc.name,
-        description: &sc.description,
-        version: env!("CARGO_PKG_VERSION"),
-        status: outcome_status(&r.outcome),
+        head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
         conditions: Conditions {
             vehicle,
             plant_vehicle: sc.mismatch.apply(&vehicle),
             drag_model: sc.vehicle.drag_model,
             k1: sc.gains.k1,
             k2: sc.gains.k2,
-            step: sim.step,
-            control,
-            control_rate_hz: rate,
-            sample_interval: sim.sample_interval,
-            duration: sim.duration,
-            rmse_samples: sampled_over(
+            timing: TimingConditions::of(
+                &sc.simulation,
                 r.metrics.samples,
-                sim.sample_interval,
                 r.outcome.is_completed(),
             ),
         },
@@ -143,50 +127,77 @@ pub fn write_flight_files(
     Ok([csv_path, json_path])
 }
 
-/// A summary's `status`: `completed`, or `stopped: ` and the stop (time,
-/// reason, last finite state).
-pub fn outcome_status<S: core::fmt::Debug>(outcome: &Outcome<S>) -> String {
-    match outcome {
-        Outcome::Completed => "completed".into(),
-        Outcome::Stopped(stop) => format!("stopped: {stop}"),
+/// The fields a flight's JSON summary starts with: its name, description,
+/// the version that flew it and its `status` (`completed`, or `stopped: `
+/// and the stop: time, reason, last finite state).
+#[derive(Serialize)]
+pub struct SummaryHead<'a> {
+    name: &'a str,
+    description: &'a str,
+    version: &'static str,
+    status: String,
+}
+
+impl<'a> SummaryHead<'a> {
+    /// The head of the summary of flight `name` that ended as `outcome`.
+    pub fn of<S: core::fmt::Debug>(
+        name: &'a str,
+        description: &'a str,
+        outcome: &Outcome<S>,
+    ) -> Self {
+        Self {
+            name,
+            description,
+            version: env!("CARGO_PKG_VERSION"),
+            status: match outcome {
+                Outcome::Completed => "completed".into(),
+                Outcome::Stopped(stop) => format!("stopped: {stop}"),
+            },
+        }
     }
 }
 
-/// A summary's description of the samples the metrics are taken over.
-pub fn sampled_over(samples: usize, interval: f64, completed: bool) -> String {
-    format!(
-        "{} samples at t = k·{} s, k = 0..{}, {}",
-        samples,
-        interval,
-        samples.saturating_sub(1),
-        if completed {
-            "both ends included"
-        } else {
-            "until the flight stopped"
-        }
-    )
+/// The fields a flight summary's `conditions` end with: the timing, how
+/// the control reaches the plant (and its rate when held), and the samples
+/// the metrics are taken over.
+#[derive(Serialize)]
+pub struct TimingConditions {
+    step: f64,
+    control: &'static str,
+    control_rate_hz: Option<f64>,
+    sample_interval: f64,
+    duration: f64,
+    rmse_samples: String,
 }
 
-/// A summary's description of the control mode and its rate.
-pub struct ControlText {
-    /// How the control reaches the plant.
-    pub control: &'static str,
-    /// The control rate \[Hz\] of held control.
-    pub rate: Option<f64>,
-}
-
-impl ControlText {
-    /// The description of `sim`'s control.
-    pub fn of(sim: &Simulation) -> Self {
-        match sim.control {
-            ControlMode::Continuous => Self {
-                control: "continuous (control evaluated at every RK4 stage)",
-                rate: None,
-            },
-            ControlMode::Held => Self {
-                control: "held (zero-order hold at the control rate)",
-                rate: sim.control_rate,
-            },
+impl TimingConditions {
+    /// The timing of `sim`, with metrics over `samples` samples of a flight
+    /// that `completed` or stopped.
+    pub fn of(sim: &Simulation, samples: usize, completed: bool) -> Self {
+        let (control, control_rate_hz) = match sim.control {
+            ControlMode::Continuous => ("continuous (control evaluated at every RK4 stage)", None),
+            ControlMode::Held => (
+                "held (zero-order hold at the control rate)",
+                sim.control_rate,
+            ),
+        };
+        Self {
+            step: sim.step,
+            control,
+            control_rate_hz,
+            sample_interval: sim.sample_interval,
+            duration: sim.duration,
+            rmse_samples: format!(
+                "{} samples at t = k·{} s, k = 0..{}, {}",
+                samples,
+                sim.sample_interval,
+                samples.saturating_sub(1),
+                if completed {
+                    "both ends included"
+                } else {
+                    "until the flight stopped"
+                }
+            ),
         }
     }
 }
