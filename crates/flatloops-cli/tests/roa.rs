@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{bin, shipped, stderr, tmp};
+use common::{bin, shipped, stderr, tmp, write_in};
 use std::path::Path;
 use std::process::Output;
 
@@ -42,8 +42,7 @@ fn roa(spec: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> Output {
 #[test]
 fn a_tiny_spec_writes_tables_figure_and_report() {
     let d = tmp("tiny");
-    let spec = d.join("roa.toml");
-    std::fs::write(&spec, tiny()).unwrap();
+    let spec = write_in(&d, "roa.toml", tiny());
     let out = d.join("out");
     let o = roa(&spec, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -71,12 +70,11 @@ fn a_tiny_spec_writes_tables_figure_and_report() {
     // Settings from a separate file replace the spec's controllers: a
     // flatness controller ten times slower no longer converges from 1 m in
     // 4 s.
-    let tables = d.join("tuned.toml");
-    std::fs::write(
-        &tables,
+    let tables = write_in(
+        &d,
+        "tuned.toml",
         "vehicle = \"paper\"\n[controllers.flatness]\nk_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n",
-    )
-    .unwrap();
+    );
     let out2 = d.join("out2");
     let o = roa(
         &spec,
@@ -115,8 +113,7 @@ fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
     {
         let text = tiny();
         assert!(text.contains(from), "{from}");
-        let spec = d.join(format!("bad{i}.toml"));
-        std::fs::write(&spec, text.replacen(from, to, 1)).unwrap();
+        let spec = write_in(&d, format!("bad{i}.toml"), text.replacen(from, to, 1));
         let out = d.join(format!("out{i}"));
         let o = roa(&spec, &out, &[]);
         assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
@@ -124,14 +121,12 @@ fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
         assert!(!out.exists(), "{to}: nothing is written");
     }
     // A settings file with a field no controller has.
-    let spec = d.join("good.toml");
-    std::fs::write(&spec, tiny()).unwrap();
-    let tables = d.join("typo.toml");
-    std::fs::write(
-        &tables,
+    let spec = write_in(&d, "good.toml", tiny());
+    let tables = write_in(
+        &d,
+        "typo.toml",
         "vehicle = \"paper\"\n[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",
-    )
-    .unwrap();
+    );
     let out = d.join("out-typo");
     let o = roa(&spec, &out, &["--controllers".as_ref(), tables.as_os_str()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));

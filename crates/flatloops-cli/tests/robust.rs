@@ -35,8 +35,7 @@ const RESULT_LINE: &str =
 #[test]
 fn merge_into_a_fifo_or_a_link_to_one_exits_2_and_leaves_it() {
     let d = tmp("merge-fifo");
-    let input = d.join("in.jsonl");
-    std::fs::write(&input, RESULT_LINE).unwrap();
+    let input = write_in(&d, "in.jsonl", RESULT_LINE);
     let fifo = d.join("pipe");
     mkfifo(&fifo);
     let link = d.join("link");
@@ -63,8 +62,7 @@ fn merge_into_a_fifo_or_a_link_to_one_exits_2_and_leaves_it() {
 #[test]
 fn run_with_a_fifo_where_an_output_goes_exits_2_before_flying() {
     let d = tmp("run-fifo");
-    let file = d.join("s.toml");
-    std::fs::write(&file, scenario()).unwrap();
+    let file = write_in(&d, "s.toml", scenario());
     let out = d.join("out");
     std::fs::create_dir_all(out.join("flights")).unwrap();
     let fifo = out.join("flights").join("test1.csv");
@@ -163,8 +161,7 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
         &out,
         &["compare.csv", "compare.md", "report.html"],
     );
-    let file = d.join("s.toml");
-    std::fs::write(&file, scenario()).unwrap();
+    let file = write_in(&d, "s.toml", scenario());
     let out = d.join("run");
     let (status, err) = with_closed_stdout(&[
         "run".as_ref(),
@@ -181,10 +178,8 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
 #[test]
 fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let d = tmp("resume-inputs");
-    let spec = d.join("s.toml");
-    std::fs::write(&spec, SMALL).unwrap();
-    let base = d.join("base.toml");
-    std::fs::write(&base, compare_text()).unwrap();
+    let spec = write_in(&d, "s.toml", SMALL);
+    let base = write_in(&d, "base.toml", compare_text());
     let out = d.join("out");
     let results = out.join("results.jsonl");
     let sweep = |out: &Path| output_within(&mut sweep_cmd::<&str>(&spec, out, &[]), 300);
@@ -197,8 +192,7 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
     let before = std::fs::read(&results).unwrap();
 
     // Another base file than the first invocation's (the built-in one).
-    let other = d.join("other.toml");
-    std::fs::write(&other, position_drag()).unwrap();
+    let other = write_in(&d, "other.toml", position_drag());
     refused(&sweep_with_base(&spec, &out, &other), &["--compare"]);
     assert_eq!(
         std::fs::read(&results).unwrap(),
@@ -239,9 +233,9 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 #[test]
 fn a_second_sweep_on_the_same_out_is_refused_while_the_first_runs() {
     let d = tmp("lock");
-    let spec = d.join("s.toml");
-    std::fs::write(
-        &spec,
+    let spec = write_in(
+        &d,
+        "s.toml",
         r#"
 seed = 3
 [fixed]
@@ -250,8 +244,7 @@ duration = 60.0
 controller = ["flatness", "pid"]
 ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
 "#,
-    )
-    .unwrap();
+    );
     let out = d.join("out");
     let results = out.join("results.jsonl");
     let mut first = sweep_cmd(&spec, &out, &["--threads", "1"])
@@ -339,8 +332,7 @@ fn dead_pid() -> u32 {
 #[test]
 fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
     let d = tmp("stale");
-    let file = d.join("s.toml");
-    std::fs::write(&file, scenario()).unwrap();
+    let file = write_in(&d, "s.toml", scenario());
     let out = d.join("out");
     std::fs::create_dir_all(out.join("flights")).unwrap();
     let dead = dead_pid();
@@ -380,8 +372,7 @@ fn paper_form_through_the_singularity(rates: &str) -> Output {
             "k2 = [2.0, 2.0, 2.0, 2.0, 2.0, 2.0]",
             "k2 = [2.0, 2.0, 2.0, 2.0, 10.0, 2.0]",
         );
-    let file = d.join("s.toml");
-    std::fs::write(&file, text).unwrap();
+    let file = write_in(&d, "s.toml", text);
     run_no_report(&file, &d.join("out"))
 }
 
@@ -474,12 +465,11 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
         assert!(left.is_empty(), "left behind: {left:?}");
     }
     // A flight's files on the full disk: a 20 s series does not fit.
-    let file = d.join("s.toml");
-    std::fs::write(
-        &file,
+    let file = write_in(
+        &d,
+        "s.toml",
         scenario().replace("duration = 2.0", "duration = 20.0"),
-    )
-    .unwrap();
+    );
     let out = disk.0.join("out");
     let o = run_no_report(&file, &out);
     let err = stderr(&o);
@@ -503,8 +493,11 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
 #[test]
 fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
     let d = tmp("limits-typo");
-    let spec = d.join("s.toml");
-    std::fs::write(&spec, SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0")).unwrap();
+    let spec = write_in(
+        &d,
+        "s.toml",
+        SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0"),
+    );
     let out = d.join("out");
     let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 120);
     let err = stderr(&o);
@@ -734,12 +727,11 @@ fn messages_say_missing_text_and_flag_for_what_they_are() {
     let err = refused(&o, &["vehicle.gravity", "missing", "preset"]);
     assert!(!err.contains("none"), "{err}");
     // Text where a number goes is a type problem.
-    let spec = d.join("sweep.toml");
-    std::fs::write(
-        &spec,
+    let spec = write_in(
+        &d,
+        "sweep.toml",
         "seed = 1\n[fixed]\nduration = 0.1\n[grid.parameters]\nmass = [\"10\"]\n",
-    )
-    .unwrap();
+    );
     let o = output_within(&mut sweep_cmd::<&str>(&spec, &d.join("o1"), &[]), 60);
     refused(&o, &["`mass`", "\"10\"", "text, not a number"]);
     // --shard is a flag.
@@ -785,22 +777,20 @@ fn compare_names_the_stopped_flights_time_and_state() {
 #[test]
 fn a_sweep_whose_runs_all_diverge_says_so_and_exits_1() {
     let d = tmp("all-diverge");
-    let base = d.join("base.toml");
-    std::fs::write(
-        &base,
+    let base = write_in(
+        &d,
+        "base.toml",
         hover_spec("", "").replace(
             "path = { kind = \"hover\", position = [0.0, 0.0, 1.0] }",
             "path = { kind = \"helix\", center = [0.0, 0.0], semi_axes = [1e5, 1e5], \
              period = 0.01, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }",
         ),
-    )
-    .unwrap();
-    let spec = d.join("spec.toml");
-    std::fs::write(
-        &spec,
+    );
+    let spec = write_in(
+        &d,
+        "spec.toml",
         "seed = 1\n[fixed]\nduration = 0.2\n[grid.parameters]\nmass = [0.0, 10.0]\n",
-    )
-    .unwrap();
+    );
     let out = d.join("out");
     let o = output_within(
         &mut sweep_cmd(&spec, &out, &["--compare".as_ref(), base.as_os_str()]),
@@ -825,8 +815,7 @@ fn a_sweep_whose_runs_all_diverge_says_so_and_exits_1() {
 #[test]
 fn merge_creates_the_folder_of_its_output() {
     let d = tmp("merge-folder");
-    let input = d.join("in.jsonl");
-    std::fs::write(&input, RESULT_LINE).unwrap();
+    let input = write_in(&d, "in.jsonl", RESULT_LINE);
     let target = d.join("new").join("deeper").join("merged.jsonl");
     let o = output_within(bin().arg("merge").arg(&target).arg(&input), 30);
     ok(&o);
@@ -852,8 +841,7 @@ fn random_bytes_given_to_any_command_exit_2_and_write_nothing() {
                 (x >> 56) as u8
             })
             .collect();
-        let file = d.join(format!("junk{case}"));
-        std::fs::write(&file, &bytes).unwrap();
+        let file = write_in(&d, format!("junk{case}"), &bytes);
         let out = d.join("out");
         for args in [
             vec![

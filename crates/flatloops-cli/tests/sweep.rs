@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bin, lines, ok, sweep_cmd, tmp, SMALL};
+use common::{bin, lines, ok, sweep_cmd, tmp, write_in, SMALL};
 use std::path::Path;
 use std::process::Output;
 
@@ -16,8 +16,7 @@ fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> Output {
 #[test]
 fn sweep_writes_resumes_and_shards_merge_to_the_whole() {
     let d = tmp("small");
-    let spec = d.join("small.toml");
-    std::fs::write(&spec, SMALL).unwrap();
+    let spec = write_in(&d, "small.toml", SMALL);
 
     let full = d.join("full");
     let stdout = ok(&sweep(&spec, &full, &["--threads", "2"]));
@@ -118,8 +117,7 @@ fn bad_spec_exits_2_and_writes_nothing() {
             "bad.toml: sweep spec [controllers.lqr] ``: not a controller of the registry (allowed: flatness, pid",
         ),
     ] {
-        let spec = d.join("bad.toml");
-        std::fs::write(&spec, text).unwrap();
+        let spec = write_in(&d, "bad.toml", text);
         let out = d.join("out");
         let o = sweep(&spec, &out, &[]);
         let stderr = String::from_utf8_lossy(&o.stderr);
@@ -136,8 +134,7 @@ fn bad_spec_exits_2_and_writes_nothing() {
 #[test]
 fn merge_of_a_missing_file_or_into_a_folder_exits_2() {
     let d = tmp("merge-bad");
-    let good = d.join("good.jsonl");
-    std::fs::write(&good, "").unwrap();
+    let good = write_in(&d, "good.jsonl", "");
     for (out, input) in [
         (d.join("m.jsonl"), d.join("missing.jsonl")),
         (d.to_path_buf(), good.clone()),
@@ -171,8 +168,7 @@ low = -20.0
 high = 20.0
 "#;
     let d = tmp("kill");
-    let spec = d.join("spec.toml");
-    std::fs::write(&spec, MANY).unwrap();
+    let spec = write_in(&d, "spec.toml", MANY);
     let (killed, whole) = (d.join("killed"), d.join("whole"));
     let results = killed.join("results.jsonl");
 
@@ -212,8 +208,7 @@ high = 20.0
 #[test]
 fn series_writes_every_run_and_the_same_results() {
     let d = tmp("series");
-    let spec = d.join("small.toml");
-    std::fs::write(&spec, SMALL).unwrap();
+    let spec = write_in(&d, "small.toml", SMALL);
     ok(&sweep(&spec, &d.join("plain"), &[]));
     ok(&sweep(&spec, &d.join("series"), &["--series"]));
     let strip = |p: &Path| -> Vec<serde_json::Value> {

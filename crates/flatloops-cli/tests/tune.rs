@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bin, ok, refused, sweep_cmd, tmp};
+use common::{bin, compare_cmd, ok, refused, sweep_cmd, tmp, write_in};
 use std::path::Path;
 use std::process::Output;
 
@@ -33,8 +33,7 @@ const FILES: [&str; 4] = [
 #[test]
 fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
     let d = tmp("tune");
-    let spec = d.join("tune.toml");
-    std::fs::write(&spec, TINY).unwrap();
+    let spec = write_in(&d, "tune.toml", TINY);
     let (a, b) = (d.join("a"), d.join("b"));
     let stdout = ok(&tune(&spec, &a));
     assert!(stdout.contains("| flatness | tuned |"), "{stdout}");
@@ -59,9 +58,9 @@ fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
     );
 
     // A compare spec takes the tuned file by its `settings` key.
-    let compare = d.join("compare.toml");
-    std::fs::write(
-        &compare,
+    let compare = write_in(
+        &d,
+        "compare.toml",
         r#"
 vehicle = "paper"
 drag_model = "velocity"
@@ -75,19 +74,11 @@ initial_offset = [-0.4, 0.4, -0.1]
 [[disturbances]]
 name = "nominal"
 "#,
-    )
-    .unwrap();
+    );
     let out = d.join("cmp");
-    let o = bin()
-        .arg("compare")
-        .arg(&compare)
-        .arg("--out")
-        .arg(&out)
-        .arg("--no-report")
-        .arg("--series")
+    ok(&compare_cmd(&compare, &out, &["--no-report", "--series"])
         .output()
-        .unwrap();
-    ok(&o);
+        .unwrap());
     // The flight's summary records the tuned gains.
     let tuned = flatloops_experiments::compare::SettingsFile::load(&a.join("tuned.toml")).unwrap();
     let k = tuned.controllers["flatness"]["k_position"]
@@ -108,12 +99,11 @@ name = "nominal"
         Some(k)
     );
     // So does a sweep's base comparison.
-    let sweep = d.join("sweep.toml");
-    std::fs::write(
-        &sweep,
+    let sweep = write_in(
+        &d,
+        "sweep.toml",
         "seed = 1\n[grid.parameters]\ncontroller = [\"flatness\"]\n",
-    )
-    .unwrap();
+    );
     let o = sweep_cmd(
         &sweep,
         &d.join("sw"),
@@ -142,8 +132,7 @@ fn a_bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
         ),
     ] {
         assert!(TINY.contains(from), "{from}");
-        let spec = d.join("tune.toml");
-        std::fs::write(&spec, TINY.replacen(from, to, 1)).unwrap();
+        let spec = write_in(&d, "tune.toml", TINY.replacen(from, to, 1));
         let out = d.join("out");
         let err = refused(&tune(&spec, &out), &[needle, "tune.toml"]);
         assert!(!out.exists(), "{to}: wrote {}; {err}", out.display());

@@ -68,6 +68,13 @@ impl Drop for Scratch {
     }
 }
 
+/// Writes `text` to `dir/name`; returns the path.
+pub fn write_in(dir: &Path, name: impl AsRef<Path>, text: impl AsRef<[u8]>) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 /// A shipped file of `scenarios/`, by its path there.
 pub fn shipped(path: &str) -> String {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -128,8 +135,7 @@ pub fn names(d: &Path) -> Vec<String> {
 /// `flatloops run FILE --out OUT` on `text` written to `dir/s.toml`, with
 /// `dir/out` as OUT.
 pub fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
-    let file = dir.join("s.toml");
-    std::fs::write(&file, text).unwrap();
+    let file = write_in(dir, "s.toml", text);
     let out = dir.join("out");
     let o = bin()
         .arg("run")
@@ -159,8 +165,7 @@ pub fn compare_cmd(spec: &Path, out: &Path, extra: &[&str]) -> Command {
 /// `flatloops compare DIR/spec.toml EXTRA… --out DIR/out --no-report` on
 /// `spec` written there (at most 120 s).
 pub fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, PathBuf) {
-    let file = d.join("spec.toml");
-    std::fs::write(&file, spec).unwrap();
+    let file = write_in(d, "spec.toml", spec);
     let out = d.join("out");
     let o = output_within(compare_cmd(&file, &out, extra).arg("--no-report"), 120);
     (o, out)
@@ -177,10 +182,8 @@ pub fn assert_out_refused(
     must_mention: &[&str],
 ) {
     let d = tmp(name);
-    let file = d.join("s.toml");
-    std::fs::write(&file, scenario).unwrap();
-    let taken = d.join("taken");
-    std::fs::write(&taken, "keep me").unwrap();
+    let file = write_in(&d, "s.toml", scenario);
+    let taken = write_in(&d, "taken", "keep me");
     let out = out_at(&taken);
     for args in [
         vec!["run".as_ref(), file.as_os_str()],
