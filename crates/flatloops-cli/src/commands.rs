@@ -136,18 +136,9 @@ pub fn compare(
     bar.finish_and_clear();
     write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());
-    if with_report {
-        report(out, "flatloops compare")?;
-    }
-    sayln!("wrote {}", out.display());
     // Every flight's row is written; those that stopped or went non-finite
     // make the command fail (status 1), as a stopped flight of `run` does.
-    let stopped = rep.stopped();
-    if stopped.is_empty() {
-        Ok(())
-    } else {
-        Err(Failure::Run(stopped.join("\n")))
-    }
+    finish(out, with_report, "flatloops compare", &rep.stopped())
 }
 
 /// `flatloops roa SPEC --out DIR`.
@@ -173,11 +164,7 @@ pub fn roa(
     bar.finish_and_clear();
     write_report(out, &rep).map_err(written)?;
     say!("{}", rep.markdown());
-    if with_report {
-        report(out, "flatloops roa")?;
-    }
-    sayln!("wrote {}", out.display());
-    Ok(())
+    finish(out, with_report, "flatloops roa", &[])
 }
 
 /// `flatloops claims --out DIR`.
@@ -212,11 +199,7 @@ pub fn claims(
     for c in &run.claims {
         sayln!("{:<18} {:<22} {}", c.label, c.verdict.text(), c.measured);
     }
-    if with_report {
-        report(out, "flatloops claims")?;
-    }
-    sayln!("wrote {}", out.display());
-    Ok(())
+    finish(out, with_report, "flatloops claims", &[])
 }
 
 /// `flatloops reproduce`.
@@ -233,15 +216,7 @@ pub fn reproduce(out: &Path, scenarios: Option<&Path>, with_report: bool) -> Res
         sayln!("{}", table.text());
     }
     print_verdicts(&rep.flights);
-    if with_report {
-        report(out, "flatloops reproduce")?;
-    }
-    sayln!("wrote {}", out.display());
-    if stopped.is_empty() {
-        Ok(())
-    } else {
-        Err(Failure::Run(stopped.join("\n")))
-    }
+    finish(out, with_report, "flatloops reproduce", &stopped)
 }
 
 /// `flatloops run`: a paper-form scenario, or another system by its `kind`.
@@ -264,14 +239,9 @@ fn run_flexible_joint(sc: &FlexScenario, out: &Path, with_report: bool) -> Resul
     for (i, (rmse, last)) in m.rmse.iter().zip(&m.final_error).enumerate() {
         sayln!("{:>6} {rmse:14.6e} {last:14.6e}", format!("x{}", i + 1));
     }
-    finish_run(
-        out,
-        with_report,
-        r.outcome
-            .result()
-            .err()
-            .map(|e| format!("flight `{}` stopped: {e}", sc.name)),
-    )
+    let stopped = r.outcome.result().err();
+    let stopped = stopped.map(|e| format!("flight `{}` stopped: {e}", sc.name));
+    finish(out, with_report, "flatloops run", stopped.as_slice())
 }
 
 /// `flatloops run` of a paper-form scenario.
@@ -290,18 +260,20 @@ fn run_paper(sc: &Scenario, out: &Path, with_report: bool) -> Result<(), Failure
         sayln!("{:>6} {:14.6e} {virt}", format!("x{}", i + 1), m.rmse[i]);
     }
     print_verdicts(std::slice::from_ref(&r));
-    finish_run(out, with_report, stopped)
+    finish(out, with_report, "flatloops run", stopped.as_slice())
 }
 
-/// The end of `flatloops run`: the report, and the status of the flight.
-fn finish_run(out: &Path, with_report: bool, stopped: Option<String>) -> Result<(), Failure> {
+/// The end of a command that wrote into `out`: the report when asked,
+/// where everything went, and status 1 naming the flights that `stopped`.
+fn finish(out: &Path, with_report: bool, command: &str, stopped: &[String]) -> Result<(), Failure> {
     if with_report {
-        report(out, "flatloops run")?;
+        report(out, command)?;
     }
     sayln!("wrote {}", out.display());
-    match stopped {
-        None => Ok(()),
-        Some(m) => Err(Failure::Run(m)),
+    if stopped.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Run(stopped.join("\n")))
     }
 }
 
