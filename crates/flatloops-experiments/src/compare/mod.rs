@@ -121,8 +121,8 @@ use flatloops::params::Preset;
 use flatloops::quadrotor::mixer::Airframe;
 use flatloops::trajectory::{Path, Signal};
 use flatloops::{DragModel, Vehicle};
-use flatloops_sim::disturb::{DisturbSettings, Feedback, RotorFault};
-use flatloops_sim::estimate::EstimatorSettings;
+use flatloops_sim::disturb::{DisturbError, DisturbSettings, Feedback, RotorFault};
+use flatloops_sim::estimate::{EstimateError, EstimatorSettings};
 use flatloops_sim::plant::realizable::Flight;
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::sensors::SensorSettings;
@@ -798,18 +798,8 @@ impl CompareSpec {
                 })?;
             }
             if let Some(f) = &d.rotor_fault {
-                if let Err(flatloops_sim::disturb::DisturbError::Setting {
-                    field,
-                    value,
-                    allowed,
-                }) = f.validate()
-                {
-                    return Err(CompareError::Invalid {
-                        path: String::new(),
-                        field: format!("disturbances[{i}].{field}"),
-                        value,
-                        allowed,
-                    });
+                if let Err(DisturbError::Setting { field, value, allowed }) = f.validate() {
+                    return Err(invalid(format!("disturbances[{i}].{field}"), value, allowed));
                 }
                 if !rotors {
                     return Err(invalid(
@@ -893,18 +883,8 @@ impl CompareSpec {
             }
             for kind in kinds {
                 let es = EstimatorSettings { kind, ..*es };
-                if let Err(flatloops_sim::estimate::EstimateError::Setting {
-                    field,
-                    value,
-                    allowed,
-                }) = es.validate()
-                {
-                    return Err(CompareError::Invalid {
-                        path: String::new(),
-                        field: format!("estimator.{field}"),
-                        value,
-                        allowed,
-                    });
+                if let Err(EstimateError::Setting { field, value, allowed }) = es.validate() {
+                    return Err(invalid(format!("estimator.{field}"), value, allowed));
                 }
             }
         }

@@ -20,22 +20,19 @@ use core::fmt;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Finite(pub f64);
 
-impl fmt::Display for Finite {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.0.is_finite() {
-            fmt::Display::fmt(&self.0, f)
-        } else {
-            Ok(())
+/// Each formatting trait of `Finite`: the `f64`'s own when finite,
+/// nothing otherwise.
+macro_rules! finite_as_f64 {
+    ($($t:ident),*) => {$(
+        impl fmt::$t for Finite {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                if self.0.is_finite() {
+                    fmt::$t::fmt(&self.0, f)
+                } else {
+                    Ok(())
+                }
+            }
         }
-    }
+    )*};
 }
-
-impl fmt::LowerExp for Finite {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.0.is_finite() {
-            fmt::LowerExp::fmt(&self.0, f)
-        } else {
-            Ok(())
-        }
-    }
-}
+finite_as_f64!(Display, LowerExp);

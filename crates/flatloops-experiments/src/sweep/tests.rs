@@ -95,6 +95,15 @@ fn sorted_lines(path: &std::path::Path) -> Vec<String> {
         .collect()
 }
 
+/// A fresh folder `name` and in it `full.jsonl`: the whole of `spec`,
+/// flown uninterrupted on two threads.
+fn flown_whole(name: &str, spec: &SweepSpec) -> (PathBuf, PathBuf) {
+    let dir = temp_dir(name);
+    let full = dir.join("full.jsonl");
+    run_in_pool(2, spec, &full);
+    (dir, full)
+}
+
 fn run_in_pool(threads: usize, spec: &SweepSpec, out: &std::path::Path) -> SweepReport {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -172,10 +181,8 @@ fn one_and_two_threads_give_identical_bits() {
 
 #[test]
 fn interrupted_sweep_resumes_to_the_uninterrupted_result() {
-    let dir = temp_dir("resume");
     let spec = random_spec();
-    let full = dir.join("full.jsonl");
-    run_in_pool(2, &spec, &full);
+    let (dir, full) = flown_whole("resume", &spec);
     let expected = sorted_lines(&full);
 
     // 1. Cancelled after some runs (as on Ctrl-C), then started again.
@@ -241,10 +248,8 @@ fn interrupted_sweep_resumes_to_the_uninterrupted_result() {
 
 #[test]
 fn shards_merge_to_the_full_sweep() {
-    let dir = temp_dir("shards");
     let spec = grid_spec();
-    let full = dir.join("full.jsonl");
-    run_in_pool(2, &spec, &full);
+    let (dir, full) = flown_whole("shards", &spec);
     let mut parts = Vec::new();
     let mut counted = 0;
     for k in 1..=4 {
