@@ -163,14 +163,16 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
     );
     let file = write_in(&d, "s.toml", scenario());
     let out = d.join("run");
-    let (status, err) = with_closed_stdout(&[
-        "run".as_ref(),
-        file.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ]);
-    assert_eq!(status.code(), Some(0), "{err}");
-    assert!(out.join("report.html").is_file(), "{err}");
+    assert_closed_stdout_writes(
+        &[
+            "run".as_ref(),
+            file.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ],
+        &out,
+        &["report.html"],
+    );
 }
 
 // ---- 2: a resume with changed inputs is refused -------------------------

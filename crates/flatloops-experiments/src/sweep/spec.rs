@@ -152,32 +152,26 @@ impl Distribution {
                 ))
             }
         };
+        // A range: both ends finite, the low one positive if `positive`,
+        // the high one above it.
+        let range = |low: f64, high: f64, positive: bool| {
+            finite("low", low)?;
+            finite("high", high)?;
+            if positive && low <= 0.0 {
+                return Err(SweepError::spec(format!("{at}.low"), low, "a number > 0"));
+            }
+            if high <= low {
+                return Err(SweepError::spec(
+                    format!("{at}.high"),
+                    high,
+                    "a number greater than low",
+                ));
+            }
+            Ok(())
+        };
         match self {
-            Distribution::Uniform { low, high } => {
-                finite("low", *low)?;
-                finite("high", *high)?;
-                if high <= low {
-                    return Err(SweepError::spec(
-                        format!("{at}.high"),
-                        high,
-                        "a number greater than low",
-                    ));
-                }
-            }
-            Distribution::LogUniform { low, high } => {
-                finite("low", *low)?;
-                finite("high", *high)?;
-                if *low <= 0.0 {
-                    return Err(SweepError::spec(format!("{at}.low"), low, "a number > 0"));
-                }
-                if high <= low {
-                    return Err(SweepError::spec(
-                        format!("{at}.high"),
-                        high,
-                        "a number greater than low",
-                    ));
-                }
-            }
+            Distribution::Uniform { low, high } => range(*low, *high, false)?,
+            Distribution::LogUniform { low, high } => range(*low, *high, true)?,
             Distribution::Normal { mean, std } => {
                 finite("mean", *mean)?;
                 if !(std.is_finite() && *std >= 0.0) {

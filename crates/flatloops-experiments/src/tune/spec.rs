@@ -11,10 +11,6 @@ use flatloops::DragModel;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-fn default_step() -> f64 {
-    1e-3
-}
-
 fn default_seeds() -> Vec<u64> {
     vec![0]
 }
@@ -141,10 +137,10 @@ pub struct TuneSpec {
     /// Duration of every flight \[s\].
     pub duration: f64,
     /// RK4 step \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub step: f64,
     /// Control period \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub control_period: f64,
     /// How commands reach the body (default `rotors`).
     #[serde(default)]
