@@ -14,6 +14,11 @@ fn scenario() -> String {
     test1_short()
 }
 
+/// The short scenario with the flight named `name`.
+fn scenario_named(name: &str) -> String {
+    scenario().replace("name = \"test1\"", &format!("name = \"{name}\""))
+}
+
 /// `flatloops run FILE --no-report --out OUT`, run (at most 120 s).
 fn run_no_report(file: &Path, out: &Path) -> Output {
     output_within(
@@ -283,16 +288,8 @@ ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
 #[test]
 fn a_name_too_long_for_its_longest_file_exits_2_before_flying() {
     let d = tmp("long-name");
-    let file = d.join("s.toml");
     for len in [241, 245, 255, 300] {
-        let name = "n".repeat(len);
-        std::fs::write(
-            &file,
-            scenario().replace("name = \"test1\"", &format!("name = \"{name}\"")),
-        )
-        .unwrap();
-        let out = d.join("out");
-        let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 60);
+        let (o, out) = run_text(&d, &scenario_named(&"n".repeat(len)));
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{len}: {err}");
         assert!(err.contains("name") && err.contains("255"), "{err}");
@@ -302,17 +299,10 @@ fn a_name_too_long_for_its_longest_file_exits_2_before_flying() {
 
 #[test]
 fn the_longest_name_allowed_writes_every_file() {
-    let d = tmp("longest-name");
-    let file = d.join("s.toml");
     // The longest file written for a flight is figures/<name>_states_7_12.svg.
     let name = "n".repeat(255 - "_states_7_12.svg".len());
-    std::fs::write(
-        &file,
-        scenario().replace("name = \"test1\"", &format!("name = \"{name}\"")),
-    )
-    .unwrap();
-    let out = d.join("out");
-    let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 300);
+    let d = tmp("longest-name");
+    let (o, out) = run_text(&d, &scenario_named(&name));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(out.join("flights").join(format!("{name}.csv")).is_file());
     assert!(out

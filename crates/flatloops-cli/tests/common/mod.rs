@@ -133,17 +133,11 @@ pub fn names(d: &Path) -> Vec<String> {
 }
 
 /// `flatloops run FILE --out OUT` on `text` written to `dir/s.toml`, with
-/// `dir/out` as OUT.
+/// `dir/out` as OUT (at most 300 s).
 pub fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
     let file = write_in(dir, "s.toml", text);
     let out = dir.join("out");
-    let o = bin()
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 300);
     (o, out)
 }
 
