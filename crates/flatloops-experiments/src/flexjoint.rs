@@ -45,7 +45,9 @@
 //! the reference q₁* then the chain's virtual controls) and the motor
 //! torques u1…uN.
 
-use crate::output::{write_flight_files, SummaryHead, TimingConditions};
+use crate::output::{
+    write_flight_files, FlightConditions, FlightSummary, SummaryHead, TimingConditions,
+};
 use crate::scenario::{check_name, ScenarioError, Simulation};
 use crate::series::{chain_csv, ChainRow};
 use core::f64::consts::TAU;
@@ -506,38 +508,36 @@ struct Conditions<'a> {
     system: &'a str,
     parameters: &'a FlexParameters,
     state_order: &'a str,
-    #[serde(flatten)]
-    timing: TimingConditions,
 }
 
 #[derive(Serialize)]
-struct Summary<'a> {
-    #[serde(flatten)]
-    head: SummaryHead<'a>,
-    conditions: Conditions<'a>,
+struct Results<'a> {
     metrics: &'a FlexMetrics,
-    scenario: &'a FlexScenario,
 }
 
 /// The JSON summary of a flight.
 pub fn summary_json(r: &FlexRun) -> String {
     let sc = &r.scenario;
-    let summary = Summary {
+    FlightSummary {
         head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
-        conditions: Conditions {
-            system: "flexible-joint arm (Spong's reduced model)",
-            parameters: &r.parameters,
-            state_order: "x = [q1 (link angles), dq1/dt, q2 (motor angles), dq2/dt], joint by joint in each block; x_ref = the block setpoints",
+        conditions: FlightConditions {
+            system: Conditions {
+                system: "flexible-joint arm (Spong's reduced model)",
+                parameters: &r.parameters,
+                state_order: "x = [q1 (link angles), dq1/dt, q2 (motor angles), dq2/dt], joint by joint in each block; x_ref = the block setpoints",
+            },
             timing: TimingConditions::of(
                 &sc.simulation,
                 r.metrics.samples,
                 r.outcome.is_completed(),
             ),
         },
-        metrics: &r.metrics,
+        results: Results {
+            metrics: &r.metrics,
+        },
         scenario: sc,
-    };
-    serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+    .json()
 }
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.

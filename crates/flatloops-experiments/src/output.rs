@@ -68,43 +68,76 @@ struct Conditions {
     drag_model: flatloops::DragModel,
     k1: [f64; 6],
     k2: [f64; 6],
-    #[serde(flatten)]
-    timing: TimingConditions,
 }
 
 #[derive(Serialize)]
-struct Summary<'a> {
-    #[serde(flatten)]
-    head: SummaryHead<'a>,
-    conditions: Conditions,
+struct Results<'a> {
     metrics: &'a MetricsReport,
     lyapunov: &'a LyapunovReport,
-    scenario: &'a Scenario,
 }
 
 /// The JSON summary of a flight.
 pub fn summary_json(r: &ScenarioRun) -> String {
     let sc = &r.scenario;
     let vehicle = sc.vehicle().unwrap_or_default();
-    let summary = Summary {
+    FlightSummary {
         head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
-        conditions: Conditions {
-            vehicle,
-            plant_vehicle: sc.mismatch.apply(&vehicle),
-            drag_model: sc.vehicle.drag_model,
-            k1: sc.gains.k1,
-            k2: sc.gains.k2,
+        conditions: FlightConditions {
+            system: Conditions {
+                vehicle,
+                plant_vehicle: sc.mismatch.apply(&vehicle),
+                drag_model: sc.vehicle.drag_model,
+                k1: sc.gains.k1,
+                k2: sc.gains.k2,
+            },
             timing: TimingConditions::of(
                 &sc.simulation,
                 r.metrics.samples,
                 r.outcome.is_completed(),
             ),
         },
-        metrics: &r.metrics,
-        lyapunov: &r.lyapunov,
+        results: Results {
+            metrics: &r.metrics,
+            lyapunov: &r.lyapunov,
+        },
         scenario: sc,
-    };
-    serde_json::to_string_pretty(&summary).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+    .json()
+}
+
+/// A flight's JSON summary: the head, the conditions, the results `R`
+/// (each of its fields in place: metrics, verdicts) and the scenario `S`
+/// as read.
+#[derive(Serialize)]
+pub struct FlightSummary<'a, C, R, S> {
+    /// Name, description, version and status.
+    #[serde(flatten)]
+    pub head: SummaryHead<'a>,
+    /// What was flown, and how.
+    pub conditions: FlightConditions<C>,
+    /// The results.
+    #[serde(flatten)]
+    pub results: R,
+    /// The scenario as read.
+    pub scenario: &'a S,
+}
+
+impl<C: Serialize, R: Serialize, S: Serialize> FlightSummary<'_, C, R, S> {
+    /// The summary as pretty-printed JSON.
+    pub fn json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
+/// A summary's `conditions`: the system's own fields `C`, then the timing.
+#[derive(Serialize)]
+pub struct FlightConditions<C> {
+    /// The system flown: its parameters and gains.
+    #[serde(flatten)]
+    pub system: C,
+    /// The timing and control mode.
+    #[serde(flatten)]
+    pub timing: TimingConditions,
 }
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
