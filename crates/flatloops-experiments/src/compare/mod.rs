@@ -798,8 +798,17 @@ impl CompareSpec {
                 })?;
             }
             if let Some(f) = &d.rotor_fault {
-                if let Err(DisturbError::Setting { field, value, allowed }) = f.validate() {
-                    return Err(invalid(format!("disturbances[{i}].{field}"), value, allowed));
+                if let Err(DisturbError::Setting {
+                    field,
+                    value,
+                    allowed,
+                }) = f.validate()
+                {
+                    return Err(invalid(
+                        format!("disturbances[{i}].{field}"),
+                        value,
+                        allowed,
+                    ));
                 }
                 if !rotors {
                     return Err(invalid(
@@ -883,7 +892,12 @@ impl CompareSpec {
             }
             for kind in kinds {
                 let es = EstimatorSettings { kind, ..*es };
-                if let Err(EstimateError::Setting { field, value, allowed }) = es.validate() {
+                if let Err(EstimateError::Setting {
+                    field,
+                    value,
+                    allowed,
+                }) = es.validate()
+                {
                     return Err(invalid(format!("estimator.{field}"), value, allowed));
                 }
             }

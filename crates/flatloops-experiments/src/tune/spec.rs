@@ -172,25 +172,11 @@ fn invalid(field: impl Into<String>, value: impl ToString, allowed: &'static str
 }
 
 /// `e` with `prefix` before its field (and the file's label).
-fn prefixed(e: CompareError, prefix: &str, path: &str) -> CompareError {
-    match e {
-        CompareError::Invalid {
-            field,
-            value,
-            allowed,
-            ..
-        } => CompareError::Invalid {
-            path: path.to_string(),
-            field: format!("{prefix}{field}"),
-            value,
-            allowed,
-        },
-        CompareError::Settings { error, .. } => CompareError::Settings {
-            path: path.to_string(),
-            error,
-        },
-        e => e,
+fn prefixed(mut e: CompareError, prefix: &str, path: &str) -> CompareError {
+    if let CompareError::Invalid { field, .. } = &mut e {
+        field.insert_str(0, prefix);
     }
+    e.in_file(path)
 }
 
 impl TuneSpec {
