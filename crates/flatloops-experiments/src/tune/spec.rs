@@ -11,10 +11,6 @@ use flatloops::DragModel;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-fn default_step() -> f64 {
-    1e-3
-}
-
 fn default_seeds() -> Vec<u64> {
     vec![0]
 }
@@ -141,10 +137,10 @@ pub struct TuneSpec {
     /// Duration of every flight \[s\].
     pub duration: f64,
     /// RK4 step \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub step: f64,
     /// Control period \[s\] (default 0.001).
-    #[serde(default = "default_step")]
+    #[serde(default = "crate::compare::default_step")]
     pub control_period: f64,
     /// How commands reach the body (default `rotors`).
     #[serde(default)]
@@ -176,25 +172,11 @@ fn invalid(field: impl Into<String>, value: impl ToString, allowed: &'static str
 }
 
 /// `e` with `prefix` before its field (and the file's label).
-fn prefixed(e: CompareError, prefix: &str, path: &str) -> CompareError {
-    match e {
-        CompareError::Invalid {
-            field,
-            value,
-            allowed,
-            ..
-        } => CompareError::Invalid {
-            path: path.to_string(),
-            field: format!("{prefix}{field}"),
-            value,
-            allowed,
-        },
-        CompareError::Settings { error, .. } => CompareError::Settings {
-            path: path.to_string(),
-            error,
-        },
-        e => e,
+fn prefixed(mut e: CompareError, prefix: &str, path: &str) -> CompareError {
+    if let CompareError::Invalid { field, .. } = &mut e {
+        field.insert_str(0, prefix);
     }
+    e.in_file(path)
 }
 
 impl TuneSpec {
