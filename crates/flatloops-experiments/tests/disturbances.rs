@@ -493,9 +493,8 @@ fn noise_spec_validates_and_names_bad_fields() {
     for (from, to, want) in cases {
         assert_eq!(invalid_compare_field(NOISE_SPEC, from, to), want, "{to}");
     }
-    // The estimator is checked once per filter on the feedback axis: only
-    // the DKF takes Gauss–Markov disturbance states; every filter takes
-    // random walks.
+    // The estimator is checked once per filter on the feedback axis; every
+    // filter takes random-walk and Gauss–Markov disturbance states.
     let markov = NOISE_SPEC.replacen(
         "theta = 1.0",
         "theta = 1.0\ndisturbance = { correlation_time = 2.0 }",
@@ -504,19 +503,17 @@ fn noise_spec_validates_and_names_bad_fields() {
     let walk = NOISE_SPEC.replacen("theta = 1.0", "theta = 1.0\ndisturbance = {}", 1);
     assert!(CompareSpec::from_toml(&walk, "t.toml").is_ok());
     let axis = "feedback = [\"true\", \"ekf\", \"hinf\"]";
-    for (to, want) in [
-        (axis, Some("estimator.disturbance.correlation_time")),
-        (
-            "feedback = [\"true\", \"ekf\", \"dkf\"]",
-            Some("estimator.disturbance.correlation_time"),
-        ),
-        ("feedback = [\"true\", \"dkf\"]", None),
-    ] {
-        match want {
-            Some(w) => assert_eq!(invalid_compare_field(&markov, axis, to), w, "{to}"),
-            None => assert!(CompareSpec::from_toml(&markov.replacen(axis, to, 1), "t").is_ok()),
-        }
+    for to in [axis, "feedback = [\"true\", \"ekf\", \"dkf\"]"] {
+        assert!(
+            CompareSpec::from_toml(&markov.replacen(axis, to, 1), "t").is_ok(),
+            "{to}"
+        );
     }
+    let bad = markov.replacen("correlation_time = 2.0", "correlation_time = -2.0", 1);
+    assert_eq!(
+        invalid_compare_field(&bad, axis, axis),
+        "estimator.disturbance.correlation_time"
+    );
     // Unknown fields are parse errors naming the key.
     for (from, to) in [
         ("rate_hz = 100.0", "rate_hz = 100.0\ngps_noise = 1.0"),

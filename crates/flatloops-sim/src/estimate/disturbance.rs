@@ -1,6 +1,7 @@
 //! Disturbance states for the EKF: a force on the centre of mass (3,
 //! inertial frame, N) and a torque about it (3, body frame, N·m), appended to
-//! the paper's 12 states as random walks.
+//! the paper's 12 states as random walks or first-order Gauss–Markov
+//! processes.
 //!
 //! # Model
 //!
@@ -8,20 +9,38 @@
 //! the paper's model (eq. 19), the augmented state `z = [x, d]` (18) obeys
 //!
 //! ```text
-//! ẋ = F(x, u + Δu(η, d)),    Δu = [F/m ;  W(η)ᵀ τ_d],    ḋ = w_d
+//! ẋ = F(x, u + Δu(η, d)),    Δu = [F/m ;  W(η)ᵀ τ_d],    ḋ = −β d + w_d
 //! ```
 //!
 //! (the torque enters as `τ_η = Wᵀ(τ_B + τ_d)`, ERRATA eq. 8), with
-//! `w_d ~ N(0, diag(q_F², q_τ²))` per second. The Jacobian is
+//! `w_d ~ N(0, diag(q_F², q_τ²))` per second and `β = 1/T` for a
+//! correlation time `T` ([`DisturbanceStates::correlation_time`]), `β = 0`
+//! for random walks. The Jacobian of the rigid rows is
 //!
 //! ```text
-//! ∂ż/∂z = [ A(x, u + Δu) + B_τ·[W_φᵀτ_d, W_θᵀτ_d, 0] (η columns)   B_v/m   B_τ Wᵀ ]
-//!         [ 0                                                      0       0     ]
+//! ∂ẋ/∂z = [ A(x, u + Δu) + B_τ·[W_φᵀτ_d, W_θᵀτ_d, 0] (η columns)   B_v/m   B_τ Wᵀ ]
 //! ```
 //!
 //! with `A = ∂F/∂x`, `B = [B_v, B_τ] = ∂F/∂u` of [`super::jacobian`] and
 //! `W_j = ∂W/∂ηⱼ` (W does not depend on ψ). The finite-difference test below
 //! checks every column.
+//!
+//! # Discretisation
+//!
+//! Over a filter step `dt` the rigid states move under the disturbance held
+//! at its value at the step's start (one RK4 step of the model above with
+//! `ḋ = 0`, [`augmented_derivative`]), and the disturbance itself moves
+//! exactly:
+//!
+//! ```text
+//! d_{k+1} = e^{−β dt} d_k + w_k,    Var w_k = q² (1 − e^{−2β dt}) / (2β)   (q² dt at β = 0)
+//! ```
+//!
+//! ([`DisturbanceStates::decay`], [`DisturbanceStates::step_variance`]); the
+//! transition's disturbance rows are then `[0, e^{−β dt} I]`, and the held
+//! disturbance's effect on the rigid rows differs from the decaying one's
+//! by `O(β dt²)`. The stationary variance `q²/(2β) = q² T/2` is the
+//! process's spread when it is Gauss–Markov.
 
 use super::jacobian::{jacobians, w_partials};
 use flatloops::quadrotor::attitude::{w_trig, EulerTrig};
@@ -49,8 +68,8 @@ pub struct DisturbanceStates {
     /// Initial standard deviation of the torque \[N·m\], > 0.
     pub torque_initial_std: f64,
     /// Correlation time T \[s\] of a first-order Gauss–Markov model
-    /// `ḋ = −d/T + w` (DKF only, [`super::dkf`]); `None` (the default): random
-    /// walks `ḋ = w`.
+    /// `ḋ = −d/T + w` (every filter); `None` (the default): random walks
+    /// `ḋ = w`.
     pub correlation_time: Option<f64>,
 }
 
@@ -114,6 +133,24 @@ impl DisturbanceStates {
     pub(crate) fn process_variance(&self) -> [f64; 6] {
         let (f, t) = (self.force_noise.powi(2), self.torque_noise.powi(2));
         [f, f, f, t, t, t]
+    }
+
+    /// The factor `e^{−dt/T}` by which a Gauss–Markov disturbance decays
+    /// over a step `dt` \[s\] (1 for random walks).
+    pub(crate) fn decay(&self, dt: f64) -> f64 {
+        self.correlation_time.map_or(1.0, |t| (-dt / t).exp())
+    }
+
+    /// The variance of the discrete process noise over a step `dt` on the
+    /// six disturbance states, `q² (1 − e^{−2dt/T}) T/2` (Gauss–Markov) or
+    /// `q² dt` (random walks): module documentation.
+    pub(crate) fn step_variance(&self, dt: f64) -> [f64; 6] {
+        let scale = match self.correlation_time {
+            None => dt,
+            // −expm1 keeps the digits when dt ≪ T.
+            Some(t) => -(-2.0 * dt / t).exp_m1() * t / 2.0,
+        };
+        self.process_variance().map(|v| v * scale)
     }
 
     /// The diagonal of `P₀` over the six disturbance states.
@@ -225,6 +262,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The discrete Gauss–Markov step: the decay and the variance against
+    /// the integral `∫₀^dt e^{−2βs} q² ds` by the composite Simpson rule,
+    /// the random-walk limit as T → ∞, and the stationary variance
+    /// `q² T/2` as the fixed point of `P ← e^{−2β dt} P + Var w`.
+    #[test]
+    fn gauss_markov_step_matches_its_integral_and_its_stationary_variance() {
+        let d = DisturbanceStates {
+            force_noise: 2.0,
+            torque_noise: 0.3,
+            correlation_time: Some(0.7),
+            ..Default::default()
+        };
+        for dt in [1e-3, 0.01, 0.3, 2.0] {
+            let beta = 1.0 / 0.7;
+            assert!((d.decay(dt) - (-beta * dt).exp()).abs() < 1e-15);
+            let n = 2000;
+            let h = dt / n as f64;
+            let simpson: f64 = (0..=n)
+                .map(|i| {
+                    let w = if i == 0 || i == n {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * (-2.0 * beta * i as f64 * h).exp()
+                })
+                .sum::<f64>()
+                * h
+                / 3.0;
+            let v = d.step_variance(dt);
+            for (i, q) in d.process_variance().iter().enumerate() {
+                assert!(
+                    (v[i] - q * simpson).abs() < 1e-12 * q * dt,
+                    "dt {dt}: {}",
+                    v[i]
+                );
+            }
+            let a = d.decay(dt).powi(2);
+            let stationary = v[0] / (1.0 - a);
+            assert!((stationary - 4.0 * 0.7 / 2.0).abs() < 1e-12, "{stationary}");
+        }
+        let walk = DisturbanceStates::default();
+        assert_eq!(walk.decay(0.01), 1.0);
+        assert_eq!(walk.step_variance(0.01)[0], 0.01);
+        let long = DisturbanceStates {
+            correlation_time: Some(1e6),
+            ..walk
+        };
+        assert!((long.step_variance(0.01)[0] - 0.01).abs() < 1e-9);
     }
 
     #[test]

@@ -2,8 +2,9 @@
 //! dimension `N` and measurement dimension `M`:
 //!
 //! ```text
-//! propagate:  z⁻ = f_d(z),  Φ = I + A dt + (A dt)²/2,  P⁻ = Φ P Φᵀ + Q dt
-//!             (A's rows from K on zero: only Φ's first K rows are formed)
+//! propagate:  z⁻ = f_d(z),  Φ = [I + A₁ dt + (A₁ dt)²/2 ; 0 D],  P⁻ = Φ P Φᵀ + Q_d
+//!             (A₁ the model Jacobian's first K rows; the states from K on
+//!             are random walks, D = I, or Gauss–Markov, D = diag(e^{−βᵢdt}))
 //! inflate:    P ← (P⁻¹ − θ I)⁻¹                            (H∞ KF, θ > 0)
 //! correct:    S = H P Hᵀ + R,  K = P Hᵀ S⁻¹,  z += K ν,
 //!             P = (I − KH) P (I − KH)ᵀ + K R Kᵀ             (Joseph form,
@@ -29,35 +30,50 @@ pub(crate) struct Gaussian<const N: usize> {
 
 impl<const N: usize> Gaussian<N> {
     /// The time update to the propagated mean `z` with the Jacobian `a` of
-    /// the continuous model over `dt` and the process noise `q_dt`, for a
-    /// Jacobian whose rows from `K` on are zero (random-walk states): then
-    /// `Φ = [Φ₁ ; 0 I]` and only its first `K` rows are formed, and
-    /// `Φ P Φᵀ` costs `O(K N²)` instead of `O(N³)` (the same products
-    /// otherwise). Rows from `K` on of `a` are not read.
+    /// the continuous model over `dt` and the discrete process noise `q_d`,
+    /// for states from `K` on that move only by themselves: each is
+    /// multiplied by `decay[i]` (1 for a random walk, `e^{−β dt}` for a
+    /// Gauss–Markov state; `z`'s rows from `K` on are the values at the
+    /// step's start), so `Φ = [Φ₁ ; 0 D]` with `Φ₁ = [I 0] + A₁dt +
+    /// (A₁dt)²/2` formed on the first `K` rows only, and `Φ P Φᵀ` costs
+    /// `O(K N²)` instead of `O(N³)` (the same products otherwise). Rows from
+    /// `K` on of `a` and entries below `K` of `decay` are not read.
     #[inline]
     pub fn propagate<const K: usize>(
         &mut self,
-        z: SVector<f64, N>,
+        mut z: SVector<f64, N>,
         a: &SMatrix<f64, N, N>,
+        decay: &SVector<f64, N>,
         dt: f64,
-        q_dt: &SMatrix<f64, N, N>,
+        q_d: &SMatrix<f64, N, N>,
     ) {
         let top = a.fixed_rows::<K>(0) * dt;
-        // (A dt)² = [A₁₁A₁ ; 0] dt², A₁₁ the first K columns of the top rows.
+        // (A₁ dt)² restricted to the first K rows: [A₁₁ ; A₁₂] times
+        // [A₁ ; 0 ...] = A₁₁ A₁ (the rows from K on carry no A dt terms:
+        // their transition is D, exact).
         let sq = top.fixed_columns::<K>(0) * top;
         let mut phi = top + sq * 0.5;
         for i in 0..K {
             phi[(i, i)] += 1.0;
         }
-        // M = Φ P: the first K rows Φ₁P, the others P's own.
+        // M = Φ P: the first K rows Φ₁P, the others D's rows of P.
         let m_top = phi * self.p;
         let mut next = self.p;
+        for i in K..N {
+            let mut row = next.row_mut(i);
+            row *= decay[i];
+            z[i] *= decay[i];
+        }
         next.fixed_rows_mut::<K>(0).copy_from(&m_top);
-        // P⁻ = M Φᵀ: the first K columns M Φ₁ᵀ, the others M's own.
+        // P⁻ = M Φᵀ: the first K columns M Φ₁ᵀ, the others M's columns times D.
         let left = next * phi.transpose();
+        for j in K..N {
+            let mut col = next.column_mut(j);
+            col *= decay[j];
+        }
         next.fixed_columns_mut::<K>(0).copy_from(&left);
         self.z = z;
-        self.p = next + q_dt;
+        self.p = next + q_d;
         self.p = (self.p + self.p.transpose()) * 0.5;
     }
 
@@ -128,11 +144,27 @@ mod tests {
             z: Vector4::zeros(),
             p: p0,
         };
-        g.propagate::<2>(Vector4::zeros(), &a, dt, &q);
+        // Random walks (D = I): the Taylor transition of A.
+        g.propagate::<2>(Vector4::zeros(), &a, &Vector4::repeat(1.0), dt, &q);
         let ad = a * dt;
         let phi = Matrix4::identity() + ad + ad * ad * 0.5;
         let dense = phi * p0 * phi.transpose() + q;
         assert!((g.p - dense).amax() < 1e-14, "{} vs {dense}", g.p);
+        // Gauss–Markov rows (D = diag(0.8, 0.6)): the top rows' Taylor terms
+        // of A with zero bottom rows, the bottom rows D, and the mean's
+        // bottom rows decayed.
+        let mut gm = Gaussian {
+            z: Vector4::zeros(),
+            p: p0,
+        };
+        let decay = Vector4::new(7.0, 7.0, 0.8, 0.6);
+        gm.propagate::<2>(Vector4::new(1.0, 2.0, 3.0, 4.0), &a, &decay, dt, &q);
+        let mut phi_gm = phi;
+        phi_gm[(2, 2)] = 0.8;
+        phi_gm[(3, 3)] = 0.6;
+        let dense = phi_gm * p0 * phi_gm.transpose() + q;
+        assert!((gm.p - dense).amax() < 1e-14, "{} vs {dense}", gm.p);
+        assert_eq!(gm.z, Vector4::new(1.0, 2.0, 2.4000000000000004, 2.4));
         let h = SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.5, 0.0, 0.0, 1.0, 0.0, -0.3);
         let r = Matrix2::new(0.2, 0.01, 0.01, 0.3);
         let before = g.p;

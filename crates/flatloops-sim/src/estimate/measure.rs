@@ -6,9 +6,11 @@
 //!
 //! `z = [ξ, η, ξ̇, η̇, F, τ_d, b]`: the paper's 12 states, the force
 //! (inertial, N) and torque (body, N·m) disturbances of [`super::disturbance`]
-//! and the gyro bias `b` (rad/s). The disturbances and the bias are random
-//! walks;
-//! the first 18 states move as in [`super::disturbance`], under the input
+//! and the gyro bias `b` (rad/s). The bias is a random walk, the
+//! disturbances random walks or Gauss–Markov ([`super::disturbance`]: over a
+//! step they are held in the rigid rows and decay by themselves, so
+//! [`derivative`] and [`jacobian`] hold them constant); the first 18 states
+//! move as in [`super::disturbance`], under the input
 //!
 //! ```text
 //! u(η) = [(U1/m) R(η) e₃ − g e₃ ;  W(η)ᵀ τ_B]

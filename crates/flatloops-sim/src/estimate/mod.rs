@@ -40,8 +40,9 @@
 //!
 //! With [`EstimatorSettings::disturbance`] set, the EKF carries six more
 //! states, a force (inertial, N) and a torque (body, N·m) that the model
-//! leaves out, as random walks ([`disturbance`]): the same recursion on the
-//! 18-state model with `H = [H₁₂, 0]`. [`Filter::state`] and
+//! leaves out, as random walks or first-order Gauss–Markov processes
+//! ([`disturbance`], [`DisturbanceStates::correlation_time`]): the same
+//! recursion on the 18-state model with `H = [H₁₂, 0]`. [`Filter::state`] and
 //! [`Filter::covariance`] stay the 12 rigid-body states (and their block);
 //! [`Filter::disturbance`] gives the estimate. The H∞ KF carries them too:
 //! with them its correction inflates `P ← (P⁻⁻¹ − θI)⁻¹` and then makes the
@@ -65,7 +66,7 @@
 //! ([`dkf`]). With [`EstimatorSettings::disturbance`] its third states are the
 //! force and (mapped to the body frame) torque disturbances, as random walks
 //! or first-order Gauss–Markov processes
-//! ([`DisturbanceStates::correlation_time`], DKF only); without, they are
+//! ([`DisturbanceStates::correlation_time`]); without, they are
 //! held at zero. [`Filter::state`], [`Filter::covariance`] and
 //! [`Filter::disturbance`] have the same meaning as for the EKF.
 //!
@@ -233,13 +234,6 @@ impl EstimatorSettings {
         self.initial_std.validate("initial_std", true)?;
         if let Some(d) = &self.disturbance {
             d.validate()?;
-            if d.correlation_time.is_some() && self.kind != EstimatorKind::Dkf {
-                return Err(EstimateError::Setting {
-                    field: "disturbance.correlation_time".into(),
-                    value: "set".into(),
-                    allowed: "only with the DKF (kind = \"dkf\"); the EKF's disturbance states are random walks",
-                });
-            }
         }
         Ok(())
     }
@@ -298,6 +292,8 @@ pub struct Filter {
 struct Augmented {
     g: Gaussian<AUGMENTED>,
     q_dt: AugmentedMatrix,
+    /// The transition's diagonal on the disturbance rows (1 for random walks).
+    decay: AugmentedState,
 }
 
 impl Filter {
@@ -333,9 +329,9 @@ impl Filter {
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();
         let augmented = settings.disturbance.filter(|_| dkf.is_none()).map(|d| {
-            let (qd, pd) = (d.process_variance(), d.initial_variance());
+            let (qd, pd) = (d.step_variance(dt), d.initial_variance());
             let q_aug =
-                AugmentedState::from_fn(|i, _| if i < 12 { q[i] * q[i] } else { qd[i - 12] });
+                AugmentedState::from_fn(|i, _| if i < 12 { q[i] * q[i] * dt } else { qd[i - 12] });
             let p_aug =
                 AugmentedState::from_fn(|i, _| if i < 12 { p0[i] * p0[i] } else { pd[i - 12] });
             let mut z = AugmentedState::zeros();
@@ -345,7 +341,8 @@ impl Filter {
                     z,
                     p: AugmentedMatrix::from_diagonal(&p_aug),
                 },
-                q_dt: AugmentedMatrix::from_diagonal(&(q_aug * dt)),
+                q_dt: AugmentedMatrix::from_diagonal(&q_aug),
+                decay: AugmentedState::repeat(d.decay(dt)),
             }
         });
         Ok(Self {
@@ -431,7 +428,7 @@ impl Filter {
                 &aug.g.z,
                 self.dt,
             )?;
-            aug.g.propagate::<12>(z, &j, self.dt, &aug.q_dt);
+            aug.g.propagate::<12>(z, &j, &aug.decay, self.dt, &aug.q_dt);
             self.x = rigid_part(&aug.g.z);
             self.p = aug.g.p.fixed_view::<12, 12>(0, 0).into_owned();
             return Ok(());

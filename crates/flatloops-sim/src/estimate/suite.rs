@@ -96,6 +96,8 @@ pub struct SuiteFilter {
     theta: f64,
     dt: f64,
     q_dt: SuiteMatrix,
+    /// The transition's diagonal on the disturbance and bias rows.
+    decay: SuiteState,
     g: Gaussian<SUITE>,
     r_gyro: Matrix3<f64>,
     r_accel: Matrix3<f64>,
@@ -147,12 +149,12 @@ impl SuiteFilter {
         }
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();
-        let (qd, pd) = (d.process_variance(), d.initial_variance());
+        let (qd, pd) = (d.step_variance(dt), d.initial_variance());
         let gy = &sensors.gyro;
         let q_var = SuiteState::from_fn(|i, _| match i {
-            0..FORCE => q[i] * q[i],
+            0..FORCE => q[i] * q[i] * dt,
             FORCE..BIAS => qd[i - FORCE],
-            _ => gy.bias_walk.powi(2),
+            _ => gy.bias_walk.powi(2) * dt,
         });
         let p_var = SuiteState::from_fn(|i, _| match i {
             0..FORCE => p0[i] * p0[i],
@@ -168,7 +170,11 @@ impl SuiteFilter {
             kind: settings.kind,
             theta: settings.theta,
             dt,
-            q_dt: SuiteMatrix::from_diagonal(&(q_var * dt)),
+            q_dt: SuiteMatrix::from_diagonal(&q_var),
+            decay: SuiteState::from_fn(|i, _| match i {
+                FORCE..BIAS => d.decay(dt),
+                _ => 1.0,
+            }),
             g: Gaussian {
                 z,
                 p: SuiteMatrix::from_diagonal(&p_var),
@@ -240,7 +246,8 @@ impl SuiteFilter {
             &self.g.z,
             self.dt,
         )?;
-        self.g.propagate::<12>(z, &j, self.dt, &self.q_dt);
+        self.g
+            .propagate::<12>(z, &j, &self.decay, self.dt, &self.q_dt);
         self.thrust = w.thrust;
         self.x = rigid(&self.g.z);
         Ok(())

@@ -104,8 +104,16 @@ struct Consistency {
     nis_gyro: Vec<f64>,
 }
 
-fn consistency_run(seed: u64, steps: usize, full: bool) -> Consistency {
-    let s = settings(EstimatorKind::Ekf, 0.0);
+fn consistency_run(
+    seed: u64,
+    steps: usize,
+    full: bool,
+    correlation_time: Option<f64>,
+) -> Consistency {
+    let mut s = settings(EstimatorKind::Ekf, 0.0);
+    if let Some(d) = &mut s.disturbance {
+        d.correlation_time = correlation_time;
+    }
     let sn = sensors();
     let m = model();
     let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
@@ -169,8 +177,12 @@ fn consistency_run(seed: u64, steps: usize, full: bool) -> Consistency {
             &z,
             DT,
         )
-        .unwrap()
-            + SuiteState::from_fn(|i, _| q[i] * normal());
+        .unwrap();
+        // The disturbances' decay over the step (1 for random walks).
+        for i in FORCE..BIAS {
+            z[i] *= f.decay[i];
+        }
+        z += SuiteState::from_fn(|i, _| q[i] * normal());
     }
     out
 }
@@ -202,7 +214,7 @@ fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
 /// NIS of the position 2.94 of 3, 90 %; of the gyro 2.98, 96 %).
 #[test]
 fn nees_and_nis_are_within_chi_square_bands() {
-    check_bands(true, 0.85);
+    check_bands(true, 0.85, None);
 }
 
 /// The same runs on the filter as flown (the accelerometer does not correct
@@ -210,11 +222,21 @@ fn nees_and_nis_are_within_chi_square_bands() {
 /// is 75 % (measured: NEES mean 21.5, inside at 79 %).
 #[test]
 fn nees_and_nis_of_the_flown_filter_are_near_the_chi_square_bands() {
-    check_bands(false, 0.75);
+    check_bands(false, 0.75, None);
 }
 
-fn check_bands(full: bool, inside: f64) {
-    let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300, full)).collect();
+/// The full-Jacobian runs with Gauss–Markov disturbances, correlation time
+/// 0.5 s, the truth's decaying as the filter's model says (measured: NEES
+/// mean 20.8, inside at 91 %).
+#[test]
+fn nees_and_nis_with_gauss_markov_disturbances_are_within_chi_square_bands() {
+    check_bands(true, 0.85, Some(0.5));
+}
+
+fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
+    let runs: Vec<Consistency> = (0..50)
+        .map(|s| consistency_run(s, 300, full, correlation_time))
+        .collect();
     for (name, dim, series) in [
         (
             "NEES",

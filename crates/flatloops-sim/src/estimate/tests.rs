@@ -495,6 +495,18 @@ fn disturbance_states_are_validated() {
 /// within 1.5 of 18 (measured: mean 17.8, inside at 99 % of the steps).
 #[test]
 fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
+    augmented_nees(None);
+}
+
+/// The same with Gauss–Markov disturbances of correlation time 0.5 s (the
+/// truth's decaying as the filter's model says; measured: mean 17.8,
+/// inside at 99 % of the steps).
+#[test]
+fn ekf_with_gauss_markov_disturbances_nees_is_within_chi_square_bounds() {
+    augmented_nees(Some(0.5));
+}
+
+fn augmented_nees(correlation_time: Option<f64>) {
     use super::disturbance::{augmented_derivative, AugmentedState};
     let (runs, steps) = (50, 300);
     let dist = DisturbanceStates {
@@ -502,7 +514,7 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
         torque_noise: 0.005,
         force_initial_std: 0.5,
         torque_initial_std: 0.01,
-        correlation_time: None,
+        correlation_time,
     };
     let settings = EstimatorSettings {
         disturbance: Some(dist),
@@ -510,11 +522,8 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
     };
     let m = model();
     let p0 = settings.initial_std.diagonal();
-    let q = settings.process_noise.diagonal();
-    let (pd, qd) = (dist.initial_variance(), dist.process_variance());
+    let pd = dist.initial_variance();
     let sd0 = AugmentedState::from_fn(|i, _| if i < 12 { p0[i] } else { pd[i - 12].sqrt() });
-    let sq =
-        AugmentedState::from_fn(|i, _| if i < 12 { q[i] } else { qd[i - 12].sqrt() }) * DT.sqrt();
     let mut all = vec![vec![0.0; steps]; runs];
     for (seed, out) in all.iter_mut().enumerate() {
         let mut rng = stream_rng(seed as u64, Stream::Process);
@@ -525,6 +534,12 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
         z += AugmentedState::from_fn(|i, _| sd0[i] * normal());
         let mut sensors = Sensors::new(&sensor_settings(), DT, seed as u64).unwrap();
         let mut f = Filter::with_sensors(m, &settings, &sensor_settings(), DT, x_hat).unwrap();
+        // The truth moves as the filter's model: held disturbance over the
+        // step, then its decay and the discrete noise.
+        let (sq, decay) = {
+            let aug = f.augmented.as_ref().unwrap();
+            (aug.q_dt.diagonal().map(f64::sqrt), aug.decay)
+        };
         for (k, nees) in out.iter_mut().enumerate() {
             let x: State = z.fixed_rows::<12>(0).into_owned();
             f.correct(&sensors.sample(&x).measurement).unwrap();
@@ -542,8 +557,11 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
                 &z,
                 DT,
             )
-            .unwrap()
-                + AugmentedState::from_fn(|i, _| sq[i] * normal());
+            .unwrap();
+            for i in 12..18 {
+                z[i] *= decay[i];
+            }
+            z += AugmentedState::from_fn(|i, _| sq[i] * normal());
         }
     }
     let (lo, hi, frac, mean) = nees_band(&all, 18.0, steps);
@@ -553,4 +571,43 @@ fn ekf_with_disturbance_states_nees_is_within_chi_square_bounds() {
         "inside at {frac:.3} of steps (mean {mean:.2})"
     );
     assert!((mean - 18.0).abs() < 1.5, "time-averaged NEES {mean:.3}");
+}
+
+/// With Gauss–Markov disturbances and no reading, the disturbance block of
+/// `P` follows `P ← e^{−2β dt} P + q²(1 − e^{−2β dt})/(2β)` by itself (the
+/// disturbance rows of the transition are `[0, e^{−β dt} I]`): after `n`
+/// steps `P_n = a^n P₀ + (1 − a^n) q²/(2β)`, `a = e^{−2β dt}`, which tends
+/// to the stationary `q² T/2`.
+#[test]
+fn gauss_markov_disturbance_variance_follows_its_closed_form() {
+    let t = 0.4;
+    let dist = DisturbanceStates {
+        force_noise: 3.0,
+        torque_noise: 0.2,
+        force_initial_std: 0.5,
+        torque_initial_std: 0.01,
+        correlation_time: Some(t),
+    };
+    let settings = EstimatorSettings {
+        disturbance: Some(dist),
+        ..estimator(EstimatorKind::Ekf, 0.0)
+    };
+    let mut f =
+        Filter::with_sensors(model(), &settings, &sensor_settings(), DT, start_state()).unwrap();
+    let a = (-2.0 * DT / t).exp();
+    for n in 1..=400 {
+        f.predict(&input(n)).unwrap();
+        let p = &f.augmented.as_ref().unwrap().g.p;
+        let an = a.powi(n as i32);
+        for (i, (q, p0)) in [(3.0, 0.5), (0.2, 0.01)].iter().enumerate() {
+            let want = an * p0 * p0 + (1.0 - an) * q * q * t / 2.0;
+            let got = p[(12 + 3 * i, 12 + 3 * i)];
+            assert!(
+                (got - want).abs() < 1e-12 * want,
+                "step {n}: {got} vs {want}"
+            );
+        }
+    }
+    let p = &f.augmented.as_ref().unwrap().g.p;
+    assert!((p[(12, 12)] - 9.0 * t / 2.0).abs() < 1e-6);
 }

@@ -386,16 +386,12 @@ fn dkf_settings_parse_and_name_the_bad_field() {
         s.kind = EstimatorKind::Ekf;
         assert_eq!(field(s).0, "disturbance.correlation_time");
     }
-    // Gauss–Markov states only in the DKF.
-    let mut s = dkf_settings(Some(2.0));
-    s.kind = EstimatorKind::Ekf;
-    assert_eq!(
-        field(s),
-        (
-            "disturbance.correlation_time".to_string(),
-            "set".to_string()
-        )
-    );
+    // Gauss–Markov states in every filter.
+    for kind in [EstimatorKind::Ekf, EstimatorKind::Hinf] {
+        let mut s = dkf_settings(Some(2.0));
+        s.kind = kind;
+        assert!(s.validate().is_ok(), "{kind:?}");
+    }
     let mut bad = dkf_settings(None);
     bad.process_noise.velocity = -0.1;
     assert_eq!(field(bad).0, "process_noise.velocity");
