@@ -47,33 +47,25 @@ impl<const N: usize> Gaussian<N> {
         dt: f64,
         q_d: &SMatrix<f64, N, N>,
     ) {
-        let top = a.fixed_rows::<K>(0) * dt;
-        // (A₁ dt)² restricted to the first K rows: [A₁₁ ; A₁₂] times
-        // [A₁ ; 0 ...] = A₁₁ A₁ (the rows from K on carry no A dt terms:
-        // their transition is D, exact).
-        let sq = top.fixed_columns::<K>(0) * top;
-        let mut phi = top + sq * 0.5;
-        for i in 0..K {
-            phi[(i, i)] += 1.0;
-        }
         // M = Φ P: the first K rows Φ₁P, the others D's rows of P.
-        let m_top = phi * self.p;
-        let mut next = self.p;
+        let m_top = phi_times::<N, K>(a, dt, &self.p);
+        let mut m = self.p;
         for i in K..N {
-            let mut row = next.row_mut(i);
+            let mut row = m.row_mut(i);
             row *= decay[i];
             z[i] *= decay[i];
         }
-        next.fixed_rows_mut::<K>(0).copy_from(&m_top);
-        // P⁻ = M Φᵀ: the first K columns M Φ₁ᵀ, the others M's columns times D.
-        let left = next * phi.transpose();
+        m.fixed_rows_mut::<K>(0).copy_from(&m_top);
+        // P⁻ = M Φᵀ: the first K columns (Φ₁ Mᵀ)ᵀ, the others M's columns
+        // times D.
+        let left = phi_times::<N, K>(a, dt, &m.transpose());
         for j in K..N {
-            let mut col = next.column_mut(j);
+            let mut col = m.column_mut(j);
             col *= decay[j];
         }
-        next.fixed_columns_mut::<K>(0).copy_from(&left);
+        m.fixed_columns_mut::<K>(0).copy_from(&left.transpose());
         self.z = z;
-        self.p = next + q_d;
+        self.p = m + q_d;
         self.p = (self.p + self.p.transpose()) * 0.5;
     }
 
@@ -118,6 +110,102 @@ impl<const N: usize> Gaussian<N> {
         self.z += k * nu;
         self.p = self.p - khp - khp.transpose() + k * s * k.transpose();
         self.p = (self.p + self.p.transpose()) * 0.5;
+        Ok(nis)
+    }
+}
+
+/// `Φ₁ X` for the first `K` rows `Φ₁ = [I 0] + A₁dt + A₁₁A₁dt²/2` of the
+/// transition (`A₁` the first `K` rows of `a`, `A₁₁` their first `K`
+/// columns), as `X_top + dt (A₁X + (dt/2) A₁₁(A₁X))`, skipping the zero
+/// entries of `A₁` (a model Jacobian is sparse: the kinematic rows are a
+/// shift, the dynamics rows see a few states each): `O(nnz(A₁)·N)` instead
+/// of the `O(K N²)` of forming `Φ₁` and multiplying.
+#[inline]
+fn phi_times<const N: usize, const K: usize>(
+    a: &SMatrix<f64, N, N>,
+    dt: f64,
+    x: &SMatrix<f64, N, N>,
+) -> SMatrix<f64, K, N> {
+    // A₁X.
+    let mut ax = SMatrix::<f64, K, N>::zeros();
+    for i in 0..K {
+        for c in 0..N {
+            let aic = a[(i, c)];
+            if aic != 0.0 {
+                for j in 0..N {
+                    ax[(i, j)] += aic * x[(c, j)];
+                }
+            }
+        }
+    }
+    // A₁₁(A₁X).
+    let mut a2x = SMatrix::<f64, K, N>::zeros();
+    for i in 0..K {
+        for c in 0..K {
+            let aic = a[(i, c)];
+            if aic != 0.0 {
+                for j in 0..N {
+                    a2x[(i, j)] += aic * ax[(c, j)];
+                }
+            }
+        }
+    }
+    let mut out = x.fixed_rows::<K>(0).into_owned();
+    out += (ax + a2x * (dt * 0.5)) * dt;
+    out
+}
+
+impl<const N: usize> Gaussian<N> {
+    /// The Kalman correction of [`Gaussian::correct`] for a Jacobian whose only
+    /// non-zero columns are `cols` (`h_c` holds them): `HP = H_c P[cols, :]`,
+    /// `S = HP[:, cols] H_cᵀ + R`, `Kᵀ = S⁻¹HP`, and the Joseph form
+    /// `P − KHP − (KHP)ᵀ + KSKᵀ` written as `P − (HP)ᵀKᵀ − K E`, `E = HP − SKᵀ`
+    /// (zero but for rounding), evaluated on the upper triangle and mirrored
+    /// (it is symmetric for any gain). `O(M C N + M N²/2 · 2)` against the dense
+    /// form's `O(M N² · 3)`; the same result to rounding (tested).
+    #[inline]
+    pub fn correct_sparse<const M: usize, const C: usize>(
+        &mut self,
+        nu: &SVector<f64, M>,
+        h_c: &SMatrix<f64, M, C>,
+        cols: &[usize; C],
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<f64, EstimateError> {
+        let mut hp = SMatrix::<f64, M, N>::zeros();
+        for (k, &c) in cols.iter().enumerate() {
+            for m in 0..M {
+                let h = h_c[(m, k)];
+                if h != 0.0 {
+                    for j in 0..N {
+                        hp[(m, j)] += h * self.p[(c, j)];
+                    }
+                }
+            }
+        }
+        let mut s = *r;
+        for (k, &c) in cols.iter().enumerate() {
+            for i in 0..M {
+                for j in 0..M {
+                    s[(i, j)] += hp[(i, c)] * h_c[(j, k)];
+                }
+            }
+        }
+        let chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+        let kt = chol.solve(&hp);
+        let nis = nu.dot(&chol.solve(nu));
+        let e = hp - s * kt;
+        self.z += kt.transpose() * nu;
+        for j in 0..N {
+            for i in 0..=j {
+                let mut d = 0.0;
+                for m in 0..M {
+                    d += hp[(m, i)] * kt[(m, j)] + kt[(m, i)] * e[(m, j)];
+                }
+                let v = self.p[(i, j)] - d;
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
         Ok(nis)
     }
 }
@@ -174,6 +262,37 @@ mod tests {
         let ikh = Matrix4::identity() - k * h;
         let joseph = ikh * before * ikh.transpose() + k * r * k.transpose();
         assert!((g.p - joseph).amax() < 1e-14);
+    }
+
+    /// The sparse correction equals the dense Joseph form for a Jacobian
+    /// with zero columns, on a random SPD `P` (to 1e-12 relative).
+    #[test]
+    fn sparse_correction_matches_the_dense_one() {
+        use nalgebra::{Matrix3, SMatrix, Vector3};
+        let l = SMatrix::<f64, 7, 7>::from_fn(|i, j| ((i * 7 + j) as f64 * 0.37).sin());
+        let p0 = l * l.transpose() + SMatrix::<f64, 7, 7>::identity() * 0.1;
+        let z0 = SVector::<f64, 7>::from_fn(|i, _| i as f64 * 0.1);
+        let cols = [1, 4, 6];
+        let hc = Matrix3::new(1.0, 0.0, -0.5, 0.3, 2.0, 0.0, 0.0, 0.7, 1.1);
+        let mut h = SMatrix::<f64, 3, 7>::zeros();
+        for (k, &c) in cols.iter().enumerate() {
+            h.set_column(c, &hc.column(k));
+        }
+        let r = Matrix3::new(0.2, 0.01, 0.0, 0.01, 0.3, 0.02, 0.0, 0.02, 0.1);
+        let nu = Vector3::new(0.1, -0.2, 0.05);
+        let mut dense = Gaussian { z: z0, p: p0 };
+        let mut sparse = dense.clone();
+        let a = dense.correct(&nu, &h, &r).unwrap();
+        let b = sparse.correct_sparse(&nu, &hc, &cols, &r).unwrap();
+        assert!((a - b).abs() < 1e-12 * a);
+        assert!(
+            (dense.z - sparse.z).amax() < 1e-12,
+            "{} vs {}",
+            dense.z,
+            sparse.z
+        );
+        assert!((dense.p - sparse.p).amax() < 1e-12 * p0.amax());
+        assert_eq!(sparse.p, sparse.p.transpose());
     }
 
     /// Inflating and then correcting is the batch information form.

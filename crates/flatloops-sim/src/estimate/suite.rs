@@ -86,6 +86,7 @@ use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
 use flatloops::control::Wrench;
 use flatloops::quadrotor::paper_form::{PaperModel, State};
+use flatloops::DragModel;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// An EKF or H∞ KF on the sensor suite.
@@ -103,6 +104,9 @@ pub struct SuiteFilter {
     r_accel: Matrix3<f64>,
     r_position: Matrix3<f64>,
     r_yaw: SMatrix<f64, 1, 1>,
+    /// The accelerometer Jacobian's non-zero columns as flown: the drag
+    /// (position or velocity) and the force.
+    accel_cols: [usize; 6],
     /// The thrust over the step just ended (for the accelerometer) \[N\].
     thrust: f64,
     x: State,
@@ -111,6 +115,33 @@ pub struct SuiteFilter {
 
 fn floor_var(s: f64) -> f64 {
     s.max(MIN_MEASUREMENT_STD).powi(2)
+}
+
+/// The gyro Jacobian's non-zero columns: φ, θ (W depends on no ψ), the
+/// Euler rates and the bias.
+pub const GYRO_COLUMNS: [usize; 8] = [3, 4, 9, 10, 11, BIAS, BIAS + 1, BIAS + 2];
+/// The position Jacobian's: position and velocity.
+pub const POSITION_COLUMNS: [usize; 6] = [0, 1, 2, 6, 7, 8];
+/// The yaw Jacobian's: ψ and ψ̇.
+pub const YAW_COLUMNS: [usize; 2] = [5, 11];
+
+/// The accelerometer Jacobian's non-zero columns but the attitude's: the
+/// drag's (position or velocity, by the model) and the force's.
+fn accelerometer_columns(model: &PaperModel) -> [usize; 6] {
+    let d = match model.drag {
+        DragModel::Position => 0,
+        DragModel::Velocity => 6,
+    };
+    [d, d + 1, d + 2, FORCE, FORCE + 1, FORCE + 2]
+}
+
+/// The columns `cols` of a Jacobian.
+#[inline]
+fn columns<const M: usize, const C: usize>(
+    jac: &SMatrix<f64, M, SUITE>,
+    cols: &[usize; C],
+) -> SMatrix<f64, M, C> {
+    SMatrix::from_fn(|i, k| jac[(i, cols[k])])
 }
 
 impl SuiteFilter {
@@ -183,6 +214,7 @@ impl SuiteFilter {
             r_accel: Matrix3::identity() * floor_var(accel_std),
             r_position: Matrix3::from_diagonal(&Vector3::from(pn.map(floor_var))),
             r_yaw: SMatrix::<f64, 1, 1>::new(floor_var(sensors.yaw.map_or(1.0, |y| y.noise))),
+            accel_cols: accelerometer_columns(&model),
             thrust: model.vehicle.mass * model.vehicle.gravity,
             x: x0,
             accelerometer_attitude: false,
@@ -254,31 +286,46 @@ impl SuiteFilter {
     }
 
     /// One reading's correction; returns its NIS. (The H∞ KF's inflation is
-    /// in [`SuiteFilter::correct_all`].)
+    /// in [`SuiteFilter::correct_all`].) Each is made on the Jacobian's
+    /// non-zero columns only ([`GYRO_COLUMNS`], …; the same correction as on
+    /// the whole Jacobian, tested).
     pub fn correct(&mut self, reading: &Reading) -> Result<f64, EstimateError> {
         let z = &self.g.z;
         let nis = match *reading {
             Reading::Gyro(y) => {
                 let (h, jac) = measure::gyro(z);
-                self.g.correct(&(y - h), &jac, &self.r_gyro)?
+                let hc = columns(&jac, &GYRO_COLUMNS);
+                self.g
+                    .correct_sparse(&(y - h), &hc, &GYRO_COLUMNS, &self.r_gyro)?
             }
             Reading::Accelerometer(y) => {
-                let (h, mut jac) = measure::accelerometer(&self.model, z, self.thrust);
+                let (h, jac) = measure::accelerometer(&self.model, z, self.thrust);
+                let nu = y - h;
                 // By default the accelerometer does not correct the
                 // attitude (module documentation).
-                if !self.accelerometer_attitude {
-                    jac.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
+                if self.accelerometer_attitude {
+                    let mut cols = [0; 9];
+                    cols[..3].copy_from_slice(&[3, 4, 5]);
+                    cols[3..].copy_from_slice(&self.accel_cols);
+                    let hc = columns(&jac, &cols);
+                    self.g.correct_sparse(&nu, &hc, &cols, &self.r_accel)?
+                } else {
+                    let hc = columns(&jac, &self.accel_cols);
+                    self.g
+                        .correct_sparse(&nu, &hc, &self.accel_cols, &self.r_accel)?
                 }
-                self.g.correct(&(y - h), &jac, &self.r_accel)?
             }
             Reading::Position { value, latency } => {
                 let (h, jac) = measure::position(z, latency);
-                self.g.correct(&(value - h), &jac, &self.r_position)?
+                let hc = columns(&jac, &POSITION_COLUMNS);
+                self.g
+                    .correct_sparse(&(value - h), &hc, &POSITION_COLUMNS, &self.r_position)?
             }
             Reading::Yaw { value, latency } => {
                 let (h, jac) = measure::yaw(z, latency);
                 let nu = SVector::<f64, 1>::new(wrap_pi(value - h));
-                self.g.correct(&nu, &jac, &self.r_yaw)?
+                let hc = columns(&jac, &YAW_COLUMNS);
+                self.g.correct_sparse(&nu, &hc, &YAW_COLUMNS, &self.r_yaw)?
             }
         };
         self.x = rigid(&self.g.z);

@@ -464,3 +464,97 @@ fn the_suite_filter_needs_the_disturbance_states() {
     .unwrap_err();
     assert!(matches!(e, EstimateError::Setting { field, .. } if field == "disturbance"));
 }
+
+/// Every reading's correction on the Jacobian's non-zero columns equals the
+/// dense correction on the whole Jacobian (the accelerometer's attitude
+/// columns zeroed as flown, or not), at 50 random states and covariances,
+/// to 1e-12 relative; and the columns left out are zero in the Jacobian.
+#[test]
+fn sparse_corrections_match_the_dense_ones() {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let sn = sensors();
+    for drag in [DragModel::Position, DragModel::Velocity] {
+        let m = PaperModel::new(model().vehicle, drag);
+        for full in [false, true] {
+            for _ in 0..25 {
+                let s = settings(EstimatorKind::Ekf, 0.0);
+                let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+                    .unwrap()
+                    .with_accelerometer_attitude(full);
+                f.g.z = SuiteState::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                let l = SuiteMatrix::from_fn(|_, _| rng.random_range(-0.3..0.3));
+                f.g.p = l * l.transpose() + SuiteMatrix::identity() * 0.01;
+                f.thrust = rng.random_range(1.0..20.0);
+                let v3 = |rng: &mut rand_chacha::ChaCha8Rng| {
+                    Vector3::from_fn(|_, _| rng.random_range(-0.5..0.5))
+                };
+                let readings = [
+                    Reading::Gyro(v3(&mut rng)),
+                    Reading::Accelerometer(v3(&mut rng)),
+                    Reading::Position {
+                        value: v3(&mut rng),
+                        latency: 0.02,
+                    },
+                    Reading::Yaw {
+                        value: 0.3,
+                        latency: 0.02,
+                    },
+                ];
+                for reading in readings {
+                    let mut dense = f.g.clone();
+                    let z = &f.g.z;
+                    let (nis, cols): (f64, Vec<usize>) = match reading {
+                        Reading::Gyro(y) => {
+                            let (h, jac) = measure::gyro(z);
+                            let n = dense.correct(&(y - h), &jac, &f.r_gyro).unwrap();
+                            (n, zero_outside(&jac, &GYRO_COLUMNS))
+                        }
+                        Reading::Accelerometer(y) => {
+                            let (h, mut jac) = measure::accelerometer(&m, z, f.thrust);
+                            if !full {
+                                jac.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
+                            }
+                            let n = dense.correct(&(y - h), &jac, &f.r_accel).unwrap();
+                            let mut cols = f.accel_cols.to_vec();
+                            cols.extend([3, 4, 5]);
+                            (n, zero_outside(&jac, &cols))
+                        }
+                        Reading::Position { value, latency } => {
+                            let (h, jac) = measure::position(z, latency);
+                            let n = dense.correct(&(value - h), &jac, &f.r_position).unwrap();
+                            (n, zero_outside(&jac, &POSITION_COLUMNS))
+                        }
+                        Reading::Yaw { value, latency } => {
+                            let (h, jac) = measure::yaw(z, latency);
+                            let nu = SVector::<f64, 1>::new(wrap_pi(value - h));
+                            let n = dense.correct(&nu, &jac, &f.r_yaw).unwrap();
+                            (n, zero_outside(&jac, &YAW_COLUMNS))
+                        }
+                    };
+                    assert!(
+                        cols.is_empty(),
+                        "{reading:?}: non-zero columns {cols:?} left out"
+                    );
+                    let mut sparse = f.clone();
+                    let n = sparse.correct(&reading).unwrap();
+                    assert!((n - nis).abs() < 1e-12 * nis.max(1.0), "{reading:?}");
+                    let scale = f.g.p.amax();
+                    assert!((sparse.g.z - dense.z).amax() < 1e-12 * z.amax().max(1.0));
+                    assert!(
+                        (sparse.g.p - dense.p).amax() < 1e-12 * scale,
+                        "{reading:?}: {:e}",
+                        (sparse.g.p - dense.p).amax()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The columns of `jac` outside `cols` that are not zero.
+fn zero_outside<const M: usize>(jac: &SMatrix<f64, M, SUITE>, cols: &[usize]) -> Vec<usize> {
+    (0..SUITE)
+        .filter(|c| !cols.contains(c) && jac.column(*c).iter().any(|v| *v != 0.0))
+        .collect()
+}
