@@ -2,8 +2,10 @@
 //! the paper's measurement, the 18-state EKF with the disturbance states,
 //! and the 21-state EKF on the vehicle's sensors (disturbances and gyro
 //! bias), prediction and corrections separately, on the paper vehicle at
-//! 1 kHz near hover. Each iteration starts from a copy of the same filter
-//! (the copy is not timed).
+//! 1 kHz near hover (each iteration starts from a copy of the same filter;
+//! the copy is not timed); and the EKF against the derivative-free KF,
+//! with and without disturbance states, a correction and a prediction, and
+//! one 100 Hz measurement period at 1 kHz (run on, not copied).
 //!
 //! Run with `cargo bench -p flatloops-sim --bench estimator`.
 
@@ -13,7 +15,7 @@ use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::estimate::disturbance::DisturbanceStates;
 use flatloops_sim::estimate::suite::SuiteFilter;
-use flatloops_sim::estimate::{EstimatorSettings, Filter};
+use flatloops_sim::estimate::{EstimatorKind, EstimatorSettings, Filter};
 use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 use flatloops_sim::sensors::{measure_exact, SensorSettings};
 use nalgebra::Vector3;
@@ -37,7 +39,9 @@ fn x0() -> State {
     x
 }
 
-fn euler(disturbance: bool) -> Filter {
+/// The filter on the paper's Euler-rate measurement, with the sensor noise
+/// of `scenarios/compare_rejection_dkf.toml`.
+fn euler_of(kind: EstimatorKind, disturbance: bool) -> Filter {
     let sensors = SensorSettings {
         position_noise: [0.02; 3],
         attitude_noise: [0.005; 3],
@@ -45,10 +49,15 @@ fn euler(disturbance: bool) -> Filter {
         ..Default::default()
     };
     let settings = EstimatorSettings {
+        kind,
         disturbance: disturbance.then(DisturbanceStates::default),
         ..Default::default()
     };
     Filter::with_sensors(model(), &settings, &sensors, DT, x0()).unwrap()
+}
+
+fn euler(disturbance: bool) -> Filter {
+    euler_of(EstimatorKind::Ekf, disturbance)
 }
 
 fn suite() -> SuiteFilter {
@@ -121,5 +130,40 @@ fn suite_correct_position_and_yaw(b: divan::Bencher) {
     b.with_inputs(|| f.clone()).bench_local_refs(|f| {
         f.correct(black_box(&p)).unwrap();
         f.correct(black_box(&y)).unwrap()
+    });
+}
+
+fn kind_of(name: &str) -> EstimatorKind {
+    if name == "ekf" {
+        EstimatorKind::Ekf
+    } else {
+        EstimatorKind::Dkf
+    }
+}
+
+const KINDS: [(&str, bool); 4] = [("ekf", false), ("ekf", true), ("dkf", false), ("dkf", true)];
+
+/// A correction and a prediction, the filter run on.
+#[divan::bench(args = KINDS)]
+fn correct_and_predict(b: divan::Bencher, (kind, disturbance): (&str, bool)) {
+    let mut f = euler_of(kind_of(kind), disturbance);
+    let (y, u) = (measure_exact(&x0()), input());
+    b.bench_local(|| {
+        f.correct(black_box(&y)).unwrap();
+        f.predict(black_box(&u)).unwrap();
+    });
+}
+
+/// One 100 Hz measurement period at 1 kHz: a correction and ten predictions
+/// (the loop of `scenarios/compare_rejection_dkf.toml`).
+#[divan::bench(args = KINDS)]
+fn sensor_period_of_ten_steps(b: divan::Bencher, (kind, disturbance): (&str, bool)) {
+    let mut f = euler_of(kind_of(kind), disturbance);
+    let (y, u) = (measure_exact(&x0()), input());
+    b.bench_local(|| {
+        f.correct(black_box(&y)).unwrap();
+        for _ in 0..10 {
+            f.predict(black_box(&u)).unwrap();
+        }
     });
 }

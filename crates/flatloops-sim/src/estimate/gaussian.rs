@@ -126,30 +126,8 @@ fn phi_times<const N: usize, const K: usize>(
     dt: f64,
     x: &SMatrix<f64, N, N>,
 ) -> SMatrix<f64, K, N> {
-    // A₁X.
-    let mut ax = SMatrix::<f64, K, N>::zeros();
-    for i in 0..K {
-        for c in 0..N {
-            let aic = a[(i, c)];
-            if aic != 0.0 {
-                for j in 0..N {
-                    ax[(i, j)] += aic * x[(c, j)];
-                }
-            }
-        }
-    }
-    // A₁₁(A₁X).
-    let mut a2x = SMatrix::<f64, K, N>::zeros();
-    for i in 0..K {
-        for c in 0..K {
-            let aic = a[(i, c)];
-            if aic != 0.0 {
-                for j in 0..N {
-                    a2x[(i, j)] += aic * ax[(c, j)];
-                }
-            }
-        }
-    }
+    let ax = sparse_rows::<K, N, N, N>(a, x);
+    let a2x = sparse_rows::<K, K, K, N>(a, &ax);
     let mut out = x.fixed_rows::<K>(0).into_owned();
     out += (ax + a2x * (dt * 0.5)) * dt;
     out
@@ -208,6 +186,27 @@ impl<const N: usize> Gaussian<N> {
         }
         Ok(nis)
     }
+}
+
+/// `Σ_c a[i, c] X[c, :]` for the rows `i < K` and the columns `c < C` of
+/// `a`, skipping its zero entries.
+#[inline]
+fn sparse_rows<const K: usize, const C: usize, const R: usize, const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    x: &SMatrix<f64, R, N>,
+) -> SMatrix<f64, K, N> {
+    let mut out = SMatrix::<f64, K, N>::zeros();
+    for i in 0..K {
+        for c in 0..C {
+            let aic = a[(i, c)];
+            if aic != 0.0 {
+                for j in 0..N {
+                    out[(i, j)] += aic * x[(c, j)];
+                }
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
