@@ -36,7 +36,7 @@
 //! d_{k+1} = e^{−β dt} d_k + w_k,    Var w_k = q² (1 − e^{−2β dt}) / (2β)   (q² dt at β = 0)
 //! ```
 //!
-//! ([`DisturbanceStates::decay`], [`DisturbanceStates::step_variance`]); the
+//! (`DisturbanceStates::decay` and `step_variance`, crate-internal); the
 //! transition's disturbance rows are then `[0, e^{−β dt} I]`, and the held
 //! disturbance's effect on the rigid rows differs from the decaying one's
 //! by `O(β dt²)`. The stationary variance `q²/(2β) = q² T/2` is the
