@@ -233,16 +233,7 @@ mod tests {
 
     #[test]
     fn augmented_jacobian_matches_central_differences() {
-        let v = Vehicle {
-            mass: 1.3,
-            gravity: 9.81,
-            kx: 0.4,
-            ky: 0.7,
-            kz: 1.1,
-            ixx: 0.8,
-            iyy: 1.3,
-            izz: 2.1,
-        };
+        let v = super::super::jacobian::tests::vehicle();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for drag in [DragModel::Position, DragModel::Velocity] {
             let model = PaperModel::new(v, drag);

@@ -9,7 +9,7 @@
 //! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
-use super::super::tests::{chi2_quantile, mass_and_wind, model, MassAndWind, DT};
+use super::super::tests::{estimator, mass_and_wind, model, nees_band, MassAndWind, DT};
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
 use crate::disturb::rigid_from_paper;
@@ -22,21 +22,14 @@ use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 
+/// The 12- and 18-state tests' settings (`estimator`), the velocity's
+/// process noise halved, with disturbance states.
 fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
+    let base = estimator(kind, theta);
     EstimatorSettings {
-        kind,
-        theta,
         process_noise: StateGroups {
-            position: 0.01,
-            attitude: 0.01,
             velocity: 0.1,
-            rates: 0.05,
-        },
-        initial_std: StateGroups {
-            position: 0.1,
-            attitude: 0.05,
-            velocity: 0.2,
-            rates: 0.1,
+            ..base.process_noise
         },
         disturbance: Some(DisturbanceStates {
             force_noise: 0.1,
@@ -45,7 +38,20 @@ fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
             torque_initial_std: 0.001,
             correlation_time: None,
         }),
+        ..base
     }
+}
+
+/// One step of the filter's own model from `z` under `w` (the truth of the
+/// consistency runs).
+fn model_step(m: &PaperModel, z: &SuiteState, w: &Wrench) -> SuiteState {
+    rk4_step(
+        &mut |_, z: &SuiteState| measure::derivative(m, z, w),
+        0.0,
+        z,
+        DT,
+    )
+    .unwrap()
 }
 
 /// The sensors of the consistency tests, at the test step of 10 ms: IMU at
@@ -171,13 +177,7 @@ fn consistency_run(
         let w = wrench(k);
         f.predict(&w).unwrap();
         thrust = w.thrust;
-        z = rk4_step(
-            &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
-            0.0,
-            &z,
-            DT,
-        )
-        .unwrap();
+        z = model_step(&m, &z, &w);
         // The disturbances' decay over the step (1 for random walks).
         for i in FORCE..BIAS {
             z[i] *= f.decay[i];
@@ -185,26 +185,6 @@ fn consistency_run(
         z += SuiteState::from_fn(|i, _| q[i] * normal());
     }
     out
-}
-
-/// The two-sided 95 % band of the average of `n` χ²(dim) draws, the
-/// fraction of the instants whose run average lies inside, and the mean.
-fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
-    let n = runs.len() as f64;
-    let (lo, hi) = (
-        chi2_quantile(dim * n, -1.96) / n,
-        chi2_quantile(dim * n, 1.96) / n,
-    );
-    let len = runs[0].len();
-    let (mut inside, mut total) = (0, 0.0);
-    for i in 0..len {
-        let avg = runs.iter().map(|r| r[i]).sum::<f64>() / n;
-        total += avg;
-        if (lo..=hi).contains(&avg) {
-            inside += 1;
-        }
-    }
-    (lo, hi, inside as f64 / len as f64, total / len as f64)
 }
 
 /// 50 runs of 300 steps (3 s at 100 Hz; 60 position and yaw readings),
@@ -250,7 +230,7 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
         ),
         ("NIS gyro", 3.0, runs.iter().map(|r| &r.nis_gyro).collect()),
     ] {
-        let (lo, hi, frac, mean) = band(&series, dim);
+        let (lo, hi, frac, mean) = nees_band(&series, dim, series[0].len());
         eprintln!(
             "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
         );
@@ -348,13 +328,7 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
             out.push(*f.estimate());
             let w = wrench(k);
             f.predict(&w).unwrap();
-            z = rk4_step(
-                &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
-                0.0,
-                &z,
-                DT,
-            )
-            .unwrap();
+            z = model_step(&m, &z, &w);
         }
         out
     };

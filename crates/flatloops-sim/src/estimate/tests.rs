@@ -123,13 +123,17 @@ pub(super) fn track_noise_free(settings: &EstimatorSettings, steps: usize) -> f6
 /// The run-averaged NEES of `dim` states over `steps` steps against the
 /// two-sided 95 % χ² band of the average of `runs.len()` runs: the band
 /// (lo, hi), the fraction of steps inside it and the time-averaged NEES.
-pub(super) fn nees_band(runs: &[Vec<f64>], dim: f64, steps: usize) -> (f64, f64, f64, f64) {
+pub(super) fn nees_band<R: AsRef<[f64]>>(
+    runs: &[R],
+    dim: f64,
+    steps: usize,
+) -> (f64, f64, f64, f64) {
     let n = runs.len() as f64;
     let k = dim * n;
     let (lo, hi) = (chi2_quantile(k, -1.96) / n, chi2_quantile(k, 1.96) / n);
     let (mut inside, mut total) = (0, 0.0);
     for step in 0..steps {
-        let avg = runs.iter().map(|r| r[step]).sum::<f64>() / n;
+        let avg = runs.iter().map(|r| r.as_ref()[step]).sum::<f64>() / n;
         total += avg;
         if (lo..=hi).contains(&avg) {
             inside += 1;
