@@ -2,8 +2,9 @@
 //! dimension `N` and measurement dimension `M`:
 //!
 //! ```text
-//! propagate:  z⁻ = f_d(z),  Φ = I + A dt + (A dt)²/2,  P⁻ = Φ P Φᵀ + Q dt
-//!             (A's rows from K on zero: only Φ's first K rows are formed)
+//! propagate:  z⁻ = f_d(z),  Φ = [I + A₁ dt + (A₁ dt)²/2 ; 0 D],  P⁻ = Φ P Φᵀ + Q_d
+//!             (A₁ the model Jacobian's first K rows; the states from K on
+//!             are random walks, D = I, or Gauss–Markov, D = diag(e^{−βᵢdt}))
 //! inflate:    P ← (P⁻¹ − θ I)⁻¹                            (H∞ KF, θ > 0)
 //! correct:    S = H P Hᵀ + R,  K = P Hᵀ S⁻¹,  z += K ν,
 //!             P = (I − KH) P (I − KH)ᵀ + K R Kᵀ             (Joseph form,
@@ -29,35 +30,42 @@ pub(crate) struct Gaussian<const N: usize> {
 
 impl<const N: usize> Gaussian<N> {
     /// The time update to the propagated mean `z` with the Jacobian `a` of
-    /// the continuous model over `dt` and the process noise `q_dt`, for a
-    /// Jacobian whose rows from `K` on are zero (random-walk states): then
-    /// `Φ = [Φ₁ ; 0 I]` and only its first `K` rows are formed, and
-    /// `Φ P Φᵀ` costs `O(K N²)` instead of `O(N³)` (the same products
-    /// otherwise). Rows from `K` on of `a` are not read.
+    /// the continuous model over `dt` and the discrete process noise `q_d`,
+    /// for states from `K` on that move only by themselves: each is
+    /// multiplied by `decay[i]` (1 for a random walk, `e^{−β dt}` for a
+    /// Gauss–Markov state; `z`'s rows from `K` on are the values at the
+    /// step's start), so `Φ = [Φ₁ ; 0 D]` with `Φ₁ = [I 0] + A₁dt +
+    /// (A₁dt)²/2` formed on the first `K` rows only, and `Φ P Φᵀ` costs
+    /// `O(K N²)` instead of `O(N³)` (the same products otherwise). Rows from
+    /// `K` on of `a` and entries below `K` of `decay` are not read.
     #[inline]
     pub fn propagate<const K: usize>(
         &mut self,
-        z: SVector<f64, N>,
+        mut z: SVector<f64, N>,
         a: &SMatrix<f64, N, N>,
+        decay: &SVector<f64, N>,
         dt: f64,
-        q_dt: &SMatrix<f64, N, N>,
+        q_d: &SMatrix<f64, N, N>,
     ) {
-        let top = a.fixed_rows::<K>(0) * dt;
-        // (A dt)² = [A₁₁A₁ ; 0] dt², A₁₁ the first K columns of the top rows.
-        let sq = top.fixed_columns::<K>(0) * top;
-        let mut phi = top + sq * 0.5;
-        for i in 0..K {
-            phi[(i, i)] += 1.0;
+        // M = Φ P: the first K rows Φ₁P, the others D's rows of P.
+        let m_top = phi_times::<N, K>(a, dt, &self.p);
+        let mut m = self.p;
+        for i in K..N {
+            let mut row = m.row_mut(i);
+            row *= decay[i];
+            z[i] *= decay[i];
         }
-        // M = Φ P: the first K rows Φ₁P, the others P's own.
-        let m_top = phi * self.p;
-        let mut next = self.p;
-        next.fixed_rows_mut::<K>(0).copy_from(&m_top);
-        // P⁻ = M Φᵀ: the first K columns M Φ₁ᵀ, the others M's own.
-        let left = next * phi.transpose();
-        next.fixed_columns_mut::<K>(0).copy_from(&left);
+        m.fixed_rows_mut::<K>(0).copy_from(&m_top);
+        // P⁻ = M Φᵀ: the first K columns (Φ₁ Mᵀ)ᵀ, the others M's columns
+        // times D.
+        let left = phi_times::<N, K>(a, dt, &m.transpose());
+        for j in K..N {
+            let mut col = m.column_mut(j);
+            col *= decay[j];
+        }
+        m.fixed_columns_mut::<K>(0).copy_from(&left.transpose());
         self.z = z;
-        self.p = next + q_dt;
+        self.p = m + q_d;
         self.p = (self.p + self.p.transpose()) * 0.5;
     }
 
@@ -106,6 +114,101 @@ impl<const N: usize> Gaussian<N> {
     }
 }
 
+/// `Φ₁ X` for the first `K` rows `Φ₁ = [I 0] + A₁dt + A₁₁A₁dt²/2` of the
+/// transition (`A₁` the first `K` rows of `a`, `A₁₁` their first `K`
+/// columns), as `X_top + dt (A₁X + (dt/2) A₁₁(A₁X))`, skipping the zero
+/// entries of `A₁` (a model Jacobian is sparse: the kinematic rows are a
+/// shift, the dynamics rows see a few states each): `O(nnz(A₁)·N)` instead
+/// of the `O(K N²)` of forming `Φ₁` and multiplying.
+#[inline]
+fn phi_times<const N: usize, const K: usize>(
+    a: &SMatrix<f64, N, N>,
+    dt: f64,
+    x: &SMatrix<f64, N, N>,
+) -> SMatrix<f64, K, N> {
+    let ax = sparse_rows::<K, N, N, N>(a, x);
+    let a2x = sparse_rows::<K, K, K, N>(a, &ax);
+    let mut out = x.fixed_rows::<K>(0).into_owned();
+    out += (ax + a2x * (dt * 0.5)) * dt;
+    out
+}
+
+impl<const N: usize> Gaussian<N> {
+    /// The Kalman correction of [`Gaussian::correct`] for a Jacobian whose only
+    /// non-zero columns are `cols` (`h_c` holds them): `HP = H_c P[cols, :]`,
+    /// `S = HP[:, cols] H_cᵀ + R`, `Kᵀ = S⁻¹HP`, and the Joseph form
+    /// `P − KHP − (KHP)ᵀ + KSKᵀ` written as `P − (HP)ᵀKᵀ − K E`, `E = HP − SKᵀ`
+    /// (zero but for rounding), evaluated on the upper triangle and mirrored
+    /// (it is symmetric for any gain). `O(M C N + M N²/2 · 2)` against the dense
+    /// form's `O(M N² · 3)`; the same result to rounding (tested).
+    #[inline]
+    pub fn correct_sparse<const M: usize, const C: usize>(
+        &mut self,
+        nu: &SVector<f64, M>,
+        h_c: &SMatrix<f64, M, C>,
+        cols: &[usize; C],
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<f64, EstimateError> {
+        let mut hp = SMatrix::<f64, M, N>::zeros();
+        for (k, &c) in cols.iter().enumerate() {
+            for m in 0..M {
+                let h = h_c[(m, k)];
+                if h != 0.0 {
+                    for j in 0..N {
+                        hp[(m, j)] += h * self.p[(c, j)];
+                    }
+                }
+            }
+        }
+        let mut s = *r;
+        for (k, &c) in cols.iter().enumerate() {
+            for i in 0..M {
+                for j in 0..M {
+                    s[(i, j)] += hp[(i, c)] * h_c[(j, k)];
+                }
+            }
+        }
+        let chol = s.cholesky().ok_or(EstimateError::Covariance)?;
+        let kt = chol.solve(&hp);
+        let nis = nu.dot(&chol.solve(nu));
+        let e = hp - s * kt;
+        self.z += kt.transpose() * nu;
+        for j in 0..N {
+            for i in 0..=j {
+                let mut d = 0.0;
+                for m in 0..M {
+                    d += hp[(m, i)] * kt[(m, j)] + kt[(m, i)] * e[(m, j)];
+                }
+                let v = self.p[(i, j)] - d;
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
+        Ok(nis)
+    }
+}
+
+/// `Σ_c a[i, c] X[c, :]` for the rows `i < K` and the columns `c < C` of
+/// `a`, skipping its zero entries.
+#[inline]
+fn sparse_rows<const K: usize, const C: usize, const R: usize, const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    x: &SMatrix<f64, R, N>,
+) -> SMatrix<f64, K, N> {
+    let mut out = SMatrix::<f64, K, N>::zeros();
+    for i in 0..K {
+        for c in 0..C {
+            let aic = a[(i, c)];
+            if aic != 0.0 {
+                for j in 0..N {
+                    out[(i, j)] += aic * x[(c, j)];
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -128,11 +231,27 @@ mod tests {
             z: Vector4::zeros(),
             p: p0,
         };
-        g.propagate::<2>(Vector4::zeros(), &a, dt, &q);
+        // Random walks (D = I): the Taylor transition of A.
+        g.propagate::<2>(Vector4::zeros(), &a, &Vector4::repeat(1.0), dt, &q);
         let ad = a * dt;
         let phi = Matrix4::identity() + ad + ad * ad * 0.5;
         let dense = phi * p0 * phi.transpose() + q;
         assert!((g.p - dense).amax() < 1e-14, "{} vs {dense}", g.p);
+        // Gauss–Markov rows (D = diag(0.8, 0.6)): the top rows' Taylor terms
+        // of A with zero bottom rows, the bottom rows D, and the mean's
+        // bottom rows decayed.
+        let mut gm = Gaussian {
+            z: Vector4::zeros(),
+            p: p0,
+        };
+        let decay = Vector4::new(7.0, 7.0, 0.8, 0.6);
+        gm.propagate::<2>(Vector4::new(1.0, 2.0, 3.0, 4.0), &a, &decay, dt, &q);
+        let mut phi_gm = phi;
+        phi_gm[(2, 2)] = 0.8;
+        phi_gm[(3, 3)] = 0.6;
+        let dense = phi_gm * p0 * phi_gm.transpose() + q;
+        assert!((gm.p - dense).amax() < 1e-14, "{} vs {dense}", gm.p);
+        assert_eq!(gm.z, Vector4::new(1.0, 2.0, 2.4000000000000004, 2.4));
         let h = SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.5, 0.0, 0.0, 1.0, 0.0, -0.3);
         let r = Matrix2::new(0.2, 0.01, 0.01, 0.3);
         let before = g.p;
@@ -142,6 +261,37 @@ mod tests {
         let ikh = Matrix4::identity() - k * h;
         let joseph = ikh * before * ikh.transpose() + k * r * k.transpose();
         assert!((g.p - joseph).amax() < 1e-14);
+    }
+
+    /// The sparse correction equals the dense Joseph form for a Jacobian
+    /// with zero columns, on a random SPD `P` (to 1e-12 relative).
+    #[test]
+    fn sparse_correction_matches_the_dense_one() {
+        use nalgebra::{Matrix3, SMatrix, Vector3};
+        let l = SMatrix::<f64, 7, 7>::from_fn(|i, j| ((i * 7 + j) as f64 * 0.37).sin());
+        let p0 = l * l.transpose() + SMatrix::<f64, 7, 7>::identity() * 0.1;
+        let z0 = SVector::<f64, 7>::from_fn(|i, _| i as f64 * 0.1);
+        let cols = [1, 4, 6];
+        let hc = Matrix3::new(1.0, 0.0, -0.5, 0.3, 2.0, 0.0, 0.0, 0.7, 1.1);
+        let mut h = SMatrix::<f64, 3, 7>::zeros();
+        for (k, &c) in cols.iter().enumerate() {
+            h.set_column(c, &hc.column(k));
+        }
+        let r = Matrix3::new(0.2, 0.01, 0.0, 0.01, 0.3, 0.02, 0.0, 0.02, 0.1);
+        let nu = Vector3::new(0.1, -0.2, 0.05);
+        let mut dense = Gaussian { z: z0, p: p0 };
+        let mut sparse = dense.clone();
+        let a = dense.correct(&nu, &h, &r).unwrap();
+        let b = sparse.correct_sparse(&nu, &hc, &cols, &r).unwrap();
+        assert!((a - b).abs() < 1e-12 * a);
+        assert!(
+            (dense.z - sparse.z).amax() < 1e-12,
+            "{} vs {}",
+            dense.z,
+            sparse.z
+        );
+        assert!((dense.p - sparse.p).amax() < 1e-12 * p0.amax());
+        assert_eq!(sparse.p, sparse.p.transpose());
     }
 
     /// Inflating and then correcting is the batch information form.

@@ -9,7 +9,7 @@
 //! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
-use super::super::tests::{chi2_quantile, mass_and_wind, model, MassAndWind, DT};
+use super::super::tests::{estimator, mass_and_wind, model, nees_band, MassAndWind, DT};
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
 use crate::disturb::rigid_from_paper;
@@ -22,21 +22,14 @@ use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
 
+/// The 12- and 18-state tests' settings (`estimator`), the velocity's
+/// process noise halved, with disturbance states.
 fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
+    let base = estimator(kind, theta);
     EstimatorSettings {
-        kind,
-        theta,
         process_noise: StateGroups {
-            position: 0.01,
-            attitude: 0.01,
             velocity: 0.1,
-            rates: 0.05,
-        },
-        initial_std: StateGroups {
-            position: 0.1,
-            attitude: 0.05,
-            velocity: 0.2,
-            rates: 0.1,
+            ..base.process_noise
         },
         disturbance: Some(DisturbanceStates {
             force_noise: 0.1,
@@ -45,7 +38,20 @@ fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
             torque_initial_std: 0.001,
             correlation_time: None,
         }),
+        ..base
     }
+}
+
+/// One step of the filter's own model from `z` under `w` (the truth of the
+/// consistency runs).
+fn model_step(m: &PaperModel, z: &SuiteState, w: &Wrench) -> SuiteState {
+    rk4_step(
+        &mut |_, z: &SuiteState| measure::derivative(m, z, w),
+        0.0,
+        z,
+        DT,
+    )
+    .unwrap()
 }
 
 /// The sensors of the consistency tests, at the test step of 10 ms: IMU at
@@ -104,8 +110,16 @@ struct Consistency {
     nis_gyro: Vec<f64>,
 }
 
-fn consistency_run(seed: u64, steps: usize, full: bool) -> Consistency {
-    let s = settings(EstimatorKind::Ekf, 0.0);
+fn consistency_run(
+    seed: u64,
+    steps: usize,
+    full: bool,
+    correlation_time: Option<f64>,
+) -> Consistency {
+    let mut s = settings(EstimatorKind::Ekf, 0.0);
+    if let Some(d) = &mut s.disturbance {
+        d.correlation_time = correlation_time;
+    }
     let sn = sensors();
     let m = model();
     let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
@@ -163,36 +177,14 @@ fn consistency_run(seed: u64, steps: usize, full: bool) -> Consistency {
         let w = wrench(k);
         f.predict(&w).unwrap();
         thrust = w.thrust;
-        z = rk4_step(
-            &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
-            0.0,
-            &z,
-            DT,
-        )
-        .unwrap()
-            + SuiteState::from_fn(|i, _| q[i] * normal());
+        z = model_step(&m, &z, &w);
+        // The disturbances' decay over the step (1 for random walks).
+        for i in FORCE..BIAS {
+            z[i] *= f.decay[i];
+        }
+        z += SuiteState::from_fn(|i, _| q[i] * normal());
     }
     out
-}
-
-/// The two-sided 95 % band of the average of `n` χ²(dim) draws, the
-/// fraction of the instants whose run average lies inside, and the mean.
-fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
-    let n = runs.len() as f64;
-    let (lo, hi) = (
-        chi2_quantile(dim * n, -1.96) / n,
-        chi2_quantile(dim * n, 1.96) / n,
-    );
-    let len = runs[0].len();
-    let (mut inside, mut total) = (0, 0.0);
-    for i in 0..len {
-        let avg = runs.iter().map(|r| r[i]).sum::<f64>() / n;
-        total += avg;
-        if (lo..=hi).contains(&avg) {
-            inside += 1;
-        }
-    }
-    (lo, hi, inside as f64 / len as f64, total / len as f64)
 }
 
 /// 50 runs of 300 steps (3 s at 100 Hz; 60 position and yaw readings),
@@ -202,7 +194,7 @@ fn band(runs: &[&Vec<f64>], dim: f64) -> (f64, f64, f64, f64) {
 /// NIS of the position 2.94 of 3, 90 %; of the gyro 2.98, 96 %).
 #[test]
 fn nees_and_nis_are_within_chi_square_bands() {
-    check_bands(true, 0.85);
+    check_bands(true, 0.85, None);
 }
 
 /// The same runs on the filter as flown (the accelerometer does not correct
@@ -210,11 +202,21 @@ fn nees_and_nis_are_within_chi_square_bands() {
 /// is 75 % (measured: NEES mean 21.5, inside at 79 %).
 #[test]
 fn nees_and_nis_of_the_flown_filter_are_near_the_chi_square_bands() {
-    check_bands(false, 0.75);
+    check_bands(false, 0.75, None);
 }
 
-fn check_bands(full: bool, inside: f64) {
-    let runs: Vec<Consistency> = (0..50).map(|s| consistency_run(s, 300, full)).collect();
+/// The full-Jacobian runs with Gauss–Markov disturbances, correlation time
+/// 0.5 s, the truth's decaying as the filter's model says (measured: NEES
+/// mean 20.8, inside at 91 %).
+#[test]
+fn nees_and_nis_with_gauss_markov_disturbances_are_within_chi_square_bands() {
+    check_bands(true, 0.85, Some(0.5));
+}
+
+fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
+    let runs: Vec<Consistency> = (0..50)
+        .map(|s| consistency_run(s, 300, full, correlation_time))
+        .collect();
     for (name, dim, series) in [
         (
             "NEES",
@@ -228,7 +230,7 @@ fn check_bands(full: bool, inside: f64) {
         ),
         ("NIS gyro", 3.0, runs.iter().map(|r| &r.nis_gyro).collect()),
     ] {
-        let (lo, hi, frac, mean) = band(&series, dim);
+        let (lo, hi, frac, mean) = nees_band(&series, dim, series[0].len());
         eprintln!(
             "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
         );
@@ -326,13 +328,7 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
             out.push(*f.estimate());
             let w = wrench(k);
             f.predict(&w).unwrap();
-            z = rk4_step(
-                &mut |_, z: &SuiteState| measure::derivative(&m, z, &w),
-                0.0,
-                &z,
-                DT,
-            )
-            .unwrap();
+            z = model_step(&m, &z, &w);
         }
         out
     };
@@ -441,4 +437,98 @@ fn the_suite_filter_needs_the_disturbance_states() {
     )
     .unwrap_err();
     assert!(matches!(e, EstimateError::Setting { field, .. } if field == "disturbance"));
+}
+
+/// Every reading's correction on the Jacobian's non-zero columns equals the
+/// dense correction on the whole Jacobian (the accelerometer's attitude
+/// columns zeroed as flown, or not), at 50 random states and covariances,
+/// to 1e-12 relative; and the columns left out are zero in the Jacobian.
+#[test]
+fn sparse_corrections_match_the_dense_ones() {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let sn = sensors();
+    for drag in [DragModel::Position, DragModel::Velocity] {
+        let m = PaperModel::new(model().vehicle, drag);
+        for full in [false, true] {
+            for _ in 0..25 {
+                let s = settings(EstimatorKind::Ekf, 0.0);
+                let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+                    .unwrap()
+                    .with_accelerometer_attitude(full);
+                f.g.z = SuiteState::from_fn(|_, _| rng.random_range(-1.0..1.0));
+                let l = SuiteMatrix::from_fn(|_, _| rng.random_range(-0.3..0.3));
+                f.g.p = l * l.transpose() + SuiteMatrix::identity() * 0.01;
+                f.thrust = rng.random_range(1.0..20.0);
+                let v3 = |rng: &mut rand_chacha::ChaCha8Rng| {
+                    Vector3::from_fn(|_, _| rng.random_range(-0.5..0.5))
+                };
+                let readings = [
+                    Reading::Gyro(v3(&mut rng)),
+                    Reading::Accelerometer(v3(&mut rng)),
+                    Reading::Position {
+                        value: v3(&mut rng),
+                        latency: 0.02,
+                    },
+                    Reading::Yaw {
+                        value: 0.3,
+                        latency: 0.02,
+                    },
+                ];
+                for reading in readings {
+                    let mut dense = f.g.clone();
+                    let z = &f.g.z;
+                    let (nis, cols): (f64, Vec<usize>) = match reading {
+                        Reading::Gyro(y) => {
+                            let (h, jac) = measure::gyro(z);
+                            let n = dense.correct(&(y - h), &jac, &f.r_gyro).unwrap();
+                            (n, zero_outside(&jac, &GYRO_COLUMNS))
+                        }
+                        Reading::Accelerometer(y) => {
+                            let (h, mut jac) = measure::accelerometer(&m, z, f.thrust);
+                            if !full {
+                                jac.fixed_view_mut::<3, 3>(0, 3).fill(0.0);
+                            }
+                            let n = dense.correct(&(y - h), &jac, &f.r_accel).unwrap();
+                            let mut cols = f.accel_cols.to_vec();
+                            cols.extend([3, 4, 5]);
+                            (n, zero_outside(&jac, &cols))
+                        }
+                        Reading::Position { value, latency } => {
+                            let (h, jac) = measure::position(z, latency);
+                            let n = dense.correct(&(value - h), &jac, &f.r_position).unwrap();
+                            (n, zero_outside(&jac, &POSITION_COLUMNS))
+                        }
+                        Reading::Yaw { value, latency } => {
+                            let (h, jac) = measure::yaw(z, latency);
+                            let nu = SVector::<f64, 1>::new(wrap_pi(value - h));
+                            let n = dense.correct(&nu, &jac, &f.r_yaw).unwrap();
+                            (n, zero_outside(&jac, &YAW_COLUMNS))
+                        }
+                    };
+                    assert!(
+                        cols.is_empty(),
+                        "{reading:?}: non-zero columns {cols:?} left out"
+                    );
+                    let mut sparse = f.clone();
+                    let n = sparse.correct(&reading).unwrap();
+                    assert!((n - nis).abs() < 1e-12 * nis.max(1.0), "{reading:?}");
+                    let scale = f.g.p.amax();
+                    assert!((sparse.g.z - dense.z).amax() < 1e-12 * z.amax().max(1.0));
+                    assert!(
+                        (sparse.g.p - dense.p).amax() < 1e-12 * scale,
+                        "{reading:?}: {:e}",
+                        (sparse.g.p - dense.p).amax()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The columns of `jac` outside `cols` that are not zero.
+fn zero_outside<const M: usize>(jac: &SMatrix<f64, M, SUITE>, cols: &[usize]) -> Vec<usize> {
+    (0..SUITE)
+        .filter(|c| !cols.contains(c) && jac.column(*c).iter().any(|v| *v != 0.0))
+        .collect()
 }
