@@ -2,7 +2,7 @@
 //! realizable flight step (controller + mixer + RK4 on the rigid-body truth
 //! plant with motor lag).
 //!
-//! Run with `cargo bench -p flatloops-sim --bench realizable`.
+//! Run with `cargo bench -p flatloops-experiments --bench realizable`.
 
 use divan::black_box;
 use flatloops::control::{ControllerSettings, CONTROLLER_NAMES};

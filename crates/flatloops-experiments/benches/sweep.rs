@@ -4,7 +4,7 @@
 //! through [`FlightRunner::run`], summary only, for each controller; and the
 //! same flight of 2 s with EKF feedback on noisy sensors.
 //!
-//! Run with `cargo bench -p flatloops-sim --bench sweep`. Divide 20 000 steps
+//! Run with `cargo bench -p flatloops-experiments --bench sweep`. Divide 20 000 steps
 //! by the time for steps per second on one core.
 
 use divan::black_box;
