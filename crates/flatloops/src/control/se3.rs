@@ -144,8 +144,7 @@ impl FlightController for Se3Controller {
         let e_v = x.velocity - p[1];
         let kp = Vector3::from(self.s.kp);
         let kv = Vector3::from(self.s.kv);
-        let a =
-            -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
+        let a = -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
         let BodyThrust {
             accel: a,
             thrust,

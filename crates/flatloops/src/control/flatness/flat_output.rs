@@ -6,16 +6,19 @@ use super::chains::Translational;
 use super::thrust::{InversionLimits, ThrustInversion};
 use crate::chain::{vector_jet, Scalar, Stage, Taylor};
 use crate::control::flight::{FlatReference, RigidState};
-use crate::params::{DragModel, Vehicle};
 use crate::math::sin_cos;
+use crate::params::{DragModel, Vehicle};
 use crate::quadrotor::attitude::{attitude_of_thrust_direction, w_trig, EulerTrig};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The flat-output map's tilt cone, 89.9° = π/2·(1 − 1/900), with its sine
 /// and cosine (the values of `sin_cos`, tested): the map is evaluated at
 /// every step of a flight, for the attitude metric.
-pub(super) const CONE: (f64, f64, f64) =
-    (1.5690509975429023, 0.9999984769132877, 0.0017453283658982615);
+pub(super) const CONE: (f64, f64, f64) = (
+    1.5690509975429023,
+    0.9999984769132877,
+    0.0017453283658982615,
+);
 
 /// The stage without limits but the tilt cone (a reference that asks for
 /// T_z ≤ 0 gets the attitude on the cone).
@@ -53,7 +56,11 @@ pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> Rigi
         &vector_jet(&[d[1], d[2]]),
         &vector_jet(&[d[2], d[3]]),
     );
-    let free = Vector3::new(Taylor::<2>::constant(0.0), Taylor::constant(0.0), Taylor::from_derivatives(&r.yaw));
+    let free = Vector3::new(
+        Taylor::<2>::constant(0.0),
+        Taylor::constant(0.0),
+        Taylor::from_derivatives(&r.yaw),
+    );
     let e = unlimited(vehicle).invert(&z, &free).1;
     let eta = e.map(|s| s.value());
     let eta_dot = e.map(|s| s.derivative(1));

@@ -205,7 +205,11 @@ impl FlatnessController {
             SuccessiveLoops::new([v3(settings.k_attitude), v3(settings.k_rate)])
                 .map_err(|_| SettingsError::new("k_attitude", f64::NAN, "finite and > 0"))?;
         let integral_loops = if settings.rejection.integral() {
-            let k = [settings.rejection.k_integral, settings.k_position, settings.k_velocity];
+            let k = [
+                settings.rejection.k_integral,
+                settings.k_position,
+                settings.k_velocity,
+            ];
             Some(
                 SuccessiveLoops::new(k.map(v3))
                     .map_err(|_| SettingsError::new("rejection.k_integral", f64::NAN, "> 0"))?,
@@ -213,7 +217,9 @@ impl FlatnessController {
         } else {
             None
         };
-        let (thrust_min, thrust_max) = settings.limits.thrust_bounds(vehicle.mass * vehicle.gravity);
+        let (thrust_min, thrust_max) = settings
+            .limits
+            .thrust_bounds(vehicle.mass * vehicle.gravity);
         Ok(Self {
             vehicle,
             translational: Translational::new(&vehicle, drag),
@@ -284,7 +290,12 @@ impl FlatnessController {
         let (eta, trig) = euler_zyx_trig(rot.matrix());
         let w_inv = w_inv_trig(&trig);
         let eta_dot = w_inv.map_or(Vector3::zeros(), |w| w * x.omega);
-        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, Some((eta, trig)));
+        let stage = ThrustInversion::new(
+            self.vehicle.mass,
+            self.vehicle.gravity,
+            self.limits,
+            Some((eta, trig)),
+        );
 
         // Stage 1: the translational chain through the thrust stage, with
         // the attitude moving as η̇ = W⁻¹ω.
@@ -410,7 +421,8 @@ impl FlatnessController {
     /// The singular/non-finite rule: thrust kept (clamped; `thrust_min` if not
     /// finite), torque a pure rate damper `−J·K_rate·ω` (zero if ω is not finite).
     fn fallback(&self, x: &RigidState, thrust: f64) -> FlatnessOutput {
-        let stage = ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, None);
+        let stage =
+            ThrustInversion::new(self.vehicle.mass, self.vehicle.gravity, self.limits, None);
         let (u1, clamped) = stage.clamp(thrust);
         let j = Vector3::new(self.vehicle.ixx, self.vehicle.iyy, self.vehicle.izz);
         let damp = -j.component_mul(&Vector3::from(self.settings.k_rate).component_mul(&x.omega));

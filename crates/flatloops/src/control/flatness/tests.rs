@@ -229,12 +229,13 @@ fn flat_attitude_is_the_rotation_of_the_inversion_angles() {
             let a = flat_attitude(&veh, drag, &r);
             assert_eq!(a, flat_state(&veh, drag, &r).attitude);
             let d = &r.position.d;
-            let z = d[2]
-                - Translational::new(&veh, drag).drag_acceleration(&d[0], &d[1]);
+            let z = d[2] - Translational::new(&veh, drag).drag_acceleration(&d[0], &d[1]);
             let stage = super::flat_output::unlimited(&veh);
             let eta = stage.invert(&z, &Vector3::new(0.0, 0.0, r.yaw[0])).1;
             let b = quaternion_zyx(&eta);
-            let gap = (a.coords - b.coords).norm().min((a.coords + b.coords).norm());
+            let gap = (a.coords - b.coords)
+                .norm()
+                .min((a.coords + b.coords).norm());
             assert!(gap < 1e-14, "{i} {drag:?}: {a:?} vs {b:?}");
         }
     }
@@ -315,7 +316,10 @@ fn flat_output_cone_is_its_angle_with_its_sine_and_cosine() {
     let (t, s, c) = super::flat_output::CONE;
     assert_eq!(t, FRAC_PI_2 * (1.0 - 1.0 / 900.0));
     let (s0, c0) = sin_cos(t);
-    assert!((s - s0).abs() <= f64::EPSILON && (c - c0).abs() <= 1e-18, "{s} {c} vs {s0} {c0}");
+    assert!(
+        (s - s0).abs() <= f64::EPSILON && (c - c0).abs() <= 1e-18,
+        "{s} {c} vs {s0} {c0}"
+    );
 }
 
 #[test]
@@ -326,7 +330,8 @@ fn tilt_decision_is_the_angle_of_the_thrust_from_the_vertical() {
     let (m, g) = (2.0, 9.81);
     let mut next = uniform(0x2545_f491_4f6c_dd1d_u64);
     for tilt_max in [0.2, 0.785, 1.2, 1.5] {
-        let stage = ThrustInversion::new(m, g, InversionLimits::new(tilt_max, 0.0, 1e9, 1e-9), None);
+        let stage =
+            ThrustInversion::new(m, g, InversionLimits::new(tilt_max, 0.0, 1e9, 1e-9), None);
         for _ in 0..2000 {
             let t = Vector3::new(40.0 * next(), 40.0 * next(), 40.0 * next());
             let angle = (t[0].hypot(t[1])).atan2(t[2]);

@@ -88,16 +88,15 @@ use super::registry::Controller;
 use super::settings::{Settings, SettingsError};
 use crate::params::{DragModel, Vehicle};
 use model::{RigidBody, State};
-use plan::Plan;
 use nalgebra::{Vector3, Vector4};
 use optimization_engine::constraints::Rectangle;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
+use plan::Plan;
 use std::cell::RefCell;
 
 /// The longest horizon, in steps (the plan is held in a fixed array).
 pub const MAX_HORIZON: usize = 64;
-
 
 /// What one solve did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -111,7 +110,6 @@ pub struct SolveReport {
     /// The cost of the plan (NaN if the solver failed).
     pub cost: f64,
 }
-
 
 /// The solver's workspace with the problem shape it was made for (4N, the
 /// L-BFGS memory, the tolerance's bits).
@@ -250,7 +248,6 @@ impl NmpcController {
         plan.gradient(z, &mut g);
         (plan.cost(z), g)
     }
-
 
     /// One solve from `x` for `r`, starting from `z` (overwritten with the
     /// result); the report.

@@ -57,8 +57,8 @@ fn check_gradient(c: &NmpcController, x: &RigidState, r: &FlatReference) {
         let mut zm = z.clone();
         zp[i] += e;
         zm[i] -= e;
-        let fd = (c.cost_and_gradient(&x, &r, &zp).0 - c.cost_and_gradient(&x, &r, &zm).0)
-            / (2.0 * e);
+        let fd =
+            (c.cost_and_gradient(&x, &r, &zp).0 - c.cost_and_gradient(&x, &r, &zm).0) / (2.0 * e);
         assert!(
             (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
             "z[{i}]: {fd} vs {}",
