@@ -43,8 +43,8 @@ fn thrust_acceleration<S: Scalar>(
 
 /// The rigid-body state that flies `r` exactly (the flat-output map):
 /// position and velocity from the reference; attitude from the thrust
-/// direction of `v_r = p̈_r − A(p_r, ṗ_r)/m` and the yaw
-/// ([`flat_attitude`]); body rates `ω = W(η) η̇` from the jerk, η̇ by the
+/// direction of `v_r = p̈_r − A(p_r, ṗ_r)/m` and the yaw (the values of
+/// the inversion on jets: [`flat_attitude`]'s bits, tested); body rates `ω = W(η) η̇` from the jerk, η̇ by the
 /// thrust inversion on jets. No tilt or thrust limit is applied (a
 /// reference that asks for T_z ≤ 0 gets the attitude on the 89.9° cone).
 pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> RigidState {
@@ -61,13 +61,13 @@ pub fn flat_state(vehicle: &Vehicle, drag: DragModel, r: &FlatReference) -> Rigi
         Taylor::constant(0.0),
         Taylor::from_derivatives(&r.yaw),
     );
-    let e = unlimited(vehicle).invert(&z, &free).1;
+    let (_, e, report) = unlimited(vehicle).invert(&z, &free);
     let eta = e.map(|s| s.value());
     let eta_dot = e.map(|s| s.derivative(1));
     RigidState {
         position: d[0],
         velocity: d[1],
-        attitude: flat_attitude(vehicle, drag, r),
+        attitude: attitude_of_thrust_direction(&report.b3, sin_cos(r.yaw[0])),
         omega: w_trig(&EulerTrig::new(&eta)) * eta_dot,
     }
 }

@@ -13,9 +13,11 @@ use nalgebra::{SVector, Vector3};
 /// Thrust and tilt limits of the inversion stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InversionLimits {
-    /// Largest angle between body z and e₃ \[rad\], in (0, π/2), with its
-    /// sine and cosine (set together by [`InversionLimits::new`]).
-    tilt_max: (f64, f64, f64),
+    /// Largest angle between body z and e₃ \[rad\], in (0, π/2).
+    tilt_max: f64,
+    /// Its sine and cosine, set with it by [`InversionLimits::new`].
+    tilt_sin: f64,
+    tilt_cos: f64,
     /// Least collective thrust \[N\].
     pub thrust_min: f64,
     /// Most collective thrust \[N\].
@@ -41,8 +43,11 @@ impl InversionLimits {
         thrust_max: f64,
         floor: f64,
     ) -> Self {
+        let (tilt_max, tilt_sin, tilt_cos) = tilt_max;
         Self {
             tilt_max,
+            tilt_sin,
+            tilt_cos,
             thrust_min,
             thrust_max,
             floor,
@@ -51,7 +56,7 @@ impl InversionLimits {
 
     /// The largest tilt \[rad\].
     pub fn tilt_max(&self) -> f64 {
-        self.tilt_max.0
+        self.tilt_max
     }
 }
 
@@ -150,7 +155,7 @@ impl ThrustInversion {
         }
         // The angle of T from e₃ is at most tilt_max iff cos of it,
         // T_z/|T|, is at least cos tilt_max (cos falls on [0, π]).
-        if t[2] >= norm * lim.tilt_max.2 {
+        if t[2] >= norm * lim.tilt_cos {
             Direction::Free
         } else if h > lim.floor {
             Direction::Tilted
@@ -187,7 +192,7 @@ impl ThrustInversion {
                 Vector3::new(t[0] / n, t[1] / n, t[2] / n)
             }
             Direction::Tilted => {
-                let (_, s, c) = self.limits.tilt_max;
+                let (s, c) = (self.limits.tilt_sin, self.limits.tilt_cos);
                 let h = (t[0] * t[0] + t[1] * t[1]).sqrt();
                 Vector3::new(t[0] / h * s, t[1] / h * s, S::constant(c))
             }
