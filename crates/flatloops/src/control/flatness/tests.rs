@@ -207,7 +207,8 @@ fn flat_attitude_is_the_rotation_of_the_inversion_angles() {
     // rotation of the inversion's own φ_d, θ_d (eq. 14) with ψ; free,
     // tilted (beyond 89.9 deg: a large horizontal acceleration), upright
     // and degenerate (free fall) thrust directions, both drag models, many
-    // yaw angles. flat_state, whose b₃ comes from the inversion on jets, carries the same bits.
+    // yaw angles. flat_state, whose b₃ comes from the inversion on jets,
+    // carries the same bits.
     let mut next = uniform(0x9e37_79b9_7f4a_7c15_u64);
     let veh = Vehicle::paper();
     for i in 0..4000 {
