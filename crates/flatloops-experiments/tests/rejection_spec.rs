@@ -71,11 +71,11 @@ fn bad_suite_and_estimator_values_name_their_field() {
             "force_initial_std = 0.0",
             "estimator.disturbance.force_initial_std",
         ),
-        // The DKF does not run on the suite (it was flown as the EKF).
+        // The DKF's kinematic chains need a positive jerk density.
         (
-            "feedback = [\"true\", \"ekf\"]",
-            "feedback = [\"true\", \"dkf\"]",
-            "feedback",
+            "[estimator]",
+            "[estimator]\njerk_noise = -1.0",
+            "estimator.jerk_noise",
         ),
     ];
     for (from, to, field) in cases {

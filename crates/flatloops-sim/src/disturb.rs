@@ -35,7 +35,7 @@
 //! ```
 //!
 //! With the vehicle's sensors (`sensors.suite`, [`crate::sensors::suite`])
-//! the filter is the 21-state [`SuiteFilter`] instead: the step's readings
+//! the filter is the 21-state EKF or H∞ KF or the DKF of [`SuiteEstimator`] instead: the step's readings
 //! (gyro, accelerometer, delayed position and yaw) are corrected in the
 //! order they were taken, and it predicts with the mixer's thrust and body
 //! torque directly.
@@ -84,7 +84,7 @@
 //! assert!(flight.summary.position_max_error < 0.1);
 //! ```
 
-use crate::estimate::suite::SuiteFilter;
+use crate::estimate::suite::SuiteEstimator;
 use crate::estimate::{EstimateError, EstimatorKind, EstimatorSettings, Filter};
 use crate::plant::realizable::{fly_inner, Flight, RunError, RunSettings};
 use crate::plant::rigid::{PlantError, TruthPlant};
@@ -321,7 +321,7 @@ pub(crate) struct Runtime {
     sensors: Sensors,
     filter: Option<Filter>,
     /// The vehicle's sensors and the filter on them, instead of the two above.
-    suite: Option<(SuiteSensors, SuiteFilter)>,
+    suite: Option<(SuiteSensors, SuiteEstimator)>,
     delay: DelayLine<Command>,
     model: Vehicle,
     mixer: Option<Mixer>,
@@ -497,7 +497,7 @@ pub fn fly_disturbed(
             Some(s) => {
                 let truth = SuiteSensors::new(s, control_dt, plant.vehicle().gravity, disturb.seed)
                     .map_err(|e| sensor_error(&e))?;
-                let f = SuiteFilter::new(paper, &est, &s.resolve(), control_dt, x0)
+                let f = SuiteEstimator::new(paper, &est, &s.resolve(), control_dt, x0)
                     .map_err(DisturbError::Estimator)?;
                 suite = Some((truth, f));
             }

@@ -861,14 +861,6 @@ impl CompareSpec {
                     .resolve()
                     .timing(self.control_period)
                     .map_err(sensor)?;
-                // The DKF runs on the Euler-rate sensor's measurements only.
-                if self.feedback_axis().contains(&Feedback::Dkf) {
-                    return Err(invalid(
-                        "feedback".to_string(),
-                        "dkf",
-                        "true, ekf or hinf with [sensors.suite] (the DKF runs on the Euler-rate sensor)",
-                    ));
-                }
                 let filtered = self.feedback_axis().iter().any(|f| f.estimator().is_some());
                 if filtered && self.estimator.and_then(|e| e.disturbance).is_none() {
                     return Err(invalid(

@@ -105,7 +105,7 @@ use crate::sensors::Measurement;
 use flatloops::control::flatness::wrap_pi;
 use flatloops::quadrotor::attitude::{w_trig, EulerTrig};
 use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Const, DimMin, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 /// A chain's state `[value, rate, disturbance]`.
 pub type ChainState = Vector3<f64>;
@@ -113,7 +113,8 @@ pub type ChainState = Vector3<f64>;
 pub type ChainMatrix = Matrix3<f64>;
 
 /// The exact discretisation of `ż = A z + e₂ a + w` over `dt`, `w` white
-/// with density `diag(q)` and `a` held: `(Φ, Γ, Q_d)`.
+/// with density `diag(q)` and `a` held: `(Φ, Γ, Q_d)`, for a chain of `N`
+/// states (`N1 = N + 1`, `N2 = 2N`: the sizes of Van Loan's matrices).
 ///
 /// Van Loan (1978): `exp([A e₂; 0 0]·dt) = [Φ Γ; 0 1]` and
 /// `exp([−A Q; 0 Aᵀ]·dt) = [· Φ⁻¹Q_d; 0 Φᵀ]`.
@@ -125,50 +126,57 @@ pub type ChainMatrix = Matrix3<f64>;
 /// // A double integrator with white acceleration noise of density q.
 /// let a = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
 /// let (q, t) = (0.3, 0.1);
-/// let (phi, gamma, qd) = discretise(&a, &Vector3::new(0.0, q, 0.0), t);
+/// let (phi, gamma, qd) = discretise::<3, 4, 6>(&a, &Vector3::new(0.0, q, 0.0), t);
 /// assert!((phi[(0, 1)] - t).abs() < 1e-15);
 /// assert!((gamma[0] - t * t / 2.0).abs() < 1e-15);
 /// assert!((qd[(0, 0)] - q * t.powi(3) / 3.0).abs() < 1e-15);
 /// ```
-pub fn discretise(
-    a: &ChainMatrix,
-    q: &ChainState,
+pub fn discretise<const N: usize, const N1: usize, const N2: usize>(
+    a: &SMatrix<f64, N, N>,
+    q: &SVector<f64, N>,
     dt: f64,
-) -> (ChainMatrix, ChainState, ChainMatrix) {
-    let mut m = SMatrix::<f64, 4, 4>::zeros();
-    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(a * dt));
-    m[(1, 3)] = dt;
+) -> (SMatrix<f64, N, N>, SVector<f64, N>, SMatrix<f64, N, N>)
+where
+    Const<N1>: DimMin<Const<N1>, Output = Const<N1>>,
+    Const<N2>: DimMin<Const<N2>, Output = Const<N2>>,
+{
+    const { assert!(N1 == N + 1 && N2 == 2 * N) };
+    let mut m = SMatrix::<f64, N1, N1>::zeros();
+    m.fixed_view_mut::<N, N>(0, 0).copy_from(&(a * dt));
+    m[(1, N)] = dt;
     let e = m.exp();
-    let phi: ChainMatrix = e.fixed_view::<3, 3>(0, 0).into_owned();
-    let gamma: ChainState = e.fixed_view::<3, 1>(0, 3).into_owned();
-    let mut v = SMatrix::<f64, 6, 6>::zeros();
-    v.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-a * dt));
-    v.fixed_view_mut::<3, 3>(0, 3)
-        .copy_from(&(ChainMatrix::from_diagonal(q) * dt));
-    v.fixed_view_mut::<3, 3>(3, 3)
+    let phi: SMatrix<f64, N, N> = e.fixed_view::<N, N>(0, 0).into_owned();
+    let gamma: SVector<f64, N> = e.fixed_view::<N, 1>(0, N).into_owned();
+    let mut v = SMatrix::<f64, N2, N2>::zeros();
+    v.fixed_view_mut::<N, N>(0, 0).copy_from(&(-a * dt));
+    v.fixed_view_mut::<N, N>(0, N)
+        .copy_from(&(SMatrix::<f64, N, N>::from_diagonal(q) * dt));
+    v.fixed_view_mut::<N, N>(N, N)
         .copy_from(&(a.transpose() * dt));
     let e = v.exp();
-    let qd = phi * e.fixed_view::<3, 3>(0, 3);
+    let qd = phi * e.fixed_view::<N, N>(0, N);
     (phi, gamma, (qd + qd.transpose()) * 0.5)
 }
 
-/// One flat output's Kalman filter: `z⁻ = Φz + Γa`, `P⁻ = ΦPΦᵀ + Q_d`, and
-/// the Joseph-form correction with `M` measured components.
+/// One flat output's Kalman filter on a chain of `N` states (value, rate,
+/// then what the chain adds: a disturbance, a bias): `z⁻ = Φz + Γa`,
+/// `P⁻ = ΦPΦᵀ + Q_d`, and the Joseph-form correction with `M` measured
+/// combinations of the states.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Chain {
+pub struct Chain<const N: usize = 3> {
     /// Transition matrix Φ.
-    pub phi: ChainMatrix,
+    pub phi: SMatrix<f64, N, N>,
     /// Input column Γ of the known input.
-    pub gamma: ChainState,
+    pub gamma: SVector<f64, N>,
     /// Discrete process noise covariance Q_d.
-    pub q: ChainMatrix,
+    pub q: SMatrix<f64, N, N>,
     /// The estimate.
-    pub z: ChainState,
+    pub z: SVector<f64, N>,
     /// Its covariance.
-    pub p: ChainMatrix,
+    pub p: SMatrix<f64, N, N>,
 }
 
-impl Chain {
+impl<const N: usize> Chain<N> {
     /// Time update with the known input `a` held over the step.
     #[inline]
     pub fn predict(&mut self, a: f64) {
@@ -178,12 +186,12 @@ impl Chain {
     }
 
     /// Measurement update with the innovation `nu = y − H z⁻` of the
-    /// measured components `H` (rows of the identity) and their noise
-    /// variances `r`; returns the innovation's `νᵀS⁻¹ν`.
+    /// measured combinations `H` and their noise variances `r`; returns the
+    /// innovation's `νᵀS⁻¹ν`.
     #[inline]
     pub fn correct<const M: usize>(
         &mut self,
-        h: &SMatrix<f64, M, 3>,
+        h: &SMatrix<f64, M, N>,
         r: &SVector<f64, M>,
         nu: &SVector<f64, M>,
     ) -> Result<f64, EstimateError> {
@@ -191,7 +199,7 @@ impl Chain {
         let s = h * self.p * h.transpose() + r;
         let chol = s.cholesky().ok_or(EstimateError::Covariance)?;
         let k = chol.solve(&(h * self.p)).transpose();
-        let ikh = ChainMatrix::identity() - k * h;
+        let ikh = SMatrix::<f64, N, N>::identity() - k * h;
         self.z += k * nu;
         let p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
         self.p = (p + p.transpose()) * 0.5;
@@ -260,7 +268,7 @@ impl Dkf {
                     Vector3::new(x0[3 + j], x0[9 + j], 0.0),
                 )
             };
-            let (phi, gamma, qd) = discretise(&a, &qc.map(|s| s * s), dt);
+            let (phi, gamma, qd) = discretise::<3, 4, 6>(&a, &qc.map(|s| s * s), dt);
             Chain {
                 phi,
                 gamma,
@@ -362,6 +370,8 @@ impl Dkf {
         Ok(())
     }
 }
+
+pub mod suite;
 
 #[cfg(test)]
 mod tests;

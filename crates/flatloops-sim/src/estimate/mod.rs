@@ -196,6 +196,10 @@ pub struct EstimatorSettings {
     /// Force and torque disturbance states (every filter); `None` (the
     /// default) for the 12-state filter.
     pub disturbance: Option<DisturbanceStates>,
+    /// The DKF on the sensor suite only: the white-jerk density of its
+    /// kinematic chains, the acceleration its tilt reading compares with
+    /// the accelerometer's ([`dkf::suite`]) \[m/s³/√Hz\].
+    pub jerk_noise: f64,
 }
 
 impl Default for EstimatorSettings {
@@ -216,6 +220,7 @@ impl Default for EstimatorSettings {
                 rates: 0.1,
             },
             disturbance: None,
+            jerk_noise: 0.3,
         }
     }
 }
@@ -232,6 +237,13 @@ impl EstimatorSettings {
         }
         self.process_noise.validate("process_noise", false)?;
         self.initial_std.validate("initial_std", true)?;
+        if !(self.jerk_noise.is_finite() && self.jerk_noise > 0.0 && self.jerk_noise <= 1e3) {
+            return Err(EstimateError::Setting {
+                field: "jerk_noise".into(),
+                value: crate::setting::number(self.jerk_noise),
+                allowed: "in (0, 1e3] m/s³/√Hz",
+            });
+        }
         if let Some(d) = &self.disturbance {
             d.validate()?;
         }

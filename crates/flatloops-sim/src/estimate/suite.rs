@@ -78,6 +78,8 @@
 //! assert!(f.state().amax() < 0.05);
 //! ```
 
+use super::disturbance::DisturbanceStates;
+use super::dkf::suite::SuiteDkf;
 use super::gaussian::Gaussian;
 use super::measure::{self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE};
 use super::{EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
@@ -144,6 +146,30 @@ fn columns<const M: usize, const C: usize>(
     SMatrix::from_fn(|i, k| jac[(i, cols[k])])
 }
 
+/// The disturbance states a filter on the suite must carry.
+pub(super) fn suite_disturbance(
+    settings: &EstimatorSettings,
+) -> Result<DisturbanceStates, EstimateError> {
+    settings.disturbance.ok_or_else(|| EstimateError::Setting {
+        field: "disturbance".into(),
+        value: "none".into(),
+        allowed: "set: the filter on the sensor suite carries the force and torque states",
+    })
+}
+
+/// A filter step: finite and positive.
+pub(super) fn check_step(dt: f64) -> Result<(), EstimateError> {
+    if dt.is_finite() && dt > 0.0 {
+        Ok(())
+    } else {
+        Err(EstimateError::Setting {
+            field: "dt".into(),
+            value: crate::setting::number(dt),
+            allowed: "a finite step > 0 s",
+        })
+    }
+}
+
 impl SuiteFilter {
     /// A filter with step `dt` \[s\] for `sensors`, from `x0` (the
     /// disturbances and the bias at zero). The settings must carry the
@@ -156,26 +182,13 @@ impl SuiteFilter {
         x0: State,
     ) -> Result<Self, EstimateError> {
         settings.validate()?;
-        let Some(d) = settings.disturbance else {
-            return Err(EstimateError::Setting {
-                field: "disturbance".into(),
-                value: "none".into(),
-                allowed: "set: the filter on the sensor suite carries the force and torque states",
-            });
-        };
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(EstimateError::Setting {
-                field: "dt".into(),
-                value: crate::setting::number(dt),
-                allowed: "a finite step > 0 s",
-            });
-        }
+        let d = suite_disturbance(settings)?;
+        check_step(dt)?;
         if settings.kind == EstimatorKind::Dkf {
             return Err(EstimateError::Setting {
                 field: "kind".into(),
                 value: "dkf".into(),
-                allowed:
-                    "ekf or hinf on the vehicle's sensors (the DKF runs on the Euler-rate sensor)",
+                allowed: "ekf or hinf (the DKF on the vehicle's sensors is SuiteDkf)",
             });
         }
         let q = settings.process_noise.diagonal();
@@ -355,6 +368,79 @@ impl SuiteFilter {
         }
         let chol = self.g.p.cholesky().ok_or(EstimateError::Covariance)?;
         Ok(e.dot(&chol.solve(&e)))
+    }
+}
+
+/// A filter on the sensor suite: the EKF or H∞ KF ([`SuiteFilter`]) or the
+/// DKF ([`SuiteDkf`]), by [`EstimatorSettings::kind`].
+// Not boxed: a flight builds one and allocates nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum SuiteEstimator {
+    /// The 21-state EKF or H∞ KF.
+    Kalman(SuiteFilter),
+    /// The DKF's chains.
+    Dkf(SuiteDkf),
+}
+
+impl SuiteEstimator {
+    /// The filter `settings.kind` names (arguments as [`SuiteFilter::new`]).
+    pub fn new(
+        model: PaperModel,
+        settings: &EstimatorSettings,
+        sensors: &Resolved,
+        dt: f64,
+        x0: State,
+    ) -> Result<Self, EstimateError> {
+        Ok(match settings.kind {
+            EstimatorKind::Dkf => Self::Dkf(SuiteDkf::new(model, settings, sensors, dt, x0)?),
+            _ => Self::Kalman(SuiteFilter::new(model, settings, sensors, dt, x0)?),
+        })
+    }
+
+    /// The rigid-body estimate `[ξ, η, ξ̇, η̇]`.
+    #[inline]
+    pub fn state(&self) -> &State {
+        match self {
+            Self::Kalman(f) => f.state(),
+            Self::Dkf(f) => f.state(),
+        }
+    }
+
+    /// The force (inertial, N) and torque (body, N·m) estimates.
+    #[inline]
+    pub fn disturbance(&self) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            Self::Kalman(f) => f.disturbance(),
+            Self::Dkf(f) => f.disturbance(),
+        }
+    }
+
+    /// The gyro-bias estimate \[rad/s\].
+    #[inline]
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        match self {
+            Self::Kalman(f) => f.gyro_bias(),
+            Self::Dkf(f) => f.gyro_bias(),
+        }
+    }
+
+    /// The corrections of one control step, in order.
+    #[inline]
+    pub fn correct_all(&mut self, readings: &Readings) -> Result<(), EstimateError> {
+        match self {
+            Self::Kalman(f) => f.correct_all(readings),
+            Self::Dkf(f) => f.correct_all(readings),
+        }
+    }
+
+    /// Time update with the wrench applied over the next step.
+    #[inline]
+    pub fn predict(&mut self, w: &Wrench) -> Result<(), EstimateError> {
+        match self {
+            Self::Kalman(f) => f.predict(w),
+            Self::Dkf(f) => f.predict(w),
+        }
     }
 }
 

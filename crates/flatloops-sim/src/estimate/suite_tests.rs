@@ -247,8 +247,17 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
 /// filter starts from a zero bias estimate. The bias drawn is
 /// (−0.021, 0.012, 0.031) rad/s; the error is 6.8e-4 rad/s after 2 s,
 /// 2.1e-4 after 5 s and 1.8e-4 after 10 s (bound 3e-4).
+/// A bias-only gyro at rest (no walk): the bias estimate converges to the
+/// drawn bias, on every axis (roll and pitch included: the DKF sees them
+/// through its tilt reading), for the EKF and the DKF.
 #[test]
 fn gyro_bias_converges_at_rest() {
+    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
+        gyro_bias_at_rest(kind);
+    }
+}
+
+fn gyro_bias_at_rest(kind: EstimatorKind) {
     let cf = Vehicle::crazyflie();
     let m = PaperModel::new(cf, DragModel::Velocity);
     let dt = 0.001;
@@ -274,11 +283,12 @@ fn gyro_bias_converges_at_rest() {
             torque_initial_std: 1e-4,
             correlation_time: None,
         }),
+        kind,
         ..EstimatorSettings::default()
     };
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteFilter::new(m, &est, &sr, dt, x).unwrap();
+    let mut f = SuiteEstimator::new(m, &est, &sr, dt, x).unwrap();
     let hover = Wrench {
         thrust: cf.mass * cf.gravity,
         torque: Vector3::zeros(),
@@ -294,9 +304,13 @@ fn gyro_bias_converges_at_rest() {
                 (f.gyro_bias() - b).amax();
         }
     }
-    eprintln!("bias {b:?}, error after 2, 5, 10 s: {err:?} rad/s");
+    eprintln!("{kind:?}: bias {b:?}, error after 2, 5, 10 s: {err:?} rad/s");
     assert!(b.amax() > 5e-3, "the drawn bias is not small: {b:?}");
-    assert!(err[2] < 3e-4, "bias error {:e} rad/s after 10 s", err[2]);
+    assert!(
+        err[2] < 3e-4,
+        "{kind:?}: bias error {:e} rad/s after 10 s",
+        err[2]
+    );
     assert!(err[2] < err[0]);
 }
 
@@ -361,8 +375,18 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
 /// −65.6) N and the torque within 0.07 N·m over 18–20 s, every force
 /// component within 1 N from t = 7.0 s on (bounds 0.5 N, 0.15 N·m, 10 s;
 /// with the accelerometer's full Jacobian 1.1 s).
+/// Under a mass error and a constant wind the force and torque estimates
+/// converge to the true constant ones, for the EKF and the DKF (its force
+/// state; what it hands a controller adds the attitude error's thrust,
+/// [`SuiteDkf::disturbance`]).
 #[test]
 fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
+    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
+        force_and_torque_converge(kind);
+    }
+}
+
+fn force_and_torque_converge(kind: EstimatorKind) {
     let MassAndWind {
         model,
         truth_model,
@@ -381,11 +405,12 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
     let mut sensors = SuiteSensors::new(&suite, dt, g, 5).unwrap();
     let est = EstimatorSettings {
         disturbance: Some(DisturbanceStates::default()),
+        kind,
         ..EstimatorSettings::default()
     };
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteFilter::new(model, &est, &suite.resolve(), dt, x).unwrap();
+    let mut f = SuiteEstimator::new(model, &est, &suite.resolve(), dt, x).unwrap();
     let (mut settle, mut force_sum, mut torque_sum, mut n) =
         (None, Vector3::zeros(), Vector3::zeros(), 0.0);
     for k in 0..20_000 {
@@ -399,7 +424,10 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
             dt,
         )
         .unwrap();
-        let (fd, td) = f.disturbance();
+        let (mut fd, td) = f.disturbance();
+        if let SuiteEstimator::Dkf(d) = &f {
+            fd = d.force();
+        }
         let close = (fd - expected).amax() < 1.0;
         match (close, settle) {
             (true, None) => settle = Some(k),
@@ -414,15 +442,18 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
     }
     let (force, torque) = (force_sum / n, torque_sum / n);
     let settle = settle.map(|k| k as f64 * dt);
-    eprintln!("force {force:?} vs {expected:?}, torque {torque:?}; within 1 N from {settle:?} s");
+    eprintln!("{kind:?}: force {force:?} vs {expected:?}, torque {torque:?}; within 1 N from {settle:?} s");
     assert!(
         (force - expected).amax() < 0.5,
-        "force {force:?} vs {expected:?}"
+        "{kind:?}: force {force:?} vs {expected:?}"
     );
-    assert!((torque - tau_d).amax() < 0.15, "torque {torque:?}");
+    assert!(
+        (torque - tau_d).amax() < 0.15,
+        "{kind:?}: torque {torque:?}"
+    );
     assert!(
         settle.is_some_and(|t| t < 10.0),
-        "within 1 N from {settle:?} s"
+        "{kind:?}: within 1 N from {settle:?} s"
     );
 }
 

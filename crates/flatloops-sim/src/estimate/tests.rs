@@ -74,6 +74,7 @@ pub(super) fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
             rates: 0.1,
         },
         disturbance: None,
+        jerk_noise: 1.0,
     }
 }
 

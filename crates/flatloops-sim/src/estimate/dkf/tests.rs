@@ -26,7 +26,8 @@ fn discretisation_matches_closed_forms() {
     // For d' = b d the textbook Q_d is b²q [T⁵/20 T⁴/8 T³/6; … ; T³/6 T²/2 T]
     // (Bar-Shalom et al. §6.2.3); back to d with S = diag(1, 1, 1/b).
     let (b, q) = (0.4, 2.0);
-    let (phi, gamma, qd) = discretise(&chain_a(0.0, 0.0, b, 0.0), &Vector3::new(0.0, 0.0, q), t);
+    let (phi, gamma, qd) =
+        discretise::<3, 4, 6>(&chain_a(0.0, 0.0, b, 0.0), &Vector3::new(0.0, 0.0, q), t);
     let w = ChainMatrix::new(
         t.powi(5) / 20.0,
         t.powi(4) / 8.0,
@@ -52,7 +53,8 @@ fn discretisation_matches_closed_forms() {
 
     // Velocity drag c and a Gauss–Markov disturbance of rate β.
     let (c, beta) = (0.8, 0.5);
-    let (phi, gamma, qd) = discretise(&chain_a(0.0, c, 1.0, beta), &Vector3::new(0.0, 0.0, q), t);
+    let (phi, gamma, qd) =
+        discretise::<3, 4, 6>(&chain_a(0.0, c, 1.0, beta), &Vector3::new(0.0, 0.0, q), t);
     let e = (-c * t).exp();
     assert!((phi[(1, 1)] - e).abs() < 1e-15);
     assert!((phi[(0, 1)] - (1.0 - e) / c).abs() < 1e-15);
@@ -62,7 +64,7 @@ fn discretisation_matches_closed_forms() {
     let q_dd = q * (1.0 - (-2.0 * beta * t).exp()) / (2.0 * beta);
     assert!((qd[(2, 2)] - q_dd).abs() < 1e-15 * q_dd.max(1.0));
     // Position drag: p̈ = −c p, a harmonic oscillator of frequency √c.
-    let (phi, _, _) = discretise(&chain_a(c, 0.0, 1.0, 0.0), &Vector3::zeros(), t);
+    let (phi, _, _) = discretise::<3, 4, 6>(&chain_a(c, 0.0, 1.0, 0.0), &Vector3::zeros(), t);
     let wn = c.sqrt();
     assert!((phi[(0, 0)] - (wn * t).cos()).abs() < 1e-15);
     assert!((phi[(0, 1)] - (wn * t).sin() / wn).abs() < 1e-15);
