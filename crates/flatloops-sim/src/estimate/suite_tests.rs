@@ -244,12 +244,11 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
 
 /// At rest, level, hovering: the gyro has a constant bias (its walk off)
 /// and white noise, the other sensors are the Crazyflie preset's; the
-/// filter starts from a zero bias estimate. The bias drawn is
-/// (−0.021, 0.012, 0.031) rad/s; the error is 6.8e-4 rad/s after 2 s,
-/// 2.1e-4 after 5 s and 1.8e-4 after 10 s (bound 3e-4).
-/// A bias-only gyro at rest (no walk): the bias estimate converges to the
-/// drawn bias, on every axis (roll and pitch included: the DKF sees them
-/// through its tilt reading), for the EKF and the DKF.
+/// filter starts from a zero bias estimate. The bias converges on every
+/// axis (roll and pitch included: the DKF sees them through its tilt
+/// reading). The bias drawn is (−0.021, 0.012, 0.031) rad/s; the error
+/// after 2, 5 and 10 s is 6.7e-4, 2.1e-4, 1.8e-4 rad/s for the EKF and
+/// 1.3e-3, 4.9e-4, 2.2e-4 for the DKF (bound 3e-4).
 #[test]
 fn gyro_bias_converges_at_rest() {
     for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {

@@ -132,6 +132,8 @@ pub struct SuiteDkf {
     specific_force: Vector3<f64>,
     /// A position fix has come since the last tilt reading.
     fix: bool,
+    /// The motion chains' NIS of the last position fix.
+    nis_position: f64,
     x: State,
 }
 
@@ -298,6 +300,7 @@ impl SuiteDkf {
             thrust: v.mass * v.gravity,
             specific_force: Vector3::new(0.0, 0.0, v.gravity),
             fix: false,
+            nis_position: 0.0,
             x: x0,
         })
     }
@@ -402,11 +405,12 @@ impl SuiteDkf {
             Reading::Accelerometer(y) => self.correct_accelerometer(&y)?,
             Reading::Position { value, latency } => {
                 let l = latency;
+                self.nis_position = 0.0;
                 for i in 0..3 {
                     let r = SVector::<f64, 1>::new(self.r_position[i]);
                     let h = SMatrix::<f64, 1, 3>::new(1.0, -l, 0.0);
                     let nu = SVector::<f64, 1>::new(value[i] - (h * self.motion[i].z)[0]);
-                    self.motion[i].correct(&h, &r, &nu)?;
+                    self.nis_position += self.motion[i].correct(&h, &r, &nu)?;
                     let nu = SVector::<f64, 1>::new(value[i] - (h * self.kinematic[i].z)[0]);
                     self.kinematic[i].correct(&h, &r, &nu)?;
                 }
@@ -496,11 +500,17 @@ impl SuiteDkf {
         Ok(())
     }
 
+    /// The motion chains' normalised innovation squared `νᵀS⁻¹ν` of the last
+    /// position fix (three components; 0 before the first).
+    pub fn nis_position(&self) -> f64 {
+        self.nis_position
+    }
+
     /// `eᵀP⁻¹e` of the rigid-body states and the bias in Euler-rate form
     /// (`β = W⁻¹(η)b` of the true attitude and bias), per chain block: the
-    /// sum over the nine chains of the estimate's normalised squared error,
-    /// with `e = [ξ, ξ̇]` of the motion chains, `[η, η̇, β]` of the angle
-    /// chains (angles wrapped). Its expectation is 21 for a consistent
+    /// sum over the six chains of the estimate's normalised squared error,
+    /// with `e = [ξ, ξ̇]` of the motion chains and `[η, η̇, β]` of the angle
+    /// chains (angles wrapped). Its expectation is 15 for a consistent
     /// filter.
     pub fn nees(&self, truth: &State, bias: &Vector3<f64>) -> Result<f64, EstimateError> {
         let eta = truth.fixed_rows::<3>(3).into_owned();

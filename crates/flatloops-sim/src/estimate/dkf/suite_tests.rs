@@ -180,3 +180,86 @@ fn bad_settings_name_the_field() {
         );
     }
 }
+
+/// Consistency at rest on the paper preset (20 runs of 10 s, each its own
+/// sensor noise and drawn gyro bias; the filter starts at the truth): the
+/// run-averaged NEES of the 15 rigid and bias states and the NIS of the
+/// position fixes against the two-sided 95 % χ² bands of the average of 20
+/// (NEES mean 14.6, inside [12.7, 17.5] at 80 % of the instants; NIS mean
+/// 3.25, inside [2.02, 4.17] at 91 % of the fixes).
+#[test]
+fn nees_and_nis_at_rest() {
+    let m = paper();
+    let v = m.vehicle;
+    let dt = 0.001;
+    let suite = SensorSuite::default();
+    let mut truth = State::zeros();
+    truth[2] = 1.0;
+    let rigid = rigid_from_paper(&truth);
+    let hover = Wrench {
+        thrust: v.mass * v.gravity,
+        torque: Vector3::zeros(),
+    };
+    // The filter settings of scenarios/compare_rejection.toml but the
+    // velocity's process noise, doubled: it must cover the thrust-direction
+    // coupling of a tilt error, which the chains leave out (with 0.01 the
+    // NEES averages 24.7, with 0.05 9.6).
+    let est = EstimatorSettings {
+        process_noise: crate::estimate::StateGroups {
+            position: 0.001,
+            attitude: 0.001,
+            velocity: 0.02,
+            rates: 0.1,
+        },
+        initial_std: crate::estimate::StateGroups {
+            position: 0.01,
+            attitude: 0.005,
+            velocity: 0.02,
+            rates: 0.01,
+        },
+        disturbance: Some(DisturbanceStates {
+            force_noise: 1.0,
+            torque_noise: 0.1,
+            force_initial_std: 10.0,
+            torque_initial_std: 1.0,
+            correlation_time: None,
+        }),
+        ..settings()
+    };
+    let (mut nees, mut nis) = (Vec::new(), Vec::new());
+    for seed in 0..20 {
+        let mut sensors = SuiteSensors::new(&suite, dt, v.gravity, seed).unwrap();
+        let mut f = SuiteDkf::new(m, &est, &suite.resolve(), dt, truth).unwrap();
+        let (mut e, mut n) = (Vec::new(), Vec::new());
+        for k in 0..10_000 {
+            let readings = sensors.sample(&rigid);
+            f.correct_all(&readings).unwrap();
+            if readings
+                .iter()
+                .any(|r| matches!(r, Reading::Position { .. }))
+            {
+                n.push(f.nis_position());
+            }
+            if k % 10 == 0 {
+                e.push(f.nees(&truth, &sensors.gyro_bias()).unwrap());
+            }
+            f.predict(&hover).unwrap();
+        }
+        nees.push(e);
+        nis.push(n);
+    }
+    for (name, dim, inside, series) in [
+        ("NEES", 15.0, 0.75, &nees),
+        ("NIS position", 3.0, 0.85, &nis),
+    ] {
+        let (lo, hi, frac, mean) = crate::estimate::tests::nees_band(series, dim, series[0].len());
+        eprintln!(
+            "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
+        );
+        assert!(
+            frac >= inside,
+            "{name}: inside at {frac:.3} (mean {mean:.2})"
+        );
+        assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
+    }
+}
