@@ -1,7 +1,8 @@
 //! Benchmarks of one filter step for each state set: the 12-state EKF on
 //! the paper's measurement, the 18-state EKF with the disturbance states,
 //! and the 21-state EKF on the vehicle's sensors (disturbances and gyro
-//! bias), prediction and corrections separately, on the paper vehicle at
+//! bias) against the DKF on the same sensors, prediction and corrections
+//! separately, on the paper vehicle at
 //! 1 kHz near hover (each iteration starts from a copy of the same filter;
 //! the copy is not timed); and the EKF against the derivative-free KF,
 //! with and without disturbance states, a correction and a prediction, and
@@ -14,7 +15,7 @@ use flatloops::control::Wrench;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::estimate::disturbance::DisturbanceStates;
-use flatloops_sim::estimate::suite::SuiteFilter;
+use flatloops_sim::estimate::suite::SuiteEstimator;
 use flatloops_sim::estimate::{EstimatorKind, EstimatorSettings, Filter};
 use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 use flatloops_sim::sensors::{measure_exact, SensorSettings};
@@ -60,13 +61,17 @@ fn euler(disturbance: bool) -> Filter {
     euler_of(EstimatorKind::Ekf, disturbance)
 }
 
-fn suite() -> SuiteFilter {
+/// The filter `kind` (`"ekf"` or `"dkf"`) on the `paper` sensor suite.
+fn suite(kind: &str) -> SuiteEstimator {
     let settings = EstimatorSettings {
+        kind: kind_of(kind),
         disturbance: Some(DisturbanceStates::default()),
         ..Default::default()
     };
-    SuiteFilter::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0()).unwrap()
+    SuiteEstimator::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0()).unwrap()
 }
+
+const SUITE_KINDS: [&str; 2] = ["ekf", "dkf"];
 
 fn input() -> Input {
     Input::new(0.1, -0.05, 0.02, 0.01, -0.02, 0.0)
@@ -95,18 +100,18 @@ fn euler_correct(b: divan::Bencher, disturbance: bool) {
         .bench_local_refs(|f| f.correct(black_box(&y)).unwrap());
 }
 
-#[divan::bench]
-fn suite_predict(b: divan::Bencher) {
-    let f = suite();
+#[divan::bench(args = SUITE_KINDS)]
+fn suite_predict(b: divan::Bencher, kind: &str) {
+    let f = suite(kind);
     let w = wrench();
     b.with_inputs(|| f.clone())
         .bench_local_refs(|f| f.predict(black_box(&w)).unwrap());
 }
 
 /// The gyro and accelerometer corrections of one step (both at 1 kHz).
-#[divan::bench]
-fn suite_correct_imu(b: divan::Bencher) {
-    let f = suite();
+#[divan::bench(args = SUITE_KINDS)]
+fn suite_correct_imu(b: divan::Bencher, kind: &str) {
+    let f = suite(kind);
     let g = Reading::Gyro(Vector3::new(0.01, 0.0, 0.01));
     let a = Reading::Accelerometer(Vector3::new(0.1, 0.0, 10.0));
     b.with_inputs(|| f.clone()).bench_local_refs(|f| {
@@ -116,9 +121,9 @@ fn suite_correct_imu(b: divan::Bencher) {
 }
 
 /// The position and yaw corrections (10 Hz on the paper preset).
-#[divan::bench]
-fn suite_correct_position_and_yaw(b: divan::Bencher) {
-    let f = suite();
+#[divan::bench(args = SUITE_KINDS)]
+fn suite_correct_position_and_yaw(b: divan::Bencher, kind: &str) {
+    let f = suite(kind);
     let p = Reading::Position {
         value: Vector3::new(0.0, 0.0, 1.0),
         latency: 0.02,

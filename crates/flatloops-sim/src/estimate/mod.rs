@@ -52,10 +52,11 @@
 //! # The vehicle's sensors
 //!
 //! With a sensor suite ([`crate::sensors::suite`]: gyro, accelerometer,
-//! position and yaw sources at their own rates) the filter is
-//! [`suite::SuiteFilter`], with 21 states (the gyro bias added); the
-//! measurement functions and Jacobians any filter on those sensors needs
-//! are in [`measure`].
+//! position and yaw sources at their own rates) the EKF and the H∞ KF are
+//! [`suite::SuiteFilter`], with 21 states (the gyro bias added; the
+//! measurement functions and Jacobians are in [`measure`]), and the DKF is
+//! [`dkf::suite::SuiteDkf`] (its chains with the gyro bias, and roll and
+//! pitch read from the accelerometer); [`suite::SuiteEstimator`] is either.
 //!
 //! # Derivative-free KF
 //!
@@ -196,9 +197,10 @@ pub struct EstimatorSettings {
     /// Force and torque disturbance states (every filter); `None` (the
     /// default) for the 12-state filter.
     pub disturbance: Option<DisturbanceStates>,
-    /// The DKF on the sensor suite only: the white-jerk density of its
-    /// kinematic chains, the acceleration its tilt reading compares with
-    /// the accelerometer's ([`dkf::suite`]) \[m/s³/√Hz\].
+    /// The DKF on the sensor suite only: the random-walk density of the
+    /// misalignment acceleration its kinematic chains carry, against which
+    /// it reads roll and pitch from the accelerometer ([`dkf::suite`])
+    /// \[m/s³/√Hz\].
     pub jerk_noise: f64,
 }
 

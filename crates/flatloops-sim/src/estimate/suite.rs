@@ -425,6 +425,16 @@ impl SuiteEstimator {
         }
     }
 
+    /// One reading's correction (the H∞ KF's inflation is in
+    /// [`SuiteEstimator::correct_all`]).
+    #[inline]
+    pub fn correct(&mut self, reading: &Reading) -> Result<(), EstimateError> {
+        match self {
+            Self::Kalman(f) => f.correct(reading).map(|_| ()),
+            Self::Dkf(f) => f.correct(reading),
+        }
+    }
+
     /// The corrections of one control step, in order.
     #[inline]
     pub fn correct_all(&mut self, readings: &Readings) -> Result<(), EstimateError> {
