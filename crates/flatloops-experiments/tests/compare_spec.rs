@@ -386,6 +386,11 @@ fn shipped_rejection_specs_are_valid() {
             include_str!("../../../scenarios/compare_rejection_dkf_suite.toml"),
             vec!["flatness"],
         ),
+        (
+            "compare_rejection_dkf_crazyflie.toml",
+            include_str!("../../../scenarios/compare_rejection_dkf_crazyflie.toml"),
+            vec!["flatness"],
+        ),
     ];
     for (name, text, controllers) in files {
         let spec = CompareSpec::from_toml(text, name).unwrap();
