@@ -99,3 +99,27 @@ fn bad_suite_and_estimator_values_name_their_field() {
         other => panic!("{other:?}"),
     }
 }
+
+/// `scenarios/compare_rejection_dkf_suite.toml` (the DKF on the vehicle's
+/// sensors), shortened to 2 s: the same bits on one thread and on several,
+/// and every flight completes with an estimate error.
+#[test]
+fn the_dkf_suite_spec_gives_the_same_bits_on_one_thread_and_on_several() {
+    let full = include_str!("../../../scenarios/compare_rejection_dkf_suite.toml");
+    let text = full.replacen("duration = 20.0", "duration = 2.0", 1);
+    assert_ne!(text, full);
+    let spec = CompareSpec::from_toml(&text, "compare_rejection_dkf_suite.toml").unwrap();
+    let on = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| run_compare(&spec).unwrap())
+    };
+    let (one, several) = (on(1), on(3));
+    assert_eq!(one, several);
+    assert_eq!(one.csv(), several.csv());
+    let dkf: Vec<_> = one.rows.iter().filter(|r| r.feedback == "dkf").collect();
+    assert_eq!(dkf.len(), one.rows.len() / 2);
+    assert!(dkf.iter().all(|r| r.estimate_rmse > 0.0 && r.ok));
+}

@@ -997,7 +997,7 @@ pub struct CompareRow {
     pub finite: bool,
     /// Completed, finite and within the tilt limit plus margin.
     pub ok: bool,
-    /// What the controller saw (`true`, `ekf`, `hinf`).
+    /// What the controller saw (`true`, `ekf`, `hinf`, `dkf`).
     pub feedback: String,
     /// The run's seed (turbulence and sensor noise).
     pub seed: u64,
