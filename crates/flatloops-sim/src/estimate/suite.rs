@@ -146,28 +146,27 @@ fn columns<const M: usize, const C: usize>(
     SMatrix::from_fn(|i, k| jac[(i, cols[k])])
 }
 
-/// The disturbance states a filter on the suite must carry.
-pub(super) fn suite_disturbance(
+/// The checks every filter on the suite makes of its settings and step:
+/// the settings valid, the disturbance states set (returned), the step
+/// finite and positive.
+pub(super) fn checked(
     settings: &EstimatorSettings,
+    dt: f64,
 ) -> Result<DisturbanceStates, EstimateError> {
-    settings.disturbance.ok_or_else(|| EstimateError::Setting {
+    settings.validate()?;
+    let d = settings.disturbance.ok_or_else(|| EstimateError::Setting {
         field: "disturbance".into(),
         value: "none".into(),
         allowed: "set: the filter on the sensor suite carries the force and torque states",
-    })
-}
-
-/// A filter step: finite and positive.
-pub(super) fn check_step(dt: f64) -> Result<(), EstimateError> {
-    if dt.is_finite() && dt > 0.0 {
-        Ok(())
-    } else {
-        Err(EstimateError::Setting {
+    })?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(EstimateError::Setting {
             field: "dt".into(),
             value: crate::setting::number(dt),
             allowed: "a finite step > 0 s",
-        })
+        });
     }
+    Ok(d)
 }
 
 impl SuiteFilter {
@@ -181,9 +180,7 @@ impl SuiteFilter {
         dt: f64,
         x0: State,
     ) -> Result<Self, EstimateError> {
-        settings.validate()?;
-        let d = suite_disturbance(settings)?;
-        check_step(dt)?;
+        let d = checked(settings, dt)?;
         if settings.kind == EstimatorKind::Dkf {
             return Err(EstimateError::Setting {
                 field: "kind".into(),

@@ -9,7 +9,7 @@
 //! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
-use super::super::tests::{estimator, mass_and_wind, model, nees_band, MassAndWind, DT};
+use super::super::tests::{assert_in_band, estimator, mass_and_wind, model, MassAndWind, DT};
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
 use crate::disturb::rigid_from_paper;
@@ -230,15 +230,7 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
         ),
         ("NIS gyro", 3.0, runs.iter().map(|r| &r.nis_gyro).collect()),
     ] {
-        let (lo, hi, frac, mean) = nees_band(&series, dim, series[0].len());
-        eprintln!(
-            "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
-        );
-        assert!(
-            frac >= inside,
-            "{name}: inside at {frac:.3} (mean {mean:.2})"
-        );
-        assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
+        assert_in_band(name, &series, dim, inside, 0.1 * dim);
     }
 }
 

@@ -67,14 +67,8 @@ pub(super) fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
             velocity: 0.2,
             rates: 0.05,
         },
-        initial_std: StateGroups {
-            position: 0.1,
-            attitude: 0.05,
-            velocity: 0.2,
-            rates: 0.1,
-        },
-        disturbance: None,
-        jerk_noise: 1.0,
+        // The default initial σ, no disturbance states.
+        ..EstimatorSettings::default()
     }
 }
 
@@ -143,6 +137,30 @@ pub(super) fn nees_band<R: AsRef<[f64]>>(
     (lo, hi, inside as f64 / steps as f64, total / steps as f64)
 }
 
+/// Asserts that the run-averaged series of `dim` degrees of freedom
+/// ([`nees_band`]) lies in its band at a fraction `inside` of the steps at
+/// least, and that its time average is within `mean_tol` of `dim`; prints
+/// what it found under `name`.
+pub(super) fn assert_in_band<R: AsRef<[f64]>>(
+    name: &str,
+    runs: &[R],
+    dim: f64,
+    inside: f64,
+    mean_tol: f64,
+) {
+    let steps = runs[0].as_ref().len();
+    let (lo, hi, frac, mean) = nees_band(runs, dim, steps);
+    eprintln!("{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}");
+    assert!(
+        frac >= inside,
+        "{name}: inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps (mean {mean:.2})"
+    );
+    assert!(
+        (mean - dim).abs() < mean_tol,
+        "{name}: time average {mean:.3}"
+    );
+}
+
 #[test]
 fn filters_track_the_true_state_without_noise() {
     // 10 s at 100 Hz from errors of up to 0.3 (m, rad, m/s, rad/s).
@@ -198,13 +216,7 @@ fn ekf_nees_is_within_chi_square_bounds() {
     let (runs, steps) = (50, 300);
     let settings = estimator(EstimatorKind::Ekf, 0.0);
     let all: Vec<Vec<f64>> = (0..runs).map(|s| nees_run(&settings, s, steps)).collect();
-    let (lo, hi, frac, mean) = nees_band(&all, 12.0, steps);
-    eprintln!("NEES: mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
-    assert!(
-        frac >= 0.85,
-        "average NEES inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps (mean {mean:.2})"
-    );
-    assert!((mean - 12.0).abs() < 1.0, "time-averaged NEES {mean:.3}");
+    assert_in_band("NEES", &all, 12.0, 0.85, 1.0);
 }
 
 #[test]
@@ -569,13 +581,7 @@ fn augmented_nees(correlation_time: Option<f64>) {
             z += AugmentedState::from_fn(|i, _| sq[i] * normal());
         }
     }
-    let (lo, hi, frac, mean) = nees_band(&all, 18.0, steps);
-    eprintln!("NEES (18 states): mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3} of steps");
-    assert!(
-        frac >= 0.85,
-        "inside at {frac:.3} of steps (mean {mean:.2})"
-    );
-    assert!((mean - 18.0).abs() < 1.5, "time-averaged NEES {mean:.3}");
+    assert_in_band("NEES (18 states)", &all, 18.0, 0.85, 1.5);
 }
 
 /// With Gauss–Markov disturbances and no reading, the disturbance block of

@@ -100,7 +100,7 @@
 
 use super::{discretise, Chain, ChainMatrix, ChainState};
 use crate::disturb::paper_input;
-use crate::estimate::suite::{check_step, suite_disturbance};
+use crate::estimate::suite::checked;
 use crate::estimate::{EstimateError, EstimatorSettings, MIN_MEASUREMENT_STD};
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
@@ -226,9 +226,7 @@ impl SuiteDkf {
         dt: f64,
         x0: State,
     ) -> Result<Self, EstimateError> {
-        settings.validate()?;
-        let d = suite_disturbance(settings)?;
-        check_step(dt)?;
+        let d = checked(settings, dt)?;
         let v = &model.vehicle;
         let beta = d.correlation_time.map_or(0.0, |t| 1.0 / t);
         let (q, p0) = (&settings.process_noise, &settings.initial_std);

@@ -252,14 +252,6 @@ fn nees_and_nis_at_rest() {
         ("NEES", 15.0, 0.75, &nees),
         ("NIS position", 3.0, 0.85, &nis),
     ] {
-        let (lo, hi, frac, mean) = crate::estimate::tests::nees_band(series, dim, series[0].len());
-        eprintln!(
-            "{name}: mean {mean:.3} ({dim} expected), inside [{lo:.2}, {hi:.2}] at {frac:.3}"
-        );
-        assert!(
-            frac >= inside,
-            "{name}: inside at {frac:.3} (mean {mean:.2})"
-        );
-        assert!((mean - dim).abs() < 0.1 * dim, "{name}: mean {mean:.3}");
+        crate::estimate::tests::assert_in_band(name, series, dim, inside, 0.1 * dim);
     }
 }

@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::estimate::tests::{
-    estimator, fly_mass_and_wind, input, mean_disturbance, model, nees_band, sensor_settings,
+    assert_in_band, estimator, fly_mass_and_wind, input, mean_disturbance, model, sensor_settings,
     start_state, track_noise_free, ForceTorque, DT,
 };
 use crate::estimate::{EstimatorKind, Filter};
@@ -277,14 +277,8 @@ fn nees_and_nis_are_within_chi_square_bands() {
     let (runs, steps) = (50, 300);
     for t in [None, Some(2.0)] {
         let (nees, nis) = consistency_runs(&dkf_settings(t), 0.5, runs, steps);
-        let (lo, hi, frac, mean) = nees_band(&nees, 18.0, steps);
-        eprintln!("DKF (T = {t:?}) NEES: mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3}");
-        assert!(frac >= 0.85, "NEES inside at {frac:.3} (mean {mean:.2})");
-        assert!((mean - 18.0).abs() < 1.5, "NEES time average {mean:.3}");
-        let (lo, hi, frac, mean) = nees_band(&nis, 9.0, steps);
-        eprintln!("DKF (T = {t:?}) NIS: mean {mean:.3}, inside [{lo:.2}, {hi:.2}] at {frac:.3}");
-        assert!(frac >= 0.85, "NIS inside at {frac:.3} (mean {mean:.2})");
-        assert!((mean - 9.0).abs() < 0.75, "NIS time average {mean:.3}");
+        assert_in_band(&format!("DKF (T = {t:?}) NEES"), &nees, 18.0, 0.85, 1.5);
+        assert_in_band(&format!("DKF (T = {t:?}) NIS"), &nis, 9.0, 0.85, 0.75);
     }
 }
 
