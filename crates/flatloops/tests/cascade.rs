@@ -114,6 +114,14 @@ fn cascade<const N: usize>(
     ]
 }
 
+/// Asserts that each block's worst |e − closed form| is within `tol`; the
+/// message names the flight (`what`: the drag model, the chain) and the block.
+fn assert_blocks_within(worst: &[f64; 2], tol: f64, what: &str) {
+    for (i, w) in worst.iter().enumerate() {
+        assert!(*w <= tol, "{what} block {i}: {w:e}");
+    }
+}
+
 /// Off-default parameters, so no term hides behind a round number: three
 /// different inertias and drag coefficients.
 fn vehicle() -> Vehicle {
@@ -231,9 +239,7 @@ fn paper_form_errors_follow_the_cascade() {
             "paper form, {drag:?} drag: max |e − closed form| per block {}",
             sci(&worst)
         );
-        for i in 0..2 {
-            assert!(worst[i] <= 1e-8, "{drag:?}, block {i}: {:e}", worst[i]);
-        }
+        assert_blocks_within(&worst, 1e-8, &format!("{drag:?},"));
     }
 }
 
@@ -470,13 +476,7 @@ fn realizable_on_the_attitude_setpoint_follows_the_translational_cascade() {
             worst_rot <= 1e-10,
             "{drag:?}: rotational errors {worst_rot:e}"
         );
-        for i in 0..2 {
-            assert!(
-                worst_tr[i] <= 1e-8,
-                "{drag:?}, block {i}: {:e}",
-                worst_tr[i]
-            );
-        }
+        assert_blocks_within(&worst_tr, 1e-8, &format!("{drag:?},"));
     }
 }
 
@@ -535,18 +535,8 @@ fn realizable_with_attitude_errors_follows_both_cascades() {
         );
         // The stage error matters, so the δ-driven check is not the δ-free one.
         assert!(worst_delta > 0.1 && departure > 1e-2);
-        for i in 0..2 {
-            assert!(
-                worst_rot[i] <= 1e-8,
-                "{drag:?}, rotational block {i}: {:e}",
-                worst_rot[i]
-            );
-            assert!(
-                worst_tr[i] <= 1e-8,
-                "{drag:?}, translational block {i}: {:e}",
-                worst_tr[i]
-            );
-        }
+        assert_blocks_within(&worst_rot, 1e-8, &format!("{drag:?}, rotational"));
+        assert_blocks_within(&worst_tr, 1e-8, &format!("{drag:?}, translational"));
     }
 }
 
