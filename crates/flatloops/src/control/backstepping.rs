@@ -65,11 +65,13 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
-use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{
+    command, nominal_model_controller, nominal_model_methods, AttitudeError, BodyThrust,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{controller_settings, FlightLimits, SettingsError};
-use crate::params::{DragModel, Preset, Vehicle};
+use super::settings::{controller_settings, nominal_defaults};
+use crate::params::{Preset, Vehicle};
 use nalgebra::Vector3;
 
 controller_settings! {
@@ -95,42 +97,21 @@ impl BacksteppingSettings {
             Preset::Paper => ([1.5, 1.5, 2.0], [2.5, 2.5, 3.0], 16.0, 10.0),
             Preset::Crazyflie => ([2.0, 2.0, 3.0], [2.5, 2.5, 4.0], 40.0, 25.0),
         };
-        Self {
+        nominal_defaults!(Self {
             k1,
             k2,
             k3: [k3; 3],
             k4: [k4; 3],
-            compensate_drag: true,
-            compensate_disturbance: false,
-            limits: FlightLimits::DEFAULT,
-        }
+        })
     }
 }
 
-/// Recursive backstepping controller (module doc).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BacksteppingController {
-    model: NominalModel,
-    s: BacksteppingSettings,
+nominal_model_controller! {
+    /// Recursive backstepping controller (module doc).
+    pub struct BacksteppingController(BacksteppingSettings) {}
 }
 
 impl BacksteppingController {
-    /// A controller whose model is `vehicle` with drag model `drag`.
-    pub fn new(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: BacksteppingSettings,
-    ) -> Result<Self, SettingsError> {
-        settings.validate()?;
-        let model = settings.nominal_model(vehicle, drag)?;
-        Ok(Self { model, s: settings })
-    }
-
-    /// The settings in use.
-    pub fn settings(&self) -> &BacksteppingSettings {
-        &self.s
-    }
-
     /// The Lyapunov function `V4 = ½|e1|² + ½|e2|² + 2(1 − η) + ½|e4|²` at a
     /// state, with the setpoint this controller would compute there.
     pub fn lyapunov(&self, x: &RigidState, r: &FlatReference) -> f64 {
@@ -206,13 +187,7 @@ impl FlightController for BacksteppingController {
         Self::NAME
     }
 
-    fn reset(&mut self) {
-        self.model.set_estimate(&Disturbance::default());
-    }
-
-    fn set_disturbance(&mut self, estimate: &Disturbance) {
-        self.model.set_estimate(estimate);
-    }
+    nominal_model_methods!();
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.evaluate(x, r).command

@@ -232,6 +232,82 @@ impl NominalModel {
     }
 }
 
+/// Declares a baseline controller built on a [`NominalModel`]: the struct
+/// (`Debug`, `Clone`, `Copy`, `PartialEq`) with its model in `model`, its
+/// settings in `s` and the fields listed, each starting at its `Default`;
+/// `new(vehicle, drag, settings)`, which checks the settings and builds the
+/// model from them (a settings type declared with `..nominal_model`,
+/// [`controller_settings!`](super::settings::controller_settings)); and
+/// `settings()`. The file writes the law; its `FlightController` impl takes
+/// `reset` and `set_disturbance` from [`nominal_model_methods!`].
+///
+/// ```text
+/// nominal_model_controller! {
+///     /// Sliding-mode controller with a boundary layer (module doc).
+///     pub struct SmcController(SmcSettings) {
+///         last: SmcOutput,
+///     }
+/// }
+/// ```
+macro_rules! nominal_model_controller {
+    (
+        $(#[$doc:meta])*
+        pub struct $name:ident($settings:ident) {
+            $($field:ident: $ty:ty),* $(,)?
+        }
+    ) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $name {
+            model: $crate::control::baseline::NominalModel,
+            s: $settings,
+            $($field: $ty,)*
+        }
+
+        impl $name {
+            /// A controller whose model is `vehicle` with drag model `drag`.
+            pub fn new(
+                vehicle: $crate::params::Vehicle,
+                drag: $crate::params::DragModel,
+                settings: $settings,
+            ) -> Result<Self, $crate::control::settings::SettingsError> {
+                let model = settings.nominal_model(vehicle, drag)?;
+                Ok(Self {
+                    model,
+                    s: settings,
+                    $($field: Default::default(),)*
+                })
+            }
+
+            /// The settings in use.
+            pub fn settings(&self) -> &$settings {
+                &self.s
+            }
+        }
+    };
+}
+pub(crate) use nominal_model_controller;
+
+/// The [`FlightController`](super::flight::FlightController) methods of a
+/// controller that keeps its [`NominalModel`] in a field `model`
+/// ([`nominal_model_controller!`]):
+/// `set_disturbance` hands the estimate to the model
+/// ([`NominalModel::set_estimate`]), `reset` clears it, after setting each
+/// field listed (`nominal_model_methods!(last)`) to its `Default`.
+macro_rules! nominal_model_methods {
+    ($($field:ident),* $(,)?) => {
+        fn reset(&mut self) {
+            $(self.$field = Default::default();)*
+            self.model.set_estimate(&$crate::control::flight::Disturbance::default());
+        }
+
+        fn set_disturbance(&mut self, estimate: &$crate::control::flight::Disturbance) {
+            self.model.set_estimate(estimate);
+        }
+    };
+}
+pub(crate) use nominal_model_methods;
+
 /// Whether a thrust-acceleration request `a` and the desired yaw `psi` are
 /// finite (a non-finite yaw would otherwise pass [`attitude_from_thrust`]'s
 /// degenerate-heading rule unnoticed).

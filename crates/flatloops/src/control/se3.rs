@@ -56,11 +56,13 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{attitude_from_thrust, command, vee, BodyThrust, NominalModel};
-use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{
+    attitude_from_thrust, command, nominal_model_controller, nominal_model_methods, vee, BodyThrust,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{controller_settings, FlightLimits, SettingsError};
-use crate::params::{DragModel, Preset, Vehicle};
+use super::settings::{controller_settings, nominal_defaults};
+use crate::params::{Preset, Vehicle};
 use nalgebra::Vector3;
 
 controller_settings! {
@@ -87,41 +89,18 @@ impl Se3Settings {
             // RotorPy 3.0.0's SE3Control with its Crazyflie parameters.
             Preset::Crazyflie => ([6.5, 6.5, 15.0], [4.0, 4.0, 9.0], 310.0, 57.0),
         };
-        Self {
+        nominal_defaults!(Self {
             kp,
             kv,
             kr: [kr; 3],
             kw: [kw; 3],
-            compensate_drag: true,
-            compensate_disturbance: false,
-            limits: FlightLimits::DEFAULT,
-        }
+        })
     }
 }
 
-/// Lee–Leok–McClamroch geometric controller (module doc).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Se3Controller {
-    model: NominalModel,
-    s: Se3Settings,
-}
-
-impl Se3Controller {
-    /// A controller whose model is `vehicle` with drag model `drag`.
-    pub fn new(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: Se3Settings,
-    ) -> Result<Self, SettingsError> {
-        settings.validate()?;
-        let model = settings.nominal_model(vehicle, drag)?;
-        Ok(Self { model, s: settings })
-    }
-
-    /// The settings in use.
-    pub fn settings(&self) -> &Se3Settings {
-        &self.s
-    }
+nominal_model_controller! {
+    /// Lee–Leok–McClamroch geometric controller (module doc).
+    pub struct Se3Controller(Se3Settings) {}
 }
 
 impl FlightController for Se3Controller {
@@ -129,13 +108,7 @@ impl FlightController for Se3Controller {
         Self::NAME
     }
 
-    fn reset(&mut self) {
-        self.model.set_estimate(&Disturbance::default());
-    }
-
-    fn set_disturbance(&mut self, estimate: &Disturbance) {
-        self.model.set_estimate(estimate);
-    }
+    nominal_model_methods!();
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         let g = self.model.vehicle.gravity;

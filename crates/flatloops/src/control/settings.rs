@@ -170,8 +170,9 @@ pub(crate) use paper_default;
 /// [`NominalModel`](crate::control::baseline::NominalModel) (the same for
 /// each of them, documented here once): `compensate_drag: bool`,
 /// `compensate_disturbance: bool` and `limits: FlightLimits = validate`,
-/// and the method `nominal_model(&self, vehicle, drag)` that builds that
-/// model from them.
+/// and the method `nominal_model(&self, vehicle, drag)` that checks the
+/// settings and builds that model from them. Its `for_vehicle` writes the
+/// type's own fields and leaves those three to [`nominal_defaults!`].
 ///
 /// ```text
 /// controller_settings! {
@@ -229,8 +230,9 @@ macro_rules! controller_settings {
         }
 
         impl $name {
-            /// The nominal model `vehicle`, compensating the drag model
-            /// `drag` if `compensate_drag`, the disturbance estimate if
+            /// Checks the settings (`validate`), then the nominal model
+            /// `vehicle`, compensating the drag model `drag` if
+            /// `compensate_drag`, the disturbance estimate if
             /// `compensate_disturbance`, limited by `limits`.
             fn nominal_model(
                 &self,
@@ -240,6 +242,7 @@ macro_rules! controller_settings {
                 $crate::control::baseline::NominalModel,
                 $crate::control::settings::SettingsError,
             > {
+                self.validate()?;
                 let drag = self.compensate_drag.then_some(drag);
                 Ok($crate::control::baseline::NominalModel::new(vehicle, drag, self.limits)?
                     .compensating(self.compensate_disturbance))
@@ -295,6 +298,29 @@ macro_rules! controller_settings {
     };
 }
 pub(crate) use controller_settings;
+
+/// A settings value of a type declared with `..nominal_model`
+/// ([`controller_settings!`]) from its own fields, the three it shares with
+/// the other baselines at their documented defaults: drag compensated, no
+/// disturbance compensation, [`FlightLimits::DEFAULT`].
+///
+/// ```text
+/// nominal_defaults!(Self { kp, kv, kr: [kr; 3], kw: [kw; 3] })
+/// ```
+///
+/// is `Self { kp, kv, kr: [kr; 3], kw: [kw; 3], compensate_drag: true,
+/// compensate_disturbance: false, limits: FlightLimits::DEFAULT }`.
+macro_rules! nominal_defaults {
+    ($t:ident { $($field:ident $(: $value:expr)?),+ $(,)? }) => {
+        $t {
+            $($field $(: $value)?,)+
+            compensate_drag: true,
+            compensate_disturbance: false,
+            limits: $crate::control::settings::FlightLimits::DEFAULT,
+        }
+    };
+}
+pub(crate) use nominal_defaults;
 
 /// Thrust and tilt limits of a flight controller, relative to the nominal
 /// weight m·g so one setting fits every vehicle size.
@@ -423,6 +449,63 @@ mod tests {
             })
             .field,
             "k_rate[0]"
+        );
+    }
+
+    controller_settings! {
+        /// A baseline's settings: one gain and the nominal model's three.
+        pub struct BaselineSettings {
+            /// A gain \[1/s\], > 0.
+            k: f64 = positive,
+            ..nominal_model
+        }
+    }
+
+    impl BaselineSettings {
+        fn for_vehicle(_vehicle: &Vehicle) -> Self {
+            nominal_defaults!(Self { k: 1.0 })
+        }
+    }
+
+    /// `nominal_defaults!` gives the defaults documented on the three
+    /// fields; `nominal_model` checks the settings before the vehicle and
+    /// builds the model from them.
+    #[test]
+    fn nominal_model_settings_default_and_build_the_model() {
+        use crate::params::DragModel;
+        let s = BaselineSettings::default();
+        assert_eq!(s.k, 1.0);
+        assert!(s.compensate_drag);
+        assert!(!s.compensate_disturbance);
+        assert_eq!(s.limits, FlightLimits::DEFAULT);
+        let v = Vehicle::paper();
+        let m = s.nominal_model(v, DragModel::Velocity).unwrap();
+        assert_eq!(m.vehicle, v);
+        assert_eq!(m.drag, Some(DragModel::Velocity));
+        assert_eq!(m.estimate, None);
+        let on = BaselineSettings {
+            compensate_drag: false,
+            compensate_disturbance: true,
+            ..s
+        };
+        let m = on.nominal_model(v, DragModel::Velocity).unwrap();
+        assert_eq!(m.drag, None);
+        assert!(m.estimate.is_some());
+        let bad_vehicle = Vehicle { mass: -1.0, ..v };
+        let bad = BaselineSettings { k: 0.0, ..s };
+        let err = |s: BaselineSettings, v| s.nominal_model(v, DragModel::Position).unwrap_err();
+        assert_eq!(
+            err(bad, bad_vehicle),
+            SettingsError::new("k", 0.0, "finite and > 0")
+        );
+        assert_eq!(err(s, bad_vehicle).field, "mass");
+        let limits = FlightLimits {
+            thrust_max_ratio: 0.5,
+            ..s.limits
+        };
+        assert_eq!(
+            err(BaselineSettings { limits, ..s }, v).field,
+            "limits.thrust_max_ratio"
         );
     }
 

@@ -69,11 +69,13 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{command, AttitudeError, BodyThrust, NominalModel};
-use super::flight::{Command, Disturbance, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{
+    command, nominal_model_controller, nominal_model_methods, AttitudeError, BodyThrust,
+};
+use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
 use super::registry::Controller;
-use super::settings::{controller_settings, FlightLimits, SettingsError};
-use crate::params::{DragModel, Vehicle};
+use super::settings::{controller_settings, nominal_defaults};
+use crate::params::Vehicle;
 use nalgebra::{SVector, Vector3};
 
 /// `sat(y) = min(1, max(−1, y))`.
@@ -125,17 +127,14 @@ controller_settings! {
 impl SmcSettings {
     /// The defaults of the module doc (the same for every vehicle).
     pub fn for_vehicle(_vehicle: &Vehicle) -> Self {
-        Self {
+        nominal_defaults!(Self {
             lambda_position: [2.0; 3],
             k_position: [4.0; 3],
             phi_position: [1.0; 3],
             lambda_attitude: [20.0; 3],
             k_attitude: [20.0; 3],
             phi_attitude: [1.0; 3],
-            compensate_drag: true,
-            compensate_disturbance: false,
-            limits: FlightLimits::DEFAULT,
-        }
+        })
     }
 }
 
@@ -159,35 +158,14 @@ pub struct SmcOutput {
     pub eps: Vector3<f64>,
 }
 
-/// Sliding-mode controller with a boundary layer (module doc).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SmcController {
-    model: NominalModel,
-    s: SmcSettings,
-    last: SmcOutput,
+nominal_model_controller! {
+    /// Sliding-mode controller with a boundary layer (module doc).
+    pub struct SmcController(SmcSettings) {
+        last: SmcOutput,
+    }
 }
 
 impl SmcController {
-    /// A controller whose model is `vehicle` with drag model `drag`.
-    pub fn new(
-        vehicle: Vehicle,
-        drag: DragModel,
-        settings: SmcSettings,
-    ) -> Result<Self, SettingsError> {
-        settings.validate()?;
-        let model = settings.nominal_model(vehicle, drag)?;
-        Ok(Self {
-            model,
-            s: settings,
-            last: SmcOutput::default(),
-        })
-    }
-
-    /// The settings in use.
-    pub fn settings(&self) -> &SmcSettings {
-        &self.s
-    }
-
     /// What the last [`FlightController::control`] call computed.
     pub fn last(&self) -> &SmcOutput {
         &self.last
@@ -249,14 +227,7 @@ impl FlightController for SmcController {
         Self::NAME
     }
 
-    fn reset(&mut self) {
-        self.last = SmcOutput::default();
-        self.model.set_estimate(&Disturbance::default());
-    }
-
-    fn set_disturbance(&mut self, estimate: &Disturbance) {
-        self.model.set_estimate(estimate);
-    }
+    nominal_model_methods!(last);
 
     fn control(&mut self, _t: f64, _dt: f64, x: &RigidState, r: &FlatReference) -> Command {
         self.last = self.evaluate(x, r);
