@@ -363,15 +363,43 @@ fn error_rates(
     ((e1p - e1m) / (2.0 * h), (e2p - e2m) / (2.0 * h))
 }
 
+/// A law's errors and their rates ([`error_rates`]) at `perturbed(t)`.
+struct ErrorDynamics {
+    t: f64,
+    e1: Vector6<f64>,
+    e2: Vector6<f64>,
+    e1_dot: Vector6<f64>,
+    e2_dot: Vector6<f64>,
+}
+
+/// [`ErrorDynamics`] of `law` at the test times 0, 1.3 and 4.7 s.
+fn error_dynamics(ctl: &PaperController, law: &Law) -> [ErrorDynamics; 3] {
+    [0.0, 1.3, 4.7].map(|t| {
+        let x = perturbed(t);
+        let (_, e1, e2) = law(t, &x);
+        let (e1_dot, e2_dot) = error_rates(ctl, law, t, &x);
+        ErrorDynamics {
+            t,
+            e1,
+            e2,
+            e1_dot,
+            e2_dot,
+        }
+    })
+}
+
 #[test]
 fn eq28_29_corrected_law_gives_the_designed_error_dynamics() {
     let ctl = controller();
     let (k1, k2) = (*ctl.loops().gain(0), *ctl.loops().gain(1));
-    let law = corrected_law(&ctl);
-    for t in [0.0, 1.3, 4.7] {
-        let x = perturbed(t);
-        let (_, e1, e2) = law(t, &x);
-        let (e1_dot, e2_dot) = error_rates(&ctl, &law, t, &x);
+    for ErrorDynamics {
+        e1,
+        e2,
+        e1_dot,
+        e2_dot,
+        ..
+    } in error_dynamics(&ctl, &corrected_law(&ctl))
+    {
         assert_close(
             &(-k1.component_mul(&e1) + e2),
             &e1_dot,
@@ -393,11 +421,10 @@ fn eq28_29_corrected_law_gives_the_designed_error_dynamics() {
 fn eq28_printed_setpoint_instead_of_derivative_breaks_e1_dynamics() {
     let ctl = controller();
     let k1 = *ctl.loops().gain(0);
-    let law = printed_eq28_law(&ctl);
-    for t in [0.0, 1.3, 4.7] {
-        let x = perturbed(t);
-        let (_, e1, e2) = law(t, &x);
-        let (e1_dot, _) = error_rates(&ctl, &law, t, &x);
+    for ErrorDynamics {
+        t, e1, e2, e1_dot, ..
+    } in error_dynamics(&ctl, &printed_eq28_law(&ctl))
+    {
         let designed = -k1.component_mul(&e1) + e2;
         // The printed law leaves the forcing x₁* − ẋ₁* in ė₁.
         let sp = reference().setpoint(t);
@@ -420,11 +447,7 @@ fn eq28_printed_setpoint_instead_of_derivative_breaks_e1_dynamics() {
 fn eq29_printed_setpoint_instead_of_derivative_breaks_e2_dynamics() {
     let ctl = controller();
     let k2 = *ctl.loops().gain(1);
-    let law = printed_eq29_law(&ctl);
-    for t in [0.0, 1.3, 4.7] {
-        let x = perturbed(t);
-        let (_, _, e2) = law(t, &x);
-        let (_, e2_dot) = error_rates(&ctl, &law, t, &x);
+    for ErrorDynamics { e2, e2_dot, .. } in error_dynamics(&ctl, &printed_eq29_law(&ctl)) {
         let gap = (e2_dot + k2.component_mul(&e2)).norm();
         assert!(
             gap > 0.5,
@@ -468,16 +491,17 @@ fn eq28_29_closed_loop_flight_corrected_converges_printed_does_not() {
         "corrected law should converge, |e₁(8)| = {final_corrected:e}"
     );
 
-    let final_28 = fly(&ctl, &printed_eq28_law(&ctl), 8.0, None);
-    assert!(
-        final_28 > 0.3,
-        "printed eq. (28) should leave a tracking error, |e₁(8)| = {final_28:e}"
-    );
-    let final_29 = fly(&ctl, &printed_eq29_law(&ctl), 8.0, None);
-    assert!(
-        final_29 > 0.1,
-        "printed eq. (29) should leave a tracking error, |e₁(8)| = {final_29:e}"
-    );
+    let printed: [(&str, &Law, f64); 2] = [
+        ("28", &printed_eq28_law(&ctl), 0.3),
+        ("29", &printed_eq29_law(&ctl), 0.1),
+    ];
+    for (eq, law, least) in printed {
+        let last = fly(&ctl, law, 8.0, None);
+        assert!(
+            last > least,
+            "printed eq. ({eq}) should leave a tracking error, |e₁(8)| = {last:e}"
+        );
+    }
 }
 
 // ------------------------------------------------------- eqs. (34)–(38)
