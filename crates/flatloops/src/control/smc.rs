@@ -38,9 +38,11 @@
 //!
 //! Per axis, `e = p − p_r`, `ė = v − ṗ_r`, the thrust acceleration asked for
 //! is `a = p̈_r + g e₃ − A(x)/m − λ∘ė − K∘sat(s/Φ)` (the nominal drag is
-//! subtracted by [`NominalModel::body_thrust`], which also applies the
-//! baselines' tilt and thrust limiting rule); `U1 = m a·R e₃` and the desired
-//! attitude R_d comes from `a/|a|` and ψ_r, as for the other baselines.
+//! subtracted by
+//! [`NominalModel::body_thrust`](super::baseline::NominalModel::body_thrust),
+//! which also applies the baselines' tilt and thrust limiting rule);
+//! `U1 = m a·R e₃` and the desired attitude R_d comes from `a/|a|` and ψ_r,
+//! as for the other baselines.
 //!
 //! ## Rotational loop
 //!
