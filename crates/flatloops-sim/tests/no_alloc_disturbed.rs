@@ -1,9 +1,10 @@
 //! A disturbed flight (Dryden wind, a gust, sensor noise at 100 Hz, a
 //! control delay, a rotor fault, the H∞ KF in the loop; or the DKF with
-//! disturbance states, compensated by the flatness controller) allocates
-//! only while it is set up (the sample log, the delay line, the gust list):
-//! a 1 s and a 3 s flight allocate the same number of times, so the
-//! per-step loop allocates nothing.
+//! disturbance states, compensated by the flatness controller; or the EKF
+//! and the DKF on the vehicle's sensors, compensated) allocates only while
+//! it is set up (the sample log, the delay line, the gust list): a 1 s and
+//! a 3 s flight allocate the same number of times, so the per-step loop
+//! allocates nothing.
 
 use flatloops_sim::disturb::Feedback;
 use flatloops_sim::estimate::EstimatorSettings;
@@ -12,26 +13,44 @@ mod counting;
 
 #[test]
 fn disturbed_flight_allocates_only_at_setup() {
-    allocations_do_not_grow(Feedback::Hinf, EstimatorSettings::default(), false);
+    allocations_do_not_grow(Feedback::Hinf, EstimatorSettings::default(), false, false);
+}
+
+fn with_disturbance_states() -> EstimatorSettings {
+    EstimatorSettings {
+        disturbance: Some(flatloops_sim::estimate::disturbance::DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    }
 }
 
 #[test]
 fn dkf_flight_with_compensation_allocates_only_at_setup() {
-    use flatloops_sim::estimate::disturbance::DisturbanceStates;
-    let estimator = EstimatorSettings {
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
-    allocations_do_not_grow(Feedback::Dkf, estimator, true);
+    allocations_do_not_grow(Feedback::Dkf, with_disturbance_states(), true, false);
 }
 
-fn allocations_do_not_grow(feedback: Feedback, estimator: EstimatorSettings, compensate: bool) {
+#[test]
+fn flights_on_the_vehicle_sensors_allocate_only_at_setup() {
+    for feedback in [Feedback::Ekf, Feedback::Dkf] {
+        allocations_do_not_grow(feedback, with_disturbance_states(), true, true);
+    }
+}
+
+/// Flies 1 s and 3 s with `feedback` on the filter `estimator`, the flatness
+/// controller compensating the estimate if `compensate`, on the vehicle's
+/// sensors (`paper` preset) if `suite`, else on the Euler-rate sensor.
+fn allocations_do_not_grow(
+    feedback: Feedback,
+    estimator: EstimatorSettings,
+    compensate: bool,
+    suite: bool,
+) {
     use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
     use flatloops::quadrotor::mixer::Airframe;
     use flatloops::trajectory::{Path, Signal};
     use flatloops::{DragModel, Vehicle};
     use flatloops_sim::disturb::{fly_disturbed, DisturbSettings, RotorFault};
     use flatloops_sim::plant::{Actuation, FlatTrajectory, RunSettings, TruthPlant};
+    use flatloops_sim::sensors::suite::SensorSuite;
     use flatloops_sim::sensors::SensorSettings;
     use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 
@@ -55,6 +74,7 @@ fn allocations_do_not_grow(feedback: Feedback, estimator: EstimatorSettings, com
             rate_noise: [0.01; 3],
             rate_hz: Some(100.0),
             delay_steps: 2,
+            suite: suite.then(SensorSuite::default),
             ..SensorSettings::default()
         },
         wind: WindSettings {
