@@ -193,10 +193,7 @@ pub struct FlexParameters {
 impl FlexScenario {
     /// Parses TOML text; `path` names the source in messages.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
-        let s: FlexScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
+        let s: FlexScenario = ScenarioError::parse(text, path)?;
         s.parameters(path)?;
         Ok(s)
     }
@@ -204,11 +201,8 @@ impl FlexScenario {
     /// Checks every value and resolves the defaults; the error names the
     /// field, the value and what is allowed.
     pub fn parameters(&self, path: &str) -> Result<FlexParameters, ScenarioError> {
-        let bad = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
-            path: path.into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let bad = |field: &str, value: String, allowed: &str| {
+            ScenarioError::invalid(path, field, value, allowed)
         };
         check_name(&self.name).map_err(|(value, allowed)| bad("name", value, &allowed))?;
         let sys = &self.system;
@@ -425,11 +419,8 @@ fn fly_arm<L: RigidLinks<N>, const N: usize, const D: usize>(
     s: &Simulation,
     path: &str,
 ) -> Result<(Vec<FlexRow>, Outcome<Vec<f64>>), ScenarioError> {
-    let invalid = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
-        path: path.into(),
-        field: field.into(),
-        value,
-        allowed: allowed.into(),
+    let invalid = |field: &str, value: String, allowed: &str| {
+        ScenarioError::invalid(path, field, value, allowed)
     };
     let ctl = SuccessiveLoops::new(p.gains.clone().map(|k| vector::<N>(&k)))
         .map_err(|e| invalid("gains", e.to_string(), "finite and > 0"))?;

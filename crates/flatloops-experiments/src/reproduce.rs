@@ -120,15 +120,9 @@ impl Experiment {
     /// (or the built-in copies), validating all of them.
     pub fn load(dir: Option<&Path>) -> Result<Self, ScenarioError> {
         let (path, text) = read(dir, "reproduce.toml")?;
-        let spec: ReproduceSpec = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-        let invalid = |field: String, value: String, allowed: &str| ScenarioError::Invalid {
-            path: path.clone(),
-            field,
-            value,
-            allowed: allowed.into(),
+        let spec: ReproduceSpec = ScenarioError::parse(&text, &path)?;
+        let invalid = |field: String, value: String, allowed: &str| {
+            ScenarioError::invalid(&path, field, value, allowed)
         };
         // A file name in the scenarios folder: no folders, so a spec cannot
         // reach files elsewhere.
@@ -177,12 +171,11 @@ impl Experiment {
             }
             let mut s = base.clone();
             if !s.mismatch.set(&spec.table3.parameter, p) {
-                return Err(ScenarioError::Invalid {
-                    path,
-                    field: "table3.parameter".into(),
-                    value: spec.table3.parameter.clone(),
-                    allowed: "one of mass, kx, ky, kz, ixx, iyy, izz".into(),
-                });
+                return Err(invalid(
+                    "table3.parameter".into(),
+                    spec.table3.parameter.clone(),
+                    "one of mass, kx, ky, kz, ixx, iyy, izz",
+                ));
             }
             s.name = format!("table3_{}_{}", spec.table3.parameter, format_percent(p));
             s.description = format!(
@@ -234,11 +227,8 @@ impl Experiment {
         let first = &self
             .table2
             .first()
-            .ok_or_else(|| ScenarioError::Invalid {
-                path: "reproduce".into(),
-                field: "table2".into(),
-                value: "[]".into(),
-                allowed: "at least one scenario".into(),
+            .ok_or_else(|| {
+                ScenarioError::invalid("reproduce", "table2", "[]", "at least one scenario")
             })?
             .simulation;
         let control = match first.control {

@@ -96,6 +96,39 @@ pub enum ScenarioError {
     },
 }
 
+impl ScenarioError {
+    /// The [`ScenarioError::Invalid`] of the file `path`: `field` = `value`,
+    /// which must be `allowed`.
+    ///
+    /// ```
+    /// use flatloops_experiments::scenario::ScenarioError;
+    /// let e = ScenarioError::invalid("a.toml", "simulation.step", "0", "> 0");
+    /// assert_eq!(e.to_string(), "a.toml: field `simulation.step` = 0 is invalid: must be > 0");
+    /// ```
+    pub fn invalid(
+        path: &str,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            field: field.into(),
+            value: value.into(),
+            allowed: allowed.into(),
+        }
+    }
+
+    /// Parses the TOML `text` of the file `path` into `T`; a parser error
+    /// becomes [`ScenarioError::Parse`].
+    pub(crate) fn parse<T: serde::de::DeserializeOwned>(text: &str, path: &str) -> Result<T, Self> {
+        toml::from_str(text).map_err(|e| Self::Parse {
+            path: path.into(),
+            message: e.to_string(),
+        })
+    }
+}
+
 /// The `[vehicle]` table: a preset and/or explicit parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -446,10 +479,7 @@ impl Simulation {
 impl Scenario {
     /// Parses TOML text; `path` names the source in messages.
     pub fn from_toml(text: &str, path: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
+        let s: Scenario = ScenarioError::parse(text, path)?;
         s.validate(path)?;
         Ok(s)
     }
@@ -499,11 +529,8 @@ impl Scenario {
 
     /// Checks every value; the error names the field, the value and what is allowed.
     pub fn validate(&self, path: &str) -> Result<(), ScenarioError> {
-        let bad = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
-            path: path.into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let bad = |field: &str, value: String, allowed: &str| {
+            ScenarioError::invalid(path, field, value, allowed)
         };
         check_name(&self.name).map_err(|(value, allowed)| bad("name", value, &allowed))?;
         let vehicle = self.vehicle_in(path)?;
@@ -600,11 +627,8 @@ impl Scenario {
     /// Builds the flight (call after [`Scenario::validate`]).
     pub fn flight(&self) -> Result<PaperFlight, ScenarioError> {
         let path = self.name.clone();
-        let invalid = |field: &str, value: String, allowed: &str| ScenarioError::Invalid {
-            path: path.clone(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let invalid = |field: &str, value: String, allowed: &str| {
+            ScenarioError::invalid(&path, field, value, allowed)
         };
         let vehicle = self.vehicle_in(&path)?;
         let drag: DragModel = self.vehicle.drag_model;
