@@ -45,9 +45,7 @@
 //! the reference q₁* then the chain's virtual controls) and the motor
 //! torques u1…uN.
 
-use crate::output::{
-    write_flight_files, FlightConditions, FlightSummary, SummaryHead, TimingConditions,
-};
+use crate::output::{write_flight_files, FlightConditions, FlightSummary, SummaryHead};
 use crate::scenario::{check_name, ScenarioError, Simulation};
 use crate::series::{chain_csv, ChainRow};
 use core::f64::consts::TAU;
@@ -511,18 +509,16 @@ pub fn summary_json(r: &FlexRun) -> String {
     let sc = &r.scenario;
     FlightSummary {
         head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
-        conditions: FlightConditions {
-            system: Conditions {
+        conditions: FlightConditions::of(
+            Conditions {
                 system: "flexible-joint arm (Spong's reduced model)",
                 parameters: &r.parameters,
                 state_order: "x = [q1 (link angles), dq1/dt, q2 (motor angles), dq2/dt], joint by joint in each block; x_ref = the block setpoints",
             },
-            timing: TimingConditions::of(
-                &sc.simulation,
-                r.metrics.samples,
-                r.outcome.is_completed(),
-            ),
-        },
+            &sc.simulation,
+            r.metrics.samples,
+            &r.outcome,
+        ),
         results: Results {
             metrics: &r.metrics,
         },

@@ -82,20 +82,18 @@ pub fn summary_json(r: &ScenarioRun) -> String {
     let vehicle = sc.vehicle().unwrap_or_default();
     FlightSummary {
         head: SummaryHead::of(&sc.name, &sc.description, &r.outcome),
-        conditions: FlightConditions {
-            system: Conditions {
+        conditions: FlightConditions::of(
+            Conditions {
                 vehicle,
                 plant_vehicle: sc.mismatch.apply(&vehicle),
                 drag_model: sc.vehicle.drag_model,
                 k1: sc.gains.k1,
                 k2: sc.gains.k2,
             },
-            timing: TimingConditions::of(
-                &sc.simulation,
-                r.metrics.samples,
-                r.outcome.is_completed(),
-            ),
-        },
+            &sc.simulation,
+            r.metrics.samples,
+            &r.outcome,
+        ),
         results: Results {
             metrics: &r.metrics,
             lyapunov: &r.lyapunov,
@@ -138,6 +136,22 @@ pub struct FlightConditions<C> {
     /// The timing and control mode.
     #[serde(flatten)]
     pub timing: TimingConditions,
+}
+
+impl<C> FlightConditions<C> {
+    /// The conditions of a flight of `system` timed by `sim` that ended as
+    /// `outcome`, its metrics taken over `samples` samples.
+    pub fn of<S: core::fmt::Debug>(
+        system: C,
+        sim: &Simulation,
+        samples: usize,
+        outcome: &Outcome<S>,
+    ) -> Self {
+        Self {
+            system,
+            timing: TimingConditions::of(sim, samples, outcome.is_completed()),
+        }
+    }
 }
 
 /// Writes `DIR/flights/<name>.csv` and `.json`; returns the paths.
