@@ -449,6 +449,20 @@ pub(crate) fn invalid(
     }
 }
 
+/// A range error of field `field` when `name` is one of the `earlier`
+/// names (a flight's or disturbance's name names its output files).
+fn unique_name<'a>(
+    field: String,
+    name: &str,
+    mut earlier: impl Iterator<Item = &'a str>,
+    allowed: &'static str,
+) -> Result<(), CompareError> {
+    if earlier.any(|g| g == name) {
+        return Err(invalid(field, name, allowed));
+    }
+    Ok(())
+}
+
 /// The text of the input file `path` and its label for messages.
 pub(crate) fn read_labelled(path: &std::path::Path) -> Result<(String, String), CompareError> {
     let label = path.display().to_string();
@@ -678,13 +692,12 @@ impl CompareSpec {
                     "a non-empty name without '/' or '\\', not starting with '.'",
                 ));
             }
-            if self.flights[..i].iter().any(|g| g.name == f.name) {
-                return Err(invalid(
-                    format!("flights[{i}].name"),
-                    &f.name,
-                    "a name not used by another flight",
-                ));
-            }
+            unique_name(
+                format!("flights[{i}].name"),
+                &f.name,
+                self.flights[..i].iter().map(|g| g.name.as_str()),
+                "a name not used by another flight",
+            )?;
             if let Err((field, value)) = f.path.check() {
                 return Err(invalid(
                     format!("flights[{i}].path.{field}"),
@@ -748,13 +761,12 @@ impl CompareSpec {
                     "a non-empty name",
                 ));
             }
-            if self.disturbances[..i].iter().any(|g| g.name == d.name) {
-                return Err(invalid(
-                    format!("disturbances[{i}].name"),
-                    &d.name,
-                    "a name not used by another disturbance",
-                ));
-            }
+            unique_name(
+                format!("disturbances[{i}].name"),
+                &d.name,
+                self.disturbances[..i].iter().map(|g| g.name.as_str()),
+                "a name not used by another disturbance",
+            )?;
             for (field, v, lo, hi, allowed) in [
                 ("kx", d.kx, -100.0, 500.0, "in [-100, 500] %"),
                 ("ky", d.ky, -100.0, 500.0, "in [-100, 500] %"),
