@@ -52,6 +52,20 @@ pub fn tuned_file(report: &TuneReport) -> SettingsFile {
     }
 }
 
+/// The rows of the validation table: each controller's hand-set then tuned
+/// settings (named by `labels`), with their training and validation scores.
+fn settings_rows<'a>(
+    report: &'a TuneReport,
+    labels: [&'a str; 2],
+) -> impl Iterator<Item = (&'a Tuned, &'a str, &'a Score, &'a Score)> {
+    report.controllers.iter().flat_map(move |t| {
+        labels
+            .into_iter()
+            .enumerate()
+            .map(move |(k, label)| (t, label, &t.training[k], &t.validation[k]))
+    })
+}
+
 fn opt(x: Option<f64>) -> String {
     x.map_or(String::new(), |x| x.to_string())
 }
@@ -97,23 +111,20 @@ pub fn validation_csv(report: &TuneReport) -> String {
     let mut s = String::from(
         "controller,settings,evaluations,training_cost,training_position_rmse,training_failed,validation_cost,validation_position_rmse,validation_effort,validation_failed\n",
     );
-    for t in &report.controllers {
-        for (k, label) in ["hand_set", "tuned"].iter().enumerate() {
-            let (tr, va) = (&t.training[k], &t.validation[k]);
-            let _ = writeln!(
-                s,
-                "{},{label},{},{},{},{},{},{},{},{}",
-                t.name,
-                t.history.len(),
-                tr.cost,
-                opt(tr.position_rmse),
-                tr.failed,
-                va.cost,
-                opt(va.position_rmse),
-                opt(va.effort),
-                va.failed
-            );
-        }
+    for (t, label, tr, va) in settings_rows(report, ["hand_set", "tuned"]) {
+        let _ = writeln!(
+            s,
+            "{},{label},{},{},{},{},{},{},{},{}",
+            t.name,
+            t.history.len(),
+            tr.cost,
+            opt(tr.position_rmse),
+            tr.failed,
+            va.cost,
+            opt(va.position_rmse),
+            opt(va.effort),
+            va.failed
+        );
     }
     s
 }
@@ -144,21 +155,18 @@ pub fn validation_markdown(report: &TuneReport) -> String {
     );
     s.push_str("| controller | settings | training cost | training RMSE (m) | validation cost | validation RMSE (m) | validation effort (m) | failed (validation) |\n");
     s.push_str("|---|---|---:|---:|---:|---:|---:|---:|\n");
-    for t in &report.controllers {
-        for (k, label) in ["hand-set", "tuned"].iter().enumerate() {
-            let (tr, va) = (&t.training[k], &t.validation[k]);
-            let _ = writeln!(
-                s,
-                "| {} | {label} | {:.4} | {} | {:.4} | {} | {} | {} |",
-                t.name,
-                tr.cost,
-                cell(tr.position_rmse),
-                va.cost,
-                cell(va.position_rmse),
-                cell(va.effort),
-                failed(va)
-            );
-        }
+    for (t, label, tr, va) in settings_rows(report, ["hand-set", "tuned"]) {
+        let _ = writeln!(
+            s,
+            "| {} | {label} | {:.4} | {} | {:.4} | {} | {} | {} |",
+            t.name,
+            tr.cost,
+            cell(tr.position_rmse),
+            va.cost,
+            cell(va.position_rmse),
+            cell(va.effort),
+            failed(va)
+        );
     }
     s.push_str("\nTuned settings:\n\n");
     for t in &report.controllers {
