@@ -56,7 +56,7 @@
 //! assert!(second.iter().any(|r| matches!(r, Reading::Accelerometer(_))));
 //! ```
 
-use super::{DelayLine, SensorError};
+use super::{bad, DelayLine, SensorError};
 use crate::rng::{stream_rng, Rng, Stream};
 use flatloops::control::flatness::euler_zyx;
 use flatloops::control::RigidState;
@@ -201,10 +201,6 @@ impl SuitePreset {
             },
         }
     }
-}
-
-fn bad(field: String, value: impl crate::setting::Shown, allowed: &'static str) -> SensorError {
-    SensorError::new("sensor", field, value, allowed)
 }
 
 /// A whole number of control steps `dt` in `seconds`, or `None`.
@@ -441,7 +437,7 @@ impl SuiteSensors {
     pub fn new(suite: &SensorSuite, dt: f64, gravity: f64, seed: u64) -> Result<Self, SensorError> {
         suite.validate()?;
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(bad("dt".into(), dt, "a finite step > 0 s"));
+            return Err(bad("dt", dt, "a finite step > 0 s"));
         }
         let r = suite.resolve();
         let timing = r.timing(dt)?;
