@@ -122,8 +122,6 @@ fn fly_hover<C: FlightController>(
     wind: [f64; 3],
     duration: f64,
 ) -> Flight {
-    let reference = hover();
-    let x0 = plant.initial_state(&reference.at(0.0));
     let settings = RunSettings {
         duration,
         control: ControlMode::Continuous,
@@ -137,14 +135,28 @@ fn fly_hover<C: FlightController>(
         ..DisturbSettings::default()
     };
     let model = ctl.model;
+    fly_hover_under(plant, &model, ctl, &settings, &disturb)
+}
+
+/// Hover on `plant` with `ctl` (designed for `model`) under `settings` and
+/// `disturb`, from the reference's initial state; the flight must complete.
+fn fly_hover_under(
+    plant: &TruthPlant,
+    model: &Vehicle,
+    ctl: &mut dyn FlightController,
+    settings: &RunSettings,
+    disturb: &DisturbSettings,
+) -> Flight {
+    let reference = hover();
+    let x0 = plant.initial_state(&reference.at(0.0));
     let f = fly_disturbed(
         plant,
-        &model,
+        model,
         ctl,
         &|t| reference.at(t),
         &x0,
-        &settings,
-        &disturb,
+        settings,
+        disturb,
     )
     .unwrap();
     assert!(f.outcome.is_completed());
@@ -332,8 +344,6 @@ fn filter_disturbance_estimates_reach_the_controller() {
     use flatloops_sim::sensors::SensorSettings;
     let (model, truth) = heavy();
     let p = plant(truth);
-    let reference = hover();
-    let x0 = p.initial_state(&reference.at(0.0));
     let settings = RunSettings {
         duration: 30.0,
         ..RunSettings::default()
@@ -365,17 +375,7 @@ fn filter_disturbance_estimates_reach_the_controller() {
             ..DisturbSettings::default()
         };
         // The bare controller: its estimate comes from the loop alone.
-        let f = fly_disturbed(
-            &p,
-            &model,
-            &mut ctl.inner,
-            &|t| reference.at(t),
-            &x0,
-            &settings,
-            &disturb,
-        )
-        .unwrap();
-        assert!(f.outcome.is_completed());
+        let f = fly_hover_under(&p, &model, &mut ctl.inner, &settings, &disturb);
         f.samples
             .iter()
             .filter(|s| s.t >= 25.0)
