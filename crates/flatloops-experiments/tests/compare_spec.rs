@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::invalid_compare_field;
+use common::assert_compare_fields;
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
 
 const SMALL: &str = r#"
@@ -70,9 +70,7 @@ fn bad_values_name_their_field() {
             "controllers",
         ),
     ];
-    for (from, to, field) in cases {
-        assert_eq!(invalid_compare_field(SMALL, from, to), field, "{to}");
-    }
+    assert_compare_fields(SMALL, &cases);
     // The message names the field, the value and the range.
     let e = CompareSpec::from_toml(&SMALL.replacen("mass = 20.0", "mass = 300.0", 1), "t")
         .unwrap_err()
@@ -153,9 +151,7 @@ fn hostile_timing_sizes_and_names_are_refused() {
         ("name = \"circle\"", "name = \"../x\"", "flights[0].name"),
         ("name = \"circle\"", "name = \".hidden\"", "flights[0].name"),
     ];
-    for (from, to, field) in cases {
-        assert_eq!(invalid_compare_field(SMALL, from, to), field, "{to}");
-    }
+    assert_compare_fields(SMALL, &cases);
 }
 
 /// `run_compare_writing` writes each flight's time series, and the per-axis

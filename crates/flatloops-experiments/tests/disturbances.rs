@@ -19,7 +19,7 @@
 
 mod common;
 
-use common::invalid_compare_field;
+use common::{assert_compare_fields, invalid_compare_field};
 use flatloops::control::flatness::{FlatnessController, FlatnessSettings};
 use flatloops::control::pid::{PidController, PidSettings};
 use flatloops::control::{Command, FlatReference, FlightController, RigidState, Wrench};
@@ -490,9 +490,7 @@ fn noise_spec_validates_and_names_bad_fields() {
             "disturbances[1].arm_length",
         ),
     ];
-    for (from, to, want) in cases {
-        assert_eq!(invalid_compare_field(NOISE_SPEC, from, to), want, "{to}");
-    }
+    assert_compare_fields(NOISE_SPEC, &cases);
     // The estimator is checked once per filter on the feedback axis; every
     // filter takes random-walk and Gauss–Markov disturbance states.
     let markov = NOISE_SPEC.replacen(

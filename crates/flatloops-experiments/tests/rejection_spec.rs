@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::invalid_compare_field;
+use common::assert_compare_fields;
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec};
 
 const SPEC: &str = include_str!("../../../scenarios/compare_rejection.toml");
@@ -78,9 +78,7 @@ fn bad_suite_and_estimator_values_name_their_field() {
             "feedback",
         ),
     ];
-    for (from, to, field) in cases {
-        assert_eq!(invalid_compare_field(SPEC, from, to), field, "{to}");
-    }
+    assert_compare_fields(SPEC, &cases);
     // The filter on the suite needs the disturbance states.
     let i = SPEC.find("disturbance = {").unwrap();
     let j = i + SPEC[i..].find('\n').unwrap();

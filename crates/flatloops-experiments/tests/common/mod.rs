@@ -135,3 +135,11 @@ pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
         other => panic!("{to}: expected an Invalid error, got {other:?}"),
     }
 }
+
+/// Asserts, for each `(from, to, field)` of `cases`, that `base` with
+/// `from` made `to` is refused naming `field` ([`invalid_compare_field`]).
+pub fn assert_compare_fields(base: &str, cases: &[(&str, &str, &str)]) {
+    for &(from, to, field) in cases {
+        assert_eq!(invalid_compare_field(base, from, to), field, "{to}");
+    }
+}
