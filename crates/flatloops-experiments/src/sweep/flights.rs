@@ -822,59 +822,46 @@ mod tests {
     #[test]
     fn bad_parameters_are_named() {
         let r = FlightRunner::default();
-        let e = r
-            .check(&spec("seed = 0\n[grid.parameters]\nmas = [10.0]\n"))
-            .unwrap_err();
-        assert!(e.contains("`mas`"), "{e}");
-        let e = r
-            .check(&spec(
-                "seed = 0\n[grid.parameters]\ncontroller = [\"lqr\"]\n",
-            ))
-            .unwrap_err();
-        assert!(e.contains("controller") && e.contains("lqr"), "{e}");
-        let e = r
-            .check(&spec("seed = 0\n[grid.parameters]\nkx = [0.0, 900.0]\n"))
-            .unwrap_err();
-        assert!(e.contains("run 1") && e.contains("kx"), "{e}");
-        let e = r
-            .check(&spec("seed = 0\n[grid.parameters]\nflight = [\"loop\"]\n"))
-            .unwrap_err();
-        assert!(e.contains("circle"), "{e}");
-        for (grid, names) in [
+        let cases: [(&str, &[&str]); 13] = [
+            ("mas = [10.0]", &["`mas`"]),
+            ("controller = [\"lqr\"]", &["controller", "lqr"]),
+            ("kx = [0.0, 900.0]", &["run 1", "kx"]),
+            ("flight = [\"loop\"]", &["circle"]),
             (
                 "wind_speed = [0.0, 40.0]",
-                ["run 1", "wind_speed", "40", "[0, 30]"],
+                &["run 1", "wind_speed", "40", "[0, 30]"],
             ),
             (
                 "feedback = [\"kalman\"]",
-                ["run 0", "feedback", "kalman", "hinf"],
+                &["run 0", "feedback", "kalman", "hinf"],
             ),
             (
                 "fault_fraction = [0.2]\nfault_rotor = [5.0]",
-                ["run 0", "fault_rotor", "5", "1, 2, 3 or 4"],
+                &["run 0", "fault_rotor", "5", "1, 2, 3 or 4"],
             ),
             (
                 "fault_time = [1.0]",
-                ["run 0", "fault_time", "1", "fault_fraction"],
+                &["run 0", "fault_time", "1", "fault_fraction"],
             ),
             (
                 "delay_steps = [1.5]",
-                ["run 0", "delay_steps", "1.5", "whole"],
+                &["run 0", "delay_steps", "1.5", "whole"],
             ),
             (
                 "rate_hz = [300.0]",
-                ["run 0", "rate_hz", "300", "whole number"],
+                &["run 0", "rate_hz", "300", "whole number"],
             ),
             (
                 "noise_scale = [-1.0]",
-                ["run 0", "noise_scale", "-1", "[0, 100]"],
+                &["run 0", "noise_scale", "-1", "[0, 100]"],
             ),
             (
                 "pos_noise = [\"big\"]",
-                ["run 0", "pos_noise", "big", "[0, 10]"],
+                &["run 0", "pos_noise", "big", "[0, 10]"],
             ),
-            ("inertia = [10.0]", ["inertia", "ixx", "iyy", "izz"]),
-        ] {
+            ("inertia = [10.0]", &["inertia", "ixx", "iyy", "izz"]),
+        ];
+        for (grid, names) in cases {
             let e = r
                 .check(&spec(&format!("seed = 0\n[grid.parameters]\n{grid}\n")))
                 .unwrap_err();
