@@ -30,7 +30,8 @@ pub(crate) struct Gaussian<const N: usize> {
 
 impl<const N: usize> Gaussian<N> {
     /// The time update to the propagated mean `z` with the Jacobian `a` of
-    /// the continuous model over `dt` and the discrete process noise `q_d`,
+    /// the continuous model over `dt` and the discrete process noise
+    /// `diag(q_d)` (white per state),
     /// for states from `K` on that move only by themselves: each is
     /// multiplied by `decay[i]` (1 for a random walk, `e^{−β dt}` for a
     /// Gauss–Markov state; `z`'s rows from `K` on are the values at the
@@ -45,28 +46,38 @@ impl<const N: usize> Gaussian<N> {
         a: &SMatrix<f64, N, N>,
         decay: &SVector<f64, N>,
         dt: f64,
-        q_d: &SMatrix<f64, N, N>,
+        q_d: &SVector<f64, N>,
     ) {
         // M = Φ P: the first K rows Φ₁P, the others D's rows of P.
-        let m_top = phi_times::<N, K>(a, dt, &self.p);
+        let m_top_t = phi_times_t::<N, K>(a, dt, &self.p.transpose());
         let mut m = self.p;
         for i in K..N {
             let mut row = m.row_mut(i);
             row *= decay[i];
             z[i] *= decay[i];
         }
-        m.fixed_rows_mut::<K>(0).copy_from(&m_top);
+        m.fixed_rows_mut::<K>(0).copy_from(&m_top_t.transpose());
         // P⁻ = M Φᵀ: the first K columns (Φ₁ Mᵀ)ᵀ, the others M's columns
         // times D.
-        let left = phi_times::<N, K>(a, dt, &m.transpose());
+        let left_t = phi_times_t::<N, K>(a, dt, &m);
         for j in K..N {
             let mut col = m.column_mut(j);
             col *= decay[j];
         }
-        m.fixed_columns_mut::<K>(0).copy_from(&left.transpose());
+        m.fixed_columns_mut::<K>(0).copy_from(&left_t);
         self.z = z;
-        self.p = m + q_d;
-        self.p = (self.p + self.p.transpose()) * 0.5;
+        for i in 0..N {
+            m[(i, i)] += q_d[i];
+        }
+        // Symmetric in place: the mean of each entry and its mirror.
+        for j in 0..N {
+            for i in 0..j {
+                let v = (m[(i, j)] + m[(j, i)]) * 0.5;
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
+        self.p = m;
     }
 
     /// `P ← (P⁻¹ − θI)⁻¹`; nothing at θ = 0.
@@ -114,22 +125,33 @@ impl<const N: usize> Gaussian<N> {
     }
 }
 
-/// `Φ₁ X` for the first `K` rows `Φ₁ = [I 0] + A₁dt + A₁₁A₁dt²/2` of the
-/// transition (`A₁` the first `K` rows of `a`, `A₁₁` their first `K`
-/// columns), as `X_top + dt (A₁X + (dt/2) A₁₁(A₁X))`, skipping the zero
-/// entries of `A₁` (a model Jacobian is sparse: the kinematic rows are a
-/// shift, the dynamics rows see a few states each): `O(nnz(A₁)·N)` instead
-/// of the `O(K N²)` of forming `Φ₁` and multiplying.
+/// `(Φ₁ X)ᵀ` from `Xᵀ` (`xt`), for the first `K` rows `Φ₁ = [I 0] + A₁dt +
+/// A₁₁A₁dt²/2` of the transition (`A₁` the first `K` rows of `a`, `A₁₁`
+/// their first `K` columns), as `X_top + dt (A₁X + (dt/2) A₁₁(A₁X))`,
+/// skipping the zero entries of `A₁` (a model Jacobian is sparse: the
+/// kinematic rows are a shift, the dynamics rows see a few states each):
+/// `O(nnz(A₁)·N)` instead of the `O(K N²)` of forming `Φ₁` and multiplying.
+/// Transposed so that every product runs down contiguous columns.
 #[inline]
-fn phi_times<const N: usize, const K: usize>(
+fn phi_times_t<const N: usize, const K: usize>(
     a: &SMatrix<f64, N, N>,
     dt: f64,
-    x: &SMatrix<f64, N, N>,
-) -> SMatrix<f64, K, N> {
-    let ax = sparse_rows::<K, N, N, N>(a, x);
-    let a2x = sparse_rows::<K, K, K, N>(a, &ax);
-    let mut out = x.fixed_rows::<K>(0).into_owned();
-    out += (ax + a2x * (dt * 0.5)) * dt;
+    xt: &SMatrix<f64, N, N>,
+) -> SMatrix<f64, N, K> {
+    let ax = sparse_columns::<K, N, N, N>(a, xt);
+    let a2x = sparse_columns::<K, K, K, N>(a, &ax);
+    // X_top + (A₁X + A₁₁A₁X dt/2) dt, entry by entry (the first K columns
+    // of xt are its first N K entries).
+    let half = dt * 0.5;
+    let mut out = ax;
+    for ((o, x), b) in out
+        .as_mut_slice()
+        .iter_mut()
+        .zip(xt.as_slice())
+        .zip(a2x.as_slice())
+    {
+        *o = x + (*o + b * half) * dt;
+    }
     out
 }
 
@@ -188,20 +210,25 @@ impl<const N: usize> Gaussian<N> {
     }
 }
 
-/// `Σ_c a[i, c] X[c, :]` for the rows `i < K` and the columns `c < C` of
-/// `a`, skipping its zero entries.
+/// `(Σ_c a[i, c] X[c, :])ᵀ` for the rows `i < K` and the columns `c < C` of
+/// `a`, skipping its zero entries, from `Xᵀ` (`xt`, `N × R`): column `i` of
+/// the result is the sum of the columns `c` of `xt`, each in the order of
+/// `c`.
 #[inline]
-fn sparse_rows<const K: usize, const C: usize, const R: usize, const N: usize>(
+fn sparse_columns<const K: usize, const C: usize, const R: usize, const N: usize>(
     a: &SMatrix<f64, N, N>,
-    x: &SMatrix<f64, R, N>,
-) -> SMatrix<f64, K, N> {
-    let mut out = SMatrix::<f64, K, N>::zeros();
-    for i in 0..K {
+    xt: &SMatrix<f64, N, R>,
+) -> SMatrix<f64, N, K> {
+    let mut out = SMatrix::<f64, N, K>::zeros();
+    // Column-major storage: column j is the slice [j N, (j + 1) N).
+    let x = xt.as_slice();
+    for (i, col) in out.as_mut_slice().chunks_exact_mut(N).enumerate() {
         for c in 0..C {
             let aic = a[(i, c)];
             if aic != 0.0 {
-                for j in 0..N {
-                    out[(i, j)] += aic * x[(c, j)];
+                let xc = &x[c * N..(c + 1) * N];
+                for (o, x) in col.iter_mut().zip(xc) {
+                    *o += aic * x;
                 }
             }
         }
@@ -225,14 +252,15 @@ mod tests {
             a[(3, j)] = 0.0;
         }
         let p0 = Matrix4::from_fn(|i, j| if i == j { 1.0 + i as f64 } else { 0.1 });
-        let q = Matrix4::identity() * 0.01;
+        let q_diag = Vector4::repeat(0.01);
+        let q = Matrix4::from_diagonal(&q_diag);
         let dt = 0.1;
         let mut g = Gaussian {
             z: Vector4::zeros(),
             p: p0,
         };
         // Random walks (D = I): the Taylor transition of A.
-        g.propagate::<2>(Vector4::zeros(), &a, &Vector4::repeat(1.0), dt, &q);
+        g.propagate::<2>(Vector4::zeros(), &a, &Vector4::repeat(1.0), dt, &q_diag);
         let ad = a * dt;
         let phi = Matrix4::identity() + ad + ad * ad * 0.5;
         let dense = phi * p0 * phi.transpose() + q;
@@ -245,7 +273,7 @@ mod tests {
             p: p0,
         };
         let decay = Vector4::new(7.0, 7.0, 0.8, 0.6);
-        gm.propagate::<2>(Vector4::new(1.0, 2.0, 3.0, 4.0), &a, &decay, dt, &q);
+        gm.propagate::<2>(Vector4::new(1.0, 2.0, 3.0, 4.0), &a, &decay, dt, &q_diag);
         let mut phi_gm = phi;
         phi_gm[(2, 2)] = 0.8;
         phi_gm[(3, 3)] = 0.6;

@@ -305,7 +305,8 @@ pub struct Filter {
 #[derive(Debug, Clone)]
 struct Augmented {
     g: Gaussian<AUGMENTED>,
-    q_dt: AugmentedMatrix,
+    /// The discrete process noise, per state (white).
+    q_dt: AugmentedState,
     /// The transition's diagonal on the disturbance rows (1 for random walks).
     decay: AugmentedState,
 }
@@ -355,7 +356,7 @@ impl Filter {
                     z,
                     p: AugmentedMatrix::from_diagonal(&p_aug),
                 },
-                q_dt: AugmentedMatrix::from_diagonal(&q_aug),
+                q_dt: q_aug,
                 decay: AugmentedState::repeat(d.decay(dt)),
             }
         });

@@ -98,7 +98,8 @@ pub struct SuiteFilter {
     kind: EstimatorKind,
     theta: f64,
     dt: f64,
-    q_dt: SuiteMatrix,
+    /// The discrete process noise, per state (white).
+    q_dt: SuiteState,
     /// The transition's diagonal on the disturbance and bias rows.
     decay: SuiteState,
     g: Gaussian<SUITE>,
@@ -211,7 +212,7 @@ impl SuiteFilter {
             kind: settings.kind,
             theta: settings.theta,
             dt,
-            q_dt: SuiteMatrix::from_diagonal(&q_var),
+            q_dt: q_var,
             decay: SuiteState::from_fn(|i, _| match i {
                 FORCE..BIAS => d.decay(dt),
                 _ => 1.0,

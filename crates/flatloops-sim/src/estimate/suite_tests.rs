@@ -128,7 +128,7 @@ fn consistency_run(
     let mut rng = stream_rng(seed, Stream::Process);
     let mut normal = move || -> f64 { rng.sample(StandardNormal) };
     let p0 = f.covariance().diagonal().map(f64::sqrt);
-    let q = f.q_dt.diagonal().map(f64::sqrt);
+    let q = f.q_dt.map(f64::sqrt);
     let mut z = *f.estimate() + SuiteState::from_fn(|i, _| p0[i] * normal());
     let (gs, as_) = sn.imu_std();
     let pn = sn.position.noise;

@@ -555,7 +555,7 @@ fn augmented_nees(correlation_time: Option<f64>) {
         // step, then its decay and the discrete noise.
         let (sq, decay) = {
             let aug = f.augmented.as_ref().unwrap();
-            (aug.q_dt.diagonal().map(f64::sqrt), aug.decay)
+            (aug.q_dt.map(f64::sqrt), aug.decay)
         };
         for (k, nees) in out.iter_mut().enumerate() {
             let x: State = z.fixed_rows::<12>(0).into_owned();
