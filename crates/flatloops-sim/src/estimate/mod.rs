@@ -278,6 +278,22 @@ pub enum EstimateError {
     /// A covariance lost positive definiteness (numerical breakdown).
     #[error("filter covariance is not positive definite")]
     Covariance,
+    /// The estimate is no longer finite (a reading or a command far out of
+    /// range, or a diverging filter).
+    #[error("filter estimate is not finite")]
+    NonFinite,
+}
+
+/// `Ok` if every value of `values` is finite, else
+/// [`EstimateError::NonFinite`]: what every filter checks of its estimate
+/// after each update.
+#[inline]
+pub(crate) fn finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> Result<(), EstimateError> {
+    if values.into_iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(EstimateError::NonFinite)
+    }
 }
 
 /// An EKF or H∞ KF on the paper's model.
@@ -427,8 +443,30 @@ impl Filter {
         self.nis
     }
 
-    /// Time update with the input `u` applied over the next step.
+    /// Time update with the input `u` applied over the next step
+    /// ([`EstimateError::NonFinite`] if the estimate leaves the finite
+    /// numbers).
     pub fn predict(&mut self, u: &Input) -> Result<(), EstimateError> {
+        self.predict_unchecked(u)?;
+        self.check_finite()
+    }
+
+    /// Measurement update with a fresh measurement `y`
+    /// ([`EstimateError::NonFinite`] as [`Filter::predict`]).
+    pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
+        self.correct_unchecked(y)?;
+        self.check_finite()
+    }
+
+    fn check_finite(&self) -> Result<(), EstimateError> {
+        finite(self.x.iter())?;
+        match self.disturbance() {
+            Some((f, t)) => finite(f.iter().chain(t.iter())),
+            None => Ok(()),
+        }
+    }
+
+    fn predict_unchecked(&mut self, u: &Input) -> Result<(), EstimateError> {
         if let Some(d) = &mut self.dkf {
             d.predict(u)?;
             (self.x, self.p) = (d.state(), d.covariance());
@@ -463,8 +501,7 @@ impl Filter {
         Ok(())
     }
 
-    /// Measurement update with a fresh measurement `y`.
-    pub fn correct(&mut self, y: &Measurement) -> Result<(), EstimateError> {
+    fn correct_unchecked(&mut self, y: &Measurement) -> Result<(), EstimateError> {
         if let Some(d) = &mut self.dkf {
             d.correct(y)?;
             (self.x, self.p, self.nis) = (d.state(), d.covariance(), d.nis());

@@ -82,7 +82,7 @@ use super::disturbance::DisturbanceStates;
 use super::dkf::suite::SuiteDkf;
 use super::gaussian::Gaussian;
 use super::measure::{self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE};
-use super::{EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
+use super::{finite, EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
 use crate::integrate::rk4_step;
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
@@ -293,7 +293,7 @@ impl SuiteFilter {
             .propagate::<12>(z, &j, &self.decay, self.dt, &self.q_dt);
         self.thrust = w.thrust;
         self.x = rigid(&self.g.z);
-        Ok(())
+        finite(self.g.z.iter())
     }
 
     /// One reading's correction; returns its NIS. (The H∞ KF's inflation is
@@ -340,6 +340,7 @@ impl SuiteFilter {
             }
         };
         self.x = rigid(&self.g.z);
+        finite(self.g.z.iter())?;
         Ok(nis)
     }
 

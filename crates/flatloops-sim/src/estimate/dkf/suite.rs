@@ -101,7 +101,7 @@
 use super::{discretise, Chain, ChainMatrix, ChainState};
 use crate::disturb::paper_input;
 use crate::estimate::suite::checked;
-use crate::estimate::{EstimateError, EstimatorSettings, MIN_MEASUREMENT_STD};
+use crate::estimate::{finite, EstimateError, EstimatorSettings, MIN_MEASUREMENT_STD};
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
 use flatloops::control::Wrench;
@@ -332,13 +332,18 @@ impl SuiteDkf {
         )
     }
 
-    fn refresh(&mut self) {
+    /// The rigid-body estimate from the chains, after each update; every
+    /// chain's estimate finite ([`EstimateError::NonFinite`] if not).
+    fn refresh(&mut self) -> Result<(), EstimateError> {
         for i in 0..3 {
             self.x[i] = self.motion[i].z[0];
             self.x[6 + i] = self.motion[i].z[1];
             self.x[3 + i] = self.angles[i].z[0];
             self.x[9 + i] = self.angles[i].z[1];
         }
+        let chains3 = self.motion.iter().chain(&self.kinematic);
+        finite(chains3.flat_map(|c| c.z.iter()))?;
+        finite(self.angles.iter().flat_map(|c| c.z.iter()))
     }
 
     /// The kinematic chains' misalignment `r̂ = (R(η) − R(η̂)) f` \[m/s²\].
@@ -391,8 +396,7 @@ impl SuiteDkf {
             self.angles[i].predict(dx[9 + i]);
         }
         self.thrust = w.thrust;
-        self.refresh();
-        Ok(())
+        self.refresh()
     }
 
     /// One reading's correction.
@@ -422,8 +426,7 @@ impl SuiteDkf {
             }
         }
         self.realign(&before);
-        self.refresh();
-        Ok(())
+        self.refresh()
     }
 
     /// After a correction moved η̂ from `before`: the kinematic chains'
