@@ -432,7 +432,7 @@ impl Runtime {
 /// of the delay line); the plant's own vehicle may differ from it. Errors for
 /// out-of-range settings; a flight that goes wrong returns normally with
 /// [`crate::simulate::Outcome::Stopped`] (an estimator failure is
-/// [`crate::simulate::StopReason::Estimator`]).
+/// [`crate::simulate::StopReason::Estimator`], with how it failed).
 pub fn fly_disturbed(
     plant: &TruthPlant,
     model: &Vehicle,

@@ -117,10 +117,51 @@ pub enum StopReason {
         /// Pitch angle (or the angle that made the model singular) \[rad\].
         theta: f64,
     },
-    /// The state estimator failed (singular model, H∞ condition, covariance).
-    Estimator,
+    /// The state estimator failed.
+    Estimator {
+        /// How.
+        failure: EstimatorFailure,
+    },
     /// The controller could not invert its plant's input matrix.
     SingularInput,
+}
+
+/// How a state estimator failed in flight
+/// ([`crate::estimate::EstimateError`] without its settings case, which is
+/// refused before a flight).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimatorFailure {
+    /// Its model is singular at the estimate (cos θ = 0).
+    Singular,
+    /// The H∞ existence condition failed.
+    HInfCondition,
+    /// A covariance lost positive definiteness.
+    Covariance,
+    /// The estimate left the finite numbers.
+    NonFinite,
+}
+
+impl From<&crate::estimate::EstimateError> for EstimatorFailure {
+    fn from(e: &crate::estimate::EstimateError) -> Self {
+        use crate::estimate::EstimateError as E;
+        match e {
+            E::Singular(_) => Self::Singular,
+            E::HInfCondition { .. } => Self::HInfCondition,
+            E::Covariance | E::Setting { .. } => Self::Covariance,
+            E::NonFinite => Self::NonFinite,
+        }
+    }
+}
+
+impl core::fmt::Display for EstimatorFailure {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::Singular => "its model is singular at the estimate",
+            Self::HInfCondition => "the H-infinity condition failed (reduce theta)",
+            Self::Covariance => "its covariance is not positive definite",
+            Self::NonFinite => "its estimate is not finite",
+        })
+    }
 }
 
 /// The two ways a flight stops.
@@ -136,9 +177,12 @@ impl StopReason {
     /// Diverged or singular.
     pub fn kind(&self) -> StopKind {
         match self {
-            StopReason::Singular { .. } | StopReason::Estimator | StopReason::SingularInput => {
-                StopKind::Singular
-            }
+            StopReason::Estimator {
+                failure: EstimatorFailure::NonFinite,
+            } => StopKind::Diverged,
+            StopReason::Singular { .. }
+            | StopReason::Estimator { .. }
+            | StopReason::SingularInput => StopKind::Singular,
             _ => StopKind::Diverged,
         }
     }
@@ -160,7 +204,13 @@ impl core::fmt::Display for StopReason {
             StopReason::Singular { theta } => {
                 write!(f, "singular: Euler-angle model at theta = {theta:.6} rad")
             }
-            StopReason::Estimator => write!(f, "singular: state estimator failed"),
+            StopReason::Estimator { failure } => {
+                let kind = match self.kind() {
+                    StopKind::Diverged => "diverged",
+                    StopKind::Singular => "singular",
+                };
+                write!(f, "{kind}: state estimator failed: {failure}")
+            }
             StopReason::SingularInput => {
                 write!(
                     f,
@@ -443,4 +493,56 @@ fn fly<const D: usize, L: ClosedLoop<D>>(
         *x = next;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimate::EstimateError;
+
+    /// Each estimator error maps to its failure; a non-finite estimate is a
+    /// divergence, the others singular; the diagnostic says which.
+    #[test]
+    fn estimator_stops_say_how_the_filter_failed() {
+        let theta = flatloops::quadrotor::paper_form::Singular { theta: 1.5 };
+        let cases = [
+            (
+                EstimateError::Singular(theta),
+                EstimatorFailure::Singular,
+                StopKind::Singular,
+                "singular at the estimate",
+            ),
+            (
+                EstimateError::HInfCondition { theta: 1.0 },
+                EstimatorFailure::HInfCondition,
+                StopKind::Singular,
+                "H-infinity",
+            ),
+            (
+                EstimateError::Covariance,
+                EstimatorFailure::Covariance,
+                StopKind::Singular,
+                "positive definite",
+            ),
+            (
+                EstimateError::NonFinite,
+                EstimatorFailure::NonFinite,
+                StopKind::Diverged,
+                "not finite",
+            ),
+        ];
+        for (error, failure, kind, text) in cases {
+            assert_eq!(EstimatorFailure::from(&error), failure);
+            let reason = StopReason::Estimator { failure };
+            assert_eq!(reason.kind(), kind);
+            let shown = reason.to_string();
+            assert!(shown.contains(text), "{shown}");
+            let prefix = if kind == StopKind::Diverged {
+                "diverged:"
+            } else {
+                "singular:"
+            };
+            assert!(shown.starts_with(prefix), "{shown}");
+        }
+    }
 }

@@ -458,3 +458,65 @@ fn baselines_compensating_the_exact_estimate_hover_without_steady_error() {
         assert!(e_on.amax() < 1e-8, "{name} compensating: {e_on:?}");
     }
 }
+
+/// A filter that fails in flight stops it with how it failed: the H∞ KF at
+/// θ = 1 with its measurements at 1 kHz loses its existence condition
+/// within a few steps (docs/disturbances.md), and the stop says so.
+#[test]
+fn an_estimator_failure_stops_the_flight_with_its_cause() {
+    use flatloops_sim::disturb::Feedback;
+    use flatloops_sim::estimate::EstimatorSettings;
+    use flatloops_sim::sensors::SensorSettings;
+    use flatloops_sim::simulate::{EstimatorFailure, Outcome, StopKind, StopReason};
+    let v = Vehicle::paper();
+    let p = plant(v);
+    let mut ctl =
+        FlatnessController::new(v, DragModel::Velocity, FlatnessSettings::for_vehicle(&v)).unwrap();
+    let settings = RunSettings {
+        duration: 1.0,
+        ..RunSettings::default()
+    };
+    let disturb = DisturbSettings {
+        feedback: Feedback::Hinf,
+        estimator: EstimatorSettings {
+            theta: 1.0,
+            ..EstimatorSettings::default()
+        },
+        sensors: SensorSettings {
+            position_noise: [0.02; 3],
+            attitude_noise: [0.005; 3],
+            rate_noise: [0.01; 3],
+            rate_hz: Some(1000.0),
+            ..SensorSettings::default()
+        },
+        ..DisturbSettings::default()
+    };
+    let reference = hover();
+    let x0 = p.initial_state(&reference.at(0.0));
+    let f = fly_disturbed(
+        &p,
+        &v,
+        &mut ctl,
+        &|t| reference.at(t),
+        &x0,
+        &settings,
+        &disturb,
+    )
+    .unwrap();
+    let Outcome::Stopped(stop) = f.outcome else {
+        panic!("the flight completed: {:?}", f.outcome);
+    };
+    assert_eq!(
+        stop.reason,
+        StopReason::Estimator {
+            failure: EstimatorFailure::HInfCondition
+        }
+    );
+    assert!(stop.t < 0.1, "stopped at {} s", stop.t);
+    assert_eq!(stop.reason.kind(), StopKind::Singular);
+    assert!(
+        stop.reason.to_string().contains("H-infinity condition"),
+        "{}",
+        stop.reason
+    );
+}

@@ -449,8 +449,13 @@ impl ClosedLoop<17> for TruthLoop<'_> {
         let cmd = match self.dist.as_deref_mut() {
             None => ctl.control(t, dt, &st.rigid, &st.reference),
             Some(d) => {
-                let Ok(seen) = d.observe(&st.rigid) else {
-                    return Err(halt(StopReason::Estimator));
+                let seen = match d.observe(&st.rigid) {
+                    Ok(seen) => seen,
+                    Err(e) => {
+                        return Err(halt(StopReason::Estimator {
+                            failure: (&e).into(),
+                        }))
+                    }
                 };
                 if let Some(e) = d.disturbance() {
                     ctl.set_disturbance(&e);
@@ -461,7 +466,11 @@ impl ClosedLoop<17> for TruthLoop<'_> {
                 }
                 match d.apply(c) {
                     Ok(a) => a,
-                    Err(_) => return Err(halt(StopReason::Estimator)),
+                    Err(e) => {
+                        return Err(halt(StopReason::Estimator {
+                            failure: (&e).into(),
+                        }))
+                    }
                 }
             }
         };
