@@ -638,3 +638,40 @@ fn bad_disturbance_settings_name_their_field() {
     };
     assert_eq!(field(&continuous, &noisy(1, Feedback::Ekf)), "timing");
 }
+
+/// A comparison whose H∞ KF fails in flight (θ = 1 with its measurements at
+/// 1 kHz): each such row is "stopped", not "non-finite", and the lines after
+/// the table say the filter's H∞ condition failed.
+#[test]
+fn a_filter_that_fails_in_flight_is_reported_as_a_stop_with_its_cause() {
+    let text = NOISE_SPEC
+        .replacen("rate_hz = 100.0", "rate_hz = 1000.0", 1)
+        .replacen("duration = 10.0", "duration = 0.2", 1)
+        .replacen(
+            "feedback = [\"true\", \"ekf\", \"hinf\"]",
+            "feedback = [\"hinf\"]",
+            1,
+        )
+        .replacen("seeds = [1, 2]", "seeds = [1]", 1)
+        .replacen(
+            "drag_model = \"velocity\"",
+            "drag_model = \"velocity\"\ncontrollers = [\"flatness\", \"pid\"]",
+            1,
+        );
+    assert!(text.contains("rate_hz = 1000.0") && text.contains("feedback = [\"hinf\"]"));
+    let spec = CompareSpec::from_toml(&text, "t.toml").unwrap();
+    let table = run_compare(&spec).unwrap();
+    assert!(!table.rows.is_empty());
+    assert!(table.rows.iter().all(|r| !r.completed), "{:?}", table.rows);
+    let md = table.markdown();
+    assert!(
+        md.contains("no (stopped at") && !md.contains("non-finite at"),
+        "{md}"
+    );
+    let stops = table.stopped();
+    assert_eq!(stops.len(), table.rows.len());
+    assert!(
+        stops.iter().all(|l| l.contains("H-infinity condition")),
+        "{stops:?}"
+    );
+}

@@ -192,12 +192,15 @@ impl CompareReport {
             "|---|---|---|{rule}---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"
         );
         for r in &self.rows {
+            // A stopped flight is "stopped" whatever stopped it (the lines
+            // after the table say why); a completed one with a metric that
+            // is not a number, "non-finite".
             let ok = if r.ok {
                 "yes".to_string()
-            } else if !r.finite {
-                format!("no (non-finite at {:.3} s)", r.flown)
             } else if !r.completed {
                 format!("no (stopped at {:.3} s)", r.flown)
+            } else if !r.finite {
+                format!("no (non-finite at {:.3} s)", r.flown)
             } else {
                 "no (tilt)".to_string()
             };
