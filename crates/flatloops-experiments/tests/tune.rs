@@ -228,6 +228,13 @@ fn bad_specs_name_the_field() {
             other => panic!("{to}: {other:?}"),
         }
     }
+    // A number is shown in its shortest form, as every other file's errors
+    // show it (the tune spec once printed all 309 digits of 1e308).
+    let text = TINY.replacen("divergence_penalty = 10.0", "divergence_penalty = 1e308", 1);
+    match TuneSpec::from_toml(&text, "t.toml") {
+        Err(CompareError::Invalid { value, .. }) => assert_eq!(value, "1e308"),
+        other => panic!("{other:?}"),
+    }
     // Settings the controller does not have, or out of its range, name the
     // table and the field.
     for (from, to, field) in [

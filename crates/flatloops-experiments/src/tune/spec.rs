@@ -2,7 +2,8 @@
 //! which budget. See the [module documentation](super) for the format.
 
 use crate::compare::{
-    ActuationSpec, CompareError, CompareSpec, ControllerChoice, DisturbanceSpec, FlightSpec,
+    invalid, ActuationSpec, CompareError, CompareSpec, ControllerChoice, DisturbanceSpec,
+    FlightSpec,
 };
 use crate::controllers::{controller_name, set_path, SetMode};
 use flatloops::control::ControllerSettings;
@@ -161,15 +162,6 @@ pub struct TuneSpec {
 
 /// The most parameters a controller may tune.
 pub const MAX_PARAMETERS: usize = 24;
-
-fn invalid(field: impl Into<String>, value: impl ToString, allowed: &'static str) -> CompareError {
-    CompareError::Invalid {
-        path: String::new(),
-        field: field.into(),
-        value: value.to_string(),
-        allowed,
-    }
-}
 
 /// `e` with `prefix` before its field (and the file's label).
 fn prefixed(mut e: CompareError, prefix: &str, path: &str) -> CompareError {
