@@ -617,7 +617,7 @@ fn bad_disturbance_settings_name_their_field() {
     let field = |settings: &RunSettings, d: &DisturbSettings| {
         let mut ctl = flatness(v);
         match fly_disturbed(&plant, &v, &mut ctl, &|t| r.at(t), &x0, settings, d) {
-            Err(DisturbError::Setting { field, .. }) => field,
+            Err(DisturbError::Setting(e)) => e.field,
             other => panic!("expected a setting error, got {other:?}"),
         }
     };

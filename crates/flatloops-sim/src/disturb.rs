@@ -90,6 +90,7 @@ use crate::plant::realizable::{fly_inner, Flight, RunError, RunSettings};
 use crate::plant::rigid::{PlantError, TruthPlant};
 use crate::sensors::suite::SuiteSensors;
 use crate::sensors::{DelayLine, SensorError, SensorSettings, Sensors};
+use crate::setting::SettingError;
 use crate::simulate::ControlMode;
 use crate::wind::{wind_force, Wind, WindError, WindSettings};
 use flatloops::control::flatness::euler_zyx;
@@ -198,22 +199,10 @@ impl DisturbSettings {
     /// Checks every field; errors name it (`wind.gusts[0].duration`,
     /// `sensors.rate_hz`, `estimator.theta`, `rotor_fault.rotor`, …).
     pub fn validate(&self) -> Result<(), DisturbError> {
-        self.wind.validate().map_err(|e| DisturbError::Setting {
-            field: format!("wind.{}", e.field),
-            value: e.value,
-            allowed: e.allowed,
-        })?;
+        self.wind.validate().map_err(|e| within(e, "wind."))?;
         self.sensors.validate().map_err(|e| sensor_error(&e))?;
         self.estimator.validate().map_err(|e| match e {
-            EstimateError::Setting {
-                field,
-                value,
-                allowed,
-            } => DisturbError::Setting {
-                field: format!("estimator.{field}"),
-                value,
-                allowed,
-            },
+            EstimateError::Setting(s) => within(s, "estimator."),
             other => DisturbError::Estimator(other),
         })?;
         if let Some(f) = &self.rotor_fault {
@@ -241,16 +230,10 @@ impl DisturbSettings {
 /// A disturbed flight could not be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DisturbError {
-    /// A setting out of range.
-    #[error("disturbance setting `{field}` = {value}: allowed {allowed}")]
-    Setting {
-        /// Dotted name of the field.
-        field: String,
-        /// The value given.
-        value: String,
-        /// What is allowed.
-        allowed: &'static str,
-    },
+    /// A setting out of range (part `disturbance`, the field dotted from
+    /// there).
+    #[error(transparent)]
+    Setting(SettingError),
     /// The runner rejected a setting.
     #[error(transparent)]
     Run(#[from] RunError),
@@ -263,19 +246,21 @@ pub enum DisturbError {
 }
 
 fn bad(field: &str, value: impl crate::setting::Shown, allowed: &'static str) -> DisturbError {
-    DisturbError::Setting {
-        field: field.to_string(),
-        value: value.shown(),
-        allowed,
-    }
+    DisturbError::Setting(SettingError::new("disturbance", field, value, allowed))
+}
+
+/// A part's setting error as a disturbance setting, its field under
+/// `prefix` (`"wind."`, `"estimator."`, …).
+fn within(e: SettingError, prefix: &str) -> DisturbError {
+    DisturbError::Setting(SettingError {
+        part: "disturbance",
+        field: format!("{prefix}{}", e.field),
+        ..e
+    })
 }
 
 fn sensor_error(e: &SensorError) -> DisturbError {
-    DisturbError::Setting {
-        field: format!("sensors.{}", e.field),
-        value: e.value.clone(),
-        allowed: e.allowed,
-    }
+    within(e.clone(), "sensors.")
 }
 
 /// The paper's 12-state form `[ξ, η, ξ̇, η̇]` of a rigid-body state: ZYX Euler
@@ -467,13 +452,8 @@ pub fn fly_disturbed(
         None
     } else {
         Some(
-            Wind::new(&disturb.wind, settings.step, disturb.seed).map_err(|e: WindError| {
-                DisturbError::Setting {
-                    field: format!("wind.{}", e.field),
-                    value: e.value,
-                    allowed: e.allowed,
-                }
-            })?,
+            Wind::new(&disturb.wind, settings.step, disturb.seed)
+                .map_err(|e: WindError| within(e, "wind."))?,
         )
     };
     let sensors =

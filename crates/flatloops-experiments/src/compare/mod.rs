@@ -126,6 +126,7 @@ use flatloops_sim::estimate::{EstimateError, EstimatorSettings};
 use flatloops_sim::plant::realizable::Flight;
 use flatloops_sim::plant::rigid::RotorTruth;
 use flatloops_sim::sensors::SensorSettings;
+use flatloops_sim::setting::SettingError;
 use flatloops_sim::wind::WindSettings;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -810,11 +811,12 @@ impl CompareSpec {
                 })?;
             }
             if let Some(f) = &d.rotor_fault {
-                if let Err(DisturbError::Setting {
+                if let Err(DisturbError::Setting(SettingError {
                     field,
                     value,
                     allowed,
-                }) = f.validate()
+                    ..
+                })) = f.validate()
                 {
                     return Err(invalid(
                         format!("disturbances[{i}].{field}"),
@@ -896,11 +898,12 @@ impl CompareSpec {
             }
             for kind in kinds {
                 let es = EstimatorSettings { kind, ..*es };
-                if let Err(EstimateError::Setting {
+                if let Err(EstimateError::Setting(SettingError {
                     field,
                     value,
                     allowed,
-                }) = es.validate()
+                    ..
+                })) = es.validate()
                 {
                     return Err(invalid(format!("estimator.{field}"), value, allowed));
                 }

@@ -106,24 +106,24 @@ impl DisturbanceStates {
             ),
         ] {
             if !(v.is_finite() && v <= 1e6) || v < 0.0 || (positive && v == 0.0) {
-                return Err(super::EstimateError::Setting {
-                    field: field.into(),
-                    value: crate::setting::number(v),
-                    allowed: if positive {
+                return Err(super::bad_setting(
+                    field,
+                    v,
+                    if positive {
                         "in (0, 1e6] (N or N·m)"
                     } else {
                         "in [0, 1e6] (N or N·m per square root of a second)"
                     },
-                });
+                ));
             }
         }
         if let Some(t) = self.correlation_time {
             if !(t.is_finite() && t > 0.0 && t <= 1e6) {
-                return Err(super::EstimateError::Setting {
-                    field: "disturbance.correlation_time".into(),
-                    value: crate::setting::number(t),
-                    allowed: "in (0, 1e6] s",
-                });
+                return Err(super::bad_setting(
+                    "disturbance.correlation_time",
+                    t,
+                    "in (0, 1e6] s",
+                ));
             }
         }
         Ok(())

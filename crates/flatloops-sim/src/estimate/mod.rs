@@ -105,6 +105,7 @@ use crate::integrate::rk4_step;
 use crate::sensors::{
     measurement_matrix, Measurement, MeasurementMatrix, SensorSettings, MEASUREMENT_DIM,
 };
+use crate::setting::SettingError;
 use disturbance::{
     augmented_derivative, augmented_jacobian, rigid_part, AugmentedMatrix, AugmentedState,
     DisturbanceStates, AUGMENTED,
@@ -167,15 +168,15 @@ impl StateGroups {
             ("rates", self.rates),
         ] {
             if !(v.is_finite() && v <= 1e3) || v < 0.0 || (positive && v == 0.0) {
-                return Err(EstimateError::Setting {
-                    field: format!("{at}.{name}"),
-                    value: crate::setting::number(v),
-                    allowed: if positive {
+                return Err(bad_setting(
+                    format!("{at}.{name}"),
+                    v,
+                    if positive {
                         "in (0, 1e3] (the group's unit)"
                     } else {
                         "in [0, 1e3] (the group's unit, per square root of a second)"
                     },
-                });
+                ));
             }
         }
         Ok(())
@@ -231,20 +232,16 @@ impl EstimatorSettings {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), EstimateError> {
         if !(self.theta.is_finite() && (0.0..=1e9).contains(&self.theta)) {
-            return Err(EstimateError::Setting {
-                field: "theta".into(),
-                value: crate::setting::number(self.theta),
-                allowed: "in [0, 1e9]",
-            });
+            return Err(bad_setting("theta", self.theta, "in [0, 1e9]"));
         }
         self.process_noise.validate("process_noise", false)?;
         self.initial_std.validate("initial_std", true)?;
         if !(self.jerk_noise.is_finite() && self.jerk_noise > 0.0 && self.jerk_noise <= 1e3) {
-            return Err(EstimateError::Setting {
-                field: "jerk_noise".into(),
-                value: crate::setting::number(self.jerk_noise),
-                allowed: "in (0, 1e3] m/s³/√Hz",
-            });
+            return Err(bad_setting(
+                "jerk_noise",
+                self.jerk_noise,
+                "in (0, 1e3] m/s³/√Hz",
+            ));
         }
         if let Some(d) = &self.disturbance {
             d.validate()?;
@@ -256,16 +253,9 @@ impl EstimatorSettings {
 /// What can go wrong in a filter.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EstimateError {
-    /// A bad setting.
-    #[error("estimator setting `{field}` = {value}: allowed {allowed}")]
-    Setting {
-        /// Name of the field.
-        field: String,
-        /// The value given.
-        value: String,
-        /// The allowed range.
-        allowed: &'static str,
-    },
+    /// A bad setting (part `estimator`).
+    #[error(transparent)]
+    Setting(SettingError),
     /// The model is singular at the estimate (cos θ = 0).
     #[error(transparent)]
     Singular(#[from] Singular),
@@ -282,6 +272,16 @@ pub enum EstimateError {
     /// range, or a diverging filter).
     #[error("filter estimate is not finite")]
     NonFinite,
+}
+
+/// The error of a bad estimator setting: `field` set to `value`, what is
+/// `allowed`.
+pub(crate) fn bad_setting(
+    field: impl Into<String>,
+    value: impl crate::setting::Shown,
+    allowed: &'static str,
+) -> EstimateError {
+    EstimateError::Setting(SettingError::new("estimator", field, value, allowed))
 }
 
 /// `Ok` if every value of `values` is finite, else
@@ -339,19 +339,15 @@ impl Filter {
     ) -> Result<Self, EstimateError> {
         settings.validate()?;
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(EstimateError::Setting {
-                field: "dt".into(),
-                value: crate::setting::number(dt),
-                allowed: "a finite step > 0 s",
-            });
+            return Err(bad_setting("dt", dt, "a finite step > 0 s"));
         }
         for (i, s) in measurement_std.iter().enumerate() {
             if !(s.is_finite() && *s >= 0.0) {
-                return Err(EstimateError::Setting {
-                    field: format!("measurement_std[{i}]"),
-                    value: crate::setting::number(*s),
-                    allowed: "a finite value >= 0",
-                });
+                return Err(bad_setting(
+                    format!("measurement_std[{i}]"),
+                    *s,
+                    "a finite value >= 0",
+                ));
             }
         }
         let r_var = measurement_std.map(|s| s.max(MIN_MEASUREMENT_STD).powi(2));

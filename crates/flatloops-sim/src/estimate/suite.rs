@@ -82,7 +82,9 @@ use super::disturbance::DisturbanceStates;
 use super::dkf::suite::SuiteDkf;
 use super::gaussian::Gaussian;
 use super::measure::{self, rigid, SuiteMatrix, SuiteState, BIAS, FORCE, SUITE, TORQUE};
-use super::{finite, EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD};
+use super::{
+    bad_setting, finite, EstimateError, EstimatorKind, EstimatorSettings, MIN_MEASUREMENT_STD,
+};
 use crate::integrate::rk4_step;
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
@@ -155,17 +157,15 @@ pub(super) fn checked(
     dt: f64,
 ) -> Result<DisturbanceStates, EstimateError> {
     settings.validate()?;
-    let d = settings.disturbance.ok_or_else(|| EstimateError::Setting {
-        field: "disturbance".into(),
-        value: "none".into(),
-        allowed: "set: the filter on the sensor suite carries the force and torque states",
+    let d = settings.disturbance.ok_or_else(|| {
+        bad_setting(
+            "disturbance",
+            "none",
+            "set: the filter on the sensor suite carries the force and torque states",
+        )
     })?;
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(EstimateError::Setting {
-            field: "dt".into(),
-            value: crate::setting::number(dt),
-            allowed: "a finite step > 0 s",
-        });
+        return Err(bad_setting("dt", dt, "a finite step > 0 s"));
     }
     Ok(d)
 }
@@ -183,11 +183,11 @@ impl SuiteFilter {
     ) -> Result<Self, EstimateError> {
         let d = checked(settings, dt)?;
         if settings.kind == EstimatorKind::Dkf {
-            return Err(EstimateError::Setting {
-                field: "kind".into(),
-                value: "dkf".into(),
-                allowed: "ekf or hinf (the DKF on the vehicle's sensors is SuiteDkf)",
-            });
+            return Err(bad_setting(
+                "kind",
+                "dkf",
+                "ekf or hinf (the DKF on the vehicle's sensors is SuiteDkf)",
+            ));
         }
         let q = settings.process_noise.diagonal();
         let p0 = settings.initial_std.diagonal();

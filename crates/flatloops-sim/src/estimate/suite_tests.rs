@@ -458,7 +458,7 @@ fn the_suite_filter_needs_the_disturbance_states() {
         start(),
     )
     .unwrap_err();
-    assert!(matches!(e, EstimateError::Setting { field, .. } if field == "disturbance"));
+    assert!(matches!(e, EstimateError::Setting(s) if s.field == "disturbance"));
 }
 
 /// Every reading's correction on the Jacobian's non-zero columns equals the

@@ -325,9 +325,7 @@ fn settings_parse_and_validate() {
         theta: -1.0,
         ..Default::default()
     };
-    assert!(
-        matches!(bad.validate(), Err(EstimateError::Setting { field, .. }) if field == "theta")
-    );
+    assert!(matches!(bad.validate(), Err(EstimateError::Setting(e)) if e.field == "theta"));
     let bad = EstimatorSettings {
         initial_std: StateGroups {
             velocity: 0.0,
@@ -336,7 +334,7 @@ fn settings_parse_and_validate() {
         ..Default::default()
     };
     assert!(
-        matches!(bad.validate(), Err(EstimateError::Setting { field, .. }) if field == "initial_std.velocity")
+        matches!(bad.validate(), Err(EstimateError::Setting(e)) if e.field == "initial_std.velocity")
     );
 }
 
@@ -489,8 +487,8 @@ fn disturbance_states_are_validated() {
         ..EstimatorSettings::default()
     };
     match bad.validate() {
-        Err(EstimateError::Setting { field, .. }) => {
-            assert_eq!(field, "disturbance.force_initial_std")
+        Err(EstimateError::Setting(e)) => {
+            assert_eq!(e.field, "disturbance.force_initial_std")
         }
         other => panic!("{other:?}"),
     }

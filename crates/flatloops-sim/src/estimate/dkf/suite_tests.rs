@@ -175,7 +175,7 @@ fn bad_settings_name_the_field() {
     for (s, dt, field) in cases {
         let e = SuiteDkf::new(paper(), &s, &sensors, dt, State::zeros()).unwrap_err();
         assert!(
-            matches!(&e, EstimateError::Setting { field: f, .. } if f == field),
+            matches!(&e, EstimateError::Setting(s) if s.field == field),
             "{e:?}"
         );
     }

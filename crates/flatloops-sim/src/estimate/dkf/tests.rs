@@ -373,7 +373,7 @@ fn dkf_settings_parse_and_name_the_bad_field() {
         toml::from_str::<EstimatorSettings>("kind = \"dkf\"\n[disturbance]\ntau = 1.0\n").is_err()
     );
     let field = |s: EstimatorSettings| match s.validate() {
-        Err(EstimateError::Setting { field, value, .. }) => (field, value),
+        Err(EstimateError::Setting(e)) => (e.field, e.value),
         other => panic!("{other:?}"),
     };
     for bad in [0.0, -1.0, f64::NAN, 1e7] {
