@@ -126,11 +126,13 @@ pub enum StopReason {
     SingularInput,
 }
 
-/// How a state estimator failed in flight
-/// ([`crate::estimate::EstimateError`] without its settings case, which is
-/// refused before a flight).
+/// How a state estimator failed in flight ([`crate::estimate::EstimateError`]
+/// without its details).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EstimatorFailure {
+    /// A setting out of range (refused before a flight; kept so that every
+    /// error maps to itself).
+    Setting,
     /// Its model is singular at the estimate (cos θ = 0).
     Singular,
     /// The H∞ existence condition failed.
@@ -147,7 +149,8 @@ impl From<&crate::estimate::EstimateError> for EstimatorFailure {
         match e {
             E::Singular(_) => Self::Singular,
             E::HInfCondition { .. } => Self::HInfCondition,
-            E::Covariance | E::Setting { .. } => Self::Covariance,
+            E::Setting(_) => Self::Setting,
+            E::Covariance => Self::Covariance,
             E::NonFinite => Self::NonFinite,
         }
     }
@@ -156,6 +159,7 @@ impl From<&crate::estimate::EstimateError> for EstimatorFailure {
 impl core::fmt::Display for EstimatorFailure {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {
+            Self::Setting => "a setting is out of range",
             Self::Singular => "its model is singular at the estimate",
             Self::HInfCondition => "the H-infinity condition failed (reduce theta)",
             Self::Covariance => "its covariance is not positive definite",
@@ -517,6 +521,17 @@ mod tests {
                 EstimatorFailure::HInfCondition,
                 StopKind::Singular,
                 "H-infinity",
+            ),
+            (
+                EstimateError::Setting(crate::setting::SettingError::new(
+                    "estimator",
+                    "theta",
+                    -1.0,
+                    "in [0, 1e9]",
+                )),
+                EstimatorFailure::Setting,
+                StopKind::Singular,
+                "out of range",
             ),
             (
                 EstimateError::Covariance,

@@ -207,6 +207,42 @@ impl<const N: usize> Chain<N> {
     }
 }
 
+/// A chain's `(Φ, Γ, Q_d)` and initial covariance from its `A`, noise
+/// densities `q` and initial standard deviations `sd`, starting at `z`.
+fn chain<const N: usize, const N1: usize, const N2: usize>(
+    a: SMatrix<f64, N, N>,
+    q: SVector<f64, N>,
+    sd: SVector<f64, N>,
+    z: SVector<f64, N>,
+    dt: f64,
+) -> Chain<N>
+where
+    Const<N1>: DimMin<Const<N1>, Output = Const<N1>>,
+    Const<N2>: DimMin<Const<N2>, Output = Const<N2>>,
+{
+    let (phi, gamma, qd) = discretise::<N, N1, N2>(&a, &q.map(|s| s * s), dt);
+    Chain {
+        phi,
+        gamma,
+        q: qd,
+        z,
+        p: SMatrix::from_diagonal(&sd.map(|s| s * s)),
+    }
+}
+
+/// `A` of axis `i`'s translational chain `[ξᵢ, ξ̇ᵢ, Fᵢ]`: the drag of the
+/// model's drag law and `1/m` on the force, the force decaying at `beta`.
+fn motion_matrix(model: &PaperModel, i: usize, beta: f64) -> ChainMatrix {
+    let v = &model.vehicle;
+    let k = [v.kx, v.ky, v.kz];
+    let mut a = ChainMatrix::zeros();
+    a[(0, 1)] = 1.0;
+    a[(1, model.drag.order())] = -k[i] / v.mass;
+    a[(1, 2)] = 1.0 / v.mass;
+    a[(2, 2)] = -beta;
+    a
+}
+
 /// The DKF: three translational and three rotational [`Chain`]s (module
 /// documentation). Built by [`super::Filter::new`] with
 /// [`super::EstimatorKind::Dkf`].
@@ -245,36 +281,29 @@ impl Dkf {
                 d.torque_initial_std,
             )
         });
-        let k = [v.kx, v.ky, v.kz];
         let inertia = [v.ixx, v.iyy, v.izz];
         let chains = core::array::from_fn(|i| {
-            let mut a = ChainMatrix::zeros();
-            a[(0, 1)] = 1.0;
-            a[(2, 2)] = -beta;
-            let (qc, sd, z) = if i < 3 {
-                a[(1, model.drag.order())] = -k[i] / v.mass;
-                a[(1, 2)] = 1.0 / v.mass;
-                (
+            if i < 3 {
+                chain::<3, 4, 6>(
+                    motion_matrix(&model, i, beta),
                     Vector3::new(q.position, q.velocity, q_f),
                     Vector3::new(p0.position, p0.velocity, s_f),
                     Vector3::new(x0[i], x0[6 + i], 0.0),
+                    dt,
                 )
             } else {
                 let j = i - 3;
+                let mut a = ChainMatrix::zeros();
+                a[(0, 1)] = 1.0;
                 a[(1, 2)] = 1.0;
-                (
+                a[(2, 2)] = -beta;
+                chain::<3, 4, 6>(
+                    a,
                     Vector3::new(q.attitude, q.rates, q_t / inertia[j]),
                     Vector3::new(p0.attitude, p0.rates, s_t / inertia[j]),
                     Vector3::new(x0[3 + j], x0[9 + j], 0.0),
+                    dt,
                 )
-            };
-            let (phi, gamma, qd) = discretise::<3, 4, 6>(&a, &qc.map(|s| s * s), dt);
-            Chain {
-                phi,
-                gamma,
-                q: qd,
-                z,
-                p: ChainMatrix::from_diagonal(&sd.map(|s| s * s)),
             }
         });
         Self {

@@ -454,12 +454,16 @@ impl Filter {
         self.check_finite()
     }
 
+    /// The estimate's states finite (read as they are, no map applied).
     fn check_finite(&self) -> Result<(), EstimateError> {
         finite(self.x.iter())?;
-        match self.disturbance() {
-            Some((f, t)) => finite(f.iter().chain(t.iter())),
-            None => Ok(()),
+        if let Some(a) = &self.augmented {
+            finite(a.g.z.iter())?;
         }
+        if let Some(d) = &self.dkf {
+            finite(d.chains().iter().flat_map(|c| c.z.iter()))?;
+        }
+        Ok(())
     }
 
     fn predict_unchecked(&mut self, u: &Input) -> Result<(), EstimateError> {

@@ -118,7 +118,9 @@ pub struct SuiteFilter {
     accelerometer_attitude: bool,
 }
 
-fn floor_var(s: f64) -> f64 {
+/// A measurement variance from its standard deviation, floored at
+/// [`MIN_MEASUREMENT_STD`].
+pub(super) fn floor_var(s: f64) -> f64 {
     s.max(MIN_MEASUREMENT_STD).powi(2)
 }
 

@@ -98,9 +98,9 @@
 //! assert!(f.state().amax() < 0.05);
 //! ```
 
-use super::{discretise, Chain, ChainMatrix, ChainState};
+use super::{chain, motion_matrix, Chain, ChainMatrix, ChainState};
 use crate::disturb::paper_input;
-use crate::estimate::suite::checked;
+use crate::estimate::suite::{checked, floor_var};
 use crate::estimate::{finite, EstimateError, EstimatorSettings, MIN_MEASUREMENT_STD};
 use crate::sensors::suite::{Reading, Readings, Resolved};
 use flatloops::control::flatness::wrap_pi;
@@ -108,9 +108,6 @@ use flatloops::control::Wrench;
 use flatloops::quadrotor::attitude::{rotation_trig, w_inv_trig, w_trig, EulerTrig};
 use flatloops::quadrotor::paper_form::{PaperModel, Singular, State};
 use nalgebra::{Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
-
-/// An angle chain's state `[η, η̇, δ, β]`.
-pub type AngleState = Vector4<f64>;
 
 /// The DKF on the sensor suite (module documentation).
 #[derive(Debug, Clone)]
@@ -135,10 +132,6 @@ pub struct SuiteDkf {
     /// The motion chains' NIS of the last position fix.
     nis_position: f64,
     x: State,
-}
-
-fn floor_var(s: f64) -> f64 {
-    s.max(MIN_MEASUREMENT_STD).powi(2)
 }
 
 /// Roll and pitch `(φ, θ)` such that `R(φ, θ, ψ) f ∥ u` (`R = Rz Ry Rx`),
@@ -192,29 +185,6 @@ pub fn tilt_of(
     Some((phi, theta))
 }
 
-/// A chain's `(Φ, Γ, Q_d)` and initial covariance from its `A`, noise
-/// densities and initial standard deviations.
-fn chain<const N: usize, const N1: usize, const N2: usize>(
-    a: SMatrix<f64, N, N>,
-    q: SVector<f64, N>,
-    sd: SVector<f64, N>,
-    z: SVector<f64, N>,
-    dt: f64,
-) -> Chain<N>
-where
-    nalgebra::Const<N1>: nalgebra::DimMin<nalgebra::Const<N1>, Output = nalgebra::Const<N1>>,
-    nalgebra::Const<N2>: nalgebra::DimMin<nalgebra::Const<N2>, Output = nalgebra::Const<N2>>,
-{
-    let (phi, gamma, qd) = discretise::<N, N1, N2>(&a, &q.map(|s| s * s), dt);
-    Chain {
-        phi,
-        gamma,
-        q: qd,
-        z,
-        p: SMatrix::from_diagonal(&sd.map(|s| s * s)),
-    }
-}
-
 impl SuiteDkf {
     /// A filter with step `dt` \[s\] for `sensors`, from `x0` (the
     /// disturbances, the bias and the acceleration at zero). The settings
@@ -230,16 +200,10 @@ impl SuiteDkf {
         let v = &model.vehicle;
         let beta = d.correlation_time.map_or(0.0, |t| 1.0 / t);
         let (q, p0) = (&settings.process_noise, &settings.initial_std);
-        let k = [v.kx, v.ky, v.kz];
         let inertia = [v.ixx, v.iyy, v.izz];
         let motion = core::array::from_fn(|i| {
-            let mut a = ChainMatrix::zeros();
-            a[(0, 1)] = 1.0;
-            a[(1, model.drag.order())] = -k[i] / v.mass;
-            a[(1, 2)] = 1.0 / v.mass;
-            a[(2, 2)] = -beta;
             chain::<3, 4, 6>(
-                a,
+                motion_matrix(&model, i, beta),
                 ChainState::new(q.position, q.velocity, d.force_noise),
                 ChainState::new(p0.position, p0.velocity, d.force_initial_std),
                 ChainState::new(x0[i], x0[6 + i], 0.0),

@@ -3,6 +3,7 @@
 use super::*;
 use crate::disturb::rigid_from_paper;
 use crate::estimate::disturbance::DisturbanceStates;
+use crate::estimate::dkf::discretise;
 use crate::estimate::EstimatorKind;
 use crate::rng::{stream_rng, Stream};
 use crate::sensors::suite::{SensorSuite, SuitePreset, SuiteSensors};
