@@ -28,7 +28,7 @@ pub trait Blocks<const N: usize, const B: usize> {
     /// singular. The default is `gᵢ⁻¹(w − fᵢ)` through [`Gain::solve`];
     /// override it where the structure gives an exact cheaper form (the
     /// quadrotor's `τ = M w + C η̇`).
-    #[inline]
+    #[inline(always)]
     fn invert<S: Scalar>(
         &self,
         i: usize,
@@ -40,7 +40,7 @@ pub trait Blocks<const N: usize, const B: usize> {
 }
 
 /// Block i's rate `ẋᵢ = fᵢ + gᵢ·next` (`next` = xᵢ₊₁, or u for the last block).
-#[inline]
+#[inline(always)]
 pub fn block_rate<Sys, S, const N: usize, const B: usize>(
     sys: &Sys,
     i: usize,
@@ -56,7 +56,7 @@ where
 
 /// The default inversion of block i, `gᵢ⁻¹(w − fᵢ)`, whatever the system
 /// overrides: tests check each override against it.
-#[inline]
+#[inline(always)]
 pub fn generic_inverse<Sys, S, const N: usize, const B: usize>(
     sys: &Sys,
     i: usize,

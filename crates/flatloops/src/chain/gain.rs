@@ -17,7 +17,7 @@ pub enum Gain<S: Scalar, const N: usize> {
 
 impl<S: Scalar, const N: usize> Gain<S, N> {
     /// `gᵢ · v`.
-    #[inline]
+    #[inline(always)]
     pub fn apply(&self, v: &SVector<S, N>) -> SVector<S, N> {
         match self {
             Gain::Identity => *v,
@@ -28,7 +28,7 @@ impl<S: Scalar, const N: usize> Gain<S, N> {
 
     /// Solves `gᵢ · y = rhs`; `None` where gᵢ is singular (a zero or
     /// non-finite pivot).
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, rhs: &SVector<S, N>) -> Option<SVector<S, N>> {
         match self {
             Gain::Identity => Some(*rhs),

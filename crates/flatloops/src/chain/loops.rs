@@ -412,7 +412,9 @@ where
             next
         };
         if i + 1 < B {
-            sp[i + 1] = up(&setpoint);
+            if all {
+                sp[i + 1] = up(&setpoint);
+            }
         } else {
             *last = up(&setpoint);
         }

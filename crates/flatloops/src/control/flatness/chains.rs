@@ -45,7 +45,7 @@ impl Translational {
 }
 
 impl Blocks<3, 2> for Translational {
-    #[inline]
+    #[inline(always)]
     fn drift<S: Scalar>(&self, i: usize, x: &[Vector3<S>]) -> Vector3<S> {
         if i == 0 {
             Vector3::zeros()
