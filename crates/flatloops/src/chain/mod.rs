@@ -42,7 +42,8 @@
 //! # Example
 //!
 //! A chain of four integrators, ẋ₀ = x₁, ẋ₁ = x₂, ẋ₂ = x₃, ẋ₃ = u, tracking
-//! x₀* = sin t. Only f and g are written:
+//! x₀* = sin t. Only f and g are written; the chain gives u, and a few lines
+//! of RK4 fly it from an initial error.
 //!
 //! ```
 //! use flatloops::chain::{vector_jet, Blocks, Gain, Scalar, SuccessiveLoops};
@@ -58,17 +59,32 @@
 //!     }
 //! }
 //!
-//! let ctl = SuccessiveLoops::new([SVector::from([1.0]); 4]).unwrap();
-//! let t = 0.3f64;
-//! // x₀* and its first four derivatives.
-//! let (s, c) = t.sin_cos();
-//! let reference = vector_jet::<1, 5>(&[[s], [c], [-s], [-c], [s]].map(SVector::from));
-//! // On the reference, with the state that flies it, the errors vanish and
-//! // u is the reference's fourth derivative.
-//! let x = [[s], [c], [-s], [-c]].map(SVector::from);
-//! let out = ctl.control(&Integrators, &x, &reference).unwrap();
-//! assert!(out.errors.iter().all(|e| e.norm() < 1e-15));
-//! assert!((out.u[0] - s).abs() < 1e-15);
+//! let ctl = SuccessiveLoops::new([SVector::from([2.0]); 4]).unwrap();
+//! // x₀* = sin t and its first four derivatives.
+//! let reference = |t: f64| {
+//!     let (s, c) = t.sin_cos();
+//!     vector_jet::<1, 5>(&[[s], [c], [-s], [-c], [s]].map(SVector::from))
+//! };
+//! // ẋ = (x₁, x₂, x₃, u(t, x)), the control evaluated at every RK4 stage.
+//! let rate = |t: f64, x: &[f64; 4]| {
+//!     let u = ctl.control(&Integrators, &x.map(|v| SVector::from([v])), &reference(t));
+//!     [x[1], x[2], x[3], u.unwrap().u[0]]
+//! };
+//! let (mut t, dt, mut x) = (0.0, 1e-3, [0.5, 0.0, 0.0, 0.0]); // x₀*(0) = 0
+//! let add = |x: &[f64; 4], k: &[f64; 4], h: f64| core::array::from_fn(|i| x[i] + h * k[i]);
+//! while t < 12.0 - 1e-9 {
+//!     let k1 = rate(t, &x);
+//!     let k2 = rate(t + dt / 2.0, &add(&x, &k1, dt / 2.0));
+//!     let k3 = rate(t + dt / 2.0, &add(&x, &k2, dt / 2.0));
+//!     let k4 = rate(t + dt, &add(&x, &k3, dt));
+//!     x = core::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]));
+//!     t += dt;
+//! }
+//! // Every block's error has decayed from its start (0.5 in x₀, −2 in x₂:
+//! // the virtual controls see the initial error) at the cascade's rate.
+//! let out = ctl.control(&Integrators, &x.map(|v| SVector::from([v])), &reference(t)).unwrap();
+//! assert!((x[0] - t.sin()).abs() < 1e-6);
+//! assert!(out.errors.iter().all(|e| e.norm() < 1e-6));
 //! ```
 
 mod blocks;
