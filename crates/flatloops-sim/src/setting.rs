@@ -83,3 +83,19 @@ impl SettingError {
         }
     }
 }
+
+/// Defines `fn bad(field, value, allowed)`, the [`SettingError`] of one
+/// part (`bad_setting!("wind")`), for a module whose settings are all of
+/// that part.
+macro_rules! bad_setting {
+    ($part:literal) => {
+        fn bad(
+            field: impl Into<String>,
+            value: impl $crate::setting::Shown,
+            allowed: &'static str,
+        ) -> $crate::setting::SettingError {
+            $crate::setting::SettingError::new($part, field, value, allowed)
+        }
+    };
+}
+pub(crate) use bad_setting;

@@ -69,13 +69,7 @@ const FT: f64 = 0.3048;
 /// A bad wind setting: the field, its value and what is allowed.
 pub type WindError = crate::setting::SettingError;
 
-fn bad(
-    field: impl Into<String>,
-    value: impl crate::setting::Shown,
-    allowed: &'static str,
-) -> WindError {
-    WindError::new("wind", field, value, allowed)
-}
+crate::setting::bad_setting!("wind");
 
 /// The largest wind speed a setting may give, per axis \[m/s\] (a category
 /// 5 hurricane is about 70 m/s).

@@ -70,13 +70,7 @@ pub fn measurement_matrix() -> MeasurementMatrix {
 /// A bad sensor setting: the field, its value and what is allowed.
 pub type SensorError = crate::setting::SettingError;
 
-fn bad(
-    field: impl Into<String>,
-    value: impl crate::setting::Shown,
-    allowed: &'static str,
-) -> SensorError {
-    SensorError::new("sensor", field, value, allowed)
-}
+crate::setting::bad_setting!("sensor");
 
 /// Allowed noise standard deviations (m, rad or rad/s): `[0, 1e3]`.
 pub const NOISE_RANGE: (f64, f64, &str) = (
