@@ -9,7 +9,9 @@
 //! instants (Bar-Shalom, Li & Kirubarajan, §5.4).
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
-use super::super::tests::{assert_in_band, estimator, mass_and_wind, model, MassAndWind, DT};
+use super::super::tests::{
+    assert_in_band, assert_mass_and_wind_found, estimator, mass_and_wind, model, DT,
+};
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
 use crate::disturb::rigid_from_paper;
@@ -378,13 +380,8 @@ fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() 
 }
 
 fn force_and_torque_converge(kind: EstimatorKind) {
-    let MassAndWind {
-        model,
-        truth_model,
-        expected,
-        tau_d,
-        u_truth,
-    } = mass_and_wind();
+    let case = mass_and_wind();
+    let (model, expected, tau_d) = (case.model, case.expected, case.tau_d);
     let v = model.vehicle;
     let (m, g) = (v.mass, v.gravity);
     let w_filter = Wrench {
@@ -408,13 +405,7 @@ fn force_and_torque_converge(kind: EstimatorKind) {
         f.correct_all(&sensors.sample(&rigid_from_paper(&x)))
             .unwrap();
         f.predict(&w_filter).unwrap();
-        x = rk4_step(
-            &mut |_, x: &State| truth_model.derivative(x, &u_truth),
-            0.0,
-            &x,
-            dt,
-        )
-        .unwrap();
+        x = case.truth_step(&x, dt);
         let (mut fd, td) = f.disturbance();
         if let SuiteEstimator::Dkf(d) = &f {
             fd = d.force();
@@ -434,14 +425,7 @@ fn force_and_torque_converge(kind: EstimatorKind) {
     let (force, torque) = (force_sum / n, torque_sum / n);
     let settle = settle.map(|k| k as f64 * dt);
     eprintln!("{kind:?}: force {force:?} vs {expected:?}, torque {torque:?}; within 1 N from {settle:?} s");
-    assert!(
-        (force - expected).amax() < 0.5,
-        "{kind:?}: force {force:?} vs {expected:?}"
-    );
-    assert!(
-        (torque - tau_d).amax() < 0.15,
-        "{kind:?}: torque {torque:?}"
-    );
+    assert_mass_and_wind_found(&format!("{kind:?}"), (force, torque), &expected, &tau_d);
     assert!(
         settle.is_some_and(|t| t < 10.0),
         "{kind:?}: within 1 N from {settle:?} s"

@@ -312,14 +312,20 @@ fn hinf_condition_failure_is_reported() {
     );
 }
 
+/// `text` parsed as estimator settings, asserted to be of `kind` and valid.
+pub(super) fn valid_settings(text: &str, kind: EstimatorKind) -> EstimatorSettings {
+    let s: EstimatorSettings = toml::from_str(text).unwrap();
+    assert_eq!(s.kind, kind, "{text}");
+    assert!(s.validate().is_ok(), "{text}");
+    s
+}
+
 #[test]
 fn settings_parse_and_validate() {
-    let s: EstimatorSettings = toml::from_str(
+    valid_settings(
         "kind = \"hinf\"\ntheta = 0.1\n[process_noise]\nposition = 0.0\nattitude = 0.0\nvelocity = 0.5\nrates = 0.2\n",
-    )
-    .unwrap();
-    assert_eq!(s.kind, EstimatorKind::Hinf);
-    assert!(s.validate().is_ok());
+        EstimatorKind::Hinf,
+    );
     assert!(toml::from_str::<EstimatorSettings>("gain = 1.0\n").is_err());
     let bad = EstimatorSettings {
         theta: -1.0,
@@ -384,6 +390,19 @@ pub(crate) fn mass_and_wind() -> MassAndWind {
     }
 }
 
+impl MassAndWind {
+    /// The truth state `x` one RK4 step of `dt` on, under the truth's input.
+    pub(crate) fn truth_step(&self, x: &State, dt: f64) -> State {
+        crate::integrate::rk4_step(
+            &mut |_, x: &State| self.truth_model.derivative(x, &self.u_truth),
+            0.0,
+            x,
+            dt,
+        )
+        .unwrap()
+    }
+}
+
 /// Disturbance states, paper vehicle (m = 40 kg, g = 10 m/s²) held at the
 /// model's hover thrust m g with level attitude, while the truth is 20 %
 /// heavier (m_t = 48 kg, drag scaled with the mass so that the drag per unit
@@ -400,13 +419,8 @@ pub(crate) fn mass_and_wind() -> MassAndWind {
 pub(super) fn fly_mass_and_wind(
     kind: EstimatorKind,
 ) -> (Vec<ForceTorque>, Vector3<f64>, Vector3<f64>) {
-    let MassAndWind {
-        model,
-        truth_model,
-        expected,
-        tau_d,
-        u_truth,
-    } = mass_and_wind();
+    let case = mass_and_wind();
+    let (model, expected, tau_d) = (case.model, case.expected, case.tau_d);
     // The filter's input: the model's thrust acceleration (zero) and −τ_d.
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
@@ -432,13 +446,7 @@ pub(super) fn fly_mass_and_wind(
             + Measurement::from_fn(|i, _| std[i] * rng.sample::<f64, _>(StandardNormal));
         f.correct(&y).unwrap();
         f.predict(&u_filter).unwrap();
-        x = crate::integrate::rk4_step(
-            &mut |_, x: &State| truth_model.derivative(x, &u_truth),
-            0.0,
-            &x,
-            DT,
-        )
-        .unwrap();
+        x = case.truth_step(&x, DT);
         out.push(f.disturbance().unwrap());
     }
     (out, expected, tau_d)
@@ -458,6 +466,25 @@ pub(super) fn mean_disturbance(est: &[ForceTorque]) -> ForceTorque {
     (f / n, t / n)
 }
 
+/// Asserts the tolerances of the mass-and-wind case ([`mass_and_wind`]) on
+/// a mean estimate: the force within 0.5 N of `expected` and the torque
+/// within 0.15 N·m of `tau_d`. `what` names the filter in the messages.
+pub(super) fn assert_mass_and_wind_found(
+    what: &str,
+    (force, torque): ForceTorque,
+    expected: &Vector3<f64>,
+    tau_d: &Vector3<f64>,
+) {
+    assert!(
+        (force - expected).amax() < 0.5,
+        "{what}: force {force:?} vs {expected:?}"
+    );
+    assert!(
+        (torque - tau_d).amax() < 0.15,
+        "{what}: torque {torque:?} vs {tau_d:?}"
+    );
+}
+
 /// [`fly_mass_and_wind`] on the EKF. Mean over 18–20 s: the force within 0.5 N
 /// of d (measured 0.07 N, 0.1 % of |d|), the torque within 0.15 N·m of τ_d
 /// (measured 0.10 N·m); at 10 s the vertical force is still 0.3 N short
@@ -465,15 +492,7 @@ pub(super) fn mean_disturbance(est: &[ForceTorque]) -> ForceTorque {
 #[test]
 fn ekf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
     let (est, expected, tau_d) = fly_mass_and_wind(EstimatorKind::Ekf);
-    let (force, torque) = mean_disturbance(&est[1800..]);
-    assert!(
-        (force - expected).amax() < 0.5,
-        "force {force:?} vs {expected:?}"
-    );
-    assert!(
-        (torque - tau_d).amax() < 0.15,
-        "torque {torque:?} vs {tau_d:?}"
-    );
+    assert_mass_and_wind_found("EKF", mean_disturbance(&est[1800..]), &expected, &tau_d);
     assert!(expected.amax() > 60.0);
 }
 

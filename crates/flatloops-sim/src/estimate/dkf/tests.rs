@@ -4,8 +4,9 @@
 
 use super::*;
 use crate::estimate::tests::{
-    assert_in_band, estimator, fly_mass_and_wind, input, mean_disturbance, model, sensor_settings,
-    start_state, track_noise_free, ForceTorque, DT,
+    assert_in_band, assert_mass_and_wind_found, estimator, fly_mass_and_wind, input,
+    mean_disturbance, model, sensor_settings, start_state, track_noise_free, valid_settings,
+    ForceTorque, DT,
 };
 use crate::estimate::{EstimatorKind, Filter};
 use crate::integrate::rk4_step;
@@ -313,8 +314,7 @@ fn dkf_disturbance_states_find_a_mass_error_and_a_constant_wind() {
         (td - tau).amax(),
         (te - tau).amax()
     );
-    assert!((fd - d).amax() < 0.5, "force {fd:?} vs {d:?}");
-    assert!((td - tau).amax() < 0.15, "torque {td:?} vs {tau:?}");
+    assert_mass_and_wind_found("DKF", (fd, td), &d, &tau);
     assert!(
         sd <= 9.0,
         "the force's 1 s mean within 1 N only from {sd} s"
@@ -362,13 +362,11 @@ fn dkf_tracks_the_true_state_without_noise() {
 
 #[test]
 fn dkf_settings_parse_and_name_the_bad_field() {
-    let s: EstimatorSettings = toml::from_str(
+    let s = valid_settings(
         "kind = \"dkf\"\n[disturbance]\nforce_noise = 0.5\ncorrelation_time = 3.0\n",
-    )
-    .unwrap();
-    assert_eq!(s.kind, EstimatorKind::Dkf);
+        EstimatorKind::Dkf,
+    );
     assert_eq!(s.disturbance.unwrap().correlation_time, Some(3.0));
-    assert!(s.validate().is_ok());
     assert!(
         toml::from_str::<EstimatorSettings>("kind = \"dkf\"\n[disturbance]\ntau = 1.0\n").is_err()
     );
