@@ -253,6 +253,20 @@ fn gravity_is_the_gradient_of_the_potential_and_power_balances() {
 const DT: f64 = 1e-3;
 const STEPS: usize = 6000;
 
+/// Reports and asserts a flight against its cascade: `worst` the largest
+/// |e − closed form| of each block, `scale` its largest |e|; every block
+/// within 1e-8.
+fn assert_follows_cascade(what: &str, worst: &[f64; 4], scale: &[f64; 4]) {
+    eprintln!(
+        "{what}: max |e − closed form| per block {}, max |e| {}",
+        sci(worst),
+        sci(scale)
+    );
+    for i in 0..4 {
+        assert!(worst[i] <= 1e-8, "block {i}: {:e}", worst[i]);
+    }
+}
+
 #[test]
 fn one_link_errors_follow_the_closed_form_cascade() {
     let c = one_link();
@@ -285,14 +299,7 @@ fn one_link_errors_follow_the_closed_form_cascade() {
             scale[i] = scale[i].max(expect.abs());
         }
     }
-    eprintln!(
-        "one link: max |e − closed form| per block {}, max |e| {}",
-        sci(&worst),
-        sci(&scale)
-    );
-    for i in 0..4 {
-        assert!(worst[i] <= 1e-8, "block {i}: {:e}", worst[i]);
-    }
+    assert_follows_cascade("one link", &worst, &scale);
 }
 
 #[test]
@@ -337,14 +344,7 @@ fn two_link_errors_follow_the_cascade() {
             scale[i] = scale[i].max(max_abs(&expect[i]));
         }
     }
-    eprintln!(
-        "two links: max |e − closed form| per block {}, max |e| {}",
-        sci(&worst),
-        sci(&scale)
-    );
-    for i in 0..4 {
-        assert!(worst[i] <= 1e-8, "block {i}: {:e}", worst[i]);
-    }
+    assert_follows_cascade("two links", &worst, &scale);
 }
 
 // ------------------------------------------------------------ the jets
@@ -394,12 +394,8 @@ fn jets_match_differences<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>, w
 }
 
 #[test]
-fn one_link_jets_match_finite_differences() {
+fn one_and_two_link_jets_match_finite_differences() {
     jets_match_differences(&one_link(), "one link");
-}
-
-#[test]
-fn two_link_jets_match_finite_differences() {
     jets_match_differences(&two_link(), "two links");
 }
 
@@ -476,12 +472,8 @@ fn overrides_are_called<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>) {
 }
 
 #[test]
-fn one_link_overrides_are_the_ones_called() {
+fn one_and_two_link_overrides_are_the_ones_called() {
     overrides_are_called(&one_link());
-}
-
-#[test]
-fn two_link_overrides_are_the_ones_called() {
     overrides_are_called(&two_link());
 }
 
@@ -570,11 +562,7 @@ fn tracking_converges<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>, what:
 }
 
 #[test]
-fn one_link_tracking_converges() {
+fn one_and_two_link_tracking_converges() {
     tracking_converges(&one_link(), "one link");
-}
-
-#[test]
-fn two_link_tracking_converges() {
     tracking_converges(&two_link(), "two links");
 }
