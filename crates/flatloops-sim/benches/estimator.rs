@@ -148,27 +148,27 @@ fn kind_of(name: &str) -> EstimatorKind {
 
 const KINDS: [(&str, bool); 4] = [("ekf", false), ("ekf", true), ("dkf", false), ("dkf", true)];
 
-/// A correction and a prediction, the filter run on.
-#[divan::bench(args = KINDS)]
-fn correct_and_predict(b: divan::Bencher, (kind, disturbance): (&str, bool)) {
+/// A correction and then `predictions` predictions, the filter run on.
+fn correct_then_predict(b: divan::Bencher, kind: &str, disturbance: bool, predictions: usize) {
     let mut f = euler_of(kind_of(kind), disturbance);
     let (y, u) = (measure_exact(&x0()), input());
     b.bench_local(|| {
         f.correct(black_box(&y)).unwrap();
-        f.predict(black_box(&u)).unwrap();
+        for _ in 0..predictions {
+            f.predict(black_box(&u)).unwrap();
+        }
     });
+}
+
+/// A correction and a prediction, the filter run on.
+#[divan::bench(args = KINDS)]
+fn correct_and_predict(b: divan::Bencher, (kind, disturbance): (&str, bool)) {
+    correct_then_predict(b, kind, disturbance, 1);
 }
 
 /// One 100 Hz measurement period at 1 kHz: a correction and ten predictions
 /// (the loop of `scenarios/compare_rejection_dkf.toml`).
 #[divan::bench(args = KINDS)]
 fn sensor_period_of_ten_steps(b: divan::Bencher, (kind, disturbance): (&str, bool)) {
-    let mut f = euler_of(kind_of(kind), disturbance);
-    let (y, u) = (measure_exact(&x0()), input());
-    b.bench_local(|| {
-        f.correct(black_box(&y)).unwrap();
-        for _ in 0..10 {
-            f.predict(black_box(&u)).unwrap();
-        }
-    });
+    correct_then_predict(b, kind, disturbance, 10);
 }
