@@ -19,6 +19,13 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// A fresh folder `name` and the path of a results file `r.jsonl` in it.
+fn results_in(name: &str) -> (PathBuf, PathBuf) {
+    let dir = temp_dir(name);
+    let out = dir.join("r.jsonl");
+    (dir, out)
+}
+
 fn flight(run: &RunSpec, seed: u64) -> RunRecord {
     let w20 = run.number("w20").unwrap();
     let airspeed = run.number("airspeed").unwrap_or(5.0);
@@ -295,8 +302,7 @@ fn shards_merge_to_the_full_sweep() {
 
 #[test]
 fn resuming_with_another_spec_is_refused() {
-    let dir = temp_dir("mismatch");
-    let out = dir.join("r.jsonl");
+    let (dir, out) = results_in("mismatch");
     let spec = grid_spec();
     run_sweep(
         &spec,
@@ -317,8 +323,7 @@ fn resuming_with_another_spec_is_refused() {
 
 #[test]
 fn a_panicking_run_is_recorded_and_the_sweep_goes_on() {
-    let dir = temp_dir("panic");
-    let out = dir.join("r.jsonl");
+    let (dir, out) = results_in("panic");
     let spec = grid_spec();
     let r = run_sweep(&spec, &out, &SweepOptions::default(), |run, seed| {
         if run.index == 4 {
@@ -375,8 +380,7 @@ fn summary_statistics_per_group() {
     let md = to_markdown(&s);
     assert!(md.contains("| controller=a | 20 |"));
     // A real sweep's summary uses the spec's groups and limits.
-    let dir = temp_dir("summary");
-    let out = dir.join("r.jsonl");
+    let (dir, out) = results_in("summary");
     run_sweep(&spec, &out, &SweepOptions::default(), flight).unwrap();
     let s = summarize(
         &read_results(&out).unwrap(),
