@@ -132,10 +132,12 @@ fn with_closed_stdout(args: &[&std::ffi::OsStr]) -> (ExitStatus, String) {
     (status, reader.join().unwrap())
 }
 
-/// Runs `args` with a closed stdout: it exits 0, does not panic, and writes
-/// each of `files` into `out`. The stderr, for more checks.
+/// Runs `args` then `--out out` with a closed stdout: it exits 0, does not
+/// panic, and writes each of `files` into `out`. The stderr, for more checks.
 fn assert_closed_stdout_writes(args: &[&std::ffi::OsStr], out: &Path, files: &[&str]) -> String {
-    let (status, err) = with_closed_stdout(args);
+    let mut args = args.to_vec();
+    args.extend(["--out".as_ref(), out.as_os_str()]);
+    let (status, err) = with_closed_stdout(&args);
     assert_eq!(status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     for f in files {
@@ -149,7 +151,7 @@ fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
     let d = tmp("reproduce-epipe");
     let out = d.join("out");
     assert_closed_stdout_writes(
-        &["reproduce".as_ref(), "--out".as_ref(), out.as_os_str()],
+        &["reproduce".as_ref()],
         &out,
         &["table2.csv", "table3.csv", "table3.md", "report.html"],
     );
@@ -162,22 +164,13 @@ fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
     let d = tmp("compare-epipe");
     let out = d.join("out");
     assert_closed_stdout_writes(
-        &["compare".as_ref(), "--out".as_ref(), out.as_os_str()],
+        &["compare".as_ref()],
         &out,
         &["compare.csv", "compare.md", "report.html"],
     );
     let file = write_in(&d, "s.toml", scenario());
     let out = d.join("run");
-    assert_closed_stdout_writes(
-        &[
-            "run".as_ref(),
-            file.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-        ],
-        &out,
-        &["report.html"],
-    );
+    assert_closed_stdout_writes(&["run".as_ref(), file.as_os_str()], &out, &["report.html"]);
 }
 
 // ---- 2: a resume with changed inputs is refused -------------------------
