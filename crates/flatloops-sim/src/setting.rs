@@ -1,5 +1,6 @@
-//! A setting out of range, as the sensor and wind settings report it, and
-//! the one way every message of a bad setting shows its value.
+//! A setting out of range, as the sensor, wind, estimator and disturbance
+//! settings report it, and the one way every message of a bad setting shows
+//! its value.
 
 /// A value as an error message shows it: numbers in their shortest form
 /// that reads back to the same bits, in exponent form when very large or
@@ -52,8 +53,9 @@ impl<T: Shown + ?Sized> Shown for &T {
     }
 }
 
-/// A bad setting of one part of a scenario (`part` is `"sensor"` or
-/// `"wind"`): the field, its value and what is allowed.
+/// A bad setting of one part of a scenario (`part` is `"sensor"`, `"wind"`,
+/// `"estimator"` or `"disturbance"`): the field, its value and what is
+/// allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{part} setting `{field}` = {value}: allowed {allowed}")]
 pub struct SettingError {
