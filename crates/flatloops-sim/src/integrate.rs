@@ -7,7 +7,7 @@ use nalgebra::SVector;
 /// One classical Runge–Kutta step of size `h` for `ẋ = f(t, x)`.
 ///
 /// `f` may fail (a singular model); the first error is returned.
-#[inline]
+#[inline(always)]
 pub fn rk4_step<const D: usize, E>(
     f: &mut impl FnMut(f64, &SVector<f64, D>) -> Result<SVector<f64, D>, E>,
     t: f64,
