@@ -23,9 +23,7 @@ use common::{
     Guarded, Wave,
 };
 use flatloops::arm::TwoLinkArm;
-use flatloops::chain::{
-    block_rate, vector_jet, Blocks, ChainOutput, Gain, Scalar, SuccessiveLoops, Taylor,
-};
+use flatloops::chain::{block_rate, vector_jet, Blocks, ChainOutput, SuccessiveLoops, Taylor};
 use flatloops::flexjoint::{FlexibleJoint, FlexibleLink, FlexibleTwoLink, RigidLinks, SingleLink};
 use nalgebra::{Matrix2, SVector, Vector1, Vector2};
 use proptest::prelude::*;
@@ -401,35 +399,6 @@ fn one_and_two_link_jets_match_finite_differences() {
 
 // ------------------------------------------------------- the overrides
 
-/// The instance with `delta` added to the value of one block's inversion.
-struct Tampered<'a, T> {
-    inner: &'a T,
-    block: usize,
-    delta: f64,
-}
-
-impl<T: Blocks<N, 4>, const N: usize> Blocks<N, 4> for Tampered<'_, T> {
-    fn drift<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> SVector<S, N> {
-        self.inner.drift(i, x)
-    }
-    fn gain<S: Scalar>(&self, i: usize, x: &[SVector<S, N>]) -> Gain<S, N> {
-        self.inner.gain(i, x)
-    }
-    fn invert<S: Scalar>(
-        &self,
-        i: usize,
-        x: &[SVector<S, N>],
-        w: &SVector<S, N>,
-    ) -> Option<SVector<S, N>> {
-        let y = self.inner.invert(i, x, w)?;
-        Some(if i == self.block {
-            y.map(|s| s + self.delta)
-        } else {
-            y
-        })
-    }
-}
-
 fn overrides_are_called<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>) {
     for (n, s) in [-0.8, 0.15, 1.7].into_iter().enumerate() {
         let t = 0.4 * n as f64;
@@ -448,11 +417,7 @@ fn overrides_are_called<Sys: Blocks<N, 4>, const N: usize>(c: &Case<Sys, N>) {
         // What each block's hook returns is what the chain uses.
         for block in 0..4 {
             let delta = 0.25;
-            let tampered = Tampered {
-                inner: &c.sys,
-                block,
-                delta,
-            };
+            let tampered = Guarded::tampered(&c.sys, block, delta);
             let out = c.control_of(&tampered, t, &x);
             let (want, got) = if block < 3 {
                 (real.setpoint(block + 1), out.setpoint(block + 1))

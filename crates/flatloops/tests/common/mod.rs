@@ -277,10 +277,14 @@ pub fn wave_derivatives<const N: usize>(w: &[Wave; N], t: f64) -> [SVector<f64, 
 /// block's drift and gain, which the chain needs only if it bypasses the
 /// inversion hook (the drifts and gains of the other blocks enter the
 /// states' motion, so they are forwarded), and that forwards `invert` to
-/// the instance, counting its calls per block.
+/// the instance, counting its calls per block; [`Guarded::tampered`] also
+/// adds a constant to the value of one block's inversion, to show that what
+/// the hook returns is what the chain uses.
 pub struct Guarded<'a, T, const B: usize> {
     pub inner: &'a T,
     pub calls: Cell<[usize; B]>,
+    /// `(block, delta)`: `delta` added to that block's inversion.
+    pub tamper: Option<(usize, f64)>,
 }
 
 impl<'a, T, const B: usize> Guarded<'a, T, B> {
@@ -288,6 +292,15 @@ impl<'a, T, const B: usize> Guarded<'a, T, B> {
         Self {
             inner,
             calls: Cell::new([0; B]),
+            tamper: None,
+        }
+    }
+
+    /// The wrapper with `delta` added to the value of `block`'s inversion.
+    pub fn tampered(inner: &'a T, block: usize, delta: f64) -> Self {
+        Self {
+            tamper: Some((block, delta)),
+            ..Self::new(inner)
         }
     }
 }
@@ -314,7 +327,11 @@ impl<T: Blocks<N, B>, const N: usize, const B: usize> Blocks<N, B> for Guarded<'
         let mut c = self.calls.get();
         c[i] += 1;
         self.calls.set(c);
-        self.inner.invert(i, x, w)
+        let y = self.inner.invert(i, x, w)?;
+        Some(match self.tamper {
+            Some((block, delta)) if block == i => y.map(|s| s + delta),
+            _ => y,
+        })
     }
 }
 
