@@ -65,10 +65,8 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{
-    command, nominal_model_controller, nominal_model_methods, AttitudeError, BodyThrust,
-};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{nominal_model_controller, nominal_model_methods, AttitudeError};
+use super::flight::{Command, FlatReference, FlightController, RigidState};
 use super::registry::Controller;
 use super::settings::{controller_settings, nominal_defaults};
 use crate::params::{Preset, Vehicle};
@@ -134,34 +132,26 @@ impl BacksteppingController {
         let e2 = x.velocity - alpha1;
         let alpha1_dot = p[2] - k1.component_mul(&(x.velocity - p[1]));
         let a = Vector3::new(0.0, 0.0, g) + alpha1_dot - e1 - k2.component_mul(&e2);
-        let BodyThrust {
-            accel: a,
-            thrust,
-            rotation: rot,
-            limited,
-            request_finite,
-        } = self.model.body_thrust(a, x, r.yaw[0]);
 
-        // Attitude setpoint, its feed-forward motion and the error.
-        let ff = self.model.feed_forward(r);
+        // Thrust, attitude setpoint with its feed-forward motion, and the error.
+        let sp = self.model.setpoint(a, x, r);
         let AttitudeError {
             eta,
             eps,
             eps_dot,
-            w_d,
             w_d_dot,
             ..
-        } = AttitudeError::towards_thrust(x, &rot, &a, r.yaw[0], &ff);
+        } = AttitudeError::new(x, &sp);
 
         // Rotational backstepping.
-        let alpha3 = w_d - k3.component_mul(&eps);
+        let alpha3 = sp.omega - k3.component_mul(&eps);
         let e4 = x.omega - alpha3;
         let alpha3_dot = w_d_dot - k3.component_mul(&eps_dot);
-        let jw = self.model.j * x.omega;
-        let torque = x.omega.cross(&jw) + self.model.j * (alpha3_dot - eps - k4.component_mul(&e4))
-            - self.model.torque_estimate();
+        let torque = self
+            .model
+            .torque(x, alpha3_dot - eps - k4.component_mul(&e4));
         Eval {
-            command: command(Wrench { thrust, torque }, limited, request_finite),
+            command: sp.command(torque),
             e1,
             e2,
             eps,

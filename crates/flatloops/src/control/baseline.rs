@@ -230,6 +230,67 @@ impl NominalModel {
     pub fn feed_forward(&self, r: &FlatReference) -> AttitudeFeedForward {
         attitude_feed_forward(r, &self.vehicle, self.drag)
     }
+
+    /// The first half of a baseline's step after its translational law:
+    /// the thrust for the thrust-acceleration request `a` at the state `x`
+    /// ([`NominalModel::body_thrust`], desired yaw ψ_r of `r`), the desired
+    /// attitude R_d of the limited thrust direction and ψ_r
+    /// ([`attitude_from_thrust`]), and the feed-forward of `r`
+    /// ([`NominalModel::feed_forward`]) carried into the body frame by RᵀR_d.
+    #[inline]
+    pub fn setpoint(&self, a: Vector3<f64>, x: &RigidState, r: &FlatReference) -> AttitudeSetpoint {
+        let thrust = self.body_thrust(a, x, r.yaw[0]);
+        let accel = &thrust.accel;
+        let rotation = attitude_from_thrust(&(accel / accel.norm()), r.yaw[0]);
+        let ff = self.feed_forward(r);
+        let rtrd = thrust.rotation.transpose() * rotation;
+        AttitudeSetpoint {
+            thrust,
+            rotation,
+            omega: rtrd * ff.omega,
+            omega_dot: rtrd * ff.omega_dot,
+        }
+    }
+
+    /// The torque `ω × Jω + J α − τ̂` that gives the body the angular
+    /// acceleration `alpha` \[rad/s²\] at the state `x` on this model, less
+    /// the torque estimate ([`NominalModel::torque_estimate`]).
+    #[inline]
+    pub fn torque(&self, x: &RigidState, alpha: Vector3<f64>) -> Vector3<f64> {
+        let jw = self.j * x.omega;
+        x.omega.cross(&jw) + self.j * alpha - self.torque_estimate()
+    }
+}
+
+/// What a baseline's attitude loop tracks ([`NominalModel::setpoint`]): the
+/// thrust of the translational request, the desired attitude R_d and the
+/// reference's own body rate and angular acceleration in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeSetpoint {
+    /// The limited request, its thrust and the state's rotation R.
+    pub thrust: BodyThrust,
+    /// R_d from the limited thrust direction and the desired yaw.
+    pub rotation: Matrix3<f64>,
+    /// The desired body rate `w_d = RᵀR_d Ω_d` \[rad/s\].
+    pub omega: Vector3<f64>,
+    /// The feed-forward angular acceleration `RᵀR_d Ω̇_d` \[rad/s²\].
+    pub omega_dot: Vector3<f64>,
+}
+
+impl AttitudeSetpoint {
+    /// The command of this thrust and `torque` with its status ([`command`]).
+    #[inline]
+    pub fn command(&self, torque: Vector3<f64>) -> Command {
+        let t = &self.thrust;
+        command(
+            Wrench {
+                thrust: t.thrust,
+                torque,
+            },
+            t.limited,
+            t.request_finite,
+        )
+    }
 }
 
 /// Declares a baseline controller built on a [`NominalModel`]: the struct
@@ -439,7 +500,8 @@ pub fn attitude_feed_forward(
 /// The attitude error of a body-frame tracking law (backstepping,
 /// sliding mode) towards a desired attitude R_d that moves with the
 /// reference's feed-forward rate: `q_e = q_d⁻¹ ⊗ q` = (η, ε) with the sign
-/// chosen so η ≥ 0 (shortest rotation), `w_d = RᵀR_d Ω_d`, `ω_e = ω − w_d`,
+/// chosen so η ≥ 0 (shortest rotation), `ω_e = ω − w_d` with the setpoint's
+/// `w_d = RᵀR_d Ω_d` ([`AttitudeSetpoint::omega`]),
 ///
 /// ```text
 /// ε̇   = ½(η ω_e + ε × ω_e)                    (exact, along the measured state)
@@ -453,29 +515,20 @@ pub struct AttitudeError {
     pub eps: Vector3<f64>,
     /// ε̇ \[1/s\].
     pub eps_dot: Vector3<f64>,
-    /// The desired body rate w_d in the body frame \[rad/s\].
-    pub w_d: Vector3<f64>,
-    /// Its body-frame rate ẇ_d \[rad/s²\].
+    /// The body-frame rate ẇ_d of the setpoint's w_d \[rad/s²\].
     pub w_d_dot: Vector3<f64>,
     /// The rate error ω_e = ω − w_d \[rad/s\].
     pub omega_e: Vector3<f64>,
 }
 
 impl AttitudeError {
-    /// The error of the state `x` (with rotation `rot` = R) towards the
-    /// attitude of thrust direction `a/|a|` and yaw `psi`
-    /// ([`attitude_from_thrust`]), moving with the feed-forward `ff`.
-    pub fn towards_thrust(
-        x: &RigidState,
-        rot: &Matrix3<f64>,
-        a: &Vector3<f64>,
-        psi: f64,
-        ff: &AttitudeFeedForward,
-    ) -> Self {
-        let rd = attitude_from_thrust(&(a / a.norm()), psi);
-        let qd = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rd));
-        let rtrd = rot.transpose() * rd;
-        let w_d = rtrd * ff.omega;
+    /// The error of the state `x` towards the setpoint `sp`
+    /// ([`NominalModel::setpoint`]).
+    #[inline]
+    pub fn new(x: &RigidState, sp: &AttitudeSetpoint) -> Self {
+        let qd =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(sp.rotation));
+        let w_d = sp.omega;
         let qe = qd.inverse() * x.attitude;
         let sgn = if qe.w >= 0.0 { 1.0 } else { -1.0 };
         let eta = sgn * qe.w;
@@ -485,8 +538,7 @@ impl AttitudeError {
             eta,
             eps,
             eps_dot: (omega_e * eta + eps.cross(&omega_e)) * 0.5,
-            w_d,
-            w_d_dot: -omega_e.cross(&w_d) + rtrd * ff.omega_dot,
+            w_d_dot: -omega_e.cross(&w_d) + sp.omega_dot,
             omega_e,
         }
     }

@@ -56,10 +56,8 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{
-    attitude_from_thrust, command, nominal_model_controller, nominal_model_methods, vee, BodyThrust,
-};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{nominal_model_controller, nominal_model_methods, vee};
+use super::flight::{Command, FlatReference, FlightController, RigidState};
 use super::registry::Controller;
 use super::settings::{controller_settings, nominal_defaults};
 use crate::params::{Preset, Vehicle};
@@ -118,29 +116,17 @@ impl FlightController for Se3Controller {
         let kp = Vector3::from(self.s.kp);
         let kv = Vector3::from(self.s.kv);
         let a = -kp.component_mul(&e_p) - kv.component_mul(&e_v) + p[2] + Vector3::new(0.0, 0.0, g);
-        let BodyThrust {
-            accel: a,
-            thrust,
-            rotation: rot,
-            limited,
-            request_finite,
-        } = self.model.body_thrust(a, x, r.yaw[0]);
-
-        let b3c = a / a.norm();
-        let rc = attitude_from_thrust(&b3c, r.yaw[0]);
-        let ff = self.model.feed_forward(r);
+        let sp = self.model.setpoint(a, x, r);
+        let (rot, rc) = (&sp.thrust.rotation, &sp.rotation);
         let e_r = vee(&(rc.transpose() * rot - rot.transpose() * rc)) * 0.5;
-        let rtrc = rot.transpose() * rc;
-        let w_d = rtrc * ff.omega;
-        let wd_dot = rtrc * ff.omega_dot;
-        let e_w = x.omega - w_d;
+        let e_w = x.omega - sp.omega;
         let kr = Vector3::from(self.s.kr);
         let kw = Vector3::from(self.s.kw);
         let jw = self.model.j * x.omega;
         let torque = self.model.j * (-kr.component_mul(&e_r) - kw.component_mul(&e_w))
             + x.omega.cross(&jw)
-            - self.model.j * (x.omega.cross(&w_d) - wd_dot)
+            - self.model.j * (x.omega.cross(&sp.omega) - sp.omega_dot)
             - self.model.torque_estimate();
-        command(Wrench { thrust, torque }, limited, request_finite)
+        sp.command(torque)
     }
 }

@@ -71,10 +71,8 @@
 //! A non-finite state or reference gives the clamped thrust with zero torque,
 //! reported as [`Fallback::NonFinite`](super::flight::Fallback::NonFinite).
 
-use super::baseline::{
-    command, nominal_model_controller, nominal_model_methods, AttitudeError, BodyThrust,
-};
-use super::flight::{Command, FlatReference, FlightController, RigidState, Wrench};
+use super::baseline::{nominal_model_controller, nominal_model_methods, AttitudeError};
+use super::flight::{Command, FlatReference, FlightController, RigidState};
 use super::registry::Controller;
 use super::settings::{controller_settings, nominal_defaults};
 use crate::params::Vehicle;
@@ -98,13 +96,34 @@ pub fn sliding<const N: usize>(
     phi: &SVector<f64, N>,
 ) -> (SVector<f64, N>, SVector<f64, N>, bool) {
     let s = e_dot + lambda.component_mul(e);
+    let (switching, outside) = switching(&s, k, phi);
+    (-lambda.component_mul(e_dot) - switching, s, outside)
+}
+
+/// The switching term `K∘sat(s/Φ)` of a surface `s` per channel, and
+/// whether any channel was outside its layer (|s| > Φ).
+///
+/// ```
+/// use flatloops::control::smc::switching;
+/// use nalgebra::Vector2;
+/// let (k, phi) = (Vector2::new(4.0, 1.0), Vector2::new(1.0, 2.0));
+/// let (w, outside) = switching(&Vector2::new(0.5, -3.0), &k, &phi);
+/// assert_eq!((w, outside), (Vector2::new(2.0, -1.0), true));
+/// assert!(!switching(&Vector2::new(0.5, 1.0), &k, &phi).1);
+/// ```
+#[inline]
+pub fn switching<const N: usize>(
+    s: &SVector<f64, N>,
+    k: &SVector<f64, N>,
+    phi: &SVector<f64, N>,
+) -> (SVector<f64, N>, bool) {
     let mut outside = false;
     let w = SVector::from_fn(|i, _| {
         let y = s[i] / phi[i];
         outside |= y.abs() > 1.0;
-        -lambda[i] * e_dot[i] - k[i] * sat(y)
+        k[i] * sat(y)
     });
-    (w, s, outside)
+    (w, outside)
 }
 
 controller_settings! {
@@ -189,31 +208,20 @@ impl SmcController {
             &v3(s.phi_position),
         );
         let accel_request = p[2] + Vector3::new(0.0, 0.0, g) + w;
-        let BodyThrust {
-            accel: a,
-            thrust,
-            rotation: rot,
-            limited,
-            request_finite,
-        } = self.model.body_thrust(accel_request, x, r.yaw[0]);
 
         // Rotational loop, ε̇ playing ė and ω_e playing the rate error.
-        let ff = self.model.feed_forward(r);
-        let err = AttitudeError::towards_thrust(x, &rot, &a, r.yaw[0], &ff);
+        let sp = self.model.setpoint(accel_request, x, r);
+        let err = AttitudeError::new(x, &sp);
         let lambda = v3(s.lambda_attitude);
         let s_attitude = err.omega_e + lambda.component_mul(&err.eps);
-        let mut outside_attitude = false;
-        let switching = Vector3::from_fn(|i, _| {
-            let y = s_attitude[i] / s.phi_attitude[i];
-            outside_attitude |= y.abs() > 1.0;
-            s.k_attitude[i] * sat(y)
-        });
-        let jw = self.model.j * x.omega;
-        let torque = x.omega.cross(&jw)
-            + self.model.j * (err.w_d_dot - lambda.component_mul(&err.eps_dot) - switching)
-            - self.model.torque_estimate();
+        let (switching, outside_attitude) =
+            switching(&s_attitude, &v3(s.k_attitude), &v3(s.phi_attitude));
+        let torque = self.model.torque(
+            x,
+            err.w_d_dot - lambda.component_mul(&err.eps_dot) - switching,
+        );
         SmcOutput {
-            command: command(Wrench { thrust, torque }, limited, request_finite),
+            command: sp.command(torque),
             accel_request,
             s_position,
             s_attitude,
