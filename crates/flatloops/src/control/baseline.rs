@@ -278,7 +278,9 @@ pub struct AttitudeSetpoint {
 }
 
 impl AttitudeSetpoint {
-    /// The command of this thrust and `torque` with its status ([`command`]).
+    /// The command of this thrust and `torque` with its status: the active
+    /// limits, or, if the request or the torque was not finite, the clamped
+    /// thrust with zero torque as a [`Fallback::NonFinite`].
     #[inline]
     pub fn command(&self, torque: Vector3<f64>) -> Command {
         let t = &self.thrust;
