@@ -132,7 +132,7 @@ pub struct AttitudeError {
 
 impl AttitudeError {
     /// The error of the state `x` towards the setpoint `sp`
-    /// ([`NominalModel::setpoint`]).
+    /// ([`NominalModel::setpoint`](super::NominalModel::setpoint)).
     #[inline]
     pub fn new(x: &RigidState, sp: &AttitudeSetpoint) -> Self {
         let qd =
