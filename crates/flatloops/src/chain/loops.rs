@@ -411,12 +411,11 @@ where
         } else {
             next
         };
-        if i + 1 < B {
-            if all {
-                sp[i + 1] = up(&setpoint);
-            }
-        } else {
+        if i + 1 == B {
             *last = up(&setpoint);
+        } else if all {
+            // Earlier passes only hand the last virtual control on.
+            sp[i + 1] = up(&setpoint);
         }
     }
     Ok(())
