@@ -241,7 +241,7 @@ impl NominalModel {
     /// attitude R_d of the limited thrust direction and ψ_r
     /// ([`attitude_from_thrust`]), and the feed-forward of `r`
     /// ([`NominalModel::feed_forward`]) carried into the body frame by RᵀR_d.
-    #[inline]
+    #[inline(always)]
     pub fn setpoint(&self, a: Vector3<f64>, x: &RigidState, r: &FlatReference) -> AttitudeSetpoint {
         let thrust = self.body_thrust(a, x, r.yaw[0]);
         let accel = &thrust.accel;
