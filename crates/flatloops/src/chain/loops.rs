@@ -317,10 +317,22 @@ fn fill_states<Sys, const N: usize, const B: usize, const L: usize>(
                 _ => block_rate(sys, i, &xs[..=i], &next).map(|s| s.c[m - 1]),
             };
             for c in 0..N {
-                xs[i][c].c[m] = rate[c] / m as f64;
+                xs[i][c].c[m] = over(rate[c], m);
             }
             known[i] = m;
         }
+    }
+}
+
+/// `v / m`, as a product where 1/m is exact (the same bits as the quotient):
+/// a division is several times slower than a product on the control path.
+#[inline(always)]
+fn over(v: f64, m: usize) -> f64 {
+    match m {
+        1 => v,
+        2 => v * 0.5,
+        4 => v * 0.25,
+        _ => v / m as f64,
     }
 }
 
