@@ -986,13 +986,13 @@ where
     let t = &t.table;
     let (Some(c), Some(a), Some(s), Some(f)) = (
         t.column(columns::CONTROLLER),
-        t.column("axis"),
-        t.column("size"),
-        t.column("fraction"),
+        t.column(columns::AXIS),
+        t.column(columns::SIZE),
+        t.column(columns::FRACTION),
     ) else {
         return Ok(());
     };
-    let unit = t.column("unit");
+    let unit = t.column(columns::UNIT);
     let cell = |r: &Vec<String>, i: usize| r.get(i).cloned().unwrap_or_default();
     let mut controllers: Vec<String> = Vec::new();
     let mut axes: Vec<String> = Vec::new();

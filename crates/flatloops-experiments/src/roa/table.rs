@@ -4,8 +4,8 @@
 use super::{Axis, RoaReport};
 use crate::compare::csv_field;
 use crate::schema::atomic::write_atomic_named;
-use crate::schema::files;
 use crate::schema::number::Finite as F;
+use crate::schema::{columns, files};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -86,10 +86,10 @@ impl RoaReport {
         (!s.is_empty()).then(|| s.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1)))
     }
 
-    /// `controller,axis,size,unit,flights,converged,fraction`, one line per
-    /// cell.
+    /// The table of [`columns::ROA`] (`controller,axis,size,unit,flights,
+    /// converged,fraction`), one line per cell.
     pub fn csv(&self) -> String {
-        let mut out = String::from("controller,axis,size,unit,flights,converged,fraction\n");
+        let mut out = columns::ROA.join(",") + "\n";
         for c in self.cells() {
             let _ = writeln!(
                 out,
