@@ -309,6 +309,11 @@ impl Reproduction {
 mod tests {
     use super::*;
 
+    #[allow(dead_code)]
+    mod edits {
+        include!("../tests/common/edits.rs");
+    }
+
     /// A scenarios folder holding the built-in files and `reproduce.toml` = `spec`.
     fn folder(tag: &str, spec: &str) -> std::path::PathBuf {
         let d =
@@ -334,41 +339,36 @@ mod tests {
 
     const T3: &str = "[table3]\nbase = \"test6.toml\"\nparameter = \"ky\"\n";
 
+    /// Checks the cases `[[name]]` of the case file on the spec of Table II
+    /// of test1 and Table III of test6 at 0 %: each is refused naming the
+    /// case's field (and value, where given). Returns how many ran.
+    fn assert_rejected(name: &str) -> usize {
+        let base = format!("table2 = [\"test1.toml\"]\n{T3}percent = [0.0]\n");
+        let cases = include_str!("../tests/cases/reproduce.toml");
+        let mut i = 0;
+        edits::check(cases, name, &base, |e, text| {
+            i += 1;
+            let (field, value) = rejected(&format!("{name}{i}"), text);
+            assert_eq!(field, e.field, "{}", e.to);
+            if let Some(v) = &e.value {
+                assert_eq!(&value, v, "{}", e.to);
+            }
+        })
+    }
+
     #[test]
     fn empty_tables_are_rejected_not_indexed() {
-        let (f, _) = rejected("t2", &format!("table2 = []\n{T3}percent = [0.0]\n"));
-        assert_eq!(f, "table2");
-        let (f, _) = rejected(
-            "t3",
-            &format!("table2 = [\"test1.toml\"]\n{T3}percent = []\n"),
-        );
-        assert_eq!(f, "table3.percent");
+        assert_eq!(assert_rejected("empty"), 2);
     }
 
     #[test]
     fn flights_that_would_share_files_are_rejected() {
-        let (f, v) = rejected(
-            "dup2",
-            &format!(
-                "table2 = [\"test1.toml\", \"test2.toml\", \"test1.toml\"]\n{T3}percent = [0.0]\n"
-            ),
-        );
-        assert_eq!(f, "table2[2]");
-        assert!(v.contains("test1"), "{v}");
-        let (f, v) = rejected(
-            "dup3",
-            &format!("table2 = [\"test1.toml\"]\n{T3}percent = [0.0, 10.0, 10.0]\n"),
-        );
-        assert_eq!((f.as_str(), v.as_str()), ("table3.percent[2]", "10"));
+        assert_eq!(assert_rejected("shared"), 2);
     }
 
     #[test]
     fn names_with_a_path_are_rejected() {
-        let (f, _) = rejected(
-            "path",
-            &format!("table2 = [\"../paper/test1.toml\"]\n{T3}percent = [0.0]\n"),
-        );
-        assert_eq!(f, "table2[0]");
+        assert_eq!(assert_rejected("path"), 1);
     }
 
     #[test]

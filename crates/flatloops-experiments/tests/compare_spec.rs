@@ -7,22 +7,8 @@ mod common;
 use common::assert_compare_fields;
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
 
-const SMALL: &str = r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 1.0
-
-[[flights]]
-name = "circle"
-path = { kind = "helix", center = [0.0, 0.0], semi_axes = [2.0, 2.0], period = 20.0, phase = 0.0, climb_rate = 0.1, start_height = 1.0 }
-
-[[disturbances]]
-name = "nominal"
-
-[[disturbances]]
-name = "mass+20%"
-mass = 20.0
-"#;
+const SMALL: &str = include_str!("fixtures/compare_small.toml");
+const CASES: &str = include_str!("cases/compare_spec.toml");
 
 #[test]
 fn shipped_default_is_valid() {
@@ -37,40 +23,7 @@ fn shipped_default_is_valid() {
 
 #[test]
 fn bad_values_name_their_field() {
-    let cases = [
-        ("duration = 1.0", "duration = -1.0", "duration"),
-        ("duration = 1.0", "duration = 1.0\nstep = 0.5", "step"),
-        (
-            "duration = 1.0",
-            "duration = 1.0\ncontrol_period = 0.0015",
-            "control_period",
-        ),
-        ("period = 20.0", "period = 0.0", "flights[0].path.period"),
-        (
-            "semi_axes = [2.0, 2.0]",
-            "semi_axes = [-2.0, 2.0]",
-            "flights[0].path.semi_axes[0]",
-        ),
-        ("mass = 20.0", "mass = 300.0", "disturbances[1].mass"),
-        ("mass = 20.0", "inertia = -80.0", "disturbances[1].inertia"),
-        ("mass = 20.0", "ky = -200.0", "disturbances[1].ky"),
-        (
-            "name = \"mass+20%\"",
-            "name = \"nominal\"",
-            "disturbances[1].name",
-        ),
-        (
-            "duration = 1.0",
-            "duration = 1.0\ncontrollers = [\"pid\", \"pid\"]",
-            "controllers[1]",
-        ),
-        (
-            "duration = 1.0",
-            "duration = 1.0\ncontrollers = []",
-            "controllers",
-        ),
-    ];
-    assert_compare_fields(SMALL, &cases);
+    assert_eq!(assert_compare_fields(SMALL, CASES, "bad_values"), 11);
     // The message names the field, the value and the range.
     let e = CompareSpec::from_toml(&SMALL.replacen("mass = 20.0", "mass = 300.0", 1), "t")
         .unwrap_err()
@@ -139,19 +92,7 @@ fn small_comparison_flies_renders_and_is_deterministic() {
 
 #[test]
 fn hostile_timing_sizes_and_names_are_refused() {
-    let cases = [
-        ("duration = 1.0", "duration = 1.0\nstep = 1e-300", "step"),
-        ("duration = 1.0", "duration = 1.0005", "duration"),
-        (
-            "semi_axes = [2.0, 2.0]",
-            "semi_axes = [1e300, 2.0]",
-            "flights[0].path.semi_axes[0]",
-        ),
-        ("period = 20.0", "period = 1e-9", "flights[0].path.period"),
-        ("name = \"circle\"", "name = \"../x\"", "flights[0].name"),
-        ("name = \"circle\"", "name = \".hidden\"", "flights[0].name"),
-    ];
-    assert_compare_fields(SMALL, &cases);
+    assert_eq!(assert_compare_fields(SMALL, CASES, "hostile"), 6);
 }
 
 /// `run_compare_writing` writes each flight's time series, and the per-axis

@@ -37,6 +37,9 @@ use flatloops_sim::sensors::SensorSettings;
 use flatloops_sim::wind::{DrydenSettings, Gust, WindSettings};
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// Edits of the noise spec and the fields they are refused for.
+const CASES: &str = include_str!("cases/disturbances.toml");
+
 /// A controller that ignores the state: thrust `m g + a sin(ω t)`, a small
 /// roll torque `b cos(ω t)`.
 struct OpenLoop {
@@ -442,55 +445,7 @@ fn noise_spec_validates_and_names_bad_fields() {
         Some(&[Feedback::True, Feedback::Ekf, Feedback::Hinf][..])
     );
     assert!(spec.extended() && !CompareSpec::default_spec().extended());
-    let cases = [
-        (
-            "rotor = 1",
-            "rotor = 5",
-            "disturbances[1].rotor_fault.rotor",
-        ),
-        (
-            "fraction = 0.2",
-            "fraction = 1.5",
-            "disturbances[1].rotor_fault.fraction",
-        ),
-        (
-            "time = 6.0",
-            "time = -1.0",
-            "disturbances[1].rotor_fault.time",
-        ),
-        (
-            "duration = 2.0,",
-            "duration = 0.0,",
-            "disturbances[1].wind.gusts[0].duration",
-        ),
-        ("w20 = 7.7", "w20 = -1.0", "disturbances[1].wind.dryden.w20"),
-        (
-            "arm_length = -5.0",
-            "arm_length = -80.0",
-            "disturbances[1].arm_length",
-        ),
-        (
-            "thrust_coefficient = -10.0",
-            "thrust_coefficient = 200.0",
-            "disturbances[1].thrust_coefficient",
-        ),
-        ("\"hinf\"]", "\"ekf\"]", "feedback[2]"),
-        ("seeds = [1, 2]", "seeds = [1, 1]", "seeds[1]"),
-        ("seeds = [1, 2]", "seeds = []", "seeds"),
-        (
-            "position_noise = [0.02, 0.02, 0.02]",
-            "position_noise = [0.02, -0.02, 0.02]",
-            "sensors.position_noise[1]",
-        ),
-        ("rate_hz = 100.0", "rate_hz = 300.0", "sensors.rate_hz"),
-        ("theta = 1.0", "theta = -1.0", "estimator.theta"),
-        (
-            "actuation = \"rotors\"",
-            "actuation = \"wrench\"",
-            "disturbances[1].arm_length",
-        ),
-    ];
-    assert_compare_fields(NOISE_SPEC, &cases);
+    assert_eq!(assert_compare_fields(NOISE_SPEC, CASES, "noise_fields"), 14);
     // The estimator is checked once per filter on the feedback axis; every
     // filter takes random-walk and Gauss–Markov disturbance states.
     let markov = NOISE_SPEC.replacen(
@@ -513,18 +468,15 @@ fn noise_spec_validates_and_names_bad_fields() {
         "estimator.disturbance.correlation_time"
     );
     // Unknown fields are parse errors naming the key.
-    for (from, to) in [
-        ("rate_hz = 100.0", "rate_hz = 100.0\ngps_noise = 1.0"),
-        ("rotor = 1,", "rotr = 1,"),
-        ("theta = 1.0", "theta = 1.0\ngamma = 2.0"),
-    ] {
-        match CompareSpec::from_toml(&NOISE_SPEC.replacen(from, to, 1), "t.toml") {
+    let unknown = common::edits::check(CASES, "noise_unknown", NOISE_SPEC, |e, text| {
+        match CompareSpec::from_toml(text, "t.toml") {
             Err(CompareError::Parse { message, .. }) => {
                 assert!(message.contains("unknown field"), "{message}");
             }
-            other => panic!("{to}: expected a parse error, got {other:?}"),
+            other => panic!("{}: expected a parse error, got {other:?}", e.to),
         }
-    }
+    });
+    assert_eq!(unknown, 3);
 }
 
 #[test]

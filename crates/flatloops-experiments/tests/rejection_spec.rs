@@ -9,6 +9,9 @@ use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec};
 
 const SPEC: &str = include_str!("../../../scenarios/compare_rejection.toml");
 
+/// Edits of the spec that are refused, and the fields named.
+const CASES: &str = include_str!("cases/rejection_spec.toml");
+
 /// The shipped spec shortened to 2 s per flight (every disturbance,
 /// controller, feedback and seed; the gust at 5 s does not start).
 fn short() -> CompareSpec {
@@ -40,45 +43,7 @@ fn the_rejection_spec_gives_the_same_bits_on_one_thread_and_on_several() {
 
 #[test]
 fn bad_suite_and_estimator_values_name_their_field() {
-    let cases = [
-        (
-            "preset = \"paper\"",
-            "preset = \"paper\"\ngyro = { noise_density = 1e-4, bias_std = 0.01, bias_walk = 1e-3, rate_hz = -5.0 }",
-            "sensors.suite.gyro.rate_hz",
-        ),
-        (
-            "preset = \"paper\"",
-            "preset = \"paper\"\ngyro = { noise_density = nan, bias_std = 0.01, bias_walk = 1e-3, rate_hz = 1000.0 }",
-            "sensors.suite.gyro.noise_density",
-        ),
-        (
-            "preset = \"paper\"",
-            "preset = \"paper\"\nposition = { noise = [0.01, -0.01, 0.02], rate_hz = 10.0, latency = 0.02 }",
-            "sensors.suite.position.noise[1]",
-        ),
-        (
-            "preset = \"paper\"",
-            "preset = \"paper\"\nposition = { noise = [0.01, 0.01, 0.02], rate_hz = 300.0, latency = 0.02 }",
-            "sensors.suite.position.rate_hz",
-        ),
-        (
-            "preset = \"paper\"",
-            "preset = \"paper\"\nyaw = { noise = 0.01, rate_hz = 10.0, latency = 0.0005 }",
-            "sensors.suite.yaw.latency",
-        ),
-        (
-            "force_initial_std = 10.0",
-            "force_initial_std = 0.0",
-            "estimator.disturbance.force_initial_std",
-        ),
-        // The DKF's kinematic chains need a positive jerk density.
-        (
-            "[estimator]",
-            "[estimator]\njerk_noise = -1.0",
-            "estimator.jerk_noise",
-        ),
-    ];
-    assert_compare_fields(SPEC, &cases);
+    assert_eq!(assert_compare_fields(SPEC, CASES, "suite_and_estimator"), 7);
     // The filter on the suite needs the disturbance states.
     let i = SPEC.find("disturbance = {").unwrap();
     let j = i + SPEC[i..].find('\n').unwrap();

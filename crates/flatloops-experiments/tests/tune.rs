@@ -3,6 +3,9 @@
 //! flown two ways agree, the tuned file flies in a compare spec, and bad
 //! specs name their field.
 
+mod common;
+
+use common::edits;
 use flatloops_experiments::compare::{CompareError, CompareSpec};
 use flatloops_experiments::tune::{
     history_csv, run_tune, tuned_file, validation_csv, write_tune, TuneReport, TuneSpec,
@@ -11,6 +14,9 @@ use flatloops_experiments::tune::{
 /// One-second flights, one training and one held-out, two gains of two
 /// controllers, ten evaluations each.
 const TINY: &str = include_str!("data/tune_tiny.toml");
+
+/// Edits of the tiny spec that are refused, and what the error names.
+const CASES: &str = include_str!("cases/tune.toml");
 
 fn tiny() -> TuneSpec {
     TuneSpec::from_toml(TINY, "tiny.toml").unwrap()
@@ -174,60 +180,15 @@ mass = 20.0
 
 #[test]
 fn bad_specs_name_the_field() {
-    for (from, to, field) in [
-        ("budget = 10", "budget = 3", "optimiser.budget"),
-        (
-            "initial_step = 0.5",
-            "initial_step = 0.0",
-            "optimiser.initial_step",
-        ),
-        (
-            "divergence_penalty = 10.0",
-            "divergence_penalty = 0.0",
-            "cost.divergence_penalty",
-        ),
-        (
-            "torque_effort_weight = 2e-5",
-            "torque_effort_weight = -1.0",
-            "cost.torque_effort_weight",
-        ),
-        (
-            "min = 0.25, max = 4.0, factor = true }\n\"k_velocity",
-            "min = 4.0, max = 0.25, factor = true }\n\"k_velocity",
-            "controllers.flatness.\"k_position\".max",
-        ),
-        (
-            "\"k_velocity[2]\" = { min = 1.0",
-            "\"k_velocity[2]\" = { min = 0.0",
-            "controllers.flatness.\"k_velocity[2]\".min",
-        ),
-        ("seeds = [2]", "seeds = [1]", "validation.seeds[0]"),
-        (
-            "initial_offset = [-0.4, 0.4, -0.1]",
-            "initial_offset = [0.5, -0.3, 0.2]",
-            "validation.flights[0].path",
-        ),
-        ("duration = 1.0", "duration = -1.0", "duration"),
-        (
-            "name = \"mass+20%\"\nmass = 20.0",
-            "name = \"mass+20%\"\nmass = 900.0",
-            "validation.disturbances[0].mass",
-        ),
-        (
-            "\"k_velocity[2]\"",
-            "\"k_velocity\" = { min = 1.0, max = 2.0 }\n\"k_velocity[2]\"",
-            "controllers.flatness.\"k_velocity[2]\"",
-        ),
-    ] {
-        assert!(TINY.contains(from), "{from}");
-        match TuneSpec::from_toml(&TINY.replacen(from, to, 1), "t.toml") {
-            Err(CompareError::Invalid { field: f, path, .. }) => {
-                assert_eq!(f, field, "{to}");
-                assert_eq!(path, "t.toml");
-            }
-            other => panic!("{to}: {other:?}"),
+    let tune = |text: &str| TuneSpec::from_toml(text, "t.toml");
+    let invalid = edits::check(CASES, "invalid", TINY, |e, text| match tune(text) {
+        Err(CompareError::Invalid { field, path, .. }) => {
+            assert_eq!(field, e.field, "{}", e.to);
+            assert_eq!(path, "t.toml");
         }
-    }
+        other => panic!("{}: {other:?}", e.to),
+    });
+    assert_eq!(invalid, 11);
     // A number is shown in its shortest form, as every other file's errors
     // show it (the tune spec once printed all 309 digits of 1e308).
     let text = TINY.replacen("divergence_penalty = 10.0", "divergence_penalty = 1e308", 1);
@@ -237,40 +198,22 @@ fn bad_specs_name_the_field() {
     }
     // Settings the controller does not have, or out of its range, name the
     // table and the field.
-    for (from, to, field) in [
-        ("\"pos_p\"", "\"pos_q\"", "pos_q"),
-        (
-            "\"limits.tilt_max\" = { min = 0.3",
-            "\"limits.tilt_max\" = { min = -0.3",
-            "limits.tilt_max",
-        ),
-        ("[controllers.pid]", "[controllers.lqr]", ""),
-    ] {
-        match TuneSpec::from_toml(&TINY.replacen(from, to, 1), "t.toml") {
-            Err(CompareError::Settings { error, path }) => {
-                assert_eq!(error.field, field, "{to}: {error}");
-                assert_eq!(path, "t.toml");
-            }
-            other => panic!("{to}: {other:?}"),
+    let settings = edits::check(CASES, "settings", TINY, |e, text| match tune(text) {
+        Err(CompareError::Settings { error, path }) => {
+            assert_eq!(error.field, e.field, "{}: {error}", e.to);
+            assert_eq!(path, "t.toml");
         }
-    }
+        other => panic!("{}: {other:?}", e.to),
+    });
+    assert_eq!(settings, 3);
     // Unknown keys anywhere are refused, naming the key.
-    for (from, to, key) in [
-        ("budget = 10", "budget = 10\nseed = 3", "seed"),
-        ("[cost]", "[cost]\neffort = 1.0", "effort"),
-        (
-            "factor = true }\n\"k_velocity",
-            "factor = true, log = true }\n\"k_velocity",
-            "log",
-        ),
-        ("[training]", "[training]\nruns = 2", "runs"),
-        ("duration = 1.0", "duration = 1.0\nflights = []", "flights"),
-        ("name = \"nominal\"", "name = \"nominal\"\nkm = 1.0", "km"),
-    ] {
-        let e = TuneSpec::from_toml(&TINY.replacen(from, to, 1), "t.toml").unwrap_err();
+    let unknown = edits::check(CASES, "unknown", TINY, |e, text| {
+        let err = tune(text).unwrap_err();
         assert!(
-            matches!(e, CompareError::Parse { .. }) && e.to_string().contains(&format!("`{key}`")),
-            "{to}: {e}"
+            matches!(err, CompareError::Parse { .. }) && err.to_string().contains(&e.says[0]),
+            "{}: {err}",
+            e.to
         );
-    }
+    });
+    assert_eq!(unknown, 6);
 }

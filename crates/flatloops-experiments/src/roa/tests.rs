@@ -1,6 +1,13 @@
 use super::*;
 use crate::compare::{fly_cells, CompareError};
 
+#[allow(dead_code)]
+#[path = "../../tests/common/edits.rs"]
+mod edits;
+
+/// Edits of [`spec`] that are refused, and what the error names.
+const CASES: &str = include_str!("../../tests/cases/roa.toml");
+
 const DEG_RAD: f64 = core::f64::consts::PI / 180.0;
 
 fn spec(extra: &str) -> String {
@@ -39,35 +46,7 @@ fn field_of(text: &str) -> String {
 #[test]
 fn bad_fields_are_named() {
     let base = spec("");
-    for (from, to, field) in [
-        (
-            "attitude_deg = [20.0]",
-            "attitude_deg = [90.0]",
-            "sizes.attitude_deg[0]",
-        ),
-        (
-            "position = [1.0]",
-            "position = [1.0, 0.0]",
-            "sizes.position[1]",
-        ),
-        (
-            "position = [1.0]",
-            "position = [1.0, 1.0]",
-            "sizes.position[1]",
-        ),
-        (
-            "velocity = [2.0]",
-            "velocity = [200.0]",
-            "sizes.velocity[0]",
-        ),
-        ("window = 1.0", "window = 5.0", "convergence.window"),
-        ("position = 0.1", "position = -0.1", "convergence.position"),
-        ("directions = 3", "directions = 0", "directions"),
-        ("duration = 4.0", "duration = -4.0", "convergence.window"),
-    ] {
-        assert!(base.contains(from), "{from}");
-        assert_eq!(field_of(&base.replacen(from, to, 1)), field, "{to}");
-    }
+    assert_eq!(edits::assert_fields(CASES, "invalid", &base, field_of), 8);
     // No size at all.
     let none = base
         .replace("position = [1.0]\n", "")
@@ -75,14 +54,11 @@ fn bad_fields_are_named() {
         .replace("velocity = [2.0]\n", "");
     assert_eq!(field_of(&none), "sizes");
     // Unknown keys, in any table, are parse errors naming the key.
-    for (at, typo) in [
-        ("[sizes]", "[sizes]\nangle = [1.0]"),
-        ("[convergence]", "[convergence]\ntime = 1.0"),
-        ("seed = 3", "seed = 3\nsed = 4"),
-    ] {
-        let e = RoaSpec::from_toml(&base.replacen(at, typo, 1), "r.toml").unwrap_err();
+    let unknown = edits::check(CASES, "unknown", &base, |_, text| {
+        let e = RoaSpec::from_toml(text, "r.toml").unwrap_err();
         assert!(e.to_string().contains("unknown field"), "{e}");
-    }
+    });
+    assert_eq!(unknown, 3);
     // A controller setting out of range names the table and the field.
     let e = RoaSpec::from_toml(
         &(base.replace("controllers = [\"flatness\"]\n", "")

@@ -601,6 +601,11 @@ impl FlightRunner {
 mod tests {
     use super::*;
 
+    #[allow(dead_code)]
+    mod edits {
+        include!("../../tests/common/edits.rs");
+    }
+
     fn spec(text: &str) -> SweepSpec {
         SweepSpec::from_toml(text).unwrap()
     }
@@ -822,68 +827,21 @@ mod tests {
     #[test]
     fn bad_parameters_are_named() {
         let r = FlightRunner::default();
-        let cases: [(&str, &[&str]); 13] = [
-            ("mas = [10.0]", &["`mas`"]),
-            ("controller = [\"lqr\"]", &["controller", "lqr"]),
-            ("kx = [0.0, 900.0]", &["run 1", "kx"]),
-            ("flight = [\"loop\"]", &["circle"]),
-            (
-                "wind_speed = [0.0, 40.0]",
-                &["run 1", "wind_speed", "40", "[0, 30]"],
-            ),
-            (
-                "feedback = [\"kalman\"]",
-                &["run 0", "feedback", "kalman", "hinf"],
-            ),
-            (
-                "fault_fraction = [0.2]\nfault_rotor = [5.0]",
-                &["run 0", "fault_rotor", "5", "1, 2, 3 or 4"],
-            ),
-            (
-                "fault_time = [1.0]",
-                &["run 0", "fault_time", "1", "fault_fraction"],
-            ),
-            (
-                "delay_steps = [1.5]",
-                &["run 0", "delay_steps", "1.5", "whole"],
-            ),
-            (
-                "rate_hz = [300.0]",
-                &["run 0", "rate_hz", "300", "whole number"],
-            ),
-            (
-                "noise_scale = [-1.0]",
-                &["run 0", "noise_scale", "-1", "[0, 100]"],
-            ),
-            (
-                "pos_noise = [\"big\"]",
-                &["run 0", "pos_noise", "big", "[0, 10]"],
-            ),
-            ("inertia = [10.0]", &["inertia", "ixx", "iyy", "izz"]),
-        ];
-        for (grid, names) in cases {
-            let e = r
-                .check(&spec(&format!("seed = 0\n[grid.parameters]\n{grid}\n")))
-                .unwrap_err();
-            for n in names {
-                assert!(e.contains(n), "{grid}: `{n}` not in {e}");
+        let base = "seed = 0\n[grid.parameters]";
+        let cases = include_str!("../../tests/cases/sweep_flights.toml");
+        let checked = edits::check(cases, "bad_parameters", base, |c, text| {
+            let e = r.check(&spec(text)).unwrap_err();
+            for n in &c.says {
+                assert!(e.contains(n), "{}: `{n}` not in {e}", c.to);
             }
-        }
+        });
+        assert_eq!(checked, 15);
         let mut wrench = CompareSpec::default_spec();
         wrench.actuation = ActuationSpec::Wrench;
         let e = FlightRunner::new(wrench)
             .check(&spec("seed = 0\n[grid.parameters]\narm_length = [5.0]\n"))
             .unwrap_err();
         assert!(e.contains("arm_length") && e.contains("rotors"), "{e}");
-        // 1 ms steps: 1e-300 s and 0.0105 s are not whole numbers of them.
-        for d in ["1e-300", "0.0105"] {
-            let e = r
-                .check(&spec(&format!(
-                    "seed = 0\n[grid.parameters]\nduration = [1.0, {d}]\n"
-                )))
-                .unwrap_err();
-            assert!(e.contains("run 1") && e.contains("duration"), "{e}");
-        }
     }
 
     /// Every controller of the registry is selectable, takes a

@@ -2,6 +2,8 @@
 //! and the shipped files of each kind: what the file tests feed and mutate.
 #![allow(dead_code)]
 
+pub mod edits;
+
 use flatloops_experiments::compare::{CompareError, CompareSpec, SettingsFile};
 use flatloops_experiments::roa::RoaSpec;
 use flatloops_experiments::scenario::Scenario;
@@ -136,10 +138,16 @@ pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
     }
 }
 
-/// Asserts, for each `(from, to, field)` of `cases`, that `base` with
-/// `from` made `to` is refused naming `field` ([`invalid_compare_field`]).
-pub fn assert_compare_fields(base: &str, cases: &[(&str, &str, &str)]) {
-    for &(from, to, field) in cases {
-        assert_eq!(invalid_compare_field(base, from, to), field, "{to}");
-    }
+/// Asserts, for each case of `[[name]]` in the case file `cases`, that
+/// `base` so edited is refused naming the case's field
+/// ([`invalid_compare_field`]); returns how many cases ran.
+pub fn assert_compare_fields(base: &str, cases: &str, name: &str) -> usize {
+    edits::check(cases, name, base, |e, _| {
+        assert_eq!(
+            invalid_compare_field(base, &e.from, &e.to),
+            e.field,
+            "{}",
+            e.to
+        );
+    })
 }
