@@ -5,7 +5,10 @@
 
 mod common;
 
-use common::{assert_out_refused, bin, compare_cmd, compare_in, run_text, tmp};
+use common::{
+    assert_edits_refused, assert_out_refused, bin, compare_cmd, compare_in, compare_no_report,
+    run_text, tmp,
+};
 use std::path::Path;
 
 fn good() -> String {
@@ -329,26 +332,17 @@ fn compare_series_writes_each_flight_in_the_time_series_form() {
 fn compare_controller_tables() {
     let d = tmp("compare-tables");
     let base = common::compare_text().replace("duration = 20.0", "duration = 0.2");
-    for (table, needle) in [
-        (
-            "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",
-            "spec.toml: [controllers.flatness] `k_pos`: unknown field (allowed: derivatives, k_attitude",
-        ),
-        (
-            "[controllers.pid]\nlimits = { thrust_max_ratio = 0.5 }\n",
-            "spec.toml: [controllers.pid] `limits.thrust_max_ratio`: 0.5 is out of range (allowed: finite and > 1",
-        ),
-        (
-            "[controllers.mpc]\n",
-            "spec.toml: [controllers.mpc] ``: not a controller of the registry (allowed: flatness, pid, se3, backstepping",
-        ),
-    ] {
-        let (o, out) = compare_in(&d, &format!("{base}\n{table}"), &[]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{table}: {err}");
-        assert!(err.contains(needle), "{table}: {err}");
-        assert!(!out.exists(), "{table}: nothing may be written");
-    }
+    let cases = include_str!("cases/cli.toml");
+    let compare = |spec: &Path, out: &Path| compare_no_report(spec, out, &[]);
+    let errs = assert_edits_refused(
+        cases,
+        "controller_tables",
+        &base,
+        (&d, "spec.toml"),
+        &[],
+        compare,
+    );
+    assert_eq!(errs.len(), 3);
     let (o, out) = compare_in(
         &d,
         r#"

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{bin, shipped, stderr, tmp, write_in};
+use common::{assert_edits_refused, bin, shipped, stderr, tmp, write_in};
 use std::path::Path;
 use std::process::Output;
 
@@ -98,28 +98,12 @@ fn a_tiny_spec_writes_tables_figure_and_report() {
 #[test]
 fn bad_specs_exit_2_naming_the_field_and_write_nothing() {
     let d = tmp("bad");
-    for (i, (from, to, must)) in [
-        (
-            "attitude_deg = [30.0]",
-            "attitude_deg = [95.0]",
-            "`sizes.attitude_deg[0]` = 95",
-        ),
-        ("window = 1.0", "window = 10.0", "`convergence.window` = 10"),
-        ("directions = 2", "directions = 0", "`directions` = 0"),
-        ("seed = 1", "seed = 1\nseeds = [1]", "unknown field `seeds`"),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        let text = tiny();
-        assert!(text.contains(from), "{from}");
-        let spec = write_in(&d, format!("bad{i}.toml"), text.replacen(from, to, 1));
-        let out = d.join(format!("out{i}"));
-        let o = roa(&spec, &out, &[]);
-        assert_eq!(o.status.code(), Some(2), "{to}: {}", stderr(&o));
-        assert!(stderr(&o).contains(must), "{to}: {}", stderr(&o));
-        assert!(!out.exists(), "{to}: nothing is written");
-    }
+    let cases = include_str!("cases/roa.toml");
+    let refused =
+        assert_edits_refused(cases, "bad", &tiny(), (&d, "bad.toml"), &[], |spec, out| {
+            roa(spec, out, &[])
+        });
+    assert_eq!(refused.len(), 4);
     // A settings file with a field no controller has.
     let spec = write_in(&d, "good.toml", tiny());
     let tables = write_in(

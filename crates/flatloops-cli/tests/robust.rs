@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// Edits that are refused, and what the message says.
+const CASES: &str = include_str!("cases/robust.toml");
+
 fn scenario() -> String {
     test1_short()
 }
@@ -558,70 +561,27 @@ fn hover_spec(extra: &str, disturbance: &str) -> String {
 #[test]
 fn huge_sensor_biases_and_winds_exit_2_naming_the_file_the_field_and_the_range() {
     let d = tmp("huge-inputs");
-    for (extra, disturbance, field, range) in [
-        (
-            "feedback = [\"ekf\"]\n[sensors]\nposition_bias = [1e308, 0.0, 0.0]",
-            "",
-            "sensors.position_bias[0]",
-            "[-1e3, 1e3] m",
-        ),
-        (
-            "[sensors]\nrate_noise = [0.0, 1e200, 0.0]",
-            "",
-            "sensors.rate_noise[1]",
-            "[0, 1e3]",
-        ),
-        (
-            "",
-            "wind = { constant = [1e308, 0.0, 0.0] }",
-            "disturbances[0].wind.constant[0]",
-            "[-100, 100] m/s",
-        ),
-        (
-            "",
-            "wind = { gusts = [{ start = 0.1, duration = 0.2, amplitude = [0.0, -1e300, 0.0] }] }",
-            "disturbances[0].wind.gusts[0].amplitude[1]",
-            "[-100, 100] m/s",
-        ),
-        (
-            "",
-            "wind = { dryden = { altitude = 10.0, w20 = 1e30, airspeed = 3.0 } }",
-            "disturbances[0].wind.dryden.w20",
-            "[0, 100] m/s",
-        ),
-        (
-            "[estimator]\ntheta = 1e300",
-            "",
-            "estimator.theta",
-            "[0, 1e9]",
-        ),
-    ] {
-        let (o, out) = compare_in(&d, &hover_spec(extra, disturbance), &[]);
-        let err = refused(&o, &[field, range, "spec.toml"]);
+    let compare = |spec: &Path, out: &Path| compare_no_report(spec, out, &[]);
+    let base = hover_spec("", "");
+    let file = (&*d, "spec.toml");
+    let errs = assert_edits_refused(CASES, "huge_inputs", &base, file, &["spec.toml"], compare);
+    assert_eq!(errs.len(), 6);
+    for err in errs {
         assert!(!err.contains("00000000000"), "a number in full: {err}");
-        assert!(!out.exists(), "nothing written: {err}");
     }
 }
 
 #[test]
 fn huge_initial_errors_and_mismatches_of_a_scenario_exit_2() {
     let d = tmp("huge-scenario");
-    for (from, to, field) in [
-        (
-            "[initial_error]",
-            "[initial_error]\nvelocity = [0.0, 1e308, 0.0]",
-            "initial_error.velocity[1]",
-        ),
-        ("[gains]", "[mismatch]\nky = 1e300\n[gains]", "mismatch.ky"),
-    ] {
-        let mut text = scenario();
-        if !text.contains("[initial_error]") {
-            text = text.replace("[gains]", "[initial_error]\n[gains]");
-        }
-        let (o, out) = run_text(&d, &text.replacen(from, to, 1));
-        let err = refused(&o, &[field]);
+    let mut text = scenario();
+    if !text.contains("[initial_error]") {
+        text = text.replace("[gains]", "[initial_error]\n[gains]");
+    }
+    let errs = assert_edits_refused(CASES, "huge_scenario", &text, (&d, "s.toml"), &[], run_file);
+    assert_eq!(errs.len(), 2);
+    for err in errs {
         assert!(err.contains("e30"), "exponent form: {err}");
-        assert!(!out.exists(), "{err}");
     }
 }
 

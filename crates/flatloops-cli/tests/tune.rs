@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bin, compare_cmd, ok, refused, sweep_cmd, tmp, write_in};
+use common::{assert_edits_refused, bin, compare_cmd, ok, refused, sweep_cmd, tmp, write_in};
 use std::path::Path;
 use std::process::Output;
 
@@ -117,26 +117,10 @@ name = "nominal"
 #[test]
 fn a_bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
     let d = tmp("bad");
-    for (from, to, needle) in [
-        ("budget = 10", "budget = 2", "`optimiser.budget` = 2"),
-        ("seeds = [2]", "seeds = [1]", "`validation.seeds[0]` = 1"),
-        (
-            "\"k_position\"",
-            "\"k_pos\"",
-            "[controllers.flatness] `k_pos`",
-        ),
-        (
-            "budget = 10",
-            "budget = 10\nseed = 1",
-            "unknown field `seed`",
-        ),
-    ] {
-        assert!(TINY.contains(from), "{from}");
-        let spec = write_in(&d, "tune.toml", TINY.replacen(from, to, 1));
-        let out = d.join("out");
-        let err = refused(&tune(&spec, &out), &[needle, "tune.toml"]);
-        assert!(!out.exists(), "{to}: wrote {}; {err}", out.display());
-    }
+    let cases = include_str!("cases/tune.toml");
+    let refused_edits =
+        assert_edits_refused(cases, "bad", TINY, (&d, "tune.toml"), &["tune.toml"], tune);
+    assert_eq!(refused_edits.len(), 4);
     let e = refused(
         &tune(&d.join("missing.toml"), &d.join("out")),
         &["missing.toml"],

@@ -3,6 +3,9 @@
 //! Each test file uses part of it.
 #![allow(dead_code)]
 
+#[path = "../../../flatloops-experiments/tests/common/edits.rs"]
+pub mod edits;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -120,6 +123,35 @@ pub fn refused(o: &Output, must_mention: &[&str]) -> String {
     err
 }
 
+/// For each case of `[[name]]` in the case file `cases`: `base` so edited
+/// is written to `dir/file`, and `run(file, out)`, with `out` a fresh path
+/// in `dir`, exits 2 with a message that says each of the case's `says` and
+/// of `also`, and writes nothing. Returns the messages, one a case.
+pub fn assert_edits_refused(
+    cases: &str,
+    name: &str,
+    base: &str,
+    (dir, file): (&Path, &str),
+    also: &[&str],
+    run: impl Fn(&Path, &Path) -> Output,
+) -> Vec<String> {
+    let mut messages = Vec::new();
+    edits::check(cases, name, base, |e, text| {
+        let spec = write_in(dir, file, text);
+        let out = dir.join(format!("out{}", messages.len()));
+        let says: Vec<&str> = e
+            .says
+            .iter()
+            .map(String::as_str)
+            .chain(also.iter().copied())
+            .collect();
+        let err = refused(&run(&spec, &out), &says);
+        assert!(!out.exists(), "{}: nothing may be written; {err}", e.to);
+        messages.push(err);
+    });
+    messages
+}
+
 /// The names in folder `d`, sorted (nothing when it is not there).
 pub fn names(d: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(d)
@@ -137,8 +169,12 @@ pub fn names(d: &Path) -> Vec<String> {
 pub fn run_text(dir: &Path, text: &str) -> (Output, PathBuf) {
     let file = write_in(dir, "s.toml", text);
     let out = dir.join("out");
-    let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 300);
-    (o, out)
+    (run_file(&file, &out), out)
+}
+
+/// `flatloops run FILE --out OUT`, run (at most 300 s).
+pub fn run_file(file: &Path, out: &Path) -> Output {
+    output_within(bin().arg("run").arg(file).arg("--out").arg(out), 300)
 }
 
 /// `flatloops sweep SPEC --out OUT --compare BASE`, run (at most 300 s).
@@ -161,8 +197,13 @@ pub fn compare_cmd(spec: &Path, out: &Path, extra: &[&str]) -> Command {
 pub fn compare_in(d: &Path, spec: &str, extra: &[&str]) -> (Output, PathBuf) {
     let file = write_in(d, "spec.toml", spec);
     let out = d.join("out");
-    let o = output_within(compare_cmd(&file, &out, extra).arg("--no-report"), 120);
-    (o, out)
+    (compare_no_report(&file, &out, extra), out)
+}
+
+/// `flatloops compare SPEC EXTRA… --out OUT --no-report`, run (at most
+/// 120 s).
+pub fn compare_no_report(spec: &Path, out: &Path, extra: &[&str]) -> Output {
+    output_within(compare_cmd(spec, out, extra).arg("--no-report"), 120)
 }
 
 /// `run`, `reproduce` and `compare` with `--out` at `out_at(taken)`, where
