@@ -343,22 +343,13 @@ fn compare_controller_tables() {
         compare,
     );
     assert_eq!(errs.len(), 3);
-    let (o, out) = compare_in(
-        &d,
-        r#"
-vehicle = "crazyflie"
-drag_model = "velocity"
-duration = 0.2
-[[flights]]
-name = "circle"
-path = { kind = "helix", center = [0.0, 0.0], semi_axes = [0.5, 0.5], period = 10.0, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }
-[[disturbances]]
-name = "nominal"
-[controllers.se3]
-kp = [5.0, 5.0, 5.0]
-"#,
-        &["--series"],
-    );
+    // The Python tests' small Crazyflie comparison, with a table for se3
+    // in place of their list of controllers: se3 alone flies.
+    let four = "controllers = [\"flatness\", \"pid\", \"se3\", \"backstepping\"]\n";
+    let small = include_str!("fixtures/compare_crazyflie.toml");
+    assert!(small.contains(four));
+    let spec = small.replace(four, "") + "[controllers.se3]\nkp = [5.0, 5.0, 5.0]\n";
+    let (o, out) = compare_in(&d, &spec, &["--series"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("flights/compare_0000_circle_nominal_se3.json")).unwrap(),

@@ -153,22 +153,12 @@ fn merge_of_a_missing_file_or_into_a_folder_exits_2() {
 /// an uninterrupted sweep, with no run lost or repeated.
 #[test]
 fn killed_sweep_resumes_to_the_uninterrupted_result() {
-    const MANY: &str = r#"
-seed = 5
-[fixed]
-duration = 5.0
-[random]
-runs = 100
-[random.parameters.controller]
-dist = "choice"
-values = ["flatness", "pid", "se3", "backstepping"]
-[random.parameters.mass]
-dist = "uniform"
-low = -20.0
-high = 20.0
-"#;
+    let many = format!(
+        "seed = 5\n[fixed]\nduration = 5.0\n[random]\nruns = 100\n{}",
+        include_str!("fixtures/random_controller_mass.toml")
+    );
     let d = tmp("kill");
-    let spec = write_in(&d, "spec.toml", MANY);
+    let spec = write_in(&d, "spec.toml", many);
     let (killed, whole) = (d.join("killed"), d.join("whole"));
     let results = killed.join("results.jsonl");
 

@@ -4,6 +4,7 @@ through the package, the numbers read back from the files the command line
 writes."""
 
 import json
+import pathlib
 import subprocess
 import sys
 import threading
@@ -14,20 +15,9 @@ import pytest
 
 import flatloops
 
-SHORT_COMPARE = """
-vehicle = "crazyflie"
-drag_model = "velocity"
-controllers = ["flatness", "pid", "se3", "backstepping"]
-duration = 1.0
-[[flights]]
-name = "circle"
-path = { kind = "helix", center = [0.0, 0.0], semi_axes = [0.5, 0.5], period = 8.0, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }
-[[disturbances]]
-name = "nominal"
-[[disturbances]]
-name = "ky+20%"
-ky = 20.0
-"""
+FIXTURES = pathlib.Path(__file__).resolve().parents[2] / "flatloops-cli" / "tests" / "fixtures"
+
+SHORT_COMPARE = (FIXTURES / "compare_crazyflie.toml").read_text()
 
 SWEEP_1000 = """
 seed = 5
@@ -36,14 +26,7 @@ group_by = ["controller"]
 flight = "circle"
 [random]
 runs = 1000
-[random.parameters.controller]
-dist = "choice"
-values = ["flatness", "pid", "se3", "backstepping"]
-[random.parameters.mass]
-dist = "uniform"
-low = -20.0
-high = 20.0
-"""
+""" + (FIXTURES / "random_controller_mass.toml").read_text()
 
 
 def cli_run(cli, *args):
