@@ -70,11 +70,9 @@ fn a_tiny_spec_writes_tables_figure_and_report() {
     // Settings from a separate file replace the spec's controllers: a
     // flatness controller ten times slower no longer converges from 1 m in
     // 4 s.
-    let tables = write_in(
-        &d,
-        "tuned.toml",
-        "vehicle = \"paper\"\n[controllers.flatness]\nk_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n",
-    );
+    let slow = "vehicle = \"paper\"\n[controllers.flatness]\n\
+                k_position = [0.2, 0.2, 0.2]\nk_velocity = [0.4, 0.4, 0.4]\n";
+    let tables = write_in(&d, "tuned.toml", slow);
     let out2 = d.join("out2");
     let o = roa(
         &spec,

@@ -22,6 +22,16 @@ fn scenario_named(name: &str) -> String {
     scenario().replace("name = \"test1\"", &format!("name = \"{name}\""))
 }
 
+/// A fresh folder `name` holding the short scenario as `s.toml` and the
+/// output folder `out` with its `flights` folder: (folder, file, output).
+fn scenario_and_out(name: &str) -> (Scratch, PathBuf, PathBuf) {
+    let d = tmp(name);
+    let file = write_in(&d, "s.toml", scenario());
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("flights")).unwrap();
+    (d, file, out)
+}
+
 /// `flatloops run FILE --no-report --out OUT`, run (at most 120 s).
 fn run_no_report(file: &Path, out: &Path) -> Output {
     output_within(
@@ -69,10 +79,7 @@ fn merge_into_a_fifo_or_a_link_to_one_exits_2_and_leaves_it() {
 
 #[test]
 fn run_with_a_fifo_where_an_output_goes_exits_2_before_flying() {
-    let d = tmp("run-fifo");
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("out");
-    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let (_d, file, out) = scenario_and_out("run-fifo");
     let fifo = out.join("flights").join("test1.csv");
     mkfifo(&fifo);
     let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 60);
@@ -149,31 +156,27 @@ fn assert_closed_stdout_writes(args: &[&std::ffi::OsStr], out: &Path, files: &[&
     err
 }
 
+/// `reproduce`, `compare` and `run` each with a closed stdout: every file
+/// written, exit 0.
 #[test]
-fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
-    let d = tmp("reproduce-epipe");
-    let out = d.join("out");
-    assert_closed_stdout_writes(
-        &["reproduce".as_ref()],
-        &out,
-        &["table2.csv", "table3.csv", "table3.md", "report.html"],
-    );
+fn commands_with_a_closed_stdout_write_everything_and_exit_0() {
+    let d = tmp("epipe");
+    let file = write_in(&d, "s.toml", scenario());
+    let reproduce = ["table2.csv", "table3.csv", "table3.md", "report.html"];
+    let commands: [(&[&std::ffi::OsStr], &[&str]); 3] = [
+        (&["reproduce".as_ref()], &reproduce),
+        (
+            &["compare".as_ref()],
+            &["compare.csv", "compare.md", "report.html"],
+        ),
+        (&["run".as_ref(), file.as_os_str()], &["report.html"]),
+    ];
+    for (args, files) in commands {
+        assert_closed_stdout_writes(args, &d.join(args[0]), files);
+    }
+    let out = d.join("reproduce");
     assert_eq!(std::fs::read_dir(out.join("flights")).unwrap().count(), 30);
     assert!(std::fs::read_dir(out.join("figures")).unwrap().count() > 0);
-}
-
-#[test]
-fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
-    let d = tmp("compare-epipe");
-    let out = d.join("out");
-    assert_closed_stdout_writes(
-        &["compare".as_ref()],
-        &out,
-        &["compare.csv", "compare.md", "report.html"],
-    );
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("run");
-    assert_closed_stdout_writes(&["run".as_ref(), file.as_os_str()], &out, &["report.html"]);
 }
 
 // ---- 2: a resume with changed inputs is refused -------------------------
@@ -319,10 +322,7 @@ fn dead_pid() -> u32 {
 
 #[test]
 fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
-    let d = tmp("stale");
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("out");
-    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let (_d, file, out) = scenario_and_out("stale");
     let dead = dead_pid();
     let stale = [
         out.join(format!(".flatloops-{dead}-0.tmp")),

@@ -68,11 +68,7 @@ fn small_comparison_flies_renders_and_is_deterministic() {
     for r in a.rows.iter().filter(|r| r.disturbance == "nominal") {
         assert!(r.position_max < 1e-2, "{r:?}");
     }
-    let b = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(|| run_compare(&spec).unwrap());
+    let b = common::on_threads(1, || run_compare(&spec).unwrap());
     assert_eq!(a, b, "same bits on one thread and many");
     let md = a.markdown();
     let rows = a.rows.len();

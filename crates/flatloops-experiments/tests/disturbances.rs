@@ -511,11 +511,7 @@ fn compare_flies_the_feedback_axis() {
         .markdown()
         .contains("| controller | feedback | seed | est RMSE [m] |"));
     assert!(report.csv().lines().all(|l| l.split(',').count() == 21 + 3));
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(|| run_compare(&spec).unwrap());
+    let one = common::on_threads(1, || run_compare(&spec).unwrap());
     assert_eq!(one, report, "same bits on one thread and many");
 }
 

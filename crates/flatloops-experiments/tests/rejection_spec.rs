@@ -23,16 +23,8 @@ fn short() -> CompareSpec {
 #[test]
 fn the_rejection_spec_gives_the_same_bits_on_one_thread_and_on_several() {
     let spec = short();
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(|| run_compare(&spec).unwrap());
-    let several = rayon::ThreadPoolBuilder::new()
-        .num_threads(3)
-        .build()
-        .unwrap()
-        .install(|| run_compare(&spec).unwrap());
+    let one = common::on_threads(1, || run_compare(&spec).unwrap());
+    let several = common::on_threads(3, || run_compare(&spec).unwrap());
     assert_eq!(one, several);
     assert_eq!(one.csv(), several.csv());
     // The estimate is flown: every EKF row has an estimate error.
@@ -72,13 +64,7 @@ fn the_dkf_suite_spec_gives_the_same_bits_on_one_thread_and_on_several() {
     let text = full.replacen("duration = 20.0", "duration = 2.0", 1);
     assert_ne!(text, full);
     let spec = CompareSpec::from_toml(&text, "compare_rejection_dkf_suite.toml").unwrap();
-    let on = |n| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .unwrap()
-            .install(|| run_compare(&spec).unwrap())
-    };
+    let on = |n| common::on_threads(n, || run_compare(&spec).unwrap());
     let (one, several) = (on(1), on(3));
     assert_eq!(one, several);
     assert_eq!(one.csv(), several.csv());

@@ -23,11 +23,7 @@ fn tiny() -> TuneSpec {
 }
 
 fn on_threads(n: usize, spec: &TuneSpec) -> TuneReport {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .unwrap()
-        .install(|| run_tune(spec, None).unwrap())
+    common::on_threads(n, || run_tune(spec, None).unwrap())
 }
 
 fn bits(r: &TuneReport) -> Vec<u64> {

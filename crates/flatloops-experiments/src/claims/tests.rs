@@ -29,15 +29,18 @@ fn a_quick_run_writes_every_claim() {
     let moved = std::fs::read_to_string(&page).unwrap();
     assert!(moved.contains("](out/roa.md)"), "{moved}");
     assert!(md.contains("](roa.md)"));
-    for f in [
+    let files = [
         "table2.md",
         "compare.csv",
         "roa.csv",
         "roa_flights.csv",
         "flights/test1.csv",
-    ] {
-        assert!(out.join(f).is_file(), "{f}");
-    }
+    ];
+    let missing: Vec<&str> = files
+        .into_iter()
+        .filter(|f| !out.join(f).is_file())
+        .collect();
+    assert!(missing.is_empty(), "not written: {missing:?}");
     // The exact-model numbers do not depend on the cut: eq. (38) fails on
     // every Table II flight (the errata's cross term), and the rows of
     // Table II agree far closer than the paper's.

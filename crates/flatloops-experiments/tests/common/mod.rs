@@ -128,6 +128,16 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
     }
 }
 
+/// `f`'s value, run on a pool of `threads` threads (of rayon: what the
+/// runs of a comparison, tune or sweep are spread over).
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 /// The field a comparison spec's validation names when the first `from` in
 /// `base` (which must be there) becomes `to`; panics on any other outcome.
 pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
