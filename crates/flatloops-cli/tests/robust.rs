@@ -239,18 +239,10 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 #[test]
 fn a_second_sweep_on_the_same_out_is_refused_while_the_first_runs() {
     let d = tmp("lock");
-    let spec = write_in(
-        &d,
-        "s.toml",
-        r#"
-seed = 3
-[fixed]
-duration = 60.0
-[grid.parameters]
-controller = ["flatness", "pid"]
-ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
-"#,
-    );
+    // Twelve one-minute flights, flown one at a time.
+    let long = "seed = 3\n[fixed]\nduration = 60.0\n[grid.parameters]\n\
+                controller = [\"flatness\", \"pid\"]\nky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]\n";
+    let spec = write_in(&d, "s.toml", long);
     let out = d.join("out");
     let results = out.join("results.jsonl");
     let mut first = sweep_cmd(&spec, &out, &["--threads", "1"])
@@ -481,11 +473,8 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
 #[test]
 fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
     let d = tmp("limits-typo");
-    let spec = write_in(
-        &d,
-        "s.toml",
-        SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0"),
-    );
+    let typo = SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0");
+    let spec = write_in(&d, "s.toml", typo);
     let out = d.join("out");
     let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 120);
     let err = stderr(&o);

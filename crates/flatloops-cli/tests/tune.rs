@@ -58,23 +58,9 @@ fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
     );
 
     // A compare spec takes the tuned file by its `settings` key.
-    let compare = write_in(
-        &d,
-        "compare.toml",
-        r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 0.5
-settings = "a/tuned.toml"
-controllers = ["flatness", "pid"]
-[[flights]]
-name = "offset-2"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [-0.4, 0.4, -0.1]
-[[disturbances]]
-name = "nominal"
-"#,
-    );
+    let text = include_str!("../../flatloops-experiments/tests/fixtures/compare_tuned.toml")
+        .replace("settings = \"tuned.toml\"", "settings = \"a/tuned.toml\"");
+    let compare = write_in(&d, "compare.toml", text);
     let out = d.join("cmp");
     ok(&compare_cmd(&compare, &out, &["--no-report", "--series"])
         .output()
@@ -89,7 +75,7 @@ name = "nominal"
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(
             out.join("flights")
-                .join("compare_0000_offset-2_nominal_flatness.json"),
+                .join("compare_0000_offset-2_mass+20%_flatness.json"),
         )
         .unwrap(),
     )

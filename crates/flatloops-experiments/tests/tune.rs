@@ -93,20 +93,7 @@ fn the_tuned_file_flies_in_a_compare_spec() {
     let md = std::fs::read_to_string(&paths[2]).unwrap();
     assert!(md.contains("| flatness | tuned |"), "{md}");
     // A compare spec beside it reads it; its own table wins over the file's.
-    let compare = r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 1.0
-settings = "tuned.toml"
-controllers = ["flatness", "pid", "se3"]
-[[flights]]
-name = "offset-2"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [-0.4, 0.4, -0.1]
-[[disturbances]]
-name = "mass+20%"
-mass = 20.0
-"#;
+    let compare = include_str!("fixtures/compare_tuned.toml");
     let path = dir.join("compare.toml");
     std::fs::write(&path, compare).unwrap();
     let c = CompareSpec::load(&path).unwrap();
