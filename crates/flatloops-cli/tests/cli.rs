@@ -5,7 +5,10 @@
 
 mod common;
 
-use common::{assert_out_refused, bin, compare_cmd, compare_in, run_text, tmp};
+use common::{
+    assert_edits_refused, assert_out_refused, bin, compare_cmd, compare_in, compare_no_report,
+    run_text, tmp,
+};
 use std::path::Path;
 
 fn good() -> String {
@@ -329,42 +332,24 @@ fn compare_series_writes_each_flight_in_the_time_series_form() {
 fn compare_controller_tables() {
     let d = tmp("compare-tables");
     let base = common::compare_text().replace("duration = 20.0", "duration = 0.2");
-    for (table, needle) in [
-        (
-            "[controllers.flatness]\nk_pos = [1.0, 1.0, 1.0]\n",
-            "spec.toml: [controllers.flatness] `k_pos`: unknown field (allowed: derivatives, k_attitude",
-        ),
-        (
-            "[controllers.pid]\nlimits = { thrust_max_ratio = 0.5 }\n",
-            "spec.toml: [controllers.pid] `limits.thrust_max_ratio`: 0.5 is out of range (allowed: finite and > 1",
-        ),
-        (
-            "[controllers.mpc]\n",
-            "spec.toml: [controllers.mpc] ``: not a controller of the registry (allowed: flatness, pid, se3, backstepping",
-        ),
-    ] {
-        let (o, out) = compare_in(&d, &format!("{base}\n{table}"), &[]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{table}: {err}");
-        assert!(err.contains(needle), "{table}: {err}");
-        assert!(!out.exists(), "{table}: nothing may be written");
-    }
-    let (o, out) = compare_in(
-        &d,
-        r#"
-vehicle = "crazyflie"
-drag_model = "velocity"
-duration = 0.2
-[[flights]]
-name = "circle"
-path = { kind = "helix", center = [0.0, 0.0], semi_axes = [0.5, 0.5], period = 10.0, phase = 0.0, climb_rate = 0.0, start_height = 1.0 }
-[[disturbances]]
-name = "nominal"
-[controllers.se3]
-kp = [5.0, 5.0, 5.0]
-"#,
-        &["--series"],
+    let cases = include_str!("cases/cli.toml");
+    let compare = |spec: &Path, out: &Path| compare_no_report(spec, out, &[]);
+    let errs = assert_edits_refused(
+        cases,
+        "controller_tables",
+        &base,
+        (&d, "spec.toml"),
+        &[],
+        compare,
     );
+    assert_eq!(errs.len(), 3);
+    // The Python tests' small Crazyflie comparison, with a table for se3
+    // in place of their list of controllers: se3 alone flies.
+    let four = "controllers = [\"flatness\", \"pid\", \"se3\", \"backstepping\"]\n";
+    let small = include_str!("fixtures/compare_crazyflie.toml");
+    assert!(small.contains(four));
+    let spec = small.replace(four, "") + "[controllers.se3]\nkp = [5.0, 5.0, 5.0]\n";
+    let (o, out) = compare_in(&d, &spec, &["--series"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("flights/compare_0000_circle_nominal_se3.json")).unwrap(),

@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// Edits that are refused, and what the message says.
+const CASES: &str = include_str!("cases/robust.toml");
+
 fn scenario() -> String {
     test1_short()
 }
@@ -17,6 +20,16 @@ fn scenario() -> String {
 /// The short scenario with the flight named `name`.
 fn scenario_named(name: &str) -> String {
     scenario().replace("name = \"test1\"", &format!("name = \"{name}\""))
+}
+
+/// A fresh folder `name` holding the short scenario as `s.toml` and the
+/// output folder `out` with its `flights` folder: (folder, file, output).
+fn scenario_and_out(name: &str) -> (Scratch, PathBuf, PathBuf) {
+    let d = tmp(name);
+    let file = write_in(&d, "s.toml", scenario());
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("flights")).unwrap();
+    (d, file, out)
 }
 
 /// `flatloops run FILE --no-report --out OUT`, run (at most 120 s).
@@ -66,10 +79,7 @@ fn merge_into_a_fifo_or_a_link_to_one_exits_2_and_leaves_it() {
 
 #[test]
 fn run_with_a_fifo_where_an_output_goes_exits_2_before_flying() {
-    let d = tmp("run-fifo");
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("out");
-    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let (_d, file, out) = scenario_and_out("run-fifo");
     let fifo = out.join("flights").join("test1.csv");
     mkfifo(&fifo);
     let o = output_within(bin().arg("run").arg(&file).arg("--out").arg(&out), 60);
@@ -146,31 +156,27 @@ fn assert_closed_stdout_writes(args: &[&std::ffi::OsStr], out: &Path, files: &[&
     err
 }
 
+/// `reproduce`, `compare` and `run` each with a closed stdout: every file
+/// written, exit 0.
 #[test]
-fn reproduce_with_a_closed_stdout_writes_everything_and_exits_0() {
-    let d = tmp("reproduce-epipe");
-    let out = d.join("out");
-    assert_closed_stdout_writes(
-        &["reproduce".as_ref()],
-        &out,
-        &["table2.csv", "table3.csv", "table3.md", "report.html"],
-    );
+fn commands_with_a_closed_stdout_write_everything_and_exit_0() {
+    let d = tmp("epipe");
+    let file = write_in(&d, "s.toml", scenario());
+    let reproduce = ["table2.csv", "table3.csv", "table3.md", "report.html"];
+    let commands: [(&[&std::ffi::OsStr], &[&str]); 3] = [
+        (&["reproduce".as_ref()], &reproduce),
+        (
+            &["compare".as_ref()],
+            &["compare.csv", "compare.md", "report.html"],
+        ),
+        (&["run".as_ref(), file.as_os_str()], &["report.html"]),
+    ];
+    for (args, files) in commands {
+        assert_closed_stdout_writes(args, &d.join(args[0]), files);
+    }
+    let out = d.join("reproduce");
     assert_eq!(std::fs::read_dir(out.join("flights")).unwrap().count(), 30);
     assert!(std::fs::read_dir(out.join("figures")).unwrap().count() > 0);
-}
-
-#[test]
-fn compare_and_run_with_a_closed_stdout_write_everything_and_exit_0() {
-    let d = tmp("compare-epipe");
-    let out = d.join("out");
-    assert_closed_stdout_writes(
-        &["compare".as_ref()],
-        &out,
-        &["compare.csv", "compare.md", "report.html"],
-    );
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("run");
-    assert_closed_stdout_writes(&["run".as_ref(), file.as_os_str()], &out, &["report.html"]);
 }
 
 // ---- 2: a resume with changed inputs is refused -------------------------
@@ -233,18 +239,10 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 #[test]
 fn a_second_sweep_on_the_same_out_is_refused_while_the_first_runs() {
     let d = tmp("lock");
-    let spec = write_in(
-        &d,
-        "s.toml",
-        r#"
-seed = 3
-[fixed]
-duration = 60.0
-[grid.parameters]
-controller = ["flatness", "pid"]
-ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
-"#,
-    );
+    // Twelve one-minute flights, flown one at a time.
+    let long = "seed = 3\n[fixed]\nduration = 60.0\n[grid.parameters]\n\
+                controller = [\"flatness\", \"pid\"]\nky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]\n";
+    let spec = write_in(&d, "s.toml", long);
     let out = d.join("out");
     let results = out.join("results.jsonl");
     let mut first = sweep_cmd(&spec, &out, &["--threads", "1"])
@@ -316,10 +314,7 @@ fn dead_pid() -> u32 {
 
 #[test]
 fn stale_temporaries_of_dead_processes_are_swept_on_the_next_start() {
-    let d = tmp("stale");
-    let file = write_in(&d, "s.toml", scenario());
-    let out = d.join("out");
-    std::fs::create_dir_all(out.join("flights")).unwrap();
+    let (_d, file, out) = scenario_and_out("stale");
     let dead = dead_pid();
     let stale = [
         out.join(format!(".flatloops-{dead}-0.tmp")),
@@ -478,11 +473,8 @@ fn writes_that_fail_on_a_full_disk_leave_no_temporaries() {
 #[test]
 fn a_typo_in_limits_exits_2_naming_the_field_and_the_metrics() {
     let d = tmp("limits-typo");
-    let spec = write_in(
-        &d,
-        "s.toml",
-        SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0"),
-    );
+    let typo = SMALL.replace("max_tilt = 50.0", "max_tlit = 50.0");
+    let spec = write_in(&d, "s.toml", typo);
     let out = d.join("out");
     let o = output_within(&mut sweep_cmd::<&str>(&spec, &out, &[]), 120);
     let err = stderr(&o);
@@ -558,70 +550,27 @@ fn hover_spec(extra: &str, disturbance: &str) -> String {
 #[test]
 fn huge_sensor_biases_and_winds_exit_2_naming_the_file_the_field_and_the_range() {
     let d = tmp("huge-inputs");
-    for (extra, disturbance, field, range) in [
-        (
-            "feedback = [\"ekf\"]\n[sensors]\nposition_bias = [1e308, 0.0, 0.0]",
-            "",
-            "sensors.position_bias[0]",
-            "[-1e3, 1e3] m",
-        ),
-        (
-            "[sensors]\nrate_noise = [0.0, 1e200, 0.0]",
-            "",
-            "sensors.rate_noise[1]",
-            "[0, 1e3]",
-        ),
-        (
-            "",
-            "wind = { constant = [1e308, 0.0, 0.0] }",
-            "disturbances[0].wind.constant[0]",
-            "[-100, 100] m/s",
-        ),
-        (
-            "",
-            "wind = { gusts = [{ start = 0.1, duration = 0.2, amplitude = [0.0, -1e300, 0.0] }] }",
-            "disturbances[0].wind.gusts[0].amplitude[1]",
-            "[-100, 100] m/s",
-        ),
-        (
-            "",
-            "wind = { dryden = { altitude = 10.0, w20 = 1e30, airspeed = 3.0 } }",
-            "disturbances[0].wind.dryden.w20",
-            "[0, 100] m/s",
-        ),
-        (
-            "[estimator]\ntheta = 1e300",
-            "",
-            "estimator.theta",
-            "[0, 1e9]",
-        ),
-    ] {
-        let (o, out) = compare_in(&d, &hover_spec(extra, disturbance), &[]);
-        let err = refused(&o, &[field, range, "spec.toml"]);
+    let compare = |spec: &Path, out: &Path| compare_no_report(spec, out, &[]);
+    let base = hover_spec("", "");
+    let file = (&*d, "spec.toml");
+    let errs = assert_edits_refused(CASES, "huge_inputs", &base, file, &["spec.toml"], compare);
+    assert_eq!(errs.len(), 6);
+    for err in errs {
         assert!(!err.contains("00000000000"), "a number in full: {err}");
-        assert!(!out.exists(), "nothing written: {err}");
     }
 }
 
 #[test]
 fn huge_initial_errors_and_mismatches_of_a_scenario_exit_2() {
     let d = tmp("huge-scenario");
-    for (from, to, field) in [
-        (
-            "[initial_error]",
-            "[initial_error]\nvelocity = [0.0, 1e308, 0.0]",
-            "initial_error.velocity[1]",
-        ),
-        ("[gains]", "[mismatch]\nky = 1e300\n[gains]", "mismatch.ky"),
-    ] {
-        let mut text = scenario();
-        if !text.contains("[initial_error]") {
-            text = text.replace("[gains]", "[initial_error]\n[gains]");
-        }
-        let (o, out) = run_text(&d, &text.replacen(from, to, 1));
-        let err = refused(&o, &[field]);
+    let mut text = scenario();
+    if !text.contains("[initial_error]") {
+        text = text.replace("[gains]", "[initial_error]\n[gains]");
+    }
+    let errs = assert_edits_refused(CASES, "huge_scenario", &text, (&d, "s.toml"), &[], run_file);
+    assert_eq!(errs.len(), 2);
+    for err in errs {
         assert!(err.contains("e30"), "exponent form: {err}");
-        assert!(!out.exists(), "{err}");
     }
 }
 

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{bin, compare_cmd, ok, refused, sweep_cmd, tmp, write_in};
+use common::{assert_edits_refused, bin, compare_cmd, ok, refused, sweep_cmd, tmp, write_in};
 use std::path::Path;
 use std::process::Output;
 
@@ -58,23 +58,9 @@ fn tune_writes_its_files_the_same_twice_and_compare_flies_them() {
     );
 
     // A compare spec takes the tuned file by its `settings` key.
-    let compare = write_in(
-        &d,
-        "compare.toml",
-        r#"
-vehicle = "paper"
-drag_model = "velocity"
-duration = 0.5
-settings = "a/tuned.toml"
-controllers = ["flatness", "pid"]
-[[flights]]
-name = "offset-2"
-path = { kind = "hover", position = [0.0, 0.0, 1.0] }
-initial_offset = [-0.4, 0.4, -0.1]
-[[disturbances]]
-name = "nominal"
-"#,
-    );
+    let text = include_str!("../../flatloops-experiments/tests/fixtures/compare_tuned.toml")
+        .replace("settings = \"tuned.toml\"", "settings = \"a/tuned.toml\"");
+    let compare = write_in(&d, "compare.toml", text);
     let out = d.join("cmp");
     ok(&compare_cmd(&compare, &out, &["--no-report", "--series"])
         .output()
@@ -89,7 +75,7 @@ name = "nominal"
     let summary: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(
             out.join("flights")
-                .join("compare_0000_offset-2_nominal_flatness.json"),
+                .join("compare_0000_offset-2_mass+20%_flatness.json"),
         )
         .unwrap(),
     )
@@ -117,26 +103,10 @@ name = "nominal"
 #[test]
 fn a_bad_tune_spec_exits_2_naming_the_field_and_writes_nothing() {
     let d = tmp("bad");
-    for (from, to, needle) in [
-        ("budget = 10", "budget = 2", "`optimiser.budget` = 2"),
-        ("seeds = [2]", "seeds = [1]", "`validation.seeds[0]` = 1"),
-        (
-            "\"k_position\"",
-            "\"k_pos\"",
-            "[controllers.flatness] `k_pos`",
-        ),
-        (
-            "budget = 10",
-            "budget = 10\nseed = 1",
-            "unknown field `seed`",
-        ),
-    ] {
-        assert!(TINY.contains(from), "{from}");
-        let spec = write_in(&d, "tune.toml", TINY.replacen(from, to, 1));
-        let out = d.join("out");
-        let err = refused(&tune(&spec, &out), &[needle, "tune.toml"]);
-        assert!(!out.exists(), "{to}: wrote {}; {err}", out.display());
-    }
+    let cases = include_str!("cases/tune.toml");
+    let refused_edits =
+        assert_edits_refused(cases, "bad", TINY, (&d, "tune.toml"), &["tune.toml"], tune);
+    assert_eq!(refused_edits.len(), 4);
     let e = refused(
         &tune(&d.join("missing.toml"), &d.join("out")),
         &["missing.toml"],

@@ -2,6 +2,8 @@
 //! and the shipped files of each kind: what the file tests feed and mutate.
 #![allow(dead_code)]
 
+pub mod edits;
+
 use flatloops_experiments::compare::{CompareError, CompareSpec, SettingsFile};
 use flatloops_experiments::roa::RoaSpec;
 use flatloops_experiments::scenario::Scenario;
@@ -126,6 +128,16 @@ pub fn shipped(kind: Kind) -> Vec<(String, String)> {
     }
 }
 
+/// `f`'s value, run on a pool of `threads` threads (of rayon: what the
+/// runs of a comparison, tune or sweep are spread over).
+pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 /// The field a comparison spec's validation names when the first `from` in
 /// `base` (which must be there) becomes `to`; panics on any other outcome.
 pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
@@ -136,10 +148,16 @@ pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
     }
 }
 
-/// Asserts, for each `(from, to, field)` of `cases`, that `base` with
-/// `from` made `to` is refused naming `field` ([`invalid_compare_field`]).
-pub fn assert_compare_fields(base: &str, cases: &[(&str, &str, &str)]) {
-    for &(from, to, field) in cases {
-        assert_eq!(invalid_compare_field(base, from, to), field, "{to}");
-    }
+/// Asserts, for each case of `[[name]]` in the case file `cases`, that
+/// `base` so edited is refused naming the case's field
+/// ([`invalid_compare_field`]); returns how many cases ran.
+pub fn assert_compare_fields(base: &str, cases: &str, name: &str) -> usize {
+    edits::check(cases, name, base, |e, _| {
+        assert_eq!(
+            invalid_compare_field(base, &e.from, &e.to),
+            e.field,
+            "{}",
+            e.to
+        );
+    })
 }
