@@ -984,15 +984,16 @@ where
     DB::ErrorType: 'static,
 {
     let t = &t.table;
+    let [controller, axis, size, unit, _, _, fraction] = columns::ROA;
     let (Some(c), Some(a), Some(s), Some(f)) = (
-        t.column(columns::CONTROLLER),
-        t.column(columns::AXIS),
-        t.column(columns::SIZE),
-        t.column(columns::FRACTION),
+        t.column(controller),
+        t.column(axis),
+        t.column(size),
+        t.column(fraction),
     ) else {
         return Ok(());
     };
-    let unit = t.column(columns::UNIT);
+    let unit = t.column(unit);
     let cell = |r: &Vec<String>, i: usize| r.get(i).cloned().unwrap_or_default();
     let mut controllers: Vec<String> = Vec::new();
     let mut axes: Vec<String> = Vec::new();

@@ -103,25 +103,18 @@ pub const LABELS: [&str; 7] = [
     "index",
 ];
 
-/// Region-of-attraction table: the kind of error of a cell.
-pub const AXIS: &str = "axis";
-/// Region-of-attraction table: the size of the error, in [`UNIT`].
-pub const SIZE: &str = "size";
-/// Region-of-attraction table: the unit of [`SIZE`].
-pub const UNIT: &str = "unit";
-/// Region-of-attraction table: the fraction of the cell's flights that
-/// converged.
-pub const FRACTION: &str = "fraction";
-/// The region-of-attraction table (`roa.csv`), one row per controller, kind
-/// of error and size, in order.
+/// The region-of-attraction table (`roa.csv`), in order: one row per
+/// controller, kind of error (`axis`) and size of the error (`size`, in
+/// `unit`), with the flights flown, those that converged and their
+/// `fraction`.
 pub const ROA: [&str; 7] = [
     CONTROLLER,
-    AXIS,
-    SIZE,
-    UNIT,
+    "axis",
+    "size",
+    "unit",
     "flights",
     "converged",
-    FRACTION,
+    "fraction",
 ];
 
 #[cfg(test)]
