@@ -15,7 +15,7 @@ use flatloops::control::Wrench;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::estimate::disturbance::DisturbanceStates;
-use flatloops_sim::estimate::suite::SuiteEstimator;
+use flatloops_sim::estimate::suite::{SuiteEstimator, SuiteSetup};
 use flatloops_sim::estimate::{EstimatorKind, EstimatorSettings, Filter};
 use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 use flatloops_sim::sensors::{measure_exact, SensorSettings};
@@ -68,7 +68,8 @@ fn suite(kind: &str) -> SuiteEstimator {
         disturbance: Some(DisturbanceStates::default()),
         ..Default::default()
     };
-    SuiteEstimator::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0()).unwrap()
+    let setup = SuiteSetup::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0());
+    SuiteEstimator::new(&setup.unwrap()).unwrap()
 }
 
 const SUITE_KINDS: [&str; 2] = ["ekf", "dkf"];

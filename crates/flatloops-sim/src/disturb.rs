@@ -84,7 +84,7 @@
 //! assert!(flight.summary.position_max_error < 0.1);
 //! ```
 
-use crate::estimate::suite::SuiteEstimator;
+use crate::estimate::suite::{SuiteEstimator, SuiteSetup};
 use crate::estimate::{EstimateError, EstimatorKind, EstimatorSettings, Filter};
 use crate::plant::realizable::{fly_inner, Flight, RunError, RunSettings};
 use crate::plant::rigid::{PlantError, TruthPlant};
@@ -477,7 +477,8 @@ pub fn fly_disturbed(
             Some(s) => {
                 let truth = SuiteSensors::new(s, control_dt, plant.vehicle().gravity, disturb.seed)
                     .map_err(|e| sensor_error(&e))?;
-                let f = SuiteEstimator::new(paper, &est, &s.resolve(), control_dt, x0)
+                let f = SuiteSetup::new(paper, &est, &s.resolve(), control_dt, x0)
+                    .and_then(|setup| SuiteEstimator::new(&setup))
                     .map_err(DisturbError::Estimator)?;
                 suite = Some((truth, f));
             }

@@ -50,7 +50,7 @@
 //! use flatloops::quadrotor::paper_form::{PaperModel, State};
 //! use flatloops::{DragModel, Vehicle};
 //! use flatloops_sim::estimate::disturbance::DisturbanceStates;
-//! use flatloops_sim::estimate::suite::SuiteFilter;
+//! use flatloops_sim::estimate::suite::{SuiteFilter, SuiteSetup};
 //! use flatloops_sim::estimate::EstimatorSettings;
 //! use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 //! use nalgebra::Vector3;
@@ -61,7 +61,8 @@
 //!     ..Default::default()
 //! };
 //! let sensors = SuitePreset::Paper.sensors();
-//! let mut f = SuiteFilter::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
+//! let setup = SuiteSetup::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
+//! let mut f = SuiteFilter::new(&setup).unwrap();
 //! // Hovering, level, at the origin: the gyro reads only its bias, the
 //! // accelerometer g, the position source the origin.
 //! let hover = Wrench { thrust: 400.0, torque: Vector3::zeros() };
@@ -151,31 +152,39 @@ fn columns<const M: usize, const C: usize>(
     SMatrix::from_fn(|i, k| jac[(i, cols[k])])
 }
 
-/// The checks every filter on the suite makes of its settings and step:
-/// the settings valid, the disturbance states set (returned), the step
-/// finite and positive.
-pub(super) fn checked(
-    settings: &EstimatorSettings,
-    dt: f64,
-) -> Result<DisturbanceStates, EstimateError> {
-    settings.validate()?;
-    let d = settings.disturbance.ok_or_else(|| {
-        bad_setting(
-            "disturbance",
-            "none",
-            "set: the filter on the sensor suite carries the force and torque states",
-        )
-    })?;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(bad_setting("dt", dt, "a finite step > 0 s"));
-    }
-    Ok(d)
+/// What a filter on the sensor suite is built from, checked: the model,
+/// the settings (valid, the disturbance states set), the sensors, the step
+/// `dt` \[s\] (finite, > 0) and the rigid-body start `x0` (the
+/// disturbances and the bias start at zero). [`SuiteFilter::new`],
+/// [`SuiteDkf::new`] and [`SuiteEstimator::new`] take it.
+///
+/// ```
+/// use flatloops::quadrotor::paper_form::{PaperModel, State};
+/// use flatloops::{DragModel, Vehicle};
+/// use flatloops_sim::estimate::suite::SuiteSetup;
+/// use flatloops_sim::estimate::{EstimateError, EstimatorSettings};
+/// use flatloops_sim::sensors::suite::SuitePreset;
+///
+/// let model = PaperModel::new(Vehicle::paper(), DragModel::Velocity);
+/// let sensors = SuitePreset::Paper.sensors();
+/// // The default settings carry no disturbance states.
+/// let e = SuiteSetup::new(model, &EstimatorSettings::default(), &sensors, 0.001, State::zeros());
+/// assert!(matches!(e, Err(EstimateError::Setting(s)) if s.field == "disturbance"));
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct SuiteSetup {
+    pub(crate) model: PaperModel,
+    pub(crate) settings: EstimatorSettings,
+    pub(crate) sensors: Resolved,
+    pub(crate) dt: f64,
+    pub(crate) x0: State,
+    /// `settings.disturbance`, set.
+    pub(crate) disturbance: DisturbanceStates,
 }
 
-impl SuiteFilter {
-    /// A filter with step `dt` \[s\] for `sensors`, from `x0` (the
-    /// disturbances and the bias at zero). The settings must carry the
-    /// disturbance states.
+impl SuiteSetup {
+    /// The setup, or the first setting that is off ([`EstimateError::Setting`]
+    /// naming it).
     pub fn new(
         model: PaperModel,
         settings: &EstimatorSettings,
@@ -183,7 +192,34 @@ impl SuiteFilter {
         dt: f64,
         x0: State,
     ) -> Result<Self, EstimateError> {
-        let d = checked(settings, dt)?;
+        settings.validate()?;
+        let disturbance = settings.disturbance.ok_or_else(|| {
+            bad_setting(
+                "disturbance",
+                "none",
+                "set: the filter on the sensor suite carries the force and torque states",
+            )
+        })?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(bad_setting("dt", dt, "a finite step > 0 s"));
+        }
+        Ok(Self {
+            model,
+            settings: *settings,
+            sensors: *sensors,
+            dt,
+            x0,
+            disturbance,
+        })
+    }
+}
+
+impl SuiteFilter {
+    /// The EKF or the H∞ KF (by `settings.kind`; the DKF on the vehicle's
+    /// sensors is [`SuiteDkf`]).
+    pub fn new(setup: &SuiteSetup) -> Result<Self, EstimateError> {
+        let (model, dt, x0, d) = (setup.model, setup.dt, setup.x0, setup.disturbance);
+        let (settings, sensors) = (&setup.settings, &setup.sensors);
         if settings.kind == EstimatorKind::Dkf {
             return Err(bad_setting(
                 "kind",
@@ -385,17 +421,11 @@ pub enum SuiteEstimator {
 }
 
 impl SuiteEstimator {
-    /// The filter `settings.kind` names (arguments as [`SuiteFilter::new`]).
-    pub fn new(
-        model: PaperModel,
-        settings: &EstimatorSettings,
-        sensors: &Resolved,
-        dt: f64,
-        x0: State,
-    ) -> Result<Self, EstimateError> {
-        Ok(match settings.kind {
-            EstimatorKind::Dkf => Self::Dkf(SuiteDkf::new(model, settings, sensors, dt, x0)?),
-            _ => Self::Kalman(SuiteFilter::new(model, settings, sensors, dt, x0)?),
+    /// The filter `settings.kind` names.
+    pub fn new(setup: &SuiteSetup) -> Result<Self, EstimateError> {
+        Ok(match setup.settings.kind {
+            EstimatorKind::Dkf => Self::Dkf(SuiteDkf::new(setup)),
+            _ => Self::Kalman(SuiteFilter::new(setup)?),
         })
     }
 

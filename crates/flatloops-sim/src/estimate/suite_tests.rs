@@ -124,7 +124,7 @@ fn consistency_run(
     }
     let sn = sensors();
     let m = model();
-    let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+    let mut f = SuiteFilter::new(&SuiteSetup::new(m, &s, &sn, DT, start()).unwrap())
         .unwrap()
         .with_accelerometer_attitude(full);
     let mut rng = stream_rng(seed, Stream::Process);
@@ -281,7 +281,7 @@ fn gyro_bias_at_rest(kind: EstimatorKind) {
     };
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteEstimator::new(m, &est, &sr, dt, x).unwrap();
+    let mut f = SuiteEstimator::new(&SuiteSetup::new(m, &est, &sr, dt, x).unwrap()).unwrap();
     let hover = Wrench {
         thrust: cf.mass * cf.gravity,
         torque: Vector3::zeros(),
@@ -313,7 +313,10 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
     let sn = sensors();
     let m = model();
     let run = |kind, theta| {
-        let mut f = SuiteFilter::new(m, &settings(kind, theta), &sn, DT, start()).unwrap();
+        let mut f = SuiteFilter::new(
+            &SuiteSetup::new(m, &settings(kind, theta), &sn, DT, start()).unwrap(),
+        )
+        .unwrap();
         let mut rng = stream_rng(8, Stream::Sensors);
         let mut normal = move || -> f64 { rng.sample(StandardNormal) };
         let mut z = *f.estimate();
@@ -398,7 +401,9 @@ fn force_and_torque_converge(kind: EstimatorKind) {
     };
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteEstimator::new(model, &est, &suite.resolve(), dt, x).unwrap();
+    let mut f =
+        SuiteEstimator::new(&SuiteSetup::new(model, &est, &suite.resolve(), dt, x).unwrap())
+            .unwrap();
     let (mut settle, mut force_sum, mut torque_sum, mut n) =
         (None, Vector3::zeros(), Vector3::zeros(), 0.0);
     for k in 0..20_000 {
@@ -434,7 +439,7 @@ fn force_and_torque_converge(kind: EstimatorKind) {
 
 #[test]
 fn the_suite_filter_needs_the_disturbance_states() {
-    let e = SuiteFilter::new(
+    let e = SuiteSetup::new(
         model(),
         &EstimatorSettings::default(),
         &sensors(),
@@ -459,7 +464,7 @@ fn sparse_corrections_match_the_dense_ones() {
         for full in [false, true] {
             for _ in 0..25 {
                 let s = settings(EstimatorKind::Ekf, 0.0);
-                let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+                let mut f = SuiteFilter::new(&SuiteSetup::new(m, &s, &sn, DT, start()).unwrap())
                     .unwrap()
                     .with_accelerometer_attitude(full);
                 f.g.z = SuiteState::from_fn(|_, _| rng.random_range(-1.0..1.0));
@@ -569,7 +574,9 @@ fn random_inputs(kind: EstimatorKind) {
             for i in 0..12 {
                 x0[i] = rng.random_range(-1.0..1.0);
             }
-            let mut f = SuiteEstimator::new(m, &est, &sensors, 0.001, x0).unwrap();
+            let mut f =
+                SuiteEstimator::new(&SuiteSetup::new(m, &est, &sensors, 0.001, x0).unwrap())
+                    .unwrap();
             for _ in 0..50 {
                 let scale = scales[rng.random_range(0..scales.len())];
                 let v = Vector3::new(

@@ -70,6 +70,7 @@
 //! use flatloops::{DragModel, Vehicle};
 //! use flatloops_sim::estimate::disturbance::DisturbanceStates;
 //! use flatloops_sim::estimate::dkf::suite::SuiteDkf;
+//! use flatloops_sim::estimate::suite::SuiteSetup;
 //! use flatloops_sim::estimate::{EstimatorKind, EstimatorSettings};
 //! use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 //! use nalgebra::Vector3;
@@ -81,7 +82,8 @@
 //!     ..Default::default()
 //! };
 //! let sensors = SuitePreset::Paper.sensors();
-//! let mut f = SuiteDkf::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
+//! let setup = SuiteSetup::new(model, &settings, &sensors, 0.001, State::zeros()).unwrap();
+//! let mut f = SuiteDkf::new(&setup);
 //! // Hovering, level, at the origin: the gyro reads only its bias, the
 //! // accelerometer g, the position source the origin.
 //! let hover = Wrench { thrust: 400.0, torque: Vector3::zeros() };
@@ -100,9 +102,9 @@
 
 use super::{chain, motion_matrix, Chain, ChainMatrix, ChainState};
 use crate::disturb::paper_input;
-use crate::estimate::suite::{checked, floor_var};
-use crate::estimate::{finite, EstimateError, EstimatorSettings, MIN_MEASUREMENT_STD};
-use crate::sensors::suite::{Reading, Readings, Resolved};
+use crate::estimate::suite::{floor_var, SuiteSetup};
+use crate::estimate::{finite, EstimateError, MIN_MEASUREMENT_STD};
+use crate::sensors::suite::{Reading, Readings};
 use flatloops::control::flatness::wrap_pi;
 use flatloops::control::Wrench;
 use flatloops::quadrotor::attitude::{rotation_trig, w_inv_trig, w_trig, EulerTrig};
@@ -186,17 +188,11 @@ pub fn tilt_of(
 }
 
 impl SuiteDkf {
-    /// A filter with step `dt` \[s\] for `sensors`, from `x0` (the
-    /// disturbances, the bias and the acceleration at zero). The settings
-    /// must carry the disturbance states.
-    pub fn new(
-        model: PaperModel,
-        settings: &EstimatorSettings,
-        sensors: &Resolved,
-        dt: f64,
-        x0: State,
-    ) -> Result<Self, EstimateError> {
-        let d = checked(settings, dt)?;
+    /// The filter (the disturbances, the bias and the acceleration start
+    /// at zero).
+    pub fn new(setup: &SuiteSetup) -> Self {
+        let (model, dt, x0, d) = (setup.model, setup.dt, setup.x0, setup.disturbance);
+        let (settings, sensors) = (&setup.settings, &setup.sensors);
         let v = &model.vehicle;
         let beta = d.correlation_time.map_or(0.0, |t| 1.0 / t);
         let (q, p0) = (&settings.process_noise, &settings.initial_std);
@@ -250,7 +246,7 @@ impl SuiteDkf {
             )
         });
         let (gyro_std, accel_std) = sensors.imu_std();
-        Ok(Self {
+        Self {
             model,
             motion,
             kinematic,
@@ -264,7 +260,7 @@ impl SuiteDkf {
             fix: false,
             nis_position: 0.0,
             x: x0,
-        })
+        }
     }
 
     /// The rigid-body estimate `[ξ, η, ξ̇, η̇]`.

@@ -4,7 +4,7 @@ use super::*;
 use crate::disturb::rigid_from_paper;
 use crate::estimate::disturbance::DisturbanceStates;
 use crate::estimate::dkf::discretise;
-use crate::estimate::EstimatorKind;
+use crate::estimate::{EstimatorKind, EstimatorSettings};
 use crate::rng::{stream_rng, Stream};
 use crate::sensors::suite::{SensorSuite, SuitePreset, SuiteSensors};
 use flatloops::quadrotor::attitude::rotation;
@@ -102,7 +102,7 @@ fn a_tilt_error_is_corrected_from_the_accelerometer() {
     let mut x0 = truth;
     x0[3] = 0.05;
     x0[4] = -0.05;
-    let mut f = SuiteDkf::new(m, &settings(), &suite.resolve(), dt, x0).unwrap();
+    let mut f = SuiteDkf::new(&SuiteSetup::new(m, &settings(), &suite.resolve(), dt, x0).unwrap());
     let hover = Wrench {
         thrust: v.mass * v.gravity,
         torque: Vector3::zeros(),
@@ -136,7 +136,7 @@ fn a_yaw_correction_keeps_the_kinematic_acceleration() {
     let mut x0 = State::zeros();
     x0[3] = 0.1;
     x0[4] = -0.2;
-    let mut f = SuiteDkf::new(m, &settings(), &sensors, 0.001, x0).unwrap();
+    let mut f = SuiteDkf::new(&SuiteSetup::new(m, &settings(), &sensors, 0.001, x0).unwrap());
     f.correct(&Reading::Accelerometer(Vector3::new(1.0, -2.0, 9.0)))
         .unwrap();
     let accel = |f: &SuiteDkf| rotation(&f.eta()) * f.specific_force + f.misalignment();
@@ -174,7 +174,7 @@ fn bad_settings_name_the_field() {
         (settings(), 0.0, "dt"),
     ];
     for (s, dt, field) in cases {
-        let e = SuiteDkf::new(paper(), &s, &sensors, dt, State::zeros()).unwrap_err();
+        let e = SuiteSetup::new(paper(), &s, &sensors, dt, State::zeros()).unwrap_err();
         assert!(
             matches!(&e, EstimateError::Setting(s) if s.field == field),
             "{e:?}"
@@ -230,7 +230,7 @@ fn nees_and_nis_at_rest() {
     let (mut nees, mut nis) = (Vec::new(), Vec::new());
     for seed in 0..20 {
         let mut sensors = SuiteSensors::new(&suite, dt, v.gravity, seed).unwrap();
-        let mut f = SuiteDkf::new(m, &est, &suite.resolve(), dt, truth).unwrap();
+        let mut f = SuiteDkf::new(&SuiteSetup::new(m, &est, &suite.resolve(), dt, truth).unwrap());
         let (mut e, mut n) = (Vec::new(), Vec::new());
         for k in 0..10_000 {
             let readings = sensors.sample(&rigid);
