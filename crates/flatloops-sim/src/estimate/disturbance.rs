@@ -227,32 +227,19 @@ mod tests {
     //! Central differences with h = 1e-5 against the analytic Jacobian, to
     //! 1e-6 relative (as for the 12-state Jacobians, see `jacobian`).
 
+    use super::super::jacobian::tests::{assert_central_differences, at_random_states};
     use super::*;
     use flatloops::{DragModel, Vehicle};
-    use rand::{Rng, SeedableRng};
+    use rand::Rng;
 
     #[test]
     fn augmented_jacobian_matches_central_differences() {
-        let v = super::super::jacobian::tests::vehicle();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        for drag in [DragModel::Position, DragModel::Velocity] {
-            let model = PaperModel::new(v, drag);
-            for _ in 0..100 {
-                let mut z = AugmentedState::from_fn(|_, _| rng.random_range(-2.0..2.0));
-                z[4] = rng.random_range(-1.3..1.3);
-                let u = Input::from_fn(|_, _| rng.random_range(-3.0..3.0));
-                let an = augmented_jacobian(&model, &z, &u).unwrap();
-                let f = |z: &AugmentedState| augmented_derivative(&model, z, &u).unwrap();
-                let scale = f(&z).norm().max(1.0);
-                let h = 1e-5;
-                for c in 0..AUGMENTED {
-                    let e = AugmentedState::ith(c, h);
-                    let fd = (f(&(z + e)) - f(&(z - e))) / (2.0 * h);
-                    let err = (fd - an.column(c)).amax();
-                    assert!(err < 1e-6 * scale, "column {c}: error {err:e}");
-                }
-            }
-        }
+        at_random_states(11, 100, |model, z: &AugmentedState, rng| {
+            let u = Input::from_fn(|_, _| rng.random_range(-3.0..3.0));
+            let an = augmented_jacobian(model, z, &u).unwrap();
+            let f = |z: &AugmentedState| augmented_derivative(model, z, &u).unwrap();
+            assert_central_differences(f, &an, z, (1e-5, 1e-6), "augmented");
+        });
     }
 
     /// The discrete Gauss–Markov step: the decay and the variance against

@@ -162,6 +162,7 @@ pub(crate) mod tests {
 
     use super::*;
     use flatloops::Vehicle;
+    use nalgebra::SVector;
     use rand::{Rng, SeedableRng};
 
     /// A small vehicle with unequal drag and inertias (every term of the
@@ -179,44 +180,65 @@ pub(crate) mod tests {
         }
     }
 
+    /// Calls `check` on `n` random states in \[−2, 2\] (θ in \[−1.3, 1.3\],
+    /// away from ±π/2) for each drag model of [`vehicle`]'s paper form,
+    /// drawn from the generator seeded with `seed`, which it is handed for
+    /// further draws.
+    pub(crate) fn at_random_states<const N: usize>(
+        seed: u64,
+        n: usize,
+        mut check: impl FnMut(&PaperModel, &SVector<f64, N>, &mut rand_chacha::ChaCha8Rng),
+    ) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        for drag in [DragModel::Position, DragModel::Velocity] {
+            let model = PaperModel::new(vehicle(), drag);
+            for _ in 0..n {
+                let mut z = SVector::<f64, N>::from_fn(|_, _| rng.random_range(-2.0..2.0));
+                z[4] = rng.random_range(-1.3..1.3);
+                check(&model, &z, &mut rng);
+            }
+        }
+    }
+
+    /// Asserts that every column `c` of the analytic Jacobian `an` of `f` at
+    /// `z` is within `tol · max(|f(z)|, 1)` (largest entry) of the central
+    /// difference `(f(z + h e_c) − f(z − h e_c)) / 2h`; `what` names it in
+    /// the message. The estimators' Jacobian tests share it.
+    pub(crate) fn assert_central_differences<const M: usize, const N: usize>(
+        f: impl Fn(&SVector<f64, N>) -> SVector<f64, M>,
+        an: &SMatrix<f64, M, N>,
+        z: &SVector<f64, N>,
+        (h, tol): (f64, f64),
+        what: &str,
+    ) {
+        let scale = f(z).norm().max(1.0);
+        for c in 0..N {
+            let mut e = SVector::<f64, N>::zeros();
+            e[c] = h;
+            let fd = (f(&(z + e)) - f(&(z - e))) / (2.0 * h);
+            let err = (fd - an.column(c)).amax();
+            assert!(
+                err < tol * scale,
+                "{what} column {c}: error {err:e} at z = {z}\nfd = {fd}\nan = {}",
+                an.column(c)
+            );
+        }
+    }
+
     fn check(model: &PaperModel, x: &State, u: &Input) {
         let (a, b) = jacobians(model, x, u).unwrap();
         let f = |x: &State, u: &Input| model.derivative(x, u).unwrap();
-        let h = 1e-5;
-        let scale = f(x, u).norm().max(1.0);
-        for c in 0..12 {
-            let e = State::ith(c, h);
-            let fd = (f(&(x + e), u) - f(&(x - e), u)) / (2.0 * h);
-            let err = (fd - a.column(c)).amax();
-            assert!(
-                err < 1e-6 * scale,
-                "∂F/∂x column {c}: error {err:e} at x = {x}\nfd = {fd}\nan = {}",
-                a.column(c)
-            );
-        }
-        for c in 0..6 {
-            let e = Input::ith(c, h);
-            let fd = (f(x, &(u + e)) - f(x, &(u - e))) / (2.0 * h);
-            let err = (fd - b.column(c)).amax();
-            assert!(err < 1e-6 * scale, "∂F/∂u column {c}: error {err:e}");
-        }
+        let h_tol = (1e-5, 1e-6);
+        assert_central_differences(|x| f(x, u), &a, x, h_tol, "∂F/∂x");
+        assert_central_differences(|u| f(x, u), &b, u, h_tol, "∂F/∂u");
     }
 
     #[test]
     fn jacobians_match_central_differences_at_random_states() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
-        for drag in [DragModel::Position, DragModel::Velocity] {
-            let model = PaperModel::new(vehicle(), drag);
-            for _ in 0..200 {
-                let mut x = State::zeros();
-                for i in 0..12 {
-                    x[i] = rng.random_range(-2.0..2.0);
-                }
-                x[4] = rng.random_range(-1.3..1.3); // keep away from θ = ±π/2
-                let u = Input::from_fn(|_, _| rng.random_range(-3.0..3.0));
-                check(&model, &x, &u);
-            }
-        }
+        at_random_states(42, 200, |model, x, rng| {
+            let u = Input::from_fn(|_, _| rng.random_range(-3.0..3.0));
+            check(model, x, &u);
+        });
     }
 
     #[test]

@@ -223,67 +223,53 @@ mod tests {
     //! Central differences with h = 1e-6 against every analytic Jacobian,
     //! to 1e-7 relative (truncation O(h²), rounding O(ε/h) ≈ 1e-10).
 
+    use super::super::jacobian::tests::{assert_central_differences, at_random_states};
     use super::*;
     use flatloops::Vehicle;
-    use rand::{Rng, SeedableRng};
+    use rand::Rng;
 
+    /// The analytic Jacobian `an` of the reading `f` at `z` against central
+    /// differences.
     fn check<const M: usize>(
         f: impl Fn(&SuiteState) -> SVector<f64, M>,
         an: &SMatrix<f64, M, SUITE>,
         z: &SuiteState,
         what: &str,
     ) {
-        let h = 1e-6;
-        let scale = f(z).norm().max(1.0);
-        for c in 0..SUITE {
-            let e = SuiteState::ith(c, h);
-            let fd = (f(&(z + e)) - f(&(z - e))) / (2.0 * h);
-            let err = (fd - an.column(c)).amax();
-            assert!(err < 1e-7 * scale, "{what} column {c}: error {err:e}");
-        }
+        assert_central_differences(f, an, z, (1e-6, 1e-7), what);
     }
 
     #[test]
     fn measurement_and_state_jacobians_match_central_differences() {
-        let v = super::super::jacobian::tests::vehicle();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
-        for drag in [DragModel::Position, DragModel::Velocity] {
-            let model = PaperModel::new(v, drag);
-            for _ in 0..100 {
-                let mut z = SuiteState::from_fn(|_, _| rng.random_range(-2.0..2.0));
-                z[4] = rng.random_range(-1.3..1.3);
-                let w = Wrench {
-                    thrust: rng.random_range(0.0..30.0),
-                    torque: Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0)),
-                };
-                let lat = rng.random_range(0.0..0.05);
-                check(|z| gyro(z).0, &gyro(&z).1, &z, "gyro");
-                check(
-                    |z| accelerometer(&model, z, w.thrust).0,
-                    &accelerometer(&model, &z, w.thrust).1,
-                    &z,
-                    "accelerometer",
-                );
-                check(|z| position(z, lat).0, &position(&z, lat).1, &z, "position");
-                check(
-                    |z| SVector::<f64, 1>::new(yaw(z, lat).0),
-                    &yaw(&z, lat).1,
-                    &z,
-                    "yaw",
-                );
-                let j = jacobian(&model, &z, &w).unwrap();
-                let scale = derivative(&model, &z, &w).unwrap().norm().max(1.0);
-                let h = 1e-6;
-                for c in 0..SUITE {
-                    let e = SuiteState::ith(c, h);
-                    let fd = (derivative(&model, &(z + e), &w).unwrap()
-                        - derivative(&model, &(z - e), &w).unwrap())
-                        / (2.0 * h);
-                    let err = (fd - j.column(c)).amax();
-                    assert!(err < 1e-6 * scale, "state column {c}: {err:e}");
-                }
-            }
-        }
+        at_random_states(21, 100, |model, z: &SuiteState, rng| {
+            let w = Wrench {
+                thrust: rng.random_range(0.0..30.0),
+                torque: Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0)),
+            };
+            let lat = rng.random_range(0.0..0.05);
+            check(|z| gyro(z).0, &gyro(z).1, z, "gyro");
+            check(
+                |z| accelerometer(model, z, w.thrust).0,
+                &accelerometer(model, z, w.thrust).1,
+                z,
+                "accelerometer",
+            );
+            check(|z| position(z, lat).0, &position(z, lat).1, z, "position");
+            check(
+                |z| SVector::<f64, 1>::new(yaw(z, lat).0),
+                &yaw(z, lat).1,
+                z,
+                "yaw",
+            );
+            let j = jacobian(model, z, &w).unwrap();
+            assert_central_differences(
+                |z| derivative(model, z, &w).unwrap(),
+                &j,
+                z,
+                (1e-6, 1e-6),
+                "state",
+            );
+        });
     }
 
     #[test]
