@@ -491,14 +491,9 @@ mod tests {
     #[test]
     fn the_flatness_controller_as_a_policy_tracks_a_helix_from_an_offset() {
         let mut s = TaskSettings::crazyflie_hover();
-        s.reference.path = Path::Helix(flatloops::trajectory::EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [0.5, 0.5],
-            period: 10.0,
-            phase: 0.0,
-            climb_rate: 0.0,
-            start_height: 1.0,
-        });
+        s.reference.path = Path::Helix(flatloops::trajectory::EllipseHelix::circle(
+            0.5, 10.0, 0.0, 1.0,
+        ));
         s.period = 1e-3;
         let mut task = Tracking::new(s).unwrap();
         let v = Vehicle::crazyflie();

@@ -24,11 +24,8 @@ fn reference() -> PaperReference {
     PaperReference {
         path: Path::Helix(EllipseHelix {
             center: [1.0, -2.0],
-            semi_axes: [6.0, 3.0],
-            period: 15.0,
             phase: 0.3,
-            climb_rate: 0.2,
-            start_height: 2.0,
+            ..EllipseHelix::about_origin([6.0, 3.0], 15.0, 0.2, 2.0)
         }),
         attitude: Attitude {
             roll: Signal::Sine {

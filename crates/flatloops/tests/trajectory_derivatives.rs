@@ -215,11 +215,8 @@ fn smooth_step_ends() {
 /// A helix of unequal semi-axes, off the origin, climbing.
 const HELIX: EllipseHelix = EllipseHelix {
     center: [0.0, 1.0],
-    semi_axes: [2.0, 3.0],
-    period: 10.0,
     phase: 0.5,
-    climb_rate: 0.3,
-    start_height: 1.0,
+    ..EllipseHelix::about_origin([2.0, 3.0], 10.0, 0.3, 1.0)
 };
 
 #[test]

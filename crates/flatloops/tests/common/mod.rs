@@ -387,11 +387,8 @@ pub fn reference() -> flatloops::control::PaperReference {
     flatloops::control::PaperReference {
         path: flatloops::trajectory::Path::Helix(flatloops::trajectory::EllipseHelix {
             center: [0.5, -0.3],
-            semi_axes: [2.0, 1.5],
-            period: 12.0,
             phase: 0.4,
-            climb_rate: 0.2,
-            start_height: 1.0,
+            ..flatloops::trajectory::EllipseHelix::about_origin([2.0, 1.5], 12.0, 0.2, 1.0)
         }),
         attitude: flatloops::trajectory::Attitude {
             roll: flatloops::trajectory::Signal::Sine {

@@ -449,12 +449,8 @@ mod tests {
 
     fn reference(t: f64) -> FlatReference {
         let h = EllipseHelix {
-            center: [0.0, 0.0],
-            semi_axes: [2.0, 1.5],
-            period: 4.0,
             phase: 0.3,
-            climb_rate: 0.2,
-            start_height: 1.0,
+            ..EllipseHelix::about_origin([2.0, 1.5], 4.0, 0.2, 1.0)
         };
         let w = 0.7;
         FlatReference {

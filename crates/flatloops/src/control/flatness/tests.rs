@@ -24,11 +24,8 @@ fn yaw_jet(v: f64, d1: f64, d2: f64) -> Vector3<J3> {
 fn helix() -> EllipseHelix {
     EllipseHelix {
         center: [0.5, -0.3],
-        semi_axes: [3.0, 2.0],
-        period: 8.0,
         phase: 0.3,
-        climb_rate: 0.4,
-        start_height: 1.0,
+        ..EllipseHelix::about_origin([3.0, 2.0], 8.0, 0.4, 1.0)
     }
 }
 
