@@ -43,12 +43,7 @@ fn x0() -> State {
 /// The filter on the paper's Euler-rate measurement, with the sensor noise
 /// of `scenarios/compare_rejection_dkf.toml`.
 fn euler_of(kind: EstimatorKind, disturbance: bool) -> Filter {
-    let sensors = SensorSettings {
-        position_noise: [0.02; 3],
-        attitude_noise: [0.005; 3],
-        rate_noise: [0.01; 3],
-        ..Default::default()
-    };
+    let sensors = SensorSettings::noisy(0.02, 0.005, 0.01);
     let settings = EstimatorSettings {
         kind,
         disturbance: disturbance.then(DisturbanceStates::default),

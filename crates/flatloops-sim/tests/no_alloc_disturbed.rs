@@ -69,13 +69,10 @@ fn allocations_do_not_grow(
         feedback,
         estimator,
         sensors: SensorSettings {
-            position_noise: [0.02; 3],
-            attitude_noise: [0.005; 3],
-            rate_noise: [0.01; 3],
             rate_hz: Some(100.0),
             delay_steps: 2,
             suite: suite.then(SensorSuite::default),
-            ..SensorSettings::default()
+            ..SensorSettings::noisy(0.02, 0.005, 0.01)
         },
         wind: WindSettings {
             constant: [2.0, 0.0, 0.0],

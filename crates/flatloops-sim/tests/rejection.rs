@@ -361,11 +361,8 @@ fn filter_disturbance_estimates_reach_the_controller() {
                 ..WindSettings::default()
             },
             sensors: SensorSettings {
-                position_noise: [0.01; 3],
-                attitude_noise: [0.01; 3],
-                rate_noise: [0.02; 3],
                 rate_hz: Some(100.0),
-                ..SensorSettings::default()
+                ..SensorSettings::noisy(0.01, 0.01, 0.02)
             },
             feedback,
             estimator: EstimatorSettings {
@@ -483,11 +480,8 @@ fn an_estimator_failure_stops_the_flight_with_its_cause() {
             ..EstimatorSettings::default()
         },
         sensors: SensorSettings {
-            position_noise: [0.02; 3],
-            attitude_noise: [0.005; 3],
-            rate_noise: [0.01; 3],
             rate_hz: Some(1000.0),
-            ..SensorSettings::default()
+            ..SensorSettings::noisy(0.02, 0.005, 0.01)
         },
         ..DisturbSettings::default()
     };

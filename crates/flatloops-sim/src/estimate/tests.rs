@@ -49,12 +49,7 @@ pub(super) fn input(k: usize) -> Input {
 }
 
 pub(super) fn sensor_settings() -> SensorSettings {
-    SensorSettings {
-        position_noise: [0.05; 3],
-        attitude_noise: [0.01; 3],
-        rate_noise: [0.02; 3],
-        ..Default::default()
-    }
+    SensorSettings::noisy(0.05, 0.01, 0.02)
 }
 
 pub(super) fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
@@ -424,12 +419,7 @@ pub(super) fn fly_mass_and_wind(
     // The filter's input: the model's thrust acceleration (zero) and −τ_d.
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
-    let sensors = SensorSettings {
-        position_noise: [0.05; 3],
-        attitude_noise: [0.01; 3],
-        rate_noise: [0.02; 3],
-        ..Default::default()
-    };
+    let sensors = sensor_settings();
     let settings = EstimatorSettings {
         kind,
         disturbance: Some(DisturbanceStates::default()),

@@ -118,6 +118,26 @@ pub struct SensorSettings {
 }
 
 impl SensorSettings {
+    /// Perfect sensors but for white noise of standard deviation `position`
+    /// \[m\], `attitude` \[rad\] and `rate` \[rad/s\] on every axis (no bias,
+    /// a sample every step, no delay).
+    ///
+    /// ```
+    /// use flatloops_sim::sensors::SensorSettings;
+    /// let s = SensorSettings::noisy(0.02, 0.005, 0.01);
+    /// assert_eq!((s.position_noise, s.attitude_noise), ([0.02; 3], [0.005; 3]));
+    /// assert_eq!(s.rate_noise, [0.01; 3]);
+    /// assert_eq!((s.rate_bias, s.rate_hz, s.delay_steps), ([0.0; 3], None, 0));
+    /// ```
+    pub fn noisy(position: f64, attitude: f64, rate: f64) -> Self {
+        Self {
+            position_noise: [position; 3],
+            attitude_noise: [attitude; 3],
+            rate_noise: [rate; 3],
+            ..Self::default()
+        }
+    }
+
     /// Checks every field (noise ≥ 0 and finite, bias finite, delay within
     /// [`MAX_DELAY_STEPS`]). The rate is checked against the step in
     /// [`Sensors::new`].
