@@ -10,7 +10,8 @@
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
 use super::super::tests::{
-    assert_in_band, assert_mass_and_wind_found, estimator, mass_and_wind, model, DT,
+    assert_in_band, assert_mass_and_wind_found, estimator, mass_and_wind, model, with_disturbance,
+    DT,
 };
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
@@ -43,6 +44,10 @@ fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
         ..base
     }
 }
+
+/// The suite filters of their own code: the EKF (the H∞ KF's too) and the
+/// DKF.
+const SUITE_KINDS: [EstimatorKind; 2] = [EstimatorKind::Ekf, EstimatorKind::Dkf];
 
 /// One step of the filter's own model from `z` under `w` (the truth of the
 /// consistency runs).
@@ -245,9 +250,7 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
 /// 1.3e-3, 4.9e-4, 2.2e-4 for the DKF (bound 3e-4).
 #[test]
 fn gyro_bias_converges_at_rest() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        gyro_bias_at_rest(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(gyro_bias_at_rest);
 }
 
 fn gyro_bias_at_rest(kind: EstimatorKind) {
@@ -377,9 +380,7 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
 /// [`SuiteDkf::disturbance`]).
 #[test]
 fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        force_and_torque_converge(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(force_and_torque_converge);
 }
 
 fn force_and_torque_converge(kind: EstimatorKind) {
@@ -394,11 +395,7 @@ fn force_and_torque_converge(kind: EstimatorKind) {
     let dt = 0.001;
     let suite = SensorSuite::default();
     let mut sensors = SuiteSensors::new(&suite, dt, g, 5).unwrap();
-    let est = EstimatorSettings {
-        disturbance: Some(DisturbanceStates::default()),
-        kind,
-        ..EstimatorSettings::default()
-    };
+    let est = with_disturbance(kind);
     let mut x = State::zeros();
     x[2] = 1.0;
     let mut f =
@@ -553,19 +550,13 @@ fn zero_outside<const M: usize>(jac: &SMatrix<f64, M, SUITE>, cols: &[usize]) ->
 /// both stop, [`EstimateError::NonFinite`] among the causes.
 #[test]
 fn random_inputs_give_a_finite_estimate_or_an_error() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        random_inputs(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(random_inputs);
 }
 
 fn random_inputs(kind: EstimatorKind) {
     let m = model();
     let sensors = SuitePreset::Paper.sensors();
-    let est = EstimatorSettings {
-        kind,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let est = with_disturbance(kind);
     let mut rng = stream_rng(11, Stream::Process);
     for (scales, may_stop) in [(&[0.0, 1.0][..], false), (&[0.0, 1.0, 1e3, 1e8][..], true)] {
         let mut stops = Vec::new();

@@ -52,6 +52,16 @@ pub(super) fn sensor_settings() -> SensorSettings {
     SensorSettings::noisy(0.05, 0.01, 0.02)
 }
 
+/// The default settings of filter `kind` with the default disturbance
+/// states.
+pub(super) fn with_disturbance(kind: EstimatorKind) -> EstimatorSettings {
+    EstimatorSettings {
+        kind,
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
+    }
+}
+
 pub(super) fn estimator(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
     EstimatorSettings {
         kind,
@@ -420,11 +430,7 @@ pub(super) fn fly_mass_and_wind(
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
     let sensors = sensor_settings();
-    let settings = EstimatorSettings {
-        kind,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let settings = with_disturbance(kind);
     let mut x = State::zeros();
     x[2] = 1.0;
     let mut f = Filter::with_sensors(model, &settings, &sensors, DT, x).unwrap();
@@ -502,11 +508,7 @@ fn disturbance_states_are_validated() {
         other => panic!("{other:?}"),
     }
     // The H∞ KF carries them too.
-    let hinf = EstimatorSettings {
-        kind: EstimatorKind::Hinf,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let hinf = with_disturbance(EstimatorKind::Hinf);
     assert!(hinf.validate().is_ok());
 }
 

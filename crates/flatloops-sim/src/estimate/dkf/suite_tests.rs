@@ -4,6 +4,7 @@ use super::*;
 use crate::disturb::rigid_from_paper;
 use crate::estimate::disturbance::DisturbanceStates;
 use crate::estimate::dkf::discretise;
+use crate::estimate::tests::with_disturbance;
 use crate::estimate::{EstimatorKind, EstimatorSettings};
 use crate::rng::{stream_rng, Stream};
 use crate::sensors::suite::{SensorSuite, SuitePreset, SuiteSensors};
@@ -12,11 +13,7 @@ use flatloops::{DragModel, Vehicle};
 use rand::Rng as _;
 
 fn settings() -> EstimatorSettings {
-    EstimatorSettings {
-        kind: EstimatorKind::Dkf,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    }
+    with_disturbance(EstimatorKind::Dkf)
 }
 
 fn paper() -> PaperModel {
