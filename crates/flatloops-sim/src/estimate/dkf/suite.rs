@@ -17,11 +17,12 @@
 //! its third state the misalignment `r = (R(η) − R(η̂)) f_B` that the
 //! input misses, a random walk of density
 //! [`EstimatorSettings::jerk_noise`](crate::estimate::EstimatorSettings::jerk_noise),
-//! corrected by the position source only. (The motion chains' own acceleration `v(η̂) + F̂/m` cannot serve:
-//! it is built from η̂, and with the accelerometer correcting F̂ it says back
-//! what η̂ says.) When a correction moves η̂, `r̂` takes the change of
-//! `R(η̂) f_B`, so that the chains' acceleration is what it was (the reset of
-//! an error-state filter).
+//! corrected by the position source only. (The motion chains' own
+//! acceleration `v(η̂) + F̂/m` cannot serve: it is built from η̂, and with
+//! the accelerometer correcting F̂ it says back what η̂ says.) When a
+//! correction moves η̂, `r̂` takes the change of `R(η̂) f_B`, so that the
+//! chains' acceleration is what it was (the reset of an error-state
+//! filter).
 //!
 //! # Chains
 //!
