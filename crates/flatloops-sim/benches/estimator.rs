@@ -15,7 +15,7 @@ use flatloops::control::Wrench;
 use flatloops::quadrotor::paper_form::{Input, PaperModel, State};
 use flatloops::{DragModel, Vehicle};
 use flatloops_sim::estimate::disturbance::DisturbanceStates;
-use flatloops_sim::estimate::suite::SuiteEstimator;
+use flatloops_sim::estimate::suite::{SuiteEstimator, SuiteSetup};
 use flatloops_sim::estimate::{EstimatorKind, EstimatorSettings, Filter};
 use flatloops_sim::sensors::suite::{Reading, SuitePreset};
 use flatloops_sim::sensors::{measure_exact, SensorSettings};
@@ -43,12 +43,7 @@ fn x0() -> State {
 /// The filter on the paper's Euler-rate measurement, with the sensor noise
 /// of `scenarios/compare_rejection_dkf.toml`.
 fn euler_of(kind: EstimatorKind, disturbance: bool) -> Filter {
-    let sensors = SensorSettings {
-        position_noise: [0.02; 3],
-        attitude_noise: [0.005; 3],
-        rate_noise: [0.01; 3],
-        ..Default::default()
-    };
+    let sensors = SensorSettings::noisy(0.02, 0.005, 0.01);
     let settings = EstimatorSettings {
         kind,
         disturbance: disturbance.then(DisturbanceStates::default),
@@ -68,7 +63,8 @@ fn suite(kind: &str) -> SuiteEstimator {
         disturbance: Some(DisturbanceStates::default()),
         ..Default::default()
     };
-    SuiteEstimator::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0()).unwrap()
+    let setup = SuiteSetup::new(model(), &settings, &SuitePreset::Paper.sensors(), DT, x0());
+    SuiteEstimator::new(&setup.unwrap()).unwrap()
 }
 
 const SUITE_KINDS: [&str; 2] = ["ekf", "dkf"];

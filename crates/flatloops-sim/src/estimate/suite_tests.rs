@@ -10,7 +10,8 @@
 
 use super::super::measure::{self, SuiteState, BIAS, FORCE, SUITE};
 use super::super::tests::{
-    assert_in_band, assert_mass_and_wind_found, estimator, mass_and_wind, model, DT,
+    assert_in_band, assert_mass_and_wind_found, estimator, mass_and_wind, model, with_disturbance,
+    DT,
 };
 use super::super::{disturbance::DisturbanceStates, EstimatorKind, EstimatorSettings, StateGroups};
 use super::*;
@@ -43,6 +44,10 @@ fn settings(kind: EstimatorKind, theta: f64) -> EstimatorSettings {
         ..base
     }
 }
+
+/// The suite filters of their own code: the EKF (the H∞ KF's too) and the
+/// DKF.
+const SUITE_KINDS: [EstimatorKind; 2] = [EstimatorKind::Ekf, EstimatorKind::Dkf];
 
 /// One step of the filter's own model from `z` under `w` (the truth of the
 /// consistency runs).
@@ -124,7 +129,7 @@ fn consistency_run(
     }
     let sn = sensors();
     let m = model();
-    let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+    let mut f = SuiteFilter::new(&SuiteSetup::new(m, &s, &sn, DT, start()).unwrap())
         .unwrap()
         .with_accelerometer_attitude(full);
     let mut rng = stream_rng(seed, Stream::Process);
@@ -245,9 +250,7 @@ fn check_bands(full: bool, inside: f64, correlation_time: Option<f64>) {
 /// 1.3e-3, 4.9e-4, 2.2e-4 for the DKF (bound 3e-4).
 #[test]
 fn gyro_bias_converges_at_rest() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        gyro_bias_at_rest(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(gyro_bias_at_rest);
 }
 
 fn gyro_bias_at_rest(kind: EstimatorKind) {
@@ -281,7 +284,7 @@ fn gyro_bias_at_rest(kind: EstimatorKind) {
     };
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteEstimator::new(m, &est, &sr, dt, x).unwrap();
+    let mut f = SuiteEstimator::new(&SuiteSetup::new(m, &est, &sr, dt, x).unwrap()).unwrap();
     let hover = Wrench {
         thrust: cf.mass * cf.gravity,
         torque: Vector3::zeros(),
@@ -313,7 +316,10 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
     let sn = sensors();
     let m = model();
     let run = |kind, theta| {
-        let mut f = SuiteFilter::new(m, &settings(kind, theta), &sn, DT, start()).unwrap();
+        let mut f = SuiteFilter::new(
+            &SuiteSetup::new(m, &settings(kind, theta), &sn, DT, start()).unwrap(),
+        )
+        .unwrap();
         let mut rng = stream_rng(8, Stream::Sensors);
         let mut normal = move || -> f64 { rng.sample(StandardNormal) };
         let mut z = *f.estimate();
@@ -374,9 +380,7 @@ fn hinf_approaches_the_ekf_as_theta_goes_to_zero() {
 /// [`SuiteDkf::disturbance`]).
 #[test]
 fn force_and_torque_estimates_converge_under_a_mass_error_and_a_constant_wind() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        force_and_torque_converge(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(force_and_torque_converge);
 }
 
 fn force_and_torque_converge(kind: EstimatorKind) {
@@ -391,14 +395,12 @@ fn force_and_torque_converge(kind: EstimatorKind) {
     let dt = 0.001;
     let suite = SensorSuite::default();
     let mut sensors = SuiteSensors::new(&suite, dt, g, 5).unwrap();
-    let est = EstimatorSettings {
-        disturbance: Some(DisturbanceStates::default()),
-        kind,
-        ..EstimatorSettings::default()
-    };
+    let est = with_disturbance(kind);
     let mut x = State::zeros();
     x[2] = 1.0;
-    let mut f = SuiteEstimator::new(model, &est, &suite.resolve(), dt, x).unwrap();
+    let mut f =
+        SuiteEstimator::new(&SuiteSetup::new(model, &est, &suite.resolve(), dt, x).unwrap())
+            .unwrap();
     let (mut settle, mut force_sum, mut torque_sum, mut n) =
         (None, Vector3::zeros(), Vector3::zeros(), 0.0);
     for k in 0..20_000 {
@@ -434,7 +436,7 @@ fn force_and_torque_converge(kind: EstimatorKind) {
 
 #[test]
 fn the_suite_filter_needs_the_disturbance_states() {
-    let e = SuiteFilter::new(
+    let e = SuiteSetup::new(
         model(),
         &EstimatorSettings::default(),
         &sensors(),
@@ -459,7 +461,7 @@ fn sparse_corrections_match_the_dense_ones() {
         for full in [false, true] {
             for _ in 0..25 {
                 let s = settings(EstimatorKind::Ekf, 0.0);
-                let mut f = SuiteFilter::new(m, &s, &sn, DT, start())
+                let mut f = SuiteFilter::new(&SuiteSetup::new(m, &s, &sn, DT, start()).unwrap())
                     .unwrap()
                     .with_accelerometer_attitude(full);
                 f.g.z = SuiteState::from_fn(|_, _| rng.random_range(-1.0..1.0));
@@ -548,19 +550,13 @@ fn zero_outside<const M: usize>(jac: &SMatrix<f64, M, SUITE>, cols: &[usize]) ->
 /// both stop, [`EstimateError::NonFinite`] among the causes.
 #[test]
 fn random_inputs_give_a_finite_estimate_or_an_error() {
-    for kind in [EstimatorKind::Ekf, EstimatorKind::Dkf] {
-        random_inputs(kind);
-    }
+    SUITE_KINDS.into_iter().for_each(random_inputs);
 }
 
 fn random_inputs(kind: EstimatorKind) {
     let m = model();
     let sensors = SuitePreset::Paper.sensors();
-    let est = EstimatorSettings {
-        kind,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let est = with_disturbance(kind);
     let mut rng = stream_rng(11, Stream::Process);
     for (scales, may_stop) in [(&[0.0, 1.0][..], false), (&[0.0, 1.0, 1e3, 1e8][..], true)] {
         let mut stops = Vec::new();
@@ -569,7 +565,9 @@ fn random_inputs(kind: EstimatorKind) {
             for i in 0..12 {
                 x0[i] = rng.random_range(-1.0..1.0);
             }
-            let mut f = SuiteEstimator::new(m, &est, &sensors, 0.001, x0).unwrap();
+            let mut f =
+                SuiteEstimator::new(&SuiteSetup::new(m, &est, &sensors, 0.001, x0).unwrap())
+                    .unwrap();
             for _ in 0..50 {
                 let scale = scales[rng.random_range(0..scales.len())];
                 let v = Vector3::new(

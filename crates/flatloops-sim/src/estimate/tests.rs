@@ -49,11 +49,16 @@ pub(super) fn input(k: usize) -> Input {
 }
 
 pub(super) fn sensor_settings() -> SensorSettings {
-    SensorSettings {
-        position_noise: [0.05; 3],
-        attitude_noise: [0.01; 3],
-        rate_noise: [0.02; 3],
-        ..Default::default()
+    SensorSettings::noisy(0.05, 0.01, 0.02)
+}
+
+/// The default settings of filter `kind` with the default disturbance
+/// states.
+pub(super) fn with_disturbance(kind: EstimatorKind) -> EstimatorSettings {
+    EstimatorSettings {
+        kind,
+        disturbance: Some(DisturbanceStates::default()),
+        ..EstimatorSettings::default()
     }
 }
 
@@ -424,17 +429,8 @@ pub(super) fn fly_mass_and_wind(
     // The filter's input: the model's thrust acceleration (zero) and −τ_d.
     let u_filter = Input::new(0.0, 0.0, 0.0, -tau_d[0], -tau_d[1], -tau_d[2]);
 
-    let sensors = SensorSettings {
-        position_noise: [0.05; 3],
-        attitude_noise: [0.01; 3],
-        rate_noise: [0.02; 3],
-        ..Default::default()
-    };
-    let settings = EstimatorSettings {
-        kind,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let sensors = sensor_settings();
+    let settings = with_disturbance(kind);
     let mut x = State::zeros();
     x[2] = 1.0;
     let mut f = Filter::with_sensors(model, &settings, &sensors, DT, x).unwrap();
@@ -512,11 +508,7 @@ fn disturbance_states_are_validated() {
         other => panic!("{other:?}"),
     }
     // The H∞ KF carries them too.
-    let hinf = EstimatorSettings {
-        kind: EstimatorKind::Hinf,
-        disturbance: Some(DisturbanceStates::default()),
-        ..EstimatorSettings::default()
-    };
+    let hinf = with_disturbance(EstimatorKind::Hinf);
     assert!(hinf.validate().is_ok());
 }
 
