@@ -45,9 +45,11 @@ def test_every_registry_entry_has_a_class_and_a_stub():
     assert len(flatloops.CONTROLLER_NAMES) >= 4
     for name in flatloops.CONTROLLER_NAMES:
         cls = getattr(fc, fc.class_name(name))
-        assert issubclass(cls, fc.Controller) and cls.NAME == name
-        assert cls().name == name
-        assert f"class {fc.class_name(name)}(Controller)" in stub
+        assert issubclass(cls, fc.Registered) and issubclass(cls, fc.Controller)
+        assert cls.NAME == name and cls().name == name
+        assert f"class {fc.class_name(name)}(Registered)" in stub
+    with pytest.raises(TypeError, match="names no controller"):
+        fc.Registered()
 
 
 @pytest.mark.parametrize("name", flatloops.CONTROLLER_NAMES)

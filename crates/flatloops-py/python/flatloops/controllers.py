@@ -20,7 +20,7 @@ from typing import Any, Dict, Type
 
 from ._flatloops import CONTROLLER_NAMES, Controller
 
-__all__ = ["Controller", "by_name", "class_name"] 
+__all__ = ["Controller", "Registered", "by_name", "class_name"]
 
 
 def class_name(name: str) -> str:
@@ -28,23 +28,31 @@ def class_name(name: str) -> str:
     return "".join(part[:1].upper() + part[1:] for part in name.split("_"))
 
 
-def _make(name: str) -> Type[Controller]:
+class Registered(Controller):
+    """The base of the registry's classes: ``cls(vehicle, *, drag_model,
+    period, **settings)`` builds the controller named ``cls.NAME``."""
+
+    NAME: str = ""
+
     def __new__(cls, vehicle: str = "crazyflie", *, drag_model: str = "velocity",
                 period: float = 0.001, **settings: Any):
+        if not cls.NAME:
+            raise TypeError("Registered names no controller: use one of its classes or by_name")
         return Controller.__new__(
-            cls, name, vehicle, json.dumps(settings) if settings else None, drag_model, period
+            cls, cls.NAME, vehicle, json.dumps(settings) if settings else None, drag_model, period
         )
 
+
+def _make(name: str) -> Type[Registered]:
     doc = (
         f"The registry's ``{name}`` controller: "
         f"``{class_name(name)}(vehicle='crazyflie', *, drag_model='velocity', period=0.001, **settings)``; "
         f"settings are the fields of a ``[controllers.{name}]`` table."
     )
-    return type(class_name(name), (Controller,), {"__new__": __new__, "__doc__": doc, "NAME": name,
-                                                  "__module__": __name__})
+    return type(class_name(name), (Registered,), {"__doc__": doc, "NAME": name, "__module__": __name__})
 
 
-_CLASSES: Dict[str, Type[Controller]] = {n: _make(n) for n in CONTROLLER_NAMES}
+_CLASSES: Dict[str, Type[Registered]] = {n: _make(n) for n in CONTROLLER_NAMES}
 globals().update({class_name(n): c for n, c in _CLASSES.items()})
 __all__ += [class_name(n) for n in CONTROLLER_NAMES]
 
