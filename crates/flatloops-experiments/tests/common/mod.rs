@@ -138,26 +138,25 @@ pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
         .install(f)
 }
 
+/// The field a comparison spec's validation names for the spec `text`;
+/// panics on any other outcome.
+pub fn invalid_field_of(text: &str) -> String {
+    match CompareSpec::from_toml(text, "t.toml") {
+        Err(CompareError::Invalid { field, .. }) => field,
+        other => panic!("expected an Invalid error, got {other:?}"),
+    }
+}
+
 /// The field a comparison spec's validation names when the first `from` in
 /// `base` (which must be there) becomes `to`; panics on any other outcome.
 pub fn invalid_compare_field(base: &str, from: &str, to: &str) -> String {
     assert!(base.contains(from), "{from} not found");
-    match CompareSpec::from_toml(&base.replacen(from, to, 1), "t.toml") {
-        Err(CompareError::Invalid { field, .. }) => field,
-        other => panic!("{to}: expected an Invalid error, got {other:?}"),
-    }
+    invalid_field_of(&base.replacen(from, to, 1))
 }
 
 /// Asserts, for each case of `[[name]]` in the case file `cases`, that
 /// `base` so edited is refused naming the case's field
-/// ([`invalid_compare_field`]); returns how many cases ran.
+/// ([`invalid_field_of`]); returns how many cases ran.
 pub fn assert_compare_fields(base: &str, cases: &str, name: &str) -> usize {
-    edits::check(cases, name, base, |e, _| {
-        assert_eq!(
-            invalid_compare_field(base, &e.from, &e.to),
-            e.field,
-            "{}",
-            e.to
-        );
-    })
+    edits::assert_fields(cases, name, base, invalid_field_of)
 }
