@@ -240,8 +240,14 @@ fn a_resume_with_another_base_file_or_changed_contents_is_refused() {
 fn a_second_sweep_on_the_same_out_is_refused_while_the_first_runs() {
     let d = tmp("lock");
     // Twelve one-minute flights, flown one at a time.
-    let long = "seed = 3\n[fixed]\nduration = 60.0\n[grid.parameters]\n\
-                controller = [\"flatness\", \"pid\"]\nky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]\n";
+    let long = r#"
+seed = 3
+[fixed]
+duration = 60.0
+[grid.parameters]
+controller = ["flatness", "pid"]
+ky = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+"#;
     let spec = write_in(&d, "s.toml", long);
     let out = d.join("out");
     let results = out.join("results.jsonl");

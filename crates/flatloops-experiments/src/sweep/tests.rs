@@ -53,16 +53,46 @@ fn flight(run: &RunSpec, seed: u64) -> RunRecord {
     RunRecord::ok(metrics)
 }
 
-/// Three Dryden intensities by two controllers, three repeats each.
+/// Three Dryden intensities by two controllers, three repeats each, and a
+/// limit on the peak speed.
 fn grid_spec() -> SweepSpec {
-    SweepSpec::from_toml(include_str!("../../tests/fixtures/sweep_engine_grid.toml")).unwrap()
+    SweepSpec::from_toml(
+        r#"
+seed = 2024
+[fixed]
+airspeed = 4.0
+[grid]
+repeats = 3
+[grid.parameters]
+w20 = [0.0, 7.7, 15.4]
+controller = ["paper", "broken"]
+[limits]
+peak = 3.0
+"#,
+    )
+    .unwrap()
 }
 
 /// 40 random runs over the Dryden intensity, the airspeed and the controller.
 fn random_spec() -> SweepSpec {
-    SweepSpec::from_toml(include_str!(
-        "../../tests/fixtures/sweep_engine_random.toml"
-    ))
+    SweepSpec::from_toml(
+        r#"
+seed = 7
+[random]
+runs = 40
+[random.parameters.w20]
+dist = "uniform"
+low = 0.0
+high = 15.0
+[random.parameters.airspeed]
+dist = "loguniform"
+low = 1.0
+high = 20.0
+[random.parameters.controller]
+dist = "choice"
+values = ["paper", "pid"]
+"#,
+    )
     .unwrap()
 }
 
