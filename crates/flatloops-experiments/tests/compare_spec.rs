@@ -7,7 +7,22 @@ mod common;
 use common::assert_compare_fields;
 use flatloops_experiments::compare::{run_compare, CompareError, CompareSpec, DEFAULT_SPEC};
 
-const SMALL: &str = include_str!("fixtures/compare_small.toml");
+const SMALL: &str = r#"
+vehicle = "paper"
+drag_model = "velocity"
+duration = 1.0
+
+[[flights]]
+name = "circle"
+path = { kind = "helix", center = [0.0, 0.0], semi_axes = [2.0, 2.0], period = 20.0, phase = 0.0, climb_rate = 0.1, start_height = 1.0 }
+
+[[disturbances]]
+name = "nominal"
+
+[[disturbances]]
+name = "mass+20%"
+mass = 20.0
+"#;
 const CASES: &str = include_str!("cases/compare_spec.toml");
 
 #[test]
